@@ -1,0 +1,45 @@
+"""The ``biadapt`` command line: one program whose subcommands come from each package.
+
+Each package that offers commands has a ``cli.py`` with ``register(app, bench)``; this
+module only composes them, so a package missing its extras (e.g. the thin-client install
+has no SAPIEN) simply contributes no commands.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+
+
+
+def build_app():
+    try:
+        import typer
+    except ImportError:  # the thin-client install has no CLI extras
+        sys.exit("biadapt: the command line needs the extras: pip install 'bi-adapt[all]'")
+
+    app = typer.Typer(help="Bi-Adapt: few-shot bimanual manipulation of novel object categories.", no_args_is_help=True)
+    bench = typer.Typer(help="Benchmarks: each prints figures, and one JSON object last with --json.", no_args_is_help=True)
+    app.add_typer(bench, name="bench")
+    for module_name in _command_modules():
+        try:
+            module = importlib.import_module(module_name)
+        except ModuleNotFoundError as err:
+            if err.name and err.name.split(".")[0] in {"torch", "sapien", "fastapi", "uvicorn", "transformers"}:
+                continue  # extras for this package are not installed
+            raise
+        module.register(app, bench)
+    return app
+
+
+def _command_modules() -> list[str]:
+    return ["sim_harness.cli", "models.cli", "models.correspondence.cli", "service.cli", "sim_harness.experiment_cli"]
+
+
+def main() -> None:
+    app = build_app()
+    app()
+
+
+if __name__ == "__main__":
+    main()
