@@ -1,0 +1,197 @@
+"""The supporting set: successful interactions on training categories, per task.
+
+On disk (``DIR/``):
+- ``supporting_set.json``: format, version, task, and one record per source (id, the
+  observation it uses, the two contact pixels, category, instance);
+- ``images.npz`` (compressed, no pickle): per distinct observation its RGB, depth (zeroed
+  off the object, which is all the mapper reads), intrinsics and part mask;
+- ``features/<backbone>-<hash>.safetensors``: per-backbone cache of the contact-point
+  features and global descriptors, keyed by the backbone's name, version and config.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from biadapt.observation import Observation
+from biadapt.tasks import get_task
+from models.correspondence.backbone import Backbone
+from models.correspondence.matching import global_descriptor, sample_features
+
+FORMAT = "biadapt-supporting-set"
+VERSION = 1
+
+
+@dataclass
+class Source:
+    """One source image with its two contact pixels (u, v)."""
+
+    source_id: str
+    rgb: np.ndarray
+    depth: np.ndarray
+    intrinsics: np.ndarray
+    mask: np.ndarray  # part mask: 0 background, 1 base, 2 moving
+    uv1: np.ndarray
+    uv2: np.ndarray
+    category: str = ""
+    instance_id: str = ""
+    obs_key: str = ""  # sources that share an image share a key (stored once)
+
+    @classmethod
+    def from_observation(cls, obs: Observation, uv1, uv2, source_id: str, obs_key: str = "") -> "Source":
+        return cls(source_id, obs.rgb, obs.depth, obs.intrinsics, obs.part_mask, np.asarray(uv1, int), np.asarray(uv2, int),
+                   str(obs.meta.get("category", "")), str(obs.meta.get("instance_id", "")), obs_key or source_id)
+
+
+@dataclass
+class SourceFeatures:
+    """What the mapper needs from the sources: features at both contacts and a global
+    descriptor, for one backbone."""
+
+    backbone: str  # label: name@version
+    contacts: np.ndarray  # (n, 2, C)
+    descriptors: np.ndarray  # (n, D)
+
+
+def compute_source_features(backbone: Backbone, sources: list[Source], progress=None) -> SourceFeatures:
+    """Features of each distinct source image, computed once per image."""
+    per_image: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    contacts, descs = [], []
+    for src in sources:
+        if src.obs_key not in per_image:
+            feats = backbone.features(src.rgb, src.depth, src.intrinsics, src.mask)
+            per_image[src.obs_key] = (feats, global_descriptor(feats, src.mask))
+            if progress:
+                progress()
+        feats, desc = per_image[src.obs_key]
+        contacts.append(sample_features(feats, np.stack([src.uv1, src.uv2]), src.depth.shape))
+        descs.append(desc)
+    return SourceFeatures(backbone.label, np.stack(contacts), np.stack(descs))
+
+
+class SupportingSet:
+    def __init__(self, task: str, sources: list[Source], root: Path | None = None):
+        self.task = get_task(task).name
+        self.sources = sources
+        self.root = Path(root) if root else None
+        self._features: dict[str, SourceFeatures] = {}
+
+    def __len__(self) -> int:
+        return len(self.sources)
+
+    @property
+    def fingerprint(self) -> str:
+        blob = json.dumps([[s.source_id, s.obs_key, s.uv1.tolist(), s.uv2.tolist()] for s in self.sources])
+        return hashlib.sha1(blob.encode()).hexdigest()[:16]
+
+    @classmethod
+    def build(cls, dataset_dirs: list[str | Path], task: str, max_sources: int | None = None, seed: int = 0) -> "SupportingSet":
+        """Sources from the successful, valid interactions of ``task`` in offline datasets
+        (``interactions.jsonl`` + ``observations/<obs_id>.npz``); a seeded subsample if
+        ``max_sources`` is given."""
+        task = get_task(task).name
+        rows = []
+        for d in map(Path, dataset_dirs):
+            path = d / "interactions.jsonl"
+            if not path.exists():
+                raise FileNotFoundError(f"{path} not found: pass dataset folders written by `biadapt collect`")
+            for line in path.read_text().splitlines():
+                if line.strip():
+                    rec = json.loads(line)
+                    if rec.get("task") == task and rec.get("success") and rec.get("valid", True):
+                        rows.append((d, rec))
+        if not rows:
+            raise ValueError(f"no successful {task} interactions in {[str(d) for d in dataset_dirs]}")
+        if max_sources is not None and len(rows) > max_sources:
+            pick = np.random.default_rng(seed).choice(len(rows), max_sources, replace=False)
+            rows = [rows[i] for i in sorted(pick)]
+        cache: dict[str, Observation] = {}
+        sources = []
+        for d, rec in rows:
+            key = f"{d.resolve()}::{rec['obs_id']}"
+            if key not in cache:
+                cache[key] = Observation.load(d / "observations" / f"{rec['obs_id']}.npz")
+            obs = cache[key]
+            src = Source.from_observation(obs, rec["uv1"], rec["uv2"], str(rec["id"]), key)
+            src.category = rec.get("category", src.category)
+            src.instance_id = rec.get("instance_id", src.instance_id)
+            sources.append(src)
+        return cls(task, sources)
+
+    def save(self, root: str | Path) -> Path:
+        root = Path(root)
+        root.mkdir(parents=True, exist_ok=True)
+        keys = list(dict.fromkeys(s.obs_key for s in self.sources))
+        first = {k: next(s for s in self.sources if s.obs_key == k) for k in keys}
+        np.savez_compressed(
+            root / "images.npz",
+            rgb=np.stack([first[k].rgb for k in keys]),
+            depth=np.stack([np.where(first[k].mask > 0, first[k].depth, 0).astype(np.float32) for k in keys]),
+            intrinsics=np.stack([first[k].intrinsics for k in keys]).astype(np.float32),
+            mask=np.stack([first[k].mask for k in keys]).astype(np.uint8),
+        )
+        records = [
+            {"source_id": s.source_id, "image": keys.index(s.obs_key), "obs_key": s.obs_key, "uv1": s.uv1.tolist(),
+             "uv2": s.uv2.tolist(), "category": s.category, "instance_id": s.instance_id}
+            for s in self.sources
+        ]
+        meta = {"format": FORMAT, "version": VERSION, "task": self.task, "fingerprint": self.fingerprint, "sources": records}
+        (root / "supporting_set.json").write_text(json.dumps(meta, indent=1))
+        self.root = root
+        return root
+
+    @classmethod
+    def load(cls, root: str | Path) -> "SupportingSet":
+        root = Path(root)
+        meta_path = root / "supporting_set.json"
+        if not meta_path.exists():
+            raise FileNotFoundError(f"{meta_path} not found: build one with `biadapt supporting-set build`")
+        meta = json.loads(meta_path.read_text())
+        if meta.get("format") != FORMAT or meta.get("version") != VERSION:
+            raise ValueError(f"{meta_path}: not a {FORMAT} v{VERSION} file")
+        with np.load(root / "images.npz", allow_pickle=False) as z:
+            imgs = {k: z[k] for k in z.files}
+        sources = [
+            Source(r["source_id"], imgs["rgb"][r["image"]], imgs["depth"][r["image"]], imgs["intrinsics"][r["image"]],
+                   imgs["mask"][r["image"]], np.asarray(r["uv1"]), np.asarray(r["uv2"]), r["category"], r["instance_id"], r["obs_key"])
+            for r in meta["sources"]
+        ]
+        return cls(meta["task"], sources, root)
+
+    def features(self, backbone: Backbone, progress=None) -> SourceFeatures:
+        """Source features for ``backbone``: from memory, else the on-disk cache (valid only
+        for the same backbone config and the same sources), else computed and cached."""
+        key = backbone.cache_key
+        if key in self._features:
+            return self._features[key]
+        path = self.root / "features" / f"{key}.safetensors" if self.root else None
+        feats = _read_cache(path, backbone, self.fingerprint) if path and path.exists() else None
+        if feats is None:
+            feats = compute_source_features(backbone, self.sources, progress)
+            if path:
+                _write_cache(path, feats, backbone, self.fingerprint)
+        self._features[key] = feats
+        return feats
+
+
+def _write_cache(path: Path, feats: SourceFeatures, backbone: Backbone, fingerprint: str) -> None:
+    from safetensors.numpy import save_file
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    meta = {"backbone": backbone.label, "cache_key": backbone.cache_key, "fingerprint": fingerprint}
+    save_file({"contacts": feats.contacts, "descriptors": feats.descriptors}, str(path), metadata=meta)
+
+
+def _read_cache(path: Path, backbone: Backbone, fingerprint: str) -> SourceFeatures | None:
+    from safetensors import safe_open
+
+    with safe_open(str(path), framework="numpy") as f:
+        meta = f.metadata() or {}
+        if meta.get("cache_key") != backbone.cache_key or meta.get("fingerprint") != fingerprint:
+            return None
+        return SourceFeatures(meta["backbone"], f.get_tensor("contacts"), f.get_tensor("descriptors"))

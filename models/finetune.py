@@ -1,0 +1,66 @@
+"""Few-shot adaptation: update A and C of both grippers on online interactions (the
+service's /adapt calls this). The backbone and affordance heads stay fixed: a few dozen
+trials cannot retrain the point features, but they can re-shape which actions are
+proposed and how they are scored. C1 learns from the pair outcome directly here, since
+online trials were executed by the current M2."""
+
+from __future__ import annotations
+
+import copy
+from typing import Callable
+
+import torch
+
+from models.batch import encode_trials
+from models.data import Interaction, interactions_to_set
+from models.losses import critic_loss, proposal_loss
+from models.networks import PerceptionModel
+
+
+def finetune(model: PerceptionModel, interactions: list[Interaction], steps: int = 50, lr: float = 1e-4, seed: int = 0,
+             progress: Callable[[int, int, float], None] | None = None) -> PerceptionModel:
+    """A new model adapted on ``interactions`` (successes and failures); ``model`` is not
+    modified. ``progress(step, steps, loss)`` is called after each step."""
+    if steps < 0 or lr <= 0:
+        raise ValueError("steps must be >= 0 and lr > 0")
+    data = interactions_to_set(interactions, model.task)
+    new = copy.deepcopy(model)
+    m1, m2 = new.m1, new.m2
+    trainable = [m1.point_enc, m1.rot_enc, m1.proposal, m1.critic, m2.point_enc, m2.rot_enc, m2.proposal, m2.critic]
+    new.requires_grad_(False)
+    for m in trainable:
+        m.requires_grad_(True)
+    opt = torch.optim.Adam([p for m in trainable for p in m.parameters()], lr=lr)
+    gen = torch.Generator().manual_seed(int(seed))
+    new.eval()  # batch norm statistics stay those of training
+    with torch.no_grad():  # the backbone is fixed: point features once per observation
+        base = encode_trials(new, data, torch.arange(len(data)), gen)
+    weight = _balance_weights(base.success)
+    for step in range(steps):
+        # The encoders are trainable, so f_in is rebuilt from the fixed features each step.
+        ctx1 = m1.context(base.f1, base.p1, None)
+        ctx2 = m2.context(base.f2, base.p2, m2.condition(base.f1, base.p1, base.r1))
+        loss = (critic_loss(m1.score_logit(ctx1, base.r1), base.success, weight)
+                + critic_loss(m2.score_logit(ctx2, base.r2), base.success, weight))
+        ok = base.success > 0.5
+        if ok.any():
+            loss = loss + proposal_loss(m1, ctx1[ok], base.r1[ok], new.cfg.kl_weight, gen)[0]
+            loss = loss + proposal_loss(m2, ctx2[ok], base.r2[ok], new.cfg.kl_weight, gen)[0]
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        if progress:
+            progress(step + 1, steps, float(loss))
+    new.requires_grad_(True)
+    new.eval()
+    return new
+
+
+def _balance_weights(success: torch.Tensor) -> torch.Tensor:
+    """Per-trial weights that give successes and failures equal total weight."""
+    pos = float(success.sum())
+    neg = float(len(success)) - pos
+    if pos == 0 or neg == 0:
+        return torch.ones_like(success)
+    return torch.where(success > 0.5, len(success) / (2 * pos), len(success) / (2 * neg))
+

@@ -1,0 +1,162 @@
+"""PointNet++ (segmentation, single-scale grouping) in pure PyTorch.
+
+The reference implementations (Where2Act, DualAfford) rely on custom CUDA kernels that do
+not run on CPU.  Everything here is plain tensor algebra, vectorised over points, so the
+same code runs on CPU and CUDA.  Semantics follow the CUDA ops: FPS starts at index 0,
+ball query takes the first ``nsample`` points (in index order) inside the radius and pads
+with the first one found, interpolation uses inverse-distance weights of three neighbours.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from torch import nn
+
+
+def farthest_point_sample(xyz: torch.Tensor, npoint: int) -> torch.Tensor:
+    """(B, N, 3) -> (B, npoint) indices; the loop runs over samples, never over points."""
+    b, n, _ = xyz.shape
+    if npoint > n:
+        raise ValueError(f"cannot sample {npoint} points from a cloud of {n}")
+    idx = torch.zeros(b, npoint, dtype=torch.long, device=xyz.device)
+    min_d2 = torch.full((b, n), float("inf"), device=xyz.device, dtype=xyz.dtype)
+    farthest = torch.zeros(b, dtype=torch.long, device=xyz.device)
+    rows = torch.arange(b, device=xyz.device)
+    for i in range(npoint):
+        idx[:, i] = farthest
+        d2 = ((xyz - xyz[rows, farthest][:, None, :]) ** 2).sum(-1)
+        min_d2 = torch.minimum(min_d2, d2)
+        farthest = min_d2.argmax(-1)
+    return idx
+
+
+def gather_points(x: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
+    """x (B, N, C), idx (B, ...) -> (B, ..., C)."""
+    b = x.shape[0]
+    flat = idx.reshape(b, -1)
+    out = torch.gather(x, 1, flat[..., None].expand(-1, -1, x.shape[-1]))
+    return out.reshape(*idx.shape, x.shape[-1])
+
+
+def ball_query(radius: float, nsample: int, xyz: torch.Tensor, new_xyz: torch.Tensor) -> torch.Tensor:
+    """Indices (B, S, nsample) of the first ``nsample`` points of ``xyz`` within ``radius``
+    of each centre in ``new_xyz``; padded with the first hit (centres must lie in xyz's hull
+    of hits, as FPS centres do: each centre finds at least itself)."""
+    n = xyz.shape[1]
+    d2 = torch.cdist(new_xyz, xyz).square()
+    order = torch.arange(n, device=xyz.device).expand_as(d2)
+    candidates = torch.where(d2 <= radius * radius, order, torch.full_like(order, n))
+    k = min(nsample, n)
+    first = candidates.topk(k, dim=-1, largest=False, sorted=True).values
+    if k < nsample:
+        first = torch.cat([first, first.new_full((*first.shape[:-1], nsample - k), n)], dim=-1)
+    pad = first[..., :1]
+    if bool((pad == n).any()):
+        raise ValueError("ball query found no point within the radius of a centre")
+    return torch.where(first == n, pad.expand_as(first), first)
+
+
+def three_nn(unknown: torch.Tensor, known: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Indices (B, n, 3) of the three nearest ``known`` (B, m, 3) points of each ``unknown``
+    (B, n, 3) point and their normalised inverse-distance weights; a point that coincides
+    with a known one gets that point's weight 1, so interpolation is exact there."""
+    k = min(3, known.shape[1])
+    dist, idx = torch.cdist(unknown, known).topk(k, dim=-1, largest=False)
+    weight = 1.0 / (dist + 1e-8)
+    onehot = torch.zeros_like(weight)
+    onehot[..., 0] = 1.0
+    weight = torch.where(dist[..., :1] < 1e-7, onehot, weight)
+    return idx, weight / weight.sum(-1, keepdim=True)
+
+
+def three_nn_interpolate(unknown: torch.Tensor, known: torch.Tensor, known_feats: torch.Tensor) -> torch.Tensor:
+    """Features at ``unknown`` (B, n, 3) from ``known_feats`` (B, m, C) at ``known`` (B, m, 3)."""
+    idx, weight = three_nn(unknown, known)
+    return (gather_points(known_feats, idx) * weight[..., None]).sum(-2)
+
+
+def _mlp2d(channels: list[int]) -> nn.Sequential:
+    layers: list[nn.Module] = []
+    for c_in, c_out in zip(channels[:-1], channels[1:]):
+        layers += [nn.Conv2d(c_in, c_out, 1, bias=False), nn.BatchNorm2d(c_out), nn.ReLU(inplace=True)]
+    return nn.Sequential(*layers)
+
+
+class SetAbstraction(nn.Module):
+    """FPS centres, ball-query groups, a shared MLP on relative coordinates + features, max pool."""
+
+    def __init__(self, npoint: int, radius: float, nsample: int, channels: list[int]):
+        super().__init__()
+        self.npoint, self.radius, self.nsample = npoint, radius, nsample
+        self.mlp = _mlp2d(channels)
+
+    def forward(self, xyz: torch.Tensor, feats: torch.Tensor | None) -> tuple[torch.Tensor, torch.Tensor]:
+        centres = gather_points(xyz, farthest_point_sample(xyz, self.npoint))
+        idx = ball_query(self.radius, self.nsample, xyz, centres)
+        grouped = gather_points(xyz, idx) - centres[:, :, None, :]
+        if feats is not None:
+            grouped = torch.cat([grouped, gather_points(feats, idx)], dim=-1)
+        out = self.mlp(grouped.permute(0, 3, 1, 2)).amax(-1)  # (B, C, S)
+        return centres, out.transpose(1, 2)
+
+
+class FeaturePropagation(nn.Module):
+    """Interpolate coarse features to finer points, concatenate skip features, shared MLP."""
+
+    def __init__(self, channels: list[int]):
+        super().__init__()
+        self.mlp = _mlp2d(channels)
+
+    def forward(self, xyz: torch.Tensor, coarse_xyz: torch.Tensor, feats: torch.Tensor | None, coarse_feats: torch.Tensor) -> torch.Tensor:
+        up = three_nn_interpolate(xyz, coarse_xyz, coarse_feats)
+        if feats is not None:
+            up = torch.cat([up, feats], dim=-1)
+        return self.mlp(up.transpose(1, 2)[..., None])[..., 0].transpose(1, 2)
+
+
+@dataclass(frozen=True)
+class PointNet2Config:
+    """DualAfford's SSG layout (4 SA layers, radii 0.1/0.2/0.4/0.8, nsample 32, 128-d out);
+    the centre counts scale with the network's input size (they are 1024/256/64/16 there)."""
+
+    npoints: tuple[int, ...] = (512, 128, 32, 8)
+    radii: tuple[float, ...] = (0.1, 0.2, 0.4, 0.8)
+    nsample: int = 32
+    sa_channels: tuple[tuple[int, ...], ...] = ((32, 32, 64), (64, 64, 128), (128, 128, 256), (256, 256, 512))
+    fp_channels: tuple[tuple[int, ...], ...] = ((256, 256), (256, 256), (256, 128), (128, 128, 128))
+    feat_dim: int = 128
+
+
+class PointNet2Seg(nn.Module):
+    """(B, N, 3) normalised cloud -> (B, N, feat_dim) per-point features."""
+
+    def __init__(self, cfg: PointNet2Config):
+        super().__init__()
+        if not (len(cfg.npoints) == len(cfg.radii) == len(cfg.sa_channels) == len(cfg.fp_channels)):
+            raise ValueError("PointNet2Config: npoints, radii, sa_channels and fp_channels need equal lengths")
+        self.cfg = cfg
+        sa_out = []
+        self.sa = nn.ModuleList()
+        c_in = 0
+        for npoint, radius, chans in zip(cfg.npoints, cfg.radii, cfg.sa_channels):
+            self.sa.append(SetAbstraction(npoint, radius, cfg.nsample, [c_in + 3, *chans]))
+            c_in = chans[-1]
+            sa_out.append(c_in)
+        self.fp = nn.ModuleList()
+        skips = [0, *sa_out[:-1]][::-1]  # skip channels from fine to coarse, reversed
+        for skip, chans in zip(skips, cfg.fp_channels):
+            self.fp.append(FeaturePropagation([c_in + skip, *chans]))
+            c_in = chans[-1]
+        self.head = nn.Conv1d(c_in, cfg.feat_dim, 1)
+
+    def forward(self, xyz: torch.Tensor) -> torch.Tensor:
+        levels: list[tuple[torch.Tensor, torch.Tensor | None]] = [(xyz, None)]
+        for sa in self.sa:
+            levels.append(sa(*levels[-1]))
+        coarse_xyz, coarse_feats = levels[-1]
+        for fp, (fine_xyz, fine_feats) in zip(self.fp, levels[-2::-1]):
+            coarse_feats = fp(fine_xyz, coarse_xyz, fine_feats, coarse_feats)
+            coarse_xyz = fine_xyz
+        return self.head(coarse_feats.transpose(1, 2)).transpose(1, 2)

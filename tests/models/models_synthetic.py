@@ -1,0 +1,94 @@
+"""A small offline dataset in the harness's exact format, from simple geometry.
+
+Each object is two boxes side by side (base, moving part) at a random yaw.  A trial
+succeeds when gripper 1 holds the base and gripper 2 the moving part, both approaching from
+above with fingers closing across the object's long axis (within 25 degrees); failures
+break one of these.  The rule depends on the cloud's geometry, so the networks must read it.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from biadapt.observation import Observation
+from biadapt.rotations import gripper_rotation, random_rotation
+from biadapt.tasks import pull_direction_world
+
+
+def _box_surface(rng, centre, size, n):
+    """n points on the surface of an axis-aligned box (before yaw)."""
+    face = rng.integers(0, 6, n)
+    u = rng.uniform(-0.5, 0.5, (n, 3)) * size
+    axis, sign = face // 2, np.where(face % 2 == 0, -0.5, 0.5)
+    u[np.arange(n), axis] = sign * size[axis]
+    return u + centre
+
+
+def _rotz(yaw):
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
+
+
+def _good_rotation(rng, yaw, noise_deg=8.0):
+    across = _rotz(yaw) @ np.array([0.0, 1.0, 0.0])
+    forward = np.array([0.0, 0.0, -1.0]) + rng.normal(0, np.deg2rad(noise_deg), 3)
+    return gripper_rotation(forward, across + rng.normal(0, np.deg2rad(noise_deg), 3))
+
+
+def write_synthetic_dataset(root: Path, task: str = "opening", n_obs: int = 8, trials_per_obs: int = 16,
+                            n_points: int = 1024, seed: int = 0) -> Path:
+    rng = np.random.default_rng(seed)
+    root = Path(root)
+    (root / "observations").mkdir(parents=True, exist_ok=True)
+    obs_lines, trial_lines = [], []
+    for o in range(n_obs):
+        yaw = rng.uniform(-np.pi, np.pi)
+        size = np.array([rng.uniform(0.08, 0.14), rng.uniform(0.04, 0.07), rng.uniform(0.02, 0.04)])
+        half = n_points // 2
+        base = _box_surface(rng, np.array([-size[0] / 2, 0, size[2] / 2]), size, half)
+        moving = _box_surface(rng, np.array([size[0] / 2 + 0.01, 0, size[2] / 2]), size, n_points - half)
+        rot = _rotz(yaw)
+        offset = np.array([rng.uniform(-0.2, 0.2), rng.uniform(-0.2, 0.2), 0.0])
+        points = (np.vstack([base, moving]) @ rot.T + offset).astype(np.float32)
+        parts = np.r_[np.ones(half), 2 * np.ones(n_points - half)].astype(np.uint8)
+        obs_id = f"synth-{o:03d}"
+        img = np.zeros((16, 16), np.float32)
+        Observation(
+            rgb=np.zeros((16, 16, 3), np.uint8), depth=img, intrinsics=np.eye(3, dtype=np.float32),
+            cam_to_world=np.eye(4, dtype=np.float32), part_mask=img.astype(np.uint8), points=points,
+            point_parts=parts, meta={"category": "synthetic", "instance_id": f"box-{o:03d}"},
+        ).save(root / "observations" / f"{obs_id}.npz")
+        obs_lines.append({"obs_id": obs_id, "category": "synthetic", "instance_id": f"box-{o:03d}", "joint_q": 0.0,
+                          "camera": {"azimuth": 0.0, "elevation": 0.0, "distance": 1.0}, "seed": seed,
+                          "keypoints_world": {}, "keypoints_px": {}})
+        top = np.flatnonzero(points[:, 2] > points[:, 2].max() - 0.005)
+        for t in range(trials_per_obs):
+            success = t % 2 == 0
+            i1 = rng.choice(top[parts[top] == 1])
+            i2 = rng.choice(top[parts[top] == 2])
+            r1, r2 = _good_rotation(rng, yaw), _good_rotation(rng, yaw)
+            if not success:
+                mode = t % 6
+                if mode == 1:
+                    i1, i2 = i2, i1
+                elif mode == 3:
+                    r1 = random_rotation(rng)
+                else:
+                    r2 = random_rotation(rng)
+            trial_lines.append({
+                "id": f"{obs_id}-{t:03d}", "obs_id": obs_id, "task": task, "category": "synthetic",
+                "instance_id": f"box-{o:03d}", "seed": int(seed), "p1": points[i1].tolist(), "R1": r1.tolist(),
+                "p2": points[i2].tolist(), "R2": r2.tolist(), "pull1": pull_direction_world(task, r1).tolist(),
+                "pull2": pull_direction_world(task, r2).tolist(), "point_index1": int(i1), "point_index2": int(i2),
+                "uv1": [0, 0], "uv2": [0, 0], "valid": True, "invalid_reason": None, "success": bool(success),
+                "raw_success": bool(success), "solo1_success": None, "solo2_success": None,
+                "joint_delta": 0.0, "base_shift": 0.0, "tilt_deg": 0.0,
+            })
+    (root / "dataset.json").write_text(json.dumps({"format": "biadapt-interactions", "version": 1, "task": task,
+                                                   "split": "train", "n_points": n_points, "created_by": "tests/models/synthetic.py"}))
+    (root / "observations.jsonl").write_text("".join(json.dumps(r) + "\n" for r in obs_lines))
+    (root / "interactions.jsonl").write_text("".join(json.dumps(r) + "\n" for r in trial_lines))
+    return root
