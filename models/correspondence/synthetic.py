@@ -89,11 +89,12 @@ def synthetic_observation(
     return observation_from_images(rgb, depth, k, CAM_TO_WORLD, part, keypoints, category, n_points, seed)
 
 
-def observation_from_images(rgb, depth, k, cam_to_world, part, keypoints_px, category, n_points=2048, seed=0) -> Observation:
-    """Assemble an Observation (points sampled from the masked depth) from images."""
+def observation_from_images(rgb, depth, k, cam_to_world, part, keypoints_px, category, n_points: int | None = 2048, seed=0) -> Observation:
+    """Assemble an Observation from images: ``n_points`` sampled from the masked depth,
+    or every object pixel once if ``n_points`` is None."""
     vv, uu = np.nonzero((part != BACKGROUND) & (depth > 0))
     rng = np.random.default_rng(seed)
-    pick = rng.choice(len(vv), n_points, replace=len(vv) < n_points)
+    pick = np.arange(len(vv)) if n_points is None else rng.choice(len(vv), n_points, replace=len(vv) < n_points)
     pixels = np.stack([uu[pick], vv[pick]], 1).astype(np.int32)
     points = backproject(pixels, depth, k, cam_to_world).astype(np.float32)
     return Observation(
