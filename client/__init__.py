@@ -1,0 +1,34 @@
+"""Thin client of the Bi-Adapt inference service: httpx, numpy and pydantic only."""
+
+from client._calls import explicit_source
+from client.client import AsyncBiAdaptClient, BiAdaptClient
+from client.errors import (
+    AuthError,
+    BadRequestError,
+    BiAdaptError,
+    ConflictError,
+    NotFoundError,
+    ServerError,
+    TransportError,
+    UnavailableError,
+)
+from client.results import CandidatePair, InteractionRecord, MapResult, ProposedAction, ProposeResult
+
+__all__ = [
+    "AsyncBiAdaptClient",
+    "AuthError",
+    "BadRequestError",
+    "BiAdaptClient",
+    "BiAdaptError",
+    "CandidatePair",
+    "ConflictError",
+    "InteractionRecord",
+    "MapResult",
+    "NotFoundError",
+    "ProposeResult",
+    "ProposedAction",
+    "ServerError",
+    "TransportError",
+    "UnavailableError",
+    "explicit_source",
+]

@@ -1,0 +1,175 @@
+"""Request and response bodies of the HTTP API, shared by the client and the server.
+
+Pydantic models only (no torch, no fastapi), so the thin client can build and check them.
+Large arrays travel as :class:`~client.wire.WireArray`; short vectors and 3x3 matrices as
+JSON lists (Python prints floats exactly, so these round-trip too).
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from client.wire import WireArray
+
+VERSION_NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$"
+"""Checkpoint names: a plain file name (no separators, no leading dot), at most 64 chars."""
+
+Vec2 = list[float]
+Vec3 = list[float]
+Mat3 = list[list[float]]
+
+
+class _Body(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+
+class Served(BaseModel):
+    """What every response says about the models that answer.
+
+    Perception checkpoints are trained per task, so each task has its own active version.
+    """
+
+    version: str | None = Field(default=None, description="active version for the request's task (null: none, or no task)")
+    active: dict[str, str] = Field(default_factory=dict, description="task -> active checkpoint version")
+    backbone: str = Field(description="correspondence backbone as name@version")
+
+
+class ErrorBody(Served):
+    error: str = Field(description="what went wrong, naming the field where there is one")
+    field: str | None = Field(default=None, description="dotted path of the offending field")
+
+
+# ---------------------------------------------------------------- /map
+class ExplicitSource(_Body):
+    """A source image with its two known contact pixels, used instead of the supporting set."""
+
+    rgb: WireArray = Field(description="(H, W, 3) uint8")
+    depth: WireArray = Field(description="(H, W) float, metres")
+    intrinsics: WireArray = Field(description="(3, 3) float")
+    mask: WireArray = Field(description="(H, W) uint8 part mask: 0 background, 1 base, 2 moving")
+    uv1: Vec2 = Field(min_length=2, max_length=2, description="first gripper's contact pixel (u, v)")
+    uv2: Vec2 = Field(min_length=2, max_length=2, description="second gripper's contact pixel (u, v)")
+    source_id: str = Field(default="explicit", max_length=128)
+
+
+class MapRequest(_Body):
+    rgb: WireArray = Field(description="target (H, W, 3) uint8")
+    depth: WireArray = Field(description="target (H, W) float, metres along the optical axis, 0 = no hit")
+    intrinsics: WireArray = Field(description="(3, 3) float pinhole matrix")
+    extrinsics: WireArray = Field(description="(4, 4) float camera-to-world, OpenCV convention")
+    mask: WireArray | None = Field(default=None, description="(H, W) uint8 part mask (0 background) or bool")
+    points: WireArray | None = Field(default=None, description="(N, 3) float target cloud; default: back-projected from depth inside the mask")
+    task: str
+    k: int = Field(default=5, ge=1, le=64, description="number of candidate pairs")
+    n_points: int = Field(default=4096, ge=16, le=65536, description="size of the target cloud built from depth")
+    seed: int = Field(default=0, ge=0)
+    sources: list[ExplicitSource] | None = Field(default=None, max_length=32, description="explicit sources instead of the supporting set")
+
+
+class CandidatePairOut(BaseModel):
+    uv1: Vec2
+    uv2: Vec2
+    p1: Vec3
+    p2: Vec3
+    point_index1: int
+    point_index2: int
+    similarity1: float
+    similarity2: float
+    source_id: str
+
+
+class MapResponse(Served):
+    pairs: list[CandidatePairOut]
+    points: WireArray | None = Field(default=None, description="(N, 3) float32 cloud the pairs index into, when the server built it from depth")
+
+
+# ---------------------------------------------------------------- /propose
+class ProposeRequest(_Body):
+    points: WireArray = Field(description="(N, 3) float world-frame point cloud")
+    task: str
+    candidates: WireArray | None = Field(default=None, description="(K, 2, 3) float contact pairs, e.g. from /map")
+    n_samples: int = Field(default=32, ge=1, le=1024)
+    top_k: int = Field(default=5, ge=1, le=1024)
+    seed: int = Field(default=0, ge=0)
+
+
+class ActionOut(BaseModel):
+    p1: Vec3
+    R1: Mat3
+    q1: list[float] = Field(description="R1 as a quaternion (w, x, y, z)")
+    p2: Vec3
+    R2: Mat3
+    q2: list[float]
+    pull1: Vec3
+    pull2: Vec3
+    score1: float
+    score2: float
+    score: float
+    candidate_index: int | None
+
+
+class ProposeResponse(Served):
+    actions: list[ActionOut]
+
+
+# ---------------------------------------------------------------- /adapt
+class InteractionIn(_Body):
+    """One trial, as in the dataset's interactions.jsonl, with its observation's points."""
+
+    points: WireArray = Field(description="(N, 3) float observation cloud")
+    p1: Vec3 = Field(min_length=3, max_length=3)
+    R1: Mat3 = Field(min_length=3, max_length=3)
+    p2: Vec3 = Field(min_length=3, max_length=3)
+    R2: Mat3 = Field(min_length=3, max_length=3)
+    success: bool
+
+
+class AdaptRequest(_Body):
+    category: str = Field(pattern=r"^[A-Za-z0-9_-]{1,64}$")
+    task: str
+    interactions: list[InteractionIn] = Field(min_length=1, max_length=4096)
+    steps: int = Field(default=100, ge=1, le=100_000)
+    lr: float = Field(default=1e-4, gt=0, le=1.0)
+    seed: int = Field(default=0, ge=0)
+    name: str | None = Field(default=None, pattern=VERSION_NAME_PATTERN, description="version name of the result")
+    activate: bool = Field(default=True, description="make the result active when training ends")
+
+
+JobStatus = Literal["queued", "running", "succeeded", "failed"]
+
+
+class AdaptJobOut(Served):
+    job_id: str
+    status: JobStatus
+    progress: float = Field(description="0..1")
+    category: str
+    task: str
+    base_version: str
+    result_version: str | None = None
+    activated: bool = False
+    error: str | None = None
+
+
+# ---------------------------------------------------------------- /checkpoint
+class CheckpointInfo(BaseModel):
+    name: str
+    task: str | None = Field(description="the task the checkpoint was trained for (from its meta.json)")
+    is_active: bool
+    created: float = Field(description="unix time the version was written")
+    meta: dict
+
+
+class CheckpointList(Served):
+    versions: list[CheckpointInfo]
+
+
+class CheckpointOut(Served):
+    checkpoint: CheckpointInfo
+
+
+class SaveRequest(_Body):
+    name: str = Field(pattern=VERSION_NAME_PATTERN)
+    task: str = Field(description="whose active model to store")
+    note: str | None = Field(default=None, max_length=1000)

@@ -1,0 +1,107 @@
+"""What the server holds in memory: one loaded model per task (its active version), the
+correspondence backbone and the supporting sets.
+
+Requests take a reference to a task's ``Loaded`` once and use it to the end, so swapping in
+a new version (a single dict assignment, after the new model is fully loaded) never mixes
+versions within a request and never blocks readers.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from dataclasses import dataclass
+from typing import Any
+
+from service import modelapi
+from service.errors import ApiError, unavailable
+from service.settings import ServiceSettings
+from service.store import VersionStore
+
+log = logging.getLogger("biadapt.service")
+
+
+@dataclass(frozen=True)
+class Loaded:
+    name: str
+    task: str
+    model: Any  # models.PerceptionModel
+
+
+class Engine:
+    def __init__(self, settings: ServiceSettings, store: VersionStore):
+        self.settings = settings
+        self.store = store
+        self._loaded: dict[str, Loaded] = {}
+        self._activation = threading.Lock()
+        self._backbone: Any = None
+        self.backbone_error: str | None = None
+        self._supporting: dict[str, Any] = {}
+        self._supporting_lock = threading.Lock()
+
+    def start(self) -> None:
+        """Load the backbone and every task's active version; failures are logged and
+        reported by /readyz instead of stopping the server."""
+        try:
+            self._backbone = modelapi.resolve("get_backbone")(self.settings.backbone)
+        except Exception as err:  # noqa: BLE001 - any backbone failure is a readiness problem
+            self.backbone_error = getattr(err, "message", None) or repr(err)
+            log.warning("backbone %s unavailable: %s", self.settings.backbone, self.backbone_error)
+        for task, name in self.store.active().items():
+            try:
+                self._loaded[task] = self._load(name)
+            except ApiError as err:
+                log.warning("active version %s for %s not loaded: %s", name, task, err.message)
+
+    # -- state
+    @property
+    def backbone_label(self) -> str:
+        return self._backbone.label if self._backbone is not None else f"{self.settings.backbone}@unavailable"
+
+    @property
+    def backbone(self) -> Any:
+        if self._backbone is None:
+            raise unavailable(f"backbone {self.settings.backbone!r}: {self.backbone_error}")
+        return self._backbone
+
+    def active(self) -> dict[str, str]:
+        return {task: loaded.name for task, loaded in sorted(self._loaded.items())}
+
+    def model_for(self, task: str) -> Loaded:
+        loaded = self._loaded.get(task)
+        if loaded is None:
+            raise ApiError(503, f"not available: no active checkpoint for task {task!r}; import or adapt one, then POST /checkpoint/{{name}}/activate", "task")
+        return loaded
+
+    # -- changing the active version
+    def _load(self, name: str) -> Loaded:
+        info = self.store.get(name)
+        if info.task is None:
+            raise ApiError(422, f"checkpoint {name!r} has no task in its meta.json", "name")
+        try:
+            model = modelapi.resolve("load_checkpoint")(info.path)
+        except ApiError:
+            raise
+        except Exception as err:  # noqa: BLE001 - a broken checkpoint must not take the server down
+            raise ApiError(422, f"checkpoint {name!r} cannot be loaded: {err}", "name") from None
+        return Loaded(name, info.task, model)
+
+    def activate(self, name: str) -> Loaded:
+        """Load fully, then write the pointer, then swap: a failure at any step leaves the
+        previous version active."""
+        with self._activation:
+            loaded = self._load(name)
+            self.store.set_active(loaded.task, name)
+            self._loaded[loaded.task] = loaded
+            return loaded
+
+    # -- supporting sets, one per task, loaded on first use
+    def supporting_set(self, task: str) -> Any:
+        with self._supporting_lock:
+            if task not in self._supporting:
+                root = self.settings.supporting_set_dir
+                if root is None or not (root / task).is_dir():
+                    raise unavailable(f"no supporting set for task {task!r} (set BIADAPT_SUPPORTING_SET_DIR to a folder holding {task}/); or send explicit sources")
+                cls = modelapi.resolve("SupportingSet")
+                self._supporting[task] = cls.load(root / task)
+            return self._supporting[task]

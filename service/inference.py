@@ -1,0 +1,116 @@
+"""/propose and /map: checked arrays in, the models' contract functions, wire models out."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from biadapt.observation import Observation, backproject
+from biadapt.rotations import matrix_to_quat
+from client import schemas
+from client.wire import FLOAT_DTYPES, encode_array
+from service import modelapi, validation
+from service.engine import Engine
+from service.errors import ApiError, bad_input
+
+
+def _call_model(fn, *args, **kwargs):
+    """Models raise ValueError for inputs they cannot use; that is the caller's 422."""
+    try:
+        return fn(*args, **kwargs)
+    except ValueError as err:
+        raise ApiError(422, str(err)) from None
+
+
+def propose(engine: Engine, req: schemas.ProposeRequest) -> schemas.ProposeResponse:
+    task = validation.task_name(req.task)
+    points = validation.cloud(req.points, "points")
+    candidates = None
+    if req.candidates is not None:
+        candidates = validation.array(req.candidates, "candidates", dtypes=FLOAT_DTYPES, shape=(None, 2, 3), min_rows=1).astype(np.float32)
+    loaded = engine.model_for(task)
+    fn = modelapi.resolve("propose")
+    actions = _call_model(fn, loaded.model, points, task, candidates=candidates, n_samples=req.n_samples, top_k=req.top_k, seed=req.seed)
+    return schemas.ProposeResponse(
+        version=loaded.name,
+        active=engine.active(),
+        backbone=engine.backbone_label,
+        actions=[_action_out(a) for a in actions],
+    )
+
+
+def _vec(x) -> list[float]:
+    return np.asarray(x, dtype=np.float64).ravel().tolist()
+
+
+def _action_out(a) -> schemas.ActionOut:
+    r1, r2 = np.asarray(a.R1, np.float64), np.asarray(a.R2, np.float64)
+    return schemas.ActionOut(
+        p1=_vec(a.p1), R1=r1.tolist(), q1=_vec(matrix_to_quat(r1)),
+        p2=_vec(a.p2), R2=r2.tolist(), q2=_vec(matrix_to_quat(r2)),
+        pull1=_vec(a.pull1), pull2=_vec(a.pull2),
+        score1=float(a.score1), score2=float(a.score2), score=float(a.score),
+        candidate_index=None if a.candidate_index is None else int(a.candidate_index),
+    )
+
+
+def target_observation(req: schemas.MapRequest) -> tuple[Observation, bool]:
+    """The target as an Observation; its cloud is the caller's, or back-projected from the
+    depth inside the mask (the bool says which: True = built here)."""
+    images = validation.image_set(req.rgb, req.depth, req.intrinsics, req.mask, prefix="")
+    cam_to_world = validation.extrinsics(req.extrinsics)
+    depth = images["depth"]
+    part = images.get("mask", (depth > 0).astype(np.uint8))
+    vv, uu = np.nonzero((part > 0) & (depth > 0))
+    if len(vv) == 0:
+        raise bad_input("mask" if req.mask is not None else "depth", "no pixel has both the object mask and a depth")
+    if req.points is not None:
+        points = validation.cloud(req.points, "points")
+        pixels, parts, built = None, np.ones(len(points), np.uint8), False
+    else:
+        pick = np.random.default_rng(req.seed).choice(len(vv), req.n_points, replace=len(vv) < req.n_points)
+        pixels = np.stack([uu[pick], vv[pick]], 1).astype(np.int32)
+        points = backproject(pixels, depth, images["intrinsics"], cam_to_world).astype(np.float32)
+        parts, built = part[pixels[:, 1], pixels[:, 0]], True
+    target = Observation(
+        rgb=images["rgb"], depth=depth, intrinsics=images["intrinsics"], cam_to_world=cam_to_world,
+        part_mask=part, points=points, point_parts=parts, point_pixels=pixels,
+    )
+    return target, built
+
+
+def _sources(engine: Engine, req: schemas.MapRequest, task: str):
+    """The explicit sources of the request, else the supporting set for the task."""
+    if req.sources is None:
+        return engine.supporting_set(task)
+    source_cls = modelapi.resolve("Source")
+    out = []
+    for i, s in enumerate(req.sources):
+        prefix = f"sources.{i}."
+        images = validation.image_set(s.rgb, s.depth, s.intrinsics, s.mask, prefix=prefix)
+        hw = images["rgb"].shape[:2]
+        uv1, uv2 = validation.pixel(s.uv1, hw, prefix + "uv1"), validation.pixel(s.uv2, hw, prefix + "uv2")
+        out.append(source_cls(s.source_id, images["rgb"], images["depth"], images["intrinsics"], images["mask"], uv1.astype(int), uv2.astype(int)))
+    return out
+
+
+def map_contacts(engine: Engine, req: schemas.MapRequest) -> schemas.MapResponse:
+    task = validation.task_name(req.task)
+    target, built = target_observation(req)
+    sources = _sources(engine, req, task)
+    fn = modelapi.resolve("map_contacts")
+    pairs = _call_model(fn, engine.backbone, target, sources, task=task, k=req.k)
+    loaded = engine.active().get(task)
+    return schemas.MapResponse(
+        version=loaded,
+        active=engine.active(),
+        backbone=engine.backbone_label,
+        pairs=[
+            schemas.CandidatePairOut(
+                uv1=_vec(p.uv1), uv2=_vec(p.uv2), p1=_vec(p.p1), p2=_vec(p.p2),
+                point_index1=int(p.point_index1), point_index2=int(p.point_index2),
+                similarity1=float(p.similarity1), similarity2=float(p.similarity2), source_id=str(p.source_id),
+            )
+            for p in pairs
+        ],
+        points=encode_array(target.points) if built else None,
+    )
