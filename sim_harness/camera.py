@@ -1,0 +1,145 @@
+"""The RGB-D camera, placed as in DualAfford, and the Observation it produces.
+
+DualAfford: 448x448, fovy 35 deg, azimuth in [0.5 pi, 1.5 pi] (the camera on the object's
+-x side), elevation in [pi/6, pi/3].  DualAfford's objects are about 1 m across at distance
+5; ours are tabletop-sized, so the distance scales with the object so that it fills about
+half the view (``fill``), jittered by +-10%.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import sapien
+
+from biadapt.observation import BASE_PART, MOVING_PART, Observation, project
+
+GL_TO_CV = np.diag([1.0, -1.0, -1.0, 1.0])
+
+
+@dataclass(frozen=True)
+class CameraConfig:
+    width: int = 448
+    height: int = 448
+    fovy_deg: float = 35.0
+    azimuth_range: tuple[float, float] = (0.5 * np.pi, 1.5 * np.pi)
+    elevation_range: tuple[float, float] = (np.pi / 6, np.pi / 3)
+    fill: float = 0.7  # fraction of the view height the object's size takes
+    distance_jitter: float = 0.1
+    n_points: int = 8192
+
+
+@dataclass(frozen=True)
+class CameraPlacement:
+    azimuth: float
+    elevation: float
+    distance: float
+    target: tuple[float, float, float]
+
+    @classmethod
+    def sample(cls, rng: np.random.Generator, config: CameraConfig, target: np.ndarray, object_size: float) -> "CameraPlacement":
+        base = object_size / (2 * np.tan(np.deg2rad(config.fovy_deg) / 2) * config.fill)
+        distance = base * rng.uniform(1 - config.distance_jitter, 1 + config.distance_jitter)
+        return cls(
+            azimuth=float(rng.uniform(*config.azimuth_range)),
+            elevation=float(rng.uniform(*config.elevation_range)),
+            distance=float(distance),
+            target=tuple(float(x) for x in target),
+        )
+
+    def pose(self) -> sapien.Pose:
+        """SAPIEN camera pose: its local x looks at the target, z is up."""
+        direction = np.array(
+            [np.cos(self.azimuth) * np.cos(self.elevation), np.sin(self.azimuth) * np.cos(self.elevation), np.sin(self.elevation)]
+        )
+        eye = np.asarray(self.target) + self.distance * direction
+        forward = -direction
+        left = np.cross([0.0, 0.0, 1.0], forward)
+        left /= np.linalg.norm(left)
+        up = np.cross(forward, left)
+        matrix = np.eye(4)
+        matrix[:3, :3] = np.column_stack([forward, left, up])
+        matrix[:3, 3] = eye
+        return sapien.Pose(matrix)
+
+    def to_dict(self) -> dict:
+        return {"azimuth": self.azimuth, "elevation": self.elevation, "distance": self.distance, "target": list(self.target)}
+
+
+class RGBDCamera:
+    """One mounted camera; render as rarely as possible (lavapipe frames cost 20-60 ms)."""
+
+    def __init__(self, scene: sapien.Scene, config: CameraConfig = CameraConfig()):
+        self.config = config
+        self.scene = scene
+        self.camera = scene.add_camera("rgbd", config.width, config.height, np.deg2rad(config.fovy_deg), 0.01, 10.0)
+
+    def capture(self, placement: CameraPlacement, part_ids: dict[int, int], rng: np.random.Generator) -> Observation:
+        """Render RGB, depth and segmentation; back-project the object's pixels to a cloud.
+
+        ``part_ids`` maps SAPIEN per-scene entity ids to part labels (1 base, 2 moving).
+        """
+        self.camera.entity.set_pose(placement.pose())
+        self.scene.update_render()
+        self.camera.take_picture()
+        rgb = (np.clip(self.camera.get_picture("Color")[..., :3], 0, 1) * 255).astype(np.uint8)
+        position = self.camera.get_picture("Position")  # OpenGL camera frame; w < 1 on hits
+        entity_ids = self.camera.get_picture("Segmentation")[..., 1]
+
+        part_mask = np.zeros(entity_ids.shape, dtype=np.uint8)
+        for entity_id, label in part_ids.items():
+            part_mask[entity_ids == entity_id] = label
+        hit = position[..., 3] < 1
+        part_mask[~hit] = 0
+        depth = np.where(hit, -position[..., 2], 0.0).astype(np.float32)
+
+        model = self.camera.get_model_matrix()
+        cam_to_world = (model @ GL_TO_CV).astype(np.float32)
+        normals_cam = _normals_from_positions(position[..., :3])
+        v, u = np.nonzero(part_mask)
+        if len(u) == 0:
+            raise RuntimeError("the object is not visible from this camera placement")
+        pick = rng.choice(len(u), size=self.config.n_points, replace=len(u) < self.config.n_points)
+        u, v = u[pick], v[pick]
+        points_gl = position[v, u, :3]
+        points = points_gl @ model[:3, :3].T + model[:3, 3]
+        normals = normals_cam[v, u] @ model[:3, :3].T
+        return Observation(
+            rgb=rgb,
+            depth=depth,
+            intrinsics=self.camera.get_intrinsic_matrix().astype(np.float32),
+            cam_to_world=cam_to_world,
+            part_mask=part_mask,
+            points=points.astype(np.float32),
+            point_parts=part_mask[v, u],
+            point_normals=normals.astype(np.float32),
+            point_pixels=np.column_stack([u, v]).astype(np.int32),
+            meta={"camera": placement.to_dict()},
+        )
+
+
+def _normals_from_positions(position: np.ndarray) -> np.ndarray:
+    """Per-pixel normals from the camera-frame position map, facing the camera (+z in GL)."""
+    du = np.zeros_like(position)
+    dv = np.zeros_like(position)
+    du[:, 1:-1] = position[:, 2:] - position[:, :-2]
+    dv[1:-1] = position[2:] - position[:-2]
+    normals = np.cross(du, dv)
+    norm = np.linalg.norm(normals, axis=-1, keepdims=True)
+    normals = np.divide(normals, norm, out=np.zeros_like(normals), where=norm > 1e-12)
+    # GL camera looks along -z: a visible surface's normal points to +z (towards the eye).
+    view = -position / np.maximum(np.linalg.norm(position, axis=-1, keepdims=True), 1e-9)
+    flip = np.sum(normals * view, axis=-1, keepdims=True) < 0
+    return np.where(flip, -normals, normals)
+
+
+def keypoint_pixels(keypoints_world: dict[str, np.ndarray], observation: Observation) -> dict[str, list[float]]:
+    names = list(keypoints_world)
+    if not names:
+        return {}
+    uv = project(np.array([keypoints_world[n] for n in names]), observation.intrinsics, observation.cam_to_world)
+    return {n: [float(a), float(b)] for n, (a, b) in zip(names, uv)}
+
+
+PART_LABELS = {"base": BASE_PART, "moving": MOVING_PART}

@@ -1,0 +1,146 @@
+"""Offline data collection: random two-gripper interactions on training objects.
+
+Work is split into *states*: one object at one sampled joint value and camera, rendered
+once, then ``interactions_per_state`` random interactions from the same physics snapshot.
+States are numbered; state ``u`` always gets the same instance and seeds, so a resumed or
+appended run continues the same sequence.  Workers are long-lived processes
+(``sim_harness.pool``), each keeping its scene and warmed-up renderer.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from biadapt.tasks import get_task, pull_direction_world
+from sim_harness.dataset import DatasetWriter
+from sim_harness.pool import make_pool
+from sim_harness.sampling import SamplingConfig, sample_action_pair
+
+
+@dataclass(frozen=True)
+class CollectConfig:
+    task: str
+    split: str = "train"
+    n_interactions: int = 1000
+    interactions_per_state: int = 20
+    workers: int = 1
+    seed: int = 0
+    dual_check: bool = True
+    sampling: SamplingConfig = SamplingConfig()
+
+
+@dataclass(frozen=True)
+class StateJob:
+    unit: int
+    instance_id: str
+    task: str
+    state_seed: int
+    n: int
+    dual_check: bool
+    sampling: SamplingConfig
+
+
+def plan_states(config: CollectConfig) -> list[StateJob]:
+    from sim_harness.assets import instances_for
+
+    instances = [f"{c}-{i}" for c, i in instances_for(config.task, config.split)]
+    if not instances:
+        raise ValueError(f"no instances for task {config.task!r} split {config.split!r}")
+    n_states = -(-config.n_interactions // config.interactions_per_state)
+    # Cycle through a seeded order of the instances: balanced, and state u's instance does
+    # not depend on how many states are asked for (so appending keeps the sequence).
+    order = np.random.default_rng(config.seed).permutation(len(instances))
+    return [
+        StateJob(u, instances[int(order[u % len(instances)])], config.task, int(config.seed * 1_000_003 + u), config.interactions_per_state,
+                 config.dual_check, config.sampling)
+        for u in range(n_states)
+    ]
+
+
+def _init_env():
+    from sim_harness.env import BimanualEnv
+
+    return BimanualEnv()
+
+
+def run_state(env, job: StateJob):
+    """Worker function: reset once, then ``job.n`` random interactions."""
+    import dataclasses
+
+    env.config = dataclasses.replace(env.config, dual_check=job.dual_check)
+    observation, _ = env.reset(seed=job.state_seed, options={"object": job.instance_id, "task": job.task})
+    obs_id = f"{job.instance_id}-s{job.state_seed}"
+    records = []
+    started = time.perf_counter()
+    for k in range(job.n):
+        seed = [job.state_seed, k]
+        rng = np.random.default_rng(seed)
+        (a1, a2), (i1, i2) = sample_action_pair(observation, rng, job.sampling)
+        _, _, _, _, info = env.step((a1, a2))
+        records.append(interaction_record(obs_id, f"{obs_id}-{k}", job, k, observation, a1, a2, i1, i2, info))
+    return job.unit, observation, records, time.perf_counter() - started
+
+
+def interaction_record(obs_id, record_id, job: StateJob, k, observation, a1, a2, i1, i2, info) -> dict:
+    pixels = observation.point_pixels
+    return {
+        "id": record_id,
+        "obs_id": obs_id,
+        "task": job.task,
+        "category": observation.meta["category"],
+        "instance_id": job.instance_id,
+        "seed": [job.state_seed, k],
+        "p1": a1.point.tolist(),
+        "R1": np.asarray(a1.rotation).tolist(),
+        "p2": a2.point.tolist(),
+        "R2": np.asarray(a2.rotation).tolist(),
+        "pull1": pull_direction_world(job.task, a1.rotation).tolist(),
+        "pull2": pull_direction_world(job.task, a2.rotation).tolist(),
+        "point_index1": i1,
+        "point_index2": i2,
+        "uv1": pixels[i1].tolist(),
+        "uv2": pixels[i2].tolist(),
+        **{k: info[k] for k in ("valid", "invalid_reason", "success", "raw_success", "solo1_success", "solo2_success",
+                                 "joint_delta", "object_shift", "tilt_deg")},
+    }
+
+
+def collect(config: CollectConfig, out_dir: str | Path, progress: Callable[[int, int, int, int], None] | None = None) -> dict:
+    """Run (or resume) a collection into ``out_dir``; returns counts and throughput.
+
+    ``progress(done_states, total_states, n_interactions, n_valid)`` is called per state.
+    """
+    get_task(config.task)
+    writer = DatasetWriter(out_dir, {"task": config.task, "split": config.split, "n_points": 8192,
+                                     "created_by": "biadapt collect", "config": _config_json(config)})
+    jobs = [job for job in plan_states(config) if job.unit not in writer.done_units()]
+    total = len(plan_states(config))
+    done = total - len(jobs)
+    counts = {"interactions": 0, "valid": 0, "successes": 0, "worker_seconds": 0.0}
+    started = time.perf_counter()
+    pool = make_pool(_init_env, run_state, config.workers)
+    try:
+        for unit, observation, records, seconds in pool.imap_unordered(jobs):
+            writer.write_state(unit, observation, records)
+            done += 1
+            counts["interactions"] += len(records)
+            counts["valid"] += sum(r["valid"] for r in records)
+            counts["successes"] += sum(r["success"] for r in records)
+            counts["worker_seconds"] += seconds
+            if progress:
+                progress(done, total, counts["interactions"], counts["valid"])
+    finally:
+        pool.close()
+    counts["wall_seconds"] = time.perf_counter() - started
+    return counts
+
+
+def _config_json(config: CollectConfig) -> dict:
+    data = asdict(config)
+    data.pop("n_interactions")  # appending more is allowed; the rest must match
+    return data

@@ -1,0 +1,101 @@
+"""Evaluation: a fixed, seeded list of episodes per (task, split), run with a policy.
+
+An episode is one reset (object, joint start, camera, all from the episode seed) and one
+interaction.  Success rate counts every episode (an invalid trial is not a success) and
+comes with the Wilson 95% interval; the share of valid trials is reported beside it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from biadapt.stats import rate_summary
+from sim_harness.pool import make_pool
+
+
+@dataclass(frozen=True)
+class Episode:
+    index: int
+    instance_id: str
+    task: str
+    seed: int
+
+
+def plan_episodes(task: str, split: str, n: int, seed: int = 0) -> list[Episode]:
+    from sim_harness.assets import instances_for
+
+    instances = [f"{c}-{i}" for c, i in instances_for(task, split)]
+    if not instances:
+        raise ValueError(f"no instances for task {task!r} split {split!r}")
+    return [Episode(i, instances[i % len(instances)], task, 10_000_019 * (seed + 1) + i) for i in range(n)]
+
+
+@dataclass(frozen=True)
+class PolicySpec:
+    """Picklable description of a policy, built inside each worker."""
+
+    name: str  # "heuristic" | a learned policy served by a server
+    server_url: str | None = None
+    options: tuple = ()
+
+
+def build_policy(spec: PolicySpec):
+    if spec.name == "heuristic":
+        from sim_harness.heuristic import HeuristicPolicy
+
+        return HeuristicPolicy()
+    from sim_harness.remote_policy import RemotePolicy
+
+    return RemotePolicy(spec)
+
+
+class _EvalWorker:
+    def __init__(self, spec: PolicySpec):
+        from sim_harness.env import BimanualEnv
+
+        self.env = BimanualEnv()
+        self.policy = build_policy(spec)
+
+
+def run_episode(worker: _EvalWorker, episode: Episode) -> dict:
+    observation, _ = worker.env.reset(seed=episode.seed, options={"object": episode.instance_id, "task": episode.task})
+    action_pair = worker.policy.act(worker.env, observation, episode)
+    _, _, _, _, info = worker.env.step(action_pair)
+    return {"index": episode.index, "instance_id": episode.instance_id, "seed": episode.seed, **info}
+
+
+def evaluate(spec: PolicySpec, task: str, split: str, n: int, workers: int = 1, seed: int = 0,
+             progress: Callable[[int, int], None] | None = None) -> dict:
+    episodes = plan_episodes(task, split, n, seed)
+    pool = make_pool(_WorkerFactory(spec), run_episode, workers)
+    results = []
+    try:
+        for result in pool.imap_unordered(episodes):
+            results.append(result)
+            if progress:
+                progress(len(results), len(episodes))
+    finally:
+        pool.close()
+    results.sort(key=lambda r: r["index"])
+    return summarise(results) | {"policy": spec.name, "task": task, "split": split, "seed": seed, "results": results}
+
+
+def summarise(results: list[dict]) -> dict:
+    successes = sum(bool(r["success"]) for r in results)
+    valid = sum(bool(r["valid"]) for r in results)
+    reasons: dict[str, int] = {}
+    for r in results:
+        if r["invalid_reason"]:
+            reasons[r["invalid_reason"]] = reasons.get(r["invalid_reason"], 0) + 1
+    return rate_summary(successes, len(results)) | {"valid": valid, "invalid_reasons": reasons}
+
+
+class _WorkerFactory:
+    """Module-level callable (lambdas do not pickle into spawned workers)."""
+
+    def __init__(self, spec: PolicySpec):
+        self.spec = spec
+
+    def __call__(self) -> _EvalWorker:
+        return _EvalWorker(self.spec)

@@ -1,0 +1,189 @@
+"""The two-gripper action primitive: approach, close, pull (paper Sec. III, Fig. 2b).
+
+Each hand starts ``standoff`` metres behind its contact point along its forward axis, moves
+straight in until its fingertip centre is ``insertion`` past the point, closes, then pulls
+``pull_distance`` along the task's pull direction without changing its orientation.  Both
+hands move in the same steps.  Step budgets are fixed (at 240 Hz):
+
+    approach 80 steps (0.33 s) | close 40 (0.17 s) | pull 120 (0.5 s) | settle 30 (0.125 s)
+
+A trial is *invalid*, not failed, when the hands touch the object before the last
+``contact_margin`` of the approach (``early_contact``), when a palm touches the object
+(``palm_collision``), when a hand sinks more than ``penetration_tolerance`` into the object
+(``penetration``), or when the two hands touch each other (``hands_collide``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from biadapt.tasks import pull_direction_world
+from sim_harness.scene import SimScene
+
+
+TOUCH_DISTANCE = 0.0005  # metres: closer than this counts as touching
+
+
+@dataclass(frozen=True)
+class PrimitiveConfig:
+    standoff: float = 0.10
+    contact_margin: float = 0.025
+    insertion: float = 0.012
+    approach_steps: int = 80
+    close_steps: int = 40
+    pull_steps: int = 120
+    settle_steps: int = 30
+    penetration_tolerance: float = 0.006
+    contact_check_every: int = 2  # steps between contact checks after the approach
+
+    @property
+    def total_steps(self) -> int:
+        return self.approach_steps + self.close_steps + self.pull_steps + self.settle_steps
+
+
+@dataclass(frozen=True)
+class GripperAction:
+    point: np.ndarray  # (3,) contact point, world
+    rotation: np.ndarray  # (3, 3) columns forward, left, up
+
+
+@dataclass
+class TrialOutcome:
+    valid: bool
+    invalid_reason: str | None
+    joint_delta: float
+    object_shift: float  # metres the object's centre moved
+    tilt_deg: float  # how far the base part's up axis turned
+    n_contacts: int
+    grasped: tuple[bool, ...] = field(default_factory=tuple)
+
+
+def run_primitive(sim: SimScene, task: str, actions: list[GripperAction | None], config: PrimitiveConfig = PrimitiveConfig()) -> TrialOutcome:
+    """Execute one trial from the scene's current state. ``None`` parks that hand."""
+    active = [(hand, action) for hand, action in zip(sim.hands, actions) if action is not None]
+    sim.park_hands()
+    plans = []
+    for hand, action in active:
+        rotation = np.asarray(action.rotation, dtype=np.float64)
+        forward = rotation[:, 0]
+        point = np.asarray(action.point, dtype=np.float64)
+        start = point - forward * config.standoff
+        pre_contact = point - forward * config.contact_margin
+        grasp = point + forward * config.insertion
+        pull = grasp + pull_direction_world(task, rotation) * _pull_distance(task)
+        plans.append((hand, rotation, start, pre_contact, grasp, pull))
+        hand.place(start, rotation)
+
+    q0 = sim.joint_value()
+    centre0 = _object_centre(sim)
+    up0 = sim.base_link.entity_pose.to_transformation_matrix()[:3, 2]
+    guard = _ContactGuard(sim, config)
+    if not guard.check(early=True):
+        return guard.outcome(sim, q0, centre0, up0)
+
+    free_steps = int(round(config.approach_steps * (config.standoff - config.contact_margin) / (config.standoff + config.insertion)))
+    for i in range(config.approach_steps):
+        a = (i + 1) / config.approach_steps
+        for hand, rotation, start, _, grasp, _ in plans:
+            hand.set_target(start + (grasp - start) * a, rotation)
+        sim.step()
+        if not guard.check(early=i < free_steps):
+            return guard.outcome(sim, q0, centre0, up0)
+
+    for hand, *_ in plans:
+        hand.set_fingers(0.0)
+    if not _run_checked(sim, guard, config.close_steps, config.contact_check_every):
+        return guard.outcome(sim, q0, centre0, up0)
+    grasped = tuple(hand.finger_opening() > 0.002 for hand, *_ in plans)
+
+    for i in range(config.pull_steps):
+        a = (i + 1) / config.pull_steps
+        for hand, rotation, _, _, grasp, pull in plans:
+            hand.set_target(grasp + (pull - grasp) * a, rotation)
+        sim.step()
+        if i % config.contact_check_every == 0 and not guard.check(early=False):
+            return guard.outcome(sim, q0, centre0, up0)
+    if not _run_checked(sim, guard, config.settle_steps, config.contact_check_every):
+        return guard.outcome(sim, q0, centre0, up0)
+    outcome = guard.outcome(sim, q0, centre0, up0)
+    outcome.grasped = grasped
+    return outcome
+
+
+def _pull_distance(task: str) -> float:
+    from biadapt.tasks import get_task
+
+    return get_task(task).pull_distance
+
+
+def _run_checked(sim: SimScene, guard: "_ContactGuard", steps: int, every: int) -> bool:
+    for i in range(steps):
+        sim.step()
+        if i % every == 0 and not guard.check(early=False):
+            return False
+    return True
+
+
+def _object_centre(sim: SimScene) -> np.ndarray:
+    return np.mean([np.asarray(link.entity_pose.p) for link in sim.object.get_links()], axis=0)
+
+
+class _ContactGuard:
+    """Watches hand contacts and remembers the first reason a trial became invalid."""
+
+    def __init__(self, sim: SimScene, config: PrimitiveConfig):
+        self.sim = sim
+        self.config = config
+        self.reason: str | None = None
+        self.max_contacts = 0
+        self.hand_ids = [h.entity_ids for h in sim.hands]
+        self.palm_ids = {h.palm_entity_id for h in sim.hands}
+
+    def check(self, early: bool) -> bool:
+        n = 0
+        for contact in self.sim.contacts():
+            # PhysX reports pairs within its contact offset too; only touching ones count.
+            if not contact.points or min(p.separation for p in contact.points) > TOUCH_DISTANCE:
+                continue
+            a, b = (body.entity.per_scene_id for body in contact.bodies)
+            hand_a = self._hand_of(a)
+            hand_b = self._hand_of(b)
+            if hand_a is None and hand_b is None:
+                continue
+            if hand_a is not None and hand_b is not None:
+                if hand_a != hand_b:
+                    self.reason = self.reason or "hands_collide"
+                continue
+            other = b if hand_a is not None else a
+            mine = a if hand_a is not None else b
+            if other not in self.sim.object_entity_ids:
+                continue  # the ground
+            n += 1
+            if early:
+                self.reason = self.reason or "early_contact"
+            elif mine in self.palm_ids:
+                self.reason = self.reason or "palm_collision"
+            elif min(p.separation for p in contact.points) < -self.config.penetration_tolerance:
+                self.reason = self.reason or "penetration"
+        self.max_contacts = max(self.max_contacts, n)
+        return self.reason is None
+
+    def _hand_of(self, entity_id: int) -> int | None:
+        for index, ids in enumerate(self.hand_ids):
+            if entity_id in ids:
+                return index
+        return None
+
+    def outcome(self, sim: SimScene, q0: float, centre0: np.ndarray, up0: np.ndarray) -> TrialOutcome:
+        up = sim.base_link.entity_pose.to_transformation_matrix()[:3, 2]
+        tilt = float(np.degrees(np.arccos(np.clip(np.dot(up, up0), -1.0, 1.0))))
+        return TrialOutcome(
+            valid=self.reason is None,
+            invalid_reason=self.reason,
+            joint_delta=sim.joint_value() - q0,
+            object_shift=float(np.linalg.norm(_object_centre(sim) - centre0)),
+            tilt_deg=tilt,
+            n_contacts=self.max_contacts,
+        )

@@ -1,0 +1,129 @@
+"""A SAPIEN 3 scene with the ground, lights, one articulated object and two flying hands.
+
+The object stands on the ground with a free root, so it can slide, fall or flip.  One scene
+is built per object and reused across interactions: ``snapshot``/``restore`` pack and unpack
+the whole PhysX state, which is far cheaper than rebuilding (see ``biadapt bench collect``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import sapien
+
+from sim_harness import render
+from sim_harness.gripper import FlyingGripper
+
+TIMESTEP = 1.0 / 240.0
+PARKED = (np.array([0.0, 3.0, 1.5]), np.array([0.0, -3.0, 1.5]))  # hands out of the way
+
+
+@dataclass(frozen=True)
+class PhysicsConfig:
+    timestep: float = TIMESTEP
+    ground_friction: float = 0.6
+    solver_position_iterations: int = 20
+    solver_velocity_iterations: int = 2
+
+
+class SimScene:
+    def __init__(self, physics: PhysicsConfig = PhysicsConfig(), with_hands: bool = True):
+        self.physics = physics
+        self.scene = render.create_scene()
+        self.scene.set_timestep(physics.timestep)
+        ground = self.scene.create_physical_material(physics.ground_friction, physics.ground_friction, 0.0)
+        self.scene.add_ground(0.0, render_half_size=[3, 3], material=ground)
+        self.scene.set_ambient_light([0.45, 0.45, 0.45])
+        self.scene.add_directional_light([0.3, 0.6, -1.0], [0.8, 0.8, 0.8], shadow=False)
+        self.scene.add_point_light([-1.0, 0.5, 1.5], [0.6, 0.6, 0.6])
+        self.object: sapien.physx.PhysxArticulation | None = None
+        self.asset = None
+        self.hands: list[FlyingGripper] = []
+        if with_hands:
+            self.hands = [
+                FlyingGripper(self.scene, "hand1", color=(0.9, 0.35, 0.55)),
+                FlyingGripper(self.scene, "hand2", color=(0.3, 0.7, 0.9)),
+            ]
+            self.park_hands()
+
+    # -- the object -----------------------------------------------------------------------
+    def load_object(self, asset) -> sapien.physx.PhysxArticulation:
+        """Load an ``ObjectAsset`` with its materials and joint friction, resting on the ground."""
+        if self.object is not None:
+            raise RuntimeError("SimScene holds one object; build a new scene for another")
+        loader = self.scene.create_urdf_loader()
+        loader.fix_root_link = False
+        articulation = loader.load(str(asset.urdf_path))
+        material = self.scene.create_physical_material(asset.friction.static, asset.friction.dynamic, 0.0)
+        for link in articulation.get_links():
+            for shape in link.get_collision_shapes():
+                shape.set_physical_material(material)
+            link.set_linear_damping(0.5)
+            link.set_angular_damping(0.5)
+        joint = self.movable_joint(articulation, asset)
+        joint.set_friction(asset.joint.friction)
+        joint.set_drive_property(0.0, asset.joint.damping)
+        articulation.set_root_pose(sapien.Pose([0, 0, asset.spawn_height]))
+        articulation.set_qpos(np.zeros(articulation.dof))
+        self.object, self.asset = articulation, asset
+        self.object_entity_ids = {link.entity.per_scene_id for link in articulation.get_links()}
+        self.base_link = next(l for l in articulation.get_links() if l.name == asset.base_link)
+        self.moving_link = next(l for l in articulation.get_links() if l.name == asset.moving_link)
+        self.joint = joint
+        return articulation
+
+    @staticmethod
+    def movable_joint(articulation, asset):
+        joints = {j.name: j for j in articulation.get_active_joints()}
+        if asset.joint.name not in joints:
+            raise ValueError(f"{asset.instance_id}: joint {asset.joint.name!r} not in URDF ({sorted(joints)})")
+        return joints[asset.joint.name]
+
+    def joint_value(self) -> float:
+        return float(self.object.get_qpos()[self._joint_index()])
+
+    def set_joint_value(self, value: float) -> None:
+        qpos = np.zeros(self.object.dof)
+        qpos[self._joint_index()] = value
+        self.object.set_qpos(qpos)
+        self.object.set_qvel(np.zeros(self.object.dof))
+
+    def _joint_index(self) -> int:
+        return [j.name for j in self.object.get_active_joints()].index(self.joint.name)
+
+    def place_object_on_ground(self, joint_value: float, settle_steps: int = 240) -> None:
+        """Set the joint, drop the object so its lowest point touches the ground, let it settle."""
+        self.set_joint_value(joint_value)
+        pose = self.object.get_root_pose()
+        lowest = self.lowest_point()
+        self.object.set_root_pose(sapien.Pose(np.asarray(pose.p) - [0, 0, lowest - 0.0005], pose.q))
+        self.object.set_root_linear_velocity(np.zeros(3))
+        self.object.set_root_angular_velocity(np.zeros(3))
+        self.step(settle_steps)
+
+    def lowest_point(self) -> float:
+        return min(float(link.compute_global_aabb_tight()[0, 2]) for link in self.object.get_links())
+
+    def object_bounds(self) -> np.ndarray:
+        """(2, 3) world axis-aligned bounds of the object."""
+        boxes = np.array([link.compute_global_aabb_tight() for link in self.object.get_links()])
+        return np.stack([boxes[:, 0].min(0), boxes[:, 1].max(0)])
+
+    # -- hands and stepping -----------------------------------------------------------------
+    def park_hands(self) -> None:
+        for hand, where in zip(self.hands, PARKED):
+            hand.place(where, np.eye(3))
+
+    def step(self, n: int = 1) -> None:
+        for _ in range(n):
+            self.scene.step()
+
+    def snapshot(self) -> bytes:
+        return self.scene.physx_system.pack()
+
+    def restore(self, state: bytes) -> None:
+        self.scene.physx_system.unpack(state)
+
+    def contacts(self):
+        return self.scene.get_contacts()
