@@ -1,0 +1,55 @@
+"""Registry of procedural categories: one module per category registers a generator.
+
+A generator maps a seeded ``numpy.random.Generator`` to a ``Design``; all randomness of an
+instance comes from that generator, so (category, index) fixes the object.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from ..design import Design
+
+FAMILIES = ("revolute", "prismatic")
+
+
+@dataclass(frozen=True)
+class Category:
+    name: str
+    family: str
+    generate: Callable[[np.random.Generator], Design]
+
+
+_REGISTRY: dict[str, Category] = {}
+
+
+def register(name: str, family: str):
+    """Decorator: ``@register("pen", "prismatic")`` on a generator function."""
+    if family not in FAMILIES:
+        raise ValueError(f"family must be one of {FAMILIES}, got {family!r}")
+
+    def wrap(generate: Callable[[np.random.Generator], Design]):
+        if name in _REGISTRY:
+            raise ValueError(f"category {name!r} registered twice")
+        _REGISTRY[name] = Category(name, family, generate)
+        return generate
+
+    return wrap
+
+
+def get_category(name: str) -> Category:
+    try:
+        return _REGISTRY[name]
+    except KeyError:
+        raise ValueError(f"unknown category {name!r}; expected one of {', '.join(_REGISTRY)}") from None
+
+
+def registered() -> tuple[str, ...]:
+    return tuple(_REGISTRY)
+
+
+# Import order fixes the order of CATEGORIES.
+from . import scissors, pliers, pen  # noqa: E402,F401
