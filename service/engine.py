@@ -103,5 +103,8 @@ class Engine:
                 if root is None or not (root / task).is_dir():
                     raise unavailable(f"no supporting set for task {task!r} (set BIADAPT_SUPPORTING_SET_DIR to a folder holding {task}/); or send explicit sources")
                 cls = modelapi.resolve("SupportingSet")
-                self._supporting[task] = cls.load(root / task)
+                try:
+                    self._supporting[task] = cls.load(root / task)
+                except (OSError, ValueError, KeyError) as err:
+                    raise unavailable(f"the supporting set in {root / task} cannot be loaded: {err}") from None
             return self._supporting[task]

@@ -1,0 +1,115 @@
+"""``biadapt serve`` and ``biadapt bench serve``."""
+
+from __future__ import annotations
+
+import json
+import tempfile
+from pathlib import Path
+from typing import Optional
+
+import typer
+from rich.console import Console
+
+console = Console(stderr=True)
+
+
+def register(app: typer.Typer, bench: typer.Typer) -> None:
+    app.command("serve")(serve)
+    bench.command("serve")(bench_serve)
+
+
+def serve(
+    host: Optional[str] = typer.Option(None, help="listen address [BIADAPT_HOST, default 127.0.0.1]"),
+    port: Optional[int] = typer.Option(None, help="port [BIADAPT_PORT, default 8000]"),
+    checkpoint_dir: Optional[Path] = typer.Option(None, help="version store [BIADAPT_CHECKPOINT_DIR]"),
+    backbone: Optional[str] = typer.Option(None, help="correspondence backbone [BIADAPT_BACKBONE]"),
+    supporting_set_dir: Optional[Path] = typer.Option(None, help="one supporting set per task, <dir>/<task>/ [BIADAPT_SUPPORTING_SET_DIR]"),
+) -> None:
+    """Run the inference service (uvicorn).  Every setting also reads BIADAPT_* variables;
+    the token is only read from BIADAPT_TOKEN, so it never shows in a process list."""
+    import uvicorn
+
+    from service.app import create_app
+    from service.settings import ServiceSettings
+
+    given = {"host": host, "port": port, "checkpoint_dir": checkpoint_dir, "backbone": backbone, "supporting_set_dir": supporting_set_dir}
+    settings = ServiceSettings(**{k: v for k, v in given.items() if v is not None})
+    console.print(f"serving on http://{settings.host}:{settings.port} (store {settings.checkpoint_dir}, backbone {settings.backbone})")
+    uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level="info")
+
+
+def _fresh_store(root: Path, task: str, seed: int) -> str:
+    """A store with one freshly initialised model (default config) active: for benchmarks
+    without a trained checkpoint at hand.  Speed does not depend on the weights."""
+    import torch
+
+    from models.checkpoint import save_checkpoint
+    from models.networks import PerceptionConfig, PerceptionModel
+    from service.store import VersionStore
+
+    torch.manual_seed(seed)
+    model = PerceptionModel(PerceptionConfig(task=task))
+    store = VersionStore(root)
+    store.create("bench-init", lambda d: save_checkpoint(model, d, {"note": "random initial weights, for benchmarking"}))
+    store.set_active(task, "bench-init")
+    return "bench-init"
+
+
+def _server_model(url: str, task: str):
+    """The server's active model for ``task`` (through export) and a same-named backbone."""
+    from client import BiAdaptClient
+    from models.checkpoint import load_checkpoint
+    from models.correspondence import get_backbone
+    from service.store import VersionStore
+
+    with BiAdaptClient(url) as client:
+        listing = client.checkpoints()
+        if task not in listing.active:
+            raise typer.BadParameter(f"the server at {url} has no active checkpoint for {task!r}", param_hint="--task")
+        bundle = client.export_checkpoint(listing.active[task])
+    files = VersionStore.read_bundle(bundle)
+    with tempfile.TemporaryDirectory() as d:
+        for name, data in files.items():
+            (Path(d) / name).write_bytes(data)
+        model = load_checkpoint(d)
+    return model, get_backbone(listing.backbone.split("@")[0])
+
+
+def bench_serve(
+    url: Optional[str] = typer.Option(None, help="a running server; default: start one on loopback with a fresh model"),
+    task: str = typer.Option("unfolding"),
+    requests: int = typer.Option(40, min=5, help="requests per endpoint and mode"),
+    concurrency: int = typer.Option(4, min=1),
+    image_size: int = typer.Option(224, min=32, help="side of the synthetic /map images"),
+    threads: int = typer.Option(1, min=1, help="torch threads, in-process and in a local server"),
+    seed: int = typer.Option(0),
+    as_json: bool = typer.Option(False, "--json", help="print one JSON object last"),
+) -> None:
+    """Loopback throughput and latency of /propose and /map, and the added cost of HTTP and
+    encoding over the same call in-process (target: at most 10% on /propose)."""
+    import torch
+
+    from service import bench
+    from service.local import LocalServer
+    from service.settings import ServiceSettings
+
+    torch.set_num_threads(threads)
+    cfg = bench.BenchConfig(task=task, requests=requests, concurrency=concurrency, image_size=image_size, seed=seed)
+    with tempfile.TemporaryDirectory() as tmp:
+        server = None
+        if url is None:
+            _fresh_store(Path(tmp), task, seed)
+            server = LocalServer(ServiceSettings(port=0, checkpoint_dir=Path(tmp), torch_threads=threads)).start()
+            url = server.url
+        try:
+            model, backbone = _server_model(url, task)
+            with console.status(f"benchmarking {url} ({requests} requests per endpoint and mode)"):
+                report = bench.run(url, cfg, model, backbone, log=console.print)
+        finally:
+            if server is not None:
+                server.stop()
+    report["local_server"] = server is not None
+    if as_json:
+        print(json.dumps(report))
+    else:
+        console.print_json(json.dumps(report))
