@@ -42,9 +42,9 @@ class MatchResult:
     """Everything one source contributes, including the maps (for the figure)."""
 
     source_index: int
-    uv: np.ndarray  # (2, 2)
-    scores: np.ndarray  # (2,)
-    maps: np.ndarray  # (2, H, W) similarity
+    uv: np.ndarray  # (M, 2) best target pixel per query point
+    scores: np.ndarray  # (M,)
+    maps: np.ndarray  # (M, H, W) similarity
     global_similarity: float
 
 
@@ -61,11 +61,14 @@ def pixel_to_point(target: Observation, uv: np.ndarray) -> tuple[np.ndarray, int
     return target.points[idx].astype(np.float64), idx
 
 
-def match_sources(backbone: Backbone, target: Observation, feats: SourceFeatures, k: int) -> list[MatchResult]:
-    """Retrieve the ``k`` sources most similar to the target and match their contacts."""
+def match_sources(backbone: Backbone, target: Observation, feats: SourceFeatures, k: int, variants: list[np.ndarray] | None = None) -> list[MatchResult]:
+    """Retrieve the ``k`` sources most similar to the target and match their query points
+    (``feats.contacts`` (n, M, C): the two contacts, or any M points); ``variants`` are the
+    target's feature variants if already computed."""
     if feats.backbone != backbone.label:
         raise ValueError(f"source features come from {feats.backbone}, not {backbone.label}")
-    variants = backbone.feature_variants(target.rgb, target.depth, target.intrinsics, target.part_mask)
+    if variants is None:
+        variants = backbone.feature_variants(target.rgb, target.depth, target.intrinsics, target.part_mask)
     t_desc = np.stack([global_descriptor(v, target.part_mask) for v in variants])  # (V, D)
     g = feats.descriptors @ t_desc.T  # (n, V)
     best_variant, score = g.argmax(axis=1), g.max(axis=1)

@@ -25,7 +25,7 @@ def sample_features(feats: np.ndarray, uv: np.ndarray, image_hw: tuple[int, int]
     """Bilinearly sampled, unit-normalised features (M, C) at image pixels ``uv`` (M, 2)."""
     t = torch.from_numpy(np.ascontiguousarray(feats, dtype=np.float32))[None]
     out = F.grid_sample(t, _grid(uv, image_hw), mode="bilinear", align_corners=False)[0, :, 0].T
-    return F.normalize(out, dim=1).numpy()
+    return np.ascontiguousarray(F.normalize(out, dim=1).numpy())
 
 
 def similarity_maps(queries: np.ndarray, feats: np.ndarray, image_hw: tuple[int, int]) -> np.ndarray:

@@ -184,7 +184,8 @@ def _write_cache(path: Path, feats: SourceFeatures, backbone: Backbone, fingerpr
 
     path.parent.mkdir(parents=True, exist_ok=True)
     meta = {"backbone": backbone.label, "cache_key": backbone.cache_key, "fingerprint": fingerprint}
-    save_file({"contacts": feats.contacts, "descriptors": feats.descriptors}, str(path), metadata=meta)
+    arrays = {"contacts": feats.contacts, "descriptors": feats.descriptors}
+    save_file({k: np.ascontiguousarray(v) for k, v in arrays.items()}, str(path), metadata=meta)
 
 
 def _read_cache(path: Path, backbone: Backbone, fingerprint: str) -> SourceFeatures | None:
