@@ -40,6 +40,8 @@ in the `X-BiAdapt-Active` and `X-BiAdapt-Backbone` headers always).
 
 def error_response(request: Request, status: int, message: str, field: str | None = None) -> JSONResponse:
     engine: Engine = request.app.state.engine
+    if field and not message.startswith(f"{field}:"):
+        message = f"{field}: {message}"
     body = ErrorBody(error=message, field=field, active=engine.active(), backbone=engine.backbone_label)
     return JSONResponse(body.model_dump(), status_code=status)
 
