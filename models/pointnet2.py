@@ -45,7 +45,7 @@ def ball_query(radius: float, nsample: int, xyz: torch.Tensor, new_xyz: torch.Te
     of each centre in ``new_xyz``; padded with the first hit (centres must lie in xyz's hull
     of hits, as FPS centres do: each centre finds at least itself)."""
     n = xyz.shape[1]
-    d2 = torch.cdist(new_xyz, xyz).square()
+    d2 = torch.cdist(new_xyz, xyz, compute_mode="donot_use_mm_for_euclid_dist").square()
     order = torch.arange(n, device=xyz.device).expand_as(d2)
     candidates = torch.where(d2 <= radius * radius, order, torch.full_like(order, n))
     k = min(nsample, n)
@@ -63,7 +63,7 @@ def three_nn(unknown: torch.Tensor, known: torch.Tensor) -> tuple[torch.Tensor, 
     (B, n, 3) point and their normalised inverse-distance weights; a point that coincides
     with a known one gets that point's weight 1, so interpolation is exact there."""
     k = min(3, known.shape[1])
-    dist, idx = torch.cdist(unknown, known).topk(k, dim=-1, largest=False)
+    dist, idx = torch.cdist(unknown, known, compute_mode="donot_use_mm_for_euclid_dist").topk(k, dim=-1, largest=False)
     weight = 1.0 / (dist + 1e-8)
     onehot = torch.zeros_like(weight)
     onehot[..., 0] = 1.0
@@ -78,10 +78,18 @@ def three_nn_interpolate(unknown: torch.Tensor, known: torch.Tensor, known_feats
 
 
 def _mlp2d(channels: list[int]) -> nn.Sequential:
+    """Shared point-wise MLP.  GroupNorm rather than the reference's BatchNorm: batches here
+    hold a few observations, and BatchNorm's running statistics then differ enough from the
+    batch statistics that train- and eval-mode features disagree (measured: the cVAE could
+    not fit below 40 degrees with BatchNorm on a tiny set; it fits with GroupNorm)."""
     layers: list[nn.Module] = []
     for c_in, c_out in zip(channels[:-1], channels[1:]):
-        layers += [nn.Conv2d(c_in, c_out, 1, bias=False), nn.BatchNorm2d(c_out), nn.ReLU(inplace=True)]
+        layers += [nn.Conv2d(c_in, c_out, 1, bias=False), nn.GroupNorm(_groups(c_out), c_out), nn.ReLU(inplace=True)]
     return nn.Sequential(*layers)
+
+
+def _groups(channels: int) -> int:
+    return next(g for g in (8, 4, 2, 1) if channels % g == 0)
 
 
 class SetAbstraction(nn.Module):

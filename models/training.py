@@ -124,7 +124,7 @@ def make_c1_step(cfg: TrainConfig) -> StepFn:
             e = encode_trials(model, data, trials, gen)
             target = completion_target(model, e, cfg, gen)
         logits = model.m1.score_logit(e.ctx1, e.r1)
-        return critic_loss(logits, target), {"c1_mae": float((torch.sigmoid(logits) - target).abs().mean()), "c1_acc_gt": _accuracy(logits, e.success)}
+        return critic_loss(logits, target), {"c1_mae": float((torch.sigmoid(logits.detach()) - target).abs().mean()), "c1_acc_gt": _accuracy(logits, e.success)}
 
     return step
 
@@ -141,7 +141,7 @@ def make_affordance_step(cfg: TrainConfig) -> StepFn:
             t2 = expected_score(model.m2, ctx2, cfg.affordance_samples, gen)
         a1, a2 = model.m1.affordance(ctx1)[..., 0], model.m2.affordance(ctx2)[..., 0]
         loss = critic_loss(a1, t1) + critic_loss(a2, t2)
-        mae = 0.5 * float((torch.sigmoid(a1) - t1).abs().mean() + (torch.sigmoid(a2) - t2).abs().mean())
+        mae = 0.5 * float((torch.sigmoid(a1.detach()) - t1).abs().mean() + (torch.sigmoid(a2.detach()) - t2).abs().mean())
         return loss, {"aff_mae": mae}
 
     return step

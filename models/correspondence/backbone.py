@@ -12,13 +12,26 @@ import hashlib
 import importlib
 import json
 from abc import ABC, abstractmethod
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from models.correspondence.matching import global_descriptor
+
 
 class WeightsNotFoundError(FileNotFoundError):
     """A backbone's weights are not on this machine; the message names the setting to set."""
+
+
+@dataclass
+class Description:
+    """Everything matching needs from one image: its feature maps, one per equally valid
+    variant (e.g. the sign choices of a canonical frame; the first is the default), and
+    one unit global descriptor per variant, for retrieval and for choosing the variant."""
+
+    variants: list[np.ndarray]  # each (C, h, w)
+    descriptors: np.ndarray  # (V, D)
 
 
 class Backbone(ABC):
@@ -32,10 +45,11 @@ class Backbone(ABC):
     def features(self, rgb: np.ndarray, depth: np.ndarray, intrinsics: np.ndarray, mask: np.ndarray) -> np.ndarray:
         """(C, h, w) float32, unit norm per pixel (zero where the backbone has no feature)."""
 
-    def feature_variants(self, rgb, depth, intrinsics, mask) -> list[np.ndarray]:
-        """Equally valid feature maps of one image (e.g. the sign choices of a canonical
-        frame); the mapper keeps, per source, the variant that matches it best globally."""
-        return [self.features(rgb, depth, intrinsics, mask)]
+    def describe(self, rgb, depth, intrinsics, mask) -> Description:
+        """Features and global descriptor; by default one variant described by its mean
+        feature over the object."""
+        feats = self.features(rgb, depth, intrinsics, mask)
+        return Description([feats], global_descriptor(feats, mask)[None])
 
     @property
     def label(self) -> str:

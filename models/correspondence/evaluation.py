@@ -17,9 +17,9 @@ import numpy as np
 
 from biadapt.observation import Observation
 from biadapt.tasks import TASK_NAMES, get_task
-from models.correspondence.backbone import Backbone
+from models.correspondence.backbone import Backbone, Description
 from models.correspondence.mapping import match_sources, target_valid_mask
-from models.correspondence.matching import global_descriptor, sample_features
+from models.correspondence.matching import sample_features
 from models.correspondence.supporting_set import SourceFeatures
 
 # Training -> novel categories per task (the project's split; see sim_harness/assets/splits.json).
@@ -89,19 +89,18 @@ class _BackboneMatcher:
 
     def __init__(self, backbone: Backbone):
         self.backbone = backbone
-        self._variants: dict[int, list[np.ndarray]] = {}
+        self._described: dict[int, Description] = {}
 
-    def variants(self, obs: Observation) -> list[np.ndarray]:
+    def describe(self, obs: Observation) -> Description:
         key = id(obs)
-        if key not in self._variants:
-            self._variants[key] = self.backbone.feature_variants(obs.rgb, obs.depth, obs.intrinsics, obs.part_mask)
-        return self._variants[key]
+        if key not in self._described:
+            self._described[key] = self.backbone.describe(obs.rgb, obs.depth, obs.intrinsics, obs.part_mask)
+        return self._described[key]
 
     def __call__(self, src: Observation, src_uv: np.ndarray, tgt: Observation, rng) -> np.ndarray:
-        feats = self.variants(src)[0]
-        sf = SourceFeatures(self.backbone.label, sample_features(feats, src_uv, src.depth.shape)[None],
-                            global_descriptor(feats, src.part_mask)[None])
-        return match_sources(self.backbone, tgt, sf, k=1, variants=self.variants(tgt))[0].uv
+        d = self.describe(src)
+        sf = SourceFeatures(self.backbone.label, sample_features(d.variants[0], src_uv, src.depth.shape)[None], d.descriptors[:1])
+        return match_sources(self.backbone, tgt, sf, k=1, described=self.describe(tgt))[0].uv
 
 
 def _random(src, src_uv, tgt, rng) -> np.ndarray:

@@ -12,7 +12,8 @@ These values are embedded with seeded random Fourier features (cos/sin pairs), s
 cosine similarity the mapper uses equals a Gaussian kernel on the descriptors, with one
 length scale per cue.  The signs of the two principal axes are ambiguous; the backbone
 offers all four sign choices as variants and the mapper keeps the one whose kernel mean
-embedding matches the source best.
+shape descriptor (per-part occupancy in the canonical frame, and aspect ratios) matches
+the source best; the same descriptor retrieves the most similar sources.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from biadapt.observation import BACKGROUND, BASE_PART, MOVING_PART, backproject
-from models.correspondence.backbone import Backbone
+from models.correspondence.backbone import Backbone, Description
 
 FLIPS = ((1, 1), (-1, 1), (1, -1), (-1, -1))  # signs of the first two principal axes
 
@@ -38,43 +39,78 @@ class GeometricConfig:
     boundary_scale: float | None = 0.2
     color_scale: float | None = None  # colour differs across categories: off by default
     max_other_part_points: int = 1024  # subsample for the distance-to-other-part cue
+    descriptor_bins: int = 8  # global shape descriptor: bins per axis
     seed: int = 0
+
+
+@dataclass
+class _Geometry:
+    """Per valid grid cell, in the canonical frame (before any axis flip)."""
+
+    valid: np.ndarray  # (h, w) bool
+    coords: np.ndarray  # (n, 3) normalised object coordinates
+    normals: np.ndarray  # (n, 3)
+    parts: np.ndarray  # (n,) part label
+    boundary: np.ndarray  # (n,) distance to the other part / first half-extent
+    color: np.ndarray  # (n, 3) in [0, 1]
+    aspect: np.ndarray  # (2,) second and third half-extent over the first
+
+    def flipped(self, s1: int, s2: int) -> "_Geometry":
+        sign = np.array([s1, s2, 1.0])
+        return _Geometry(self.valid, self.coords * sign, self.normals * sign, self.parts, self.boundary, self.color, self.aspect)
 
 
 class GeometricBackbone(Backbone):
     name = "geometric"
-    version = "1"
+    version = "2"
 
     def __init__(self, config: GeometricConfig | None = None):
         self.config = config or GeometricConfig()
         if self.config.stride < 1:
             raise ValueError(f"stride must be >= 1, got {self.config.stride}")
-        self._n_cues = 3 + 3 + 2 + 1 + 3
         rng = np.random.default_rng(self.config.seed)
-        self._frequencies = rng.normal(size=(self.config.n_frequencies, self._n_cues)).astype(np.float32)
+        self._frequencies = rng.normal(size=(self.config.n_frequencies, 12)).astype(np.float32)
 
     def features(self, rgb, depth, intrinsics, mask) -> np.ndarray:
-        return self.feature_variants(rgb, depth, intrinsics, mask)[0]
+        return self.describe(rgb, depth, intrinsics, mask).variants[0]
 
-    def feature_variants(self, rgb, depth, intrinsics, mask) -> list[np.ndarray]:
-        cues, valid = self._cues(rgb, depth, intrinsics, mask)
-        out = []
-        for s1, s2 in FLIPS:
-            flipped = cues.copy()
-            flipped[:, [0, 3]] *= s1  # first axis: coordinate and normal component
-            flipped[:, [1, 4]] *= s2
-            out.append(self._embed(flipped, valid))
-        return out
+    def describe(self, rgb, depth, intrinsics, mask) -> Description:
+        geom = self._geometry(rgb, depth, intrinsics, mask)
+        flips = [geom.flipped(s1, s2) for s1, s2 in FLIPS]
+        return Description([self._embed(g) for g in flips], np.stack([self._shape_descriptor(g) for g in flips]))
 
-    def _embed(self, cues: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    def _embed(self, g: _Geometry) -> np.ndarray:
+        """Random Fourier features of the scaled cues: cosine = Gaussian kernel."""
+        cfg = self.config
+        blocks = [
+            (g.coords[:, :2], cfg.coord_scale),
+            (g.coords[:, 2:], cfg.thickness_scale),
+            (g.normals, cfg.normal_scale),
+            (np.stack([g.parts == BASE_PART, g.parts == MOVING_PART], 1).astype(np.float64), cfg.part_scale),
+            (np.minimum(g.boundary, 1.0)[:, None], cfg.boundary_scale),
+            (g.color, cfg.color_scale),
+        ]
+        cues = np.concatenate([b / sc if sc else np.zeros_like(b) for b, sc in blocks], axis=1).astype(np.float32)
         phase = cues @ self._frequencies.T
-        emb = np.concatenate([np.cos(phase), np.sin(phase)], axis=1) / np.sqrt(self.config.n_frequencies)
-        feats = np.zeros((emb.shape[1],) + valid.shape, dtype=np.float32)
-        feats[:, valid] = emb.T
+        emb = np.concatenate([np.cos(phase), np.sin(phase)], axis=1) / np.sqrt(cfg.n_frequencies)
+        feats = np.zeros((emb.shape[1],) + g.valid.shape, dtype=np.float32)
+        feats[:, g.valid] = emb.T
         return feats
 
-    def _cues(self, rgb, depth, intrinsics, mask) -> tuple[np.ndarray, np.ndarray]:
-        """Scaled descriptor values (n_valid, n_cues) and the valid grid cells (h, w)."""
+    def _shape_descriptor(self, g: _Geometry) -> np.ndarray:
+        """Where each part lies in the canonical frame (a per-part occupancy histogram of
+        the first two coordinates, square-rooted) and how elongated and flat the object is
+        (soft bins of its aspect ratios); both halves weigh the same."""
+        n = self.config.descriptor_bins
+        hists = [np.histogram2d(g.coords[g.parts == p, 0], g.coords[g.parts == p, 1], bins=n, range=[[-1, 1], [-1, 1]])[0].ravel()
+                 for p in (BASE_PART, MOVING_PART)]
+        occupancy = np.sqrt(np.concatenate(hists) / max(len(g.parts), 1))
+        centres = np.linspace(0, 1, n)
+        aspect = np.exp(-((g.aspect[:, None] - centres[None]) ** 2) / (2 * (1.0 / n) ** 2)).ravel()
+        unit = [v / max(np.linalg.norm(v), 1e-12) for v in (occupancy, aspect)]
+        return (np.concatenate(unit) / np.sqrt(2)).astype(np.float32)
+
+    def _geometry(self, rgb, depth, intrinsics, mask) -> _Geometry:
         cfg = self.config
         h_img, w_img = depth.shape
         s = cfg.stride
@@ -90,22 +126,16 @@ class GeometricBackbone(Backbone):
         local = (pts - centre) @ axes
         lo, hi = np.percentile(local, [2, 98], axis=0)
         mid, half = (lo + hi) / 2, np.maximum((hi - lo) / 2, 1e-6)
-        coords = (local - mid) / np.array([half[0], half[1], half[0]])
-        normals = _normals(pts, valid, vv, uu) @ axes
         parts = grid_mask[vv, uu]
-        onehot = np.stack([parts == BASE_PART, parts == MOVING_PART], 1).astype(np.float64)
-        boundary = _distance_to_other_part(pts, parts, cfg.max_other_part_points, cfg.seed) / half[0]
-        color = rgb[rows[vv], cols[uu]].astype(np.float64) / 255.0
-        blocks = [
-            (coords[:, :2], cfg.coord_scale),
-            (coords[:, 2:], cfg.thickness_scale),
-            (normals, cfg.normal_scale),
-            (onehot, cfg.part_scale),
-            (np.minimum(boundary, 1.0)[:, None], cfg.boundary_scale),
-            (color, cfg.color_scale),
-        ]
-        cues = np.concatenate([b / sc if sc else np.zeros_like(b) for b, sc in blocks], axis=1)
-        return cues.astype(np.float32), valid
+        return _Geometry(
+            valid=valid,
+            coords=(local - mid) / np.array([half[0], half[1], half[0]]),
+            normals=_normals(pts, valid, vv, uu) @ axes,
+            parts=parts,
+            boundary=_distance_to_other_part(pts, parts, cfg.max_other_part_points, cfg.seed) / half[0],
+            color=rgb[rows[vv], cols[uu]].astype(np.float64) / 255.0,
+            aspect=half[1:] / half[0],
+        )
 
 
 def _principal_frame(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

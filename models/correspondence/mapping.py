@@ -14,8 +14,8 @@ import numpy as np
 
 from biadapt.observation import Observation, backproject
 from biadapt.tasks import get_task
-from models.correspondence.backbone import Backbone
-from models.correspondence.matching import argmax_in_mask, global_descriptor, similarity_maps
+from models.correspondence.backbone import Backbone, Description
+from models.correspondence.matching import argmax_in_mask, similarity_maps
 from models.correspondence.supporting_set import Source, SourceFeatures, SupportingSet, compute_source_features
 
 
@@ -61,16 +61,16 @@ def pixel_to_point(target: Observation, uv: np.ndarray) -> tuple[np.ndarray, int
     return target.points[idx].astype(np.float64), idx
 
 
-def match_sources(backbone: Backbone, target: Observation, feats: SourceFeatures, k: int, variants: list[np.ndarray] | None = None) -> list[MatchResult]:
+def match_sources(backbone: Backbone, target: Observation, feats: SourceFeatures, k: int, described: Description | None = None) -> list[MatchResult]:
     """Retrieve the ``k`` sources most similar to the target and match their query points
-    (``feats.contacts`` (n, M, C): the two contacts, or any M points); ``variants`` are the
-    target's feature variants if already computed."""
+    (``feats.contacts`` (n, M, C): the two contacts, or any M points); ``described`` is the
+    target's description if already computed. Each source uses the target variant that
+    matches it best globally."""
     if feats.backbone != backbone.label:
         raise ValueError(f"source features come from {feats.backbone}, not {backbone.label}")
-    if variants is None:
-        variants = backbone.feature_variants(target.rgb, target.depth, target.intrinsics, target.part_mask)
-    t_desc = np.stack([global_descriptor(v, target.part_mask) for v in variants])  # (V, D)
-    g = feats.descriptors @ t_desc.T  # (n, V)
+    described = described or backbone.describe(target.rgb, target.depth, target.intrinsics, target.part_mask)
+    variants = described.variants
+    g = feats.descriptors @ described.descriptors.T  # (n, V)
     best_variant, score = g.argmax(axis=1), g.max(axis=1)
     order = np.argsort(-score, kind="stable")[: max(1, k)]
     valid = target_valid_mask(target)

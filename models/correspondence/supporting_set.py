@@ -21,7 +21,7 @@ import numpy as np
 from biadapt.observation import Observation
 from biadapt.tasks import get_task
 from models.correspondence.backbone import Backbone
-from models.correspondence.matching import global_descriptor, sample_features
+from models.correspondence.matching import sample_features
 
 FORMAT = "biadapt-supporting-set"
 VERSION = 1
@@ -64,8 +64,8 @@ def compute_source_features(backbone: Backbone, sources: list[Source], progress=
     contacts, descs = [], []
     for src in sources:
         if src.obs_key not in per_image:
-            feats = backbone.features(src.rgb, src.depth, src.intrinsics, src.mask)
-            per_image[src.obs_key] = (feats, global_descriptor(feats, src.mask))
+            desc = backbone.describe(src.rgb, src.depth, src.intrinsics, src.mask)
+            per_image[src.obs_key] = (desc.variants[0], desc.descriptors[0])
             if progress:
                 progress()
         feats, desc = per_image[src.obs_key]

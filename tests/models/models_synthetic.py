@@ -1,8 +1,8 @@
-"""A small offline dataset in the harness's exact format, from simple geometry.
+"""A small test model config, and a small offline dataset in the harness's exact format, from simple geometry.
 
 Each object is two boxes side by side (base, moving part) at a random yaw.  A trial
 succeeds when gripper 1 holds the base and gripper 2 the moving part, both approaching from
-above with fingers closing across the object's long axis (within 25 degrees); failures
+above with fingers closing across the object's long axis (a few degrees of noise); failures
 break one of these.  The rule depends on the cloud's geometry, so the networks must read it.
 """
 
@@ -16,6 +16,18 @@ import numpy as np
 from biadapt.observation import Observation
 from biadapt.rotations import gripper_rotation, random_rotation
 from biadapt.tasks import pull_direction_world
+from models import PerceptionConfig, PointNet2Config
+
+SMALL_BACKBONE = PointNet2Config(
+    npoints=(128, 32, 8, 4),
+    sa_channels=((16, 16, 32), (32, 32, 64), (64, 64, 128), (128, 128, 128)),
+    fp_channels=((128, 128), (128, 128), (128, 64), (64, 64, 64)),
+    feat_dim=64,
+)
+
+
+def small_config(variant: str = "ours") -> PerceptionConfig:
+    return PerceptionConfig(task="opening", variant=variant, n_points=256, backbone=SMALL_BACKBONE, hidden=64)
 
 
 def _box_surface(rng, centre, size, n):
@@ -32,7 +44,7 @@ def _rotz(yaw):
     return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
 
 
-def _good_rotation(rng, yaw, noise_deg=8.0):
+def _good_rotation(rng, yaw, noise_deg=3.0):
     across = _rotz(yaw) @ np.array([0.0, 1.0, 0.0])
     forward = np.array([0.0, 0.0, -1.0]) + rng.normal(0, np.deg2rad(noise_deg), 3)
     return gripper_rotation(forward, across + rng.normal(0, np.deg2rad(noise_deg), 3))

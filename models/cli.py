@@ -1,0 +1,113 @@
+"""``biadapt train`` and ``biadapt bench propose`` / ``biadapt bench train``."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+console = Console(stderr=True)
+
+
+def register(app: typer.Typer, bench: typer.Typer) -> None:
+    app.command("train")(train_cmd)
+    bench.command("propose")(bench_propose_cmd)
+    bench.command("train")(bench_train_cmd)
+
+
+def train_cmd(
+    task: str = typer.Option(..., help="unfolding | opening | uncapping | closing | capping"),
+    data: list[Path] = typer.Option(..., help="offline dataset folder(s) written by `biadapt collect`"),
+    out: Path = typer.Option(..., help="checkpoint folder to write"),
+    variant: str = typer.Option("ours", help="ours | dualafford | m-where2act"),
+    epochs: int = typer.Option(40, help="phase-1 epochs before early stopping"),
+    head_epochs: int = typer.Option(8, help="epochs of the C1 and affordance phases"),
+    n_points: int = typer.Option(1024, help="points per cloud the network sees"),
+    patience: int = typer.Option(6),
+    seed: int = typer.Option(0),
+    threads: int = typer.Option(2, help="torch CPU threads"),
+    json_out: bool = typer.Option(False, "--json", help="print one JSON object (the metrics) last"),
+) -> None:
+    """Train the Perception Module for one task (reversed dataflow), with a validation
+    split by instance, early stopping, curves.png and a safetensors checkpoint."""
+    import torch
+
+    from models.checkpoint import save_checkpoint
+    from models.data import load_dataset
+    from models.networks import PerceptionConfig
+    from models.training import TrainConfig, plot_curves, summarise, train
+
+    torch.set_num_threads(threads)
+    dataset = load_dataset(list(data), task)
+    cfg = PerceptionConfig(task=task, variant=variant, n_points=n_points)
+    tcfg = TrainConfig(epochs=epochs, head_epochs=head_epochs, patience=patience, seed=seed)
+    n_ok = int(dataset.success.sum())
+    console.print(f"{task}: {len(dataset)} valid trials ({n_ok} successes) on {dataset.clouds.shape[0]} observations")
+    start = time.perf_counter()
+    with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), console=console) as bar:
+        job = bar.add_task("training", total=None)
+
+        def progress(phase: str, epoch: int, batch: int, n_batches: int) -> None:
+            bar.update(job, description=f"{phase} epoch {epoch + 1}", completed=batch, total=n_batches)
+
+        model, history = train(dataset, cfg, tcfg, progress)
+    metrics = summarise(history) | {"train_seconds": time.perf_counter() - start, "n_trials": len(dataset), "n_successes": n_ok}
+    save_checkpoint(model, out, {"data_fingerprint": dataset.fingerprint, "metrics": metrics, "train_config": tcfg.__dict__,
+                                 "data": [str(d) for d in data]})
+    (out / "history.json").write_text(json.dumps(history, indent=1))
+    plot_curves(history, out / "curves.png")
+    for k, v in metrics.items():
+        console.print(f"  {k}: {v:.4g}" if isinstance(v, float) else f"  {k}: {v}")
+    console.print(f"checkpoint: {out}")
+    if json_out:
+        print(json.dumps({"checkpoint": str(out), **metrics}))
+
+
+def bench_propose_cmd(
+    checkpoint: Path | None = typer.Option(None, help="a checkpoint (default: untrained weights of the default config)"),
+    points: int = typer.Option(8192),
+    candidates: int = typer.Option(16),
+    samples: int = typer.Option(32),
+    repeats: int = typer.Option(30),
+    threads: int = typer.Option(2),
+    json_out: bool = typer.Option(False, "--json"),
+) -> None:
+    """Latency, peak memory and batched vs unbatched throughput of ``propose``."""
+    import torch
+
+    from models.bench import bench_propose
+    from models.checkpoint import load_checkpoint
+    from models.networks import PerceptionConfig, PerceptionModel
+
+    torch.set_num_threads(threads)
+    model = load_checkpoint(checkpoint) if checkpoint else PerceptionModel(PerceptionConfig(task="opening")).eval()
+    result = bench_propose(model, points, candidates, samples, repeats)
+    console.print(f"propose: p50 {result['p50_ms']:.1f} ms, p95 {result['p95_ms']:.1f} ms, peak RSS {result['peak_rss_mb']:.0f} MB; "
+                  f"throughput {result['batched_actions_per_s']:.0f} actions/s batched vs {result['unbatched_actions_per_s']:.0f} unbatched")
+    if json_out:
+        print(json.dumps(result))
+
+
+def bench_train_cmd(
+    steps: int = typer.Option(10),
+    n_points: int = typer.Option(1024),
+    trials_per_obs: int = typer.Option(16),
+    threads: int = typer.Option(2),
+    json_out: bool = typer.Option(False, "--json"),
+) -> None:
+    """Phase-1 training samples per second (backbone forward + backward)."""
+    import torch
+
+    from models.bench import bench_train
+    from models.networks import PerceptionConfig
+    from models.training import TrainConfig
+
+    torch.set_num_threads(threads)
+    result = bench_train(PerceptionConfig(task="opening", n_points=n_points), TrainConfig(), 16, trials_per_obs, steps)
+    console.print(f"training: {result['train_samples_per_s']:.1f} trials/s ({result['obs_per_s']:.1f} observations/s)")
+    if json_out:
+        print(json.dumps(result))

@@ -1,0 +1,136 @@
+"""The Perception API: checkpoints, determinism, input checks, fine-tuning, the policy."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+from safetensors.torch import load_file
+
+from biadapt.tasks import pull_direction_world
+from models import Interaction, PerceptionConfig, finetune, load_checkpoint, propose, save_checkpoint
+from models.networks import PerceptionModel
+from models.policy import LearnedPolicy
+from models_synthetic import small_config
+
+
+@pytest.fixture(scope="module")
+def model():
+    torch.manual_seed(0)
+    return PerceptionModel(small_config()).eval()
+
+
+@pytest.fixture(scope="module")
+def cloud(synthetic_dir):
+    with np.load(synthetic_dir / "observations" / "synth-000.npz") as z:
+        return z["points"]
+
+
+def test_checkpoint_round_trip_is_bit_exact(model, tmp_path, cloud):
+    save_checkpoint(model, tmp_path / "ck", {"data_fingerprint": "abc", "metrics": {"acc": 1.0}})
+    loaded = load_checkpoint(tmp_path / "ck")
+    a, b = model.state_dict(), loaded.state_dict()
+    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+    meta = json.loads((tmp_path / "ck" / "meta.json").read_text())
+    assert meta["task"] == "opening" and meta["data_fingerprint"] == "abc" and meta["code_version"].startswith("0.1.0+")
+    x, y = propose(model, cloud, "opening", seed=3)[0], propose(loaded, cloud, "opening", seed=3)[0]
+    assert np.array_equal(x.R1, y.R1) and np.array_equal(x.p2, y.p2) and x.score == y.score
+
+
+def test_checkpoint_config_mismatch_fails_clearly(model, tmp_path):
+    save_checkpoint(model, tmp_path / "ck", {})
+    with pytest.raises(ValueError, match="hidden: stored 64, expected 128"):
+        load_checkpoint(tmp_path / "ck", expected=PerceptionConfig(task="opening", n_points=256, backbone=small_config().backbone))
+    meta = json.loads((tmp_path / "ck" / "meta.json").read_text())
+    meta["config"]["hidden"] = 32  # the weights say 64
+    (tmp_path / "ck" / "meta.json").write_text(json.dumps(meta))
+    with pytest.raises(ValueError, match="weights do not match its config"):
+        load_checkpoint(tmp_path / "ck")
+    assert "model.m1.critic.0.weight" not in load_file(str(tmp_path / "ck" / "model.safetensors"))  # no stray prefixes
+
+
+def test_seeded_inference_is_deterministic_and_ranked(model, cloud):
+    cands = cloud[np.random.default_rng(0).integers(0, len(cloud), (6, 2))]
+    a = propose(model, cloud, "opening", cands, n_samples=8, top_k=6, seed=7)
+    b = propose(model, cloud, "opening", cands, n_samples=8, top_k=6, seed=7)
+    c = propose(model, cloud, "opening", cands, n_samples=8, top_k=6, seed=8)
+    assert [x.candidate_index for x in a] == [x.candidate_index for x in b]
+    assert all(np.array_equal(x.R1, y.R1) and np.array_equal(x.R2, y.R2) for x, y in zip(a, b))
+    assert not all(np.array_equal(x.R1, y.R1) for x, y in zip(a, c))
+    assert [x.score for x in a] == sorted((x.score for x in a), reverse=True)
+    for x in a:
+        assert np.allclose(x.R1.T @ x.R1, np.eye(3), atol=1e-5) and np.isclose(np.linalg.det(x.R2), 1, atol=1e-5)
+        assert np.array_equal(x.p1, cands[x.candidate_index, 0]) and np.allclose(x.pull1, pull_direction_world("opening", x.R1))
+        assert np.isclose(x.score, x.score1 * x.score2)
+
+
+def test_affordance_contacts_without_candidates(model, cloud):
+    out = propose(model, cloud, "opening", n_samples=4, top_k=3, seed=0)
+    assert len(out) == 3 and all(x.candidate_index is None for x in out)
+    dist = np.linalg.norm(cloud[None] - out[0].p1[None, :], axis=-1).min()
+    assert dist < 1e-5  # a contact on the observed cloud
+
+
+@pytest.mark.parametrize("bad, message", [
+    (np.zeros((100, 2), np.float32), r"shape \(N, 3\)"),
+    (np.full((600, 3), np.nan, np.float32), "NaN"),
+    (np.zeros((100, 3), np.float32), "at least 256"),
+])
+def test_bad_points_raise_clear_errors(model, bad, message):
+    with pytest.raises(ValueError, match=message):
+        propose(model, bad, "opening")
+
+
+def test_bad_candidates_task_and_counts_raise(model, cloud):
+    with pytest.raises(ValueError, match=r"\(K, 2, 3\)"):
+        propose(model, cloud, "opening", candidates=np.zeros((4, 3), np.float32))
+    with pytest.raises(ValueError, match="NaN"):
+        propose(model, cloud, "opening", candidates=np.full((1, 2, 3), np.nan, np.float32))
+    with pytest.raises(ValueError, match="trained for task 'opening'"):
+        propose(model, cloud, "capping")
+    with pytest.raises(ValueError, match="unknown task"):
+        propose(model, cloud, "juggling")
+
+
+def test_finetune_returns_new_model_and_learns(model, cloud):
+    rng = np.random.default_rng(0)
+    from biadapt.rotations import random_rotation
+
+    its = [Interaction(cloud, "opening", cloud[i], random_rotation(rng), cloud[j], random_rotation(rng), bool(k % 2))
+           for k, (i, j) in enumerate(rng.integers(0, len(cloud), (12, 2)))]
+    before = {k: v.clone() for k, v in model.state_dict().items()}
+    cands = np.stack([np.stack([it.p1, it.p2]) for it in its]).astype(np.float32)
+    new = finetune(model, its, steps=60, lr=3e-3, seed=0)
+    assert all(torch.equal(before[k], v) for k, v in model.state_dict().items())  # input untouched
+    assert torch.equal(new.backbone.head.weight, model.backbone.head.weight)  # backbone frozen
+    assert not torch.equal(new.m2.critic[0].weight, model.m2.critic[0].weight)
+
+    def c2(m):  # the critic's probability of the executed pair
+        from models.batch import encode_trials
+        from models.data import interactions_to_set
+
+        d = interactions_to_set(its, "opening")
+        with torch.no_grad():
+            e = encode_trials(m, d, torch.arange(len(d)), torch.Generator().manual_seed(0))
+            return torch.sigmoid(m.m2.score_logit(e.ctx2, e.r2)).numpy(), d.success.numpy()
+
+    (p_old, y), (p_new, _) = c2(model), c2(new)
+    assert np.mean((p_new > 0.5) == (y > 0.5)) > np.mean((p_old > 0.5) == (y > 0.5)) - 1e-9
+    assert np.mean((p_new > 0.5) == (y > 0.5)) >= 0.9
+    assert len(propose(new, cloud, "opening", cands, top_k=2)) == 2
+    with pytest.raises(ValueError, match="for task 'capping'"):
+        finetune(model, [Interaction(cloud, "capping", cloud[0], np.eye(3), cloud[1], np.eye(3), True)], steps=1, lr=1e-3, seed=0)
+
+
+def test_learned_policy_acts_with_and_without_candidates(model, tmp_path, synthetic_dir):
+    from biadapt.observation import Observation
+
+    save_checkpoint(model, tmp_path / "ck", {})
+    obs = Observation.load(synthetic_dir / "observations" / "synth-001.npz")
+    pair = obs.points[[3, 400]][None]
+    policy = LearnedPolicy(tmp_path / "ck", candidates_fn=lambda o, t: pair)
+    p1, r1, p2, r2 = policy.act(obs, "opening", seed=0)
+    assert policy.uses_candidates and np.array_equal(p1, pair[0, 0]) and np.array_equal(p2, pair[0, 1])
+    assert np.allclose(r1 @ r1.T, np.eye(3), atol=1e-5)
+    p1b, *_ = LearnedPolicy(tmp_path / "ck").act(obs, "opening", seed=0)
+    assert p1b.shape == (3,)

@@ -1,0 +1,59 @@
+"""The networks fit a small dataset, and the train command writes a usable checkpoint."""
+
+import json
+
+import numpy as np
+import torch
+import typer
+from typer.testing import CliRunner
+
+from models import load_checkpoint, load_dataset, propose
+from models.cli import register
+from models.training import TrainConfig, epoch_batches, evaluate, m2_step
+
+
+def test_networks_overfit_small_dataset(overfit_model):
+    model, history, data = overfit_model
+    stats = evaluate(model, m2_step, data, TrainConfig(seed=5))
+    assert stats["val_c2_acc"] > 0.95, stats
+    assert stats["val_a1_geo_deg"] < 10 and stats["val_a2_geo_deg"] < 10, stats
+    phases = [r["phase"] for r in history]
+    assert phases.index("m2") < phases.index("c1") < phases.index("affordance")  # reversed dataflow order
+
+
+def test_c1_tracks_how_well_m2_completes(overfit_model):
+    """C1 is trained on expected C2; it should rank the data's u1 by that, i.e. swapped
+    contacts (gripper 1 on the moving part) lower than correct ones."""
+    model, _, data = overfit_model
+    from models.batch import encode_trials
+
+    with torch.no_grad():
+        e = encode_trials(model, data, torch.arange(len(data)), torch.Generator().manual_seed(0))
+        c1 = torch.sigmoid(model.m1.score_logit(e.ctx1, e.r1))
+    assert float(c1[data.success > 0.5].mean()) > float(c1[data.success < 0.5].mean())
+
+
+def test_balanced_batches_group_by_observation(synthetic_dir):
+    data = load_dataset(synthetic_dir, "opening")
+    data = data.subset(np.r_[np.flatnonzero(data.success.numpy() > 0.5), np.flatnonzero(data.success.numpy() < 0.5)[:10]])
+    batches = epoch_batches(data, TrainConfig(batch_obs=2, max_trials_per_obs=1000), np.random.default_rng(0), balanced=True)
+    idx = torch.cat(batches)
+    assert abs(float(data.success[idx].mean()) - 0.5) < 1e-6
+    assert all(len(torch.unique(data.obs_index[b])) <= 2 for b in batches)
+
+
+def test_train_command_writes_checkpoint_and_curves(synthetic_dir, tmp_path):
+    app, bench = typer.Typer(), typer.Typer()
+    app.add_typer(bench, name="bench")
+    register(app, bench)
+    out = tmp_path / "ckpt"
+    res = CliRunner().invoke(app, ["train", "--task", "opening", "--data", str(synthetic_dir), "--out", str(out),
+                                   "--epochs", "2", "--head-epochs", "1", "--n-points", "512", "--threads", "1", "--json"])
+    assert res.exit_code == 0, res.output
+    summary = json.loads(res.stdout.strip().splitlines()[-1])
+    assert (out / "curves.png").stat().st_size > 1000 and (out / "model.safetensors").is_file()
+    meta = json.loads((out / "meta.json").read_text())
+    assert meta["task"] == "opening" and meta["data_fingerprint"] and meta["metrics"]["m2/epochs"] == 2
+    assert summary["checkpoint"] == str(out)
+    model = load_checkpoint(out)
+    assert len(propose(model, load_dataset(synthetic_dir, "opening").clouds[0].numpy(), "opening", top_k=2)) == 2
