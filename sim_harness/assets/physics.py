@@ -24,8 +24,8 @@ class CategoryPhysics:
 PHYSICS: dict[str, CategoryPhysics] = {
     "scissors": CategoryPhysics(joint_friction=0.6, joint_damping=0.6, mass_range=(0.06, 0.15)),
     "pliers": CategoryPhysics(joint_friction=0.6, joint_damping=0.8, mass_range=(0.12, 0.30)),
-    "laptop": CategoryPhysics(joint_friction=0.6, joint_damping=2.0, mass_range=(0.20, 0.40)),
-    "box": CategoryPhysics(joint_friction=0.6, joint_damping=1.5, mass_range=(0.10, 0.35)),
+    "laptop": CategoryPhysics(joint_friction=0.6, joint_damping=8.0, mass_range=(0.20, 0.40)),
+    "box": CategoryPhysics(joint_friction=0.6, joint_damping=6.0, mass_range=(0.10, 0.35)),
     "pen": CategoryPhysics(joint_friction=0.6, joint_damping=60.0, mass_range=(0.04, 0.08)),
     "usb": CategoryPhysics(joint_friction=0.6, joint_damping=60.0, mass_range=(0.04, 0.08)),
     "marker": CategoryPhysics(joint_friction=0.6, joint_damping=60.0, mass_range=(0.05, 0.12)),

@@ -52,4 +52,4 @@ def registered() -> tuple[str, ...]:
 
 
 # Import order fixes the order of CATEGORIES.
-from . import scissors, pliers, pen  # noqa: E402,F401
+from . import scissors, pliers, laptop, box, pen, usb, marker  # noqa: E402,F401
