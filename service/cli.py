@@ -90,16 +90,15 @@ def bench_serve(
     import torch
 
     from service import bench
-    from service.local import LocalServer
-    from service.settings import ServiceSettings
+    from service.local import ServerProcess
 
     torch.set_num_threads(threads)
     cfg = bench.BenchConfig(task=task, requests=requests, concurrency=concurrency, image_size=image_size, seed=seed)
     with tempfile.TemporaryDirectory() as tmp:
         server = None
-        if url is None:
+        if url is None:  # a separate process: a server thread here would share this GIL
             _fresh_store(Path(tmp), task, seed)
-            server = LocalServer(ServiceSettings(port=0, checkpoint_dir=Path(tmp), torch_threads=threads)).start()
+            server = ServerProcess({"BIADAPT_CHECKPOINT_DIR": tmp, "BIADAPT_TORCH_THREADS": str(threads)}).start()
             url = server.url
         try:
             model, backbone = _server_model(url, task)

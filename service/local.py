@@ -1,9 +1,12 @@
-"""A real uvicorn server on a loopback port, in a background thread of this process: for
-tests, benchmarks and tools that want a server without a separate process."""
+"""A real uvicorn server on a loopback port: in a background thread of this process
+(``LocalServer``, for tests and tools) or as a child process (``ServerProcess``)."""
 
 from __future__ import annotations
 
+import os
 import socket
+import subprocess
+import sys
 import threading
 import time
 
@@ -18,6 +21,45 @@ def free_port(host: str = "127.0.0.1") -> int:
     with socket.socket() as s:
         s.bind((host, 0))
         return s.getsockname()[1]
+
+
+def wait_healthy(url: str, timeout: float, alive) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if not alive():
+            raise RuntimeError(f"the server on {url} exited during start-up")
+        try:
+            if httpx.get(url + "/healthz", timeout=1.0).status_code == 200:
+                return
+        except httpx.TransportError:
+            time.sleep(0.05)
+    raise TimeoutError(f"the server on {url} did not answer /healthz within {timeout} s")
+
+
+class ServerProcess:
+    """``python -m service`` in a child process on a free loopback port; ``env`` adds
+    BIADAPT_* settings."""
+
+    def __init__(self, env: dict[str, str], startup_timeout: float = 60.0):
+        self.port = free_port()
+        self.url = f"http://127.0.0.1:{self.port}"
+        self._env = {**os.environ, **env, "BIADAPT_HOST": "127.0.0.1", "BIADAPT_PORT": str(self.port)}
+        self._proc: subprocess.Popen | None = None
+        self._startup_timeout = startup_timeout
+
+    def start(self) -> "ServerProcess":
+        self._proc = subprocess.Popen([sys.executable, "-m", "service"], env=self._env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        try:
+            wait_healthy(self.url, self._startup_timeout, lambda: self._proc.poll() is None)
+        except Exception:
+            self.stop()
+            raise
+        return self
+
+    def stop(self) -> None:
+        if self._proc is not None and self._proc.poll() is None:
+            self._proc.terminate()
+            self._proc.wait(timeout=10)
 
 
 class LocalServer:
@@ -39,17 +81,12 @@ class LocalServer:
 
     def start(self) -> "LocalServer":
         self._thread.start()
-        deadline = time.monotonic() + self._startup_timeout
-        while time.monotonic() < deadline:
-            if not self._thread.is_alive():
-                raise RuntimeError(f"the server on {self.url} exited during start-up")
-            try:
-                if httpx.get(self.url + "/healthz", timeout=1.0).status_code == 200:
-                    return self
-            except httpx.TransportError:
-                time.sleep(0.05)
-        self.stop()
-        raise TimeoutError(f"the server on {self.url} did not answer /healthz within {self._startup_timeout} s")
+        try:
+            wait_healthy(self.url, self._startup_timeout, self._thread.is_alive)
+        except Exception:
+            self.stop()
+            raise
+        return self
 
     def stop(self) -> None:
         self._server.should_exit = True
