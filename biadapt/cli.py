@@ -10,6 +10,8 @@ from __future__ import annotations
 import importlib
 import sys
 
+# Packages that contribute commands, each through ``register(app, bench)``.
+COMMAND_MODULES = ("sim_harness.cli",)
 
 
 def build_app():
@@ -21,7 +23,7 @@ def build_app():
     app = typer.Typer(help="Bi-Adapt: few-shot bimanual manipulation of novel object categories.", no_args_is_help=True)
     bench = typer.Typer(help="Benchmarks: each prints figures, and one JSON object last with --json.", no_args_is_help=True)
     app.add_typer(bench, name="bench")
-    for module_name in _command_modules():
+    for module_name in COMMAND_MODULES:
         try:
             module = importlib.import_module(module_name)
         except ModuleNotFoundError as err:
@@ -30,10 +32,6 @@ def build_app():
             raise
         module.register(app, bench)
     return app
-
-
-def _command_modules() -> list[str]:
-    return ["sim_harness.cli", "models.cli", "models.correspondence.cli", "service.cli", "sim_harness.experiment_cli"]
 
 
 def main() -> None:

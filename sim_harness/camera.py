@@ -37,6 +37,9 @@ class CameraPlacement:
     distance: float
     target: tuple[float, float, float]
 
+    def __post_init__(self):
+        object.__setattr__(self, "target", tuple(float(x) for x in self.target))
+
     @classmethod
     def sample(cls, rng: np.random.Generator, config: CameraConfig, target: np.ndarray, object_size: float) -> "CameraPlacement":
         base = object_size / (2 * np.tan(np.deg2rad(config.fovy_deg) / 2) * config.fill)
@@ -75,15 +78,18 @@ class RGBDCamera:
         self.scene = scene
         self.camera = scene.add_camera("rgbd", config.width, config.height, np.deg2rad(config.fovy_deg), 0.01, 10.0)
 
+    def render_rgb(self, placement: CameraPlacement) -> np.ndarray:
+        self.camera.entity.set_pose(placement.pose())
+        self.scene.update_render()
+        self.camera.take_picture()
+        return (np.clip(self.camera.get_picture("Color")[..., :3], 0, 1) * 255).astype(np.uint8)
+
     def capture(self, placement: CameraPlacement, part_ids: dict[int, int], rng: np.random.Generator) -> Observation:
         """Render RGB, depth and segmentation; back-project the object's pixels to a cloud.
 
         ``part_ids`` maps SAPIEN per-scene entity ids to part labels (1 base, 2 moving).
         """
-        self.camera.entity.set_pose(placement.pose())
-        self.scene.update_render()
-        self.camera.take_picture()
-        rgb = (np.clip(self.camera.get_picture("Color")[..., :3], 0, 1) * 255).astype(np.uint8)
+        rgb = self.render_rgb(placement)
         position = self.camera.get_picture("Position")  # OpenGL camera frame; w < 1 on hits
         entity_ids = self.camera.get_picture("Segmentation")[..., 1]
 

@@ -66,7 +66,6 @@ class BimanualEnv:
         joint_value = options.get("joint_value")
         if joint_value is None:
             joint_value = sim_task.initial_joint_value(self.asset.joint, rng)
-        self.sim.park_hands()
         self.sim.place_object_on_ground(float(joint_value), self.config.settle_steps)
         self._start_state = self.sim.snapshot()
         self.observation = self._observe(rng, seed)
@@ -99,6 +98,13 @@ class BimanualEnv:
         }
         return self.observation, float(success), True, False, info
 
+    def grasp_picture(self, action_pair: tuple[GripperAction, GripperAction]) -> "np.ndarray":
+        """RGB (H, W, 3) of both hands closed at their contact points, from the reset camera."""
+        self.sim.restore(self._start_state)
+        run_primitive(self.sim, self.task, list(action_pair), self.config.primitive, stop_after_grasp=True)
+        placement = CameraPlacement(**self.observation.meta["camera"])
+        return self.camera.render_rgb(placement)
+
     def close(self) -> None:
         self.sim = self.camera = None
 
@@ -108,9 +114,9 @@ class BimanualEnv:
         return run_primitive(self.sim, self.task, actions, self.config.primitive)
 
     def _load(self, obj) -> None:
+        """A fresh scene on every reset: PhysX keeps contact caches that a state snapshot does
+        not restore, so reusing a scene would make an episode depend on the ones before it."""
         asset = obj if isinstance(obj, ObjectAsset) else build_instance(*split_instance_id(obj))
-        if self.asset is not None and asset.instance_id == self.asset.instance_id:
-            return
         self.sim = SimScene()
         self.sim.load_object(asset)
         self.camera = RGBDCamera(self.sim.scene, self.config.camera)

@@ -60,8 +60,10 @@ class TrialOutcome:
     grasped: tuple[bool, ...] = field(default_factory=tuple)
 
 
-def run_primitive(sim: SimScene, task: str, actions: list[GripperAction | None], config: PrimitiveConfig = PrimitiveConfig()) -> TrialOutcome:
-    """Execute one trial from the scene's current state. ``None`` parks that hand."""
+def run_primitive(sim: SimScene, task: str, actions: list[GripperAction | None], config: PrimitiveConfig = PrimitiveConfig(),
+                  stop_after_grasp: bool = False) -> TrialOutcome:
+    """Execute one trial from the scene's current state. ``None`` parks that hand.
+    ``stop_after_grasp`` ends it once the fingers have closed (for pictures)."""
     active = [(hand, action) for hand, action in zip(sim.hands, actions) if action is not None]
     sim.park_hands()
     plans = []
@@ -76,12 +78,8 @@ def run_primitive(sim: SimScene, task: str, actions: list[GripperAction | None],
         plans.append((hand, rotation, start, pre_contact, grasp, pull))
         hand.place(start, rotation)
 
-    q0 = sim.joint_value()
-    centre0 = _object_centre(sim)
-    up0 = sim.base_link.entity_pose.to_transformation_matrix()[:3, 2]
-    guard = _ContactGuard(sim, config)
-    if not guard.check(early=True):
-        return guard.outcome(sim, q0, centre0, up0)
+    probe = StateProbe(sim)
+    guard = _ContactGuard(sim, config)  # contacts exist only after a step: checked from step 1
 
     free_steps = int(round(config.approach_steps * (config.standoff - config.contact_margin) / (config.standoff + config.insertion)))
     for i in range(config.approach_steps):
@@ -90,13 +88,15 @@ def run_primitive(sim: SimScene, task: str, actions: list[GripperAction | None],
             hand.set_target(start + (grasp - start) * a, rotation)
         sim.step()
         if not guard.check(early=i < free_steps):
-            return guard.outcome(sim, q0, centre0, up0)
+            return guard.outcome(probe)
 
     for hand, *_ in plans:
         hand.set_fingers(0.0)
     if not _run_checked(sim, guard, config.close_steps, config.contact_check_every):
-        return guard.outcome(sim, q0, centre0, up0)
+        return guard.outcome(probe)
     grasped = tuple(hand.finger_opening() > 0.002 for hand, *_ in plans)
+    if stop_after_grasp:
+        return guard.outcome(probe)
 
     for i in range(config.pull_steps):
         a = (i + 1) / config.pull_steps
@@ -104,10 +104,10 @@ def run_primitive(sim: SimScene, task: str, actions: list[GripperAction | None],
             hand.set_target(grasp + (pull - grasp) * a, rotation)
         sim.step()
         if i % config.contact_check_every == 0 and not guard.check(early=False):
-            return guard.outcome(sim, q0, centre0, up0)
+            return guard.outcome(probe)
     if not _run_checked(sim, guard, config.settle_steps, config.contact_check_every):
-        return guard.outcome(sim, q0, centre0, up0)
-    outcome = guard.outcome(sim, q0, centre0, up0)
+        return guard.outcome(probe)
+    outcome = guard.outcome(probe)
     outcome.grasped = grasped
     return outcome
 
@@ -126,8 +126,31 @@ def _run_checked(sim: SimScene, guard: "_ContactGuard", steps: int, every: int) 
     return True
 
 
-def _object_centre(sim: SimScene) -> np.ndarray:
-    return np.mean([np.asarray(link.entity_pose.p) for link in sim.object.get_links()], axis=0)
+class StateProbe:
+    """Remembers the object's state at the start of a trial and measures what changed."""
+
+    def __init__(self, sim: SimScene):
+        self.sim = sim
+        self.q0 = sim.joint_value()
+        self.centre0 = self._centre()
+        self.up0 = self._up()
+
+    def _centre(self) -> np.ndarray:
+        return np.mean([np.asarray(link.entity_pose.p) for link in self.sim.object.get_links()], axis=0)
+
+    def _up(self) -> np.ndarray:
+        return self.sim.base_link.entity_pose.to_transformation_matrix()[:3, 2]
+
+    def measure(self, invalid_reason: str | None = None, n_contacts: int = 0) -> TrialOutcome:
+        tilt = float(np.degrees(np.arccos(np.clip(np.dot(self._up(), self.up0), -1.0, 1.0))))
+        return TrialOutcome(
+            valid=invalid_reason is None,
+            invalid_reason=invalid_reason,
+            joint_delta=self.sim.joint_value() - self.q0,
+            object_shift=float(np.linalg.norm(self._centre() - self.centre0)),
+            tilt_deg=tilt,
+            n_contacts=n_contacts,
+        )
 
 
 class _ContactGuard:
@@ -176,14 +199,5 @@ class _ContactGuard:
                 return index
         return None
 
-    def outcome(self, sim: SimScene, q0: float, centre0: np.ndarray, up0: np.ndarray) -> TrialOutcome:
-        up = sim.base_link.entity_pose.to_transformation_matrix()[:3, 2]
-        tilt = float(np.degrees(np.arccos(np.clip(np.dot(up, up0), -1.0, 1.0))))
-        return TrialOutcome(
-            valid=self.reason is None,
-            invalid_reason=self.reason,
-            joint_delta=sim.joint_value() - q0,
-            object_shift=float(np.linalg.norm(_object_centre(sim) - centre0)),
-            tilt_deg=tilt,
-            n_contacts=self.max_contacts,
-        )
+    def outcome(self, probe: StateProbe) -> TrialOutcome:
+        return probe.measure(self.reason, self.max_contacts)

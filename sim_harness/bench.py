@@ -1,0 +1,70 @@
+"""``biadapt bench collect``: our collection throughput against a DualAfford-like protocol.
+
+Ours: one long-lived process per core, one render per object state, 20 interactions per
+state restored from a physics snapshot, 270 steps per interaction.  DualAfford-like: a fresh
+Python process per trial that imports SAPIEN, builds the scene, renders, and runs the
+interaction with DualAfford's step counts (about 5,500 steps, here at our 240 Hz).
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import tempfile
+import time
+
+DUALAFFORD_STEPS = {"approach_steps": 2000, "close_steps": 500, "pull_steps": 2500, "settle_steps": 500}
+BENCH_TASK = "uncapping"
+
+
+def bench_collect(interactions: int = 200, baseline_trials: int = 4) -> dict:
+    from sim_harness.collect import CollectConfig, collect
+
+    config = CollectConfig(task=BENCH_TASK, split="train", n_interactions=interactions, interactions_per_state=20, workers=1, seed=123)
+    with tempfile.TemporaryDirectory() as tmp:
+        counts = collect(config, tmp)
+    ours = counts["valid"] / counts["wall_seconds"]
+
+    started = time.perf_counter()
+    valid = 0
+    for trial in range(baseline_trials):
+        out = subprocess.run([sys.executable, "-m", "sim_harness.bench", str(trial)], capture_output=True, text=True, check=True)
+        valid += json.loads(out.stdout.strip().splitlines()[-1])["valid"]
+    baseline_seconds = time.perf_counter() - started
+    theirs = max(valid, 1) / baseline_seconds  # at least one, so the ratio stays finite
+    return {
+        "task": BENCH_TASK,
+        "interactions": counts["interactions"],
+        "valid": counts["valid"],
+        "seconds": round(counts["wall_seconds"], 3),
+        "interactions_per_s_per_core": round(ours, 2),
+        "dualafford_protocol_trials": baseline_trials,
+        "dualafford_protocol_valid": valid,
+        "dualafford_protocol_seconds_per_trial": round(baseline_seconds / baseline_trials, 3),
+        "dualafford_protocol_steps_per_trial": sum(DUALAFFORD_STEPS.values()),
+        "dualafford_protocol_per_s": round(theirs, 4),
+        "speedup_vs_dualafford_protocol": round(ours / theirs, 1),
+    }
+
+
+def _one_fresh_trial(trial: int) -> dict:
+    """What one DualAfford-style subprocess does: everything from scratch, one trial."""
+    import numpy as np
+
+    from sim_harness.collect import plan_states
+    from sim_harness.env import BimanualEnv, EnvConfig
+    from sim_harness.primitive import PrimitiveConfig
+    from sim_harness.sampling import sample_action_pair
+    from sim_harness.collect import CollectConfig
+
+    job = plan_states(CollectConfig(task=BENCH_TASK, n_interactions=20, seed=123))[0]
+    env = BimanualEnv(EnvConfig(primitive=PrimitiveConfig(**DUALAFFORD_STEPS)))
+    observation, _ = env.reset(seed=job.state_seed, options={"object": job.instance_id, "task": BENCH_TASK})
+    pair, _ = sample_action_pair(observation, np.random.default_rng([job.state_seed, trial]))
+    _, _, _, _, info = env.step(pair)
+    return {"valid": int(info["valid"])}
+
+
+if __name__ == "__main__":
+    print(json.dumps(_one_fresh_trial(int(sys.argv[1]))))

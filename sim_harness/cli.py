@@ -1,0 +1,115 @@
+"""``biadapt`` commands of the simulation harness: assets, collect, eval, demo, bench collect."""
+
+from __future__ import annotations
+
+import json
+import time
+from enum import Enum
+from pathlib import Path
+
+import typer
+
+from biadapt.tasks import TASK_NAMES
+from sim_harness.progress import progress_bar, stderr
+
+SPLITS = ("train", "train-test", "novel-seen", "novel-unseen")
+Split = Enum("Split", {s.replace("-", "_"): s for s in SPLITS}, type=str)
+TaskName = Enum("TaskName", {t: t for t in TASK_NAMES}, type=str)
+
+
+def register(app: typer.Typer, bench: typer.Typer) -> None:
+    from sim_harness.assets.cli import register_assets
+
+    register_assets(app)
+    app.command("collect")(collect_command)
+    app.command("eval")(eval_command)
+    app.command("demo")(demo_command)
+    bench.command("collect")(bench_collect_command)
+
+
+def collect_command(
+    task: TaskName = typer.Option(..., help="Task to collect interactions for."),
+    out: Path = typer.Option(..., help="Dataset directory (created, or resumed/appended)."),
+    split: Split = typer.Option(Split.train, help="Which instances to use."),
+    n: int = typer.Option(1000, min=1, help="Total interactions wanted in the dataset."),
+    workers: int = typer.Option(1, min=1, help="Worker processes (each keeps its own scene)."),
+    per_state: int = typer.Option(20, min=1, help="Interactions per rendered object state."),
+    seed: int = typer.Option(0, help="Seed of the whole collection."),
+    dual_check: bool = typer.Option(True, help="Relabel successes that one hand alone achieves."),
+    json_out: bool = typer.Option(False, "--json", help="Print one JSON object last."),
+) -> None:
+    """Random two-gripper interactions (DualAfford-style sampling) written as an offline dataset."""
+    from sim_harness.collect import CollectConfig, collect
+
+    config = CollectConfig(task=task.value, split=split.value, n_interactions=n, interactions_per_state=per_state,
+                           workers=workers, seed=seed, dual_check=dual_check)
+    started = time.perf_counter()
+    with progress_bar(f"collect {task.value}", total=-(-n // per_state)) as update:
+        def report(done, total, n_done, n_valid):
+            rate = n_valid / max(time.perf_counter() - started, 1e-9)
+            update(done, f"{n_done} interactions, {n_valid} valid, {rate:.1f} valid/s")
+
+        counts = collect(config, out, progress=report)
+    summary = {"out": str(out), **counts}
+    stderr.print(f"wrote {counts['interactions']} interactions ({counts['valid']} valid, {counts['successes']} successes) to {out}")
+    if json_out:
+        print(json.dumps(summary))
+
+
+def eval_command(
+    policy: str = typer.Option("heuristic", help="heuristic | ours | dualafford | m-where2act (learned ones need --server or --checkpoint)."),
+    task: str = typer.Option(..., help=f"One of {', '.join(TASK_NAMES)}, or 'all'."),
+    split: Split = typer.Option(Split.train_test, help="train-test is the paper's Table II 'Train' column."),
+    episodes: int = typer.Option(100, min=1, help="Episodes per task (a fixed, seeded list)."),
+    workers: int = typer.Option(1, min=1),
+    seed: int = typer.Option(0),
+    server: str = typer.Option(None, help="URL of a running Bi-Adapt server for learned policies."),
+    checkpoint: Path = typer.Option(None, help="Checkpoint to serve locally when no --server is given."),
+    out: Path = typer.Option(None, help="Write the raw per-episode results here (JSON)."),
+    json_out: bool = typer.Option(False, "--json", help="Print one JSON object last."),
+) -> None:
+    """Success rate of a policy, with the number of trials and a 95% interval."""
+    from sim_harness.evaluate import PolicySpec, evaluate
+
+    tasks = list(TASK_NAMES) if task == "all" else [task]
+    spec = PolicySpec(name=policy, server_url=server, options=(("checkpoint", str(checkpoint)),) if checkpoint else ())
+    summaries = {}
+    for name in tasks:
+        with progress_bar(f"eval {policy} {name}/{split.value}", total=episodes) as update:
+            result = evaluate(spec, name, split.value, episodes, workers=workers, seed=seed, progress=lambda d, t: update(d))
+        lo, hi = result["ci95"]
+        stderr.print(f"{policy} {name} {split.value}: {100 * result['success_rate']:.1f}% of {result['episodes']} "
+                     f"(95% CI {100 * lo:.1f}-{100 * hi:.1f}), {result['valid']} valid")
+        summaries[name] = result
+    if out:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps(summaries, indent=1))
+    if json_out:
+        brief = {name: {k: v for k, v in r.items() if k != "results"} for name, r in summaries.items()}
+        print(json.dumps(brief[tasks[0]] if len(tasks) == 1 else {"tasks": brief}))
+
+
+def demo_command(
+    out: Path = typer.Option(Path("out/demo"), help="Where the table, raw results and pictures go."),
+    episodes: int = typer.Option(20, min=1, help="Episodes per task."),
+    workers: int = typer.Option(2, min=1),
+) -> None:
+    """The main job: the heuristic on every task's held-out training instances, a table and pictures."""
+    from sim_harness.demo import run_demo
+
+    run_demo(out, episodes=episodes, workers=workers)
+
+
+def bench_collect_command(
+    interactions: int = typer.Option(200, min=10, help="Interactions for the batched protocol."),
+    baseline_trials: int = typer.Option(4, min=1, help="Trials under the DualAfford-like protocol."),
+    json_out: bool = typer.Option(False, "--json", help="Print one JSON object last."),
+) -> None:
+    """Valid interactions per second per core, against a DualAfford-like one-process-per-trial protocol."""
+    from sim_harness.bench import bench_collect
+
+    result = bench_collect(interactions, baseline_trials)
+    for key, value in result.items():
+        stderr.print(f"{key}: {value}")
+    if json_out:
+        print(json.dumps(result))
