@@ -7,13 +7,16 @@ import pytest
 
 from biadapt.rotations import quat_to_matrix
 from client import AsyncBiAdaptClient, InteractionRecord, UnavailableError, explicit_source
+from models.correspondence import get_backbone
 from service_helpers import TASK, TOKEN, observation
+
+BACKBONE = get_backbone("geometric").label
 
 
 def test_health_ready_and_metrics(client):
     assert client.healthz()["status"] == "ok"
     ready = client.readyz()
-    assert ready["ready"] and ready["active"] == {TASK: "v1"} and ready["backbone"] == "geometric@1"
+    assert ready["ready"] and ready["active"] == {TASK: "v1"} and ready["backbone"] == BACKBONE
     client.propose(observation().points, TASK, n_samples=4, top_k=1)
     text = client.metrics()
     assert 'biadapt_requests_total{method="POST",route="/propose",status="200"}' in text
@@ -22,7 +25,7 @@ def test_health_ready_and_metrics(client):
 
 def test_propose_ranked_actions(client, cloud):
     result = client.propose(cloud, TASK, n_samples=8, top_k=3, seed=1)
-    assert result.version == "v1" and result.backbone == "geometric@1" and len(result.actions) == 3
+    assert result.version == "v1" and result.backbone == BACKBONE and len(result.actions) == 3
     scores = [a.score for a in result.actions]
     assert scores == sorted(scores, reverse=True)
     for a in result.actions:
