@@ -11,7 +11,7 @@ Each object pixel is described, in a canonical object frame, by
 These values are embedded with seeded random Fourier features (cos/sin pairs), so the
 cosine similarity the mapper uses equals a Gaussian kernel on the descriptors, with one
 length scale per cue.  The signs of the two principal axes are ambiguous; the backbone
-offers all four sign choices as variants and the mapper keeps the one whose kernel mean
+offers all four sign choices as variants and the mapper keeps the one whose global
 shape descriptor (per-part occupancy in the canonical frame, and aspect ratios) matches
 the source best; the same descriptor retrieves the most similar sources.
 """

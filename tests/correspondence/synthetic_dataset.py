@@ -12,8 +12,8 @@ from models.correspondence.synthetic import synthetic_observation
 def write_dataset(root, task="unfolding"):
     (root / "observations").mkdir(parents=True)
     lines = []
-    for i, angle in enumerate([0.0, 0.8, 1.6]):
-        obs = synthetic_observation("syn-scissors", angle=angle, seed=i)
+    for i, (angle, opening) in enumerate([(0.0, 0.1), (0.8, 0.5), (1.6, 1.0)]):
+        obs = synthetic_observation("syn-scissors", angle=angle, opening=opening, seed=i)
         obs.save(root / "observations" / f"o{i}.npz")
         kp = obs.meta["keypoints_px"]
         for j, ok in enumerate([True, False, True]):

@@ -37,8 +37,8 @@ def test_feature_cache_is_reused_and_invalidated_by_config(tmp_path, monkeypatch
     assert len(files) == 1 and files[0].stem == bb.cache_key
 
     calls = []
-    original = type(bb).features
-    monkeypatch.setattr(type(bb), "features", lambda self, *a: calls.append(1) or original(self, *a))
+    original = type(bb).describe
+    monkeypatch.setattr(type(bb), "describe", lambda self, *a: calls.append(1) or original(self, *a))
     again = SupportingSet.load(tmp_path / "set").features(bb)
     assert calls == []  # read from disk, not recomputed
     np.testing.assert_array_equal(first.contacts, again.contacts)
@@ -55,11 +55,11 @@ def test_map_from_a_saved_set_retrieves_and_checks_the_task(tmp_path):
     write_dataset(tmp_path / "data")
     SupportingSet.build([tmp_path / "data"], "unfolding").save(tmp_path / "set")
     ss = SupportingSet.load(tmp_path / "set")
-    target = synthetic_observation("syn-scissors", angle=0.75, seed=9)
+    target = synthetic_observation("syn-scissors", angle=2.5, opening=0.55, seed=9)
     pairs = map_contacts(get_backbone("geometric"), target, ss, task="unfolding", k=4)
     assert len(pairs) == 4
     assert [p.global_similarity for p in pairs] == sorted((p.global_similarity for p in pairs), reverse=True)
-    assert pairs[0].source_id.startswith("o1-")  # the 0.8 rad source is closest to 0.75 rad
+    assert pairs[0].source_id.startswith("o1-")  # opened 0.5 rad: the closest shape to 0.55 rad
     kp = target.meta["keypoints_px"]
     assert np.linalg.norm(pairs[0].uv1 - kp["base_grip"]) < 12
     with pytest.raises(ValueError, match="for 'unfolding'"):
