@@ -21,7 +21,7 @@ from .design import ROLES, Design
 from .physics import physics_for
 from .urdf import write_urdf
 
-GENERATOR_VERSION = "procgen-v1"
+GENERATOR_VERSION = "procgen-v2"
 INSTANCES_PER_CATEGORY = 12
 CATEGORIES: tuple[str, ...] = registered()
 REPO_ROOT = Path(__file__).resolve().parents[2]

@@ -22,7 +22,7 @@ def generate(rng: np.random.Generator) -> Design:
     feet = float(rng.uniform(0.012, 0.015))
     slab = float(rng.uniform(0.015, 0.022))
     top = feet + slab
-    lid = LidShape(depth=depth, width=width, thickness=float(rng.uniform(0.010, 0.016)), hinge_height=top, upper=float(rng.uniform(1.6, 2.2)))
+    lid = LidShape(depth=depth, width=width, thickness=float(rng.uniform(0.012, 0.016)), hinge_height=top, upper=float(rng.uniform(1.6, 2.2)))
     base_rgba, lid_rgba = pick_color_pair(rng, SHELL_PALETTE)
     base = [Piece(box((depth, width, slab), (depth / 2, 0.0, feet + slab / 2)), base_rgba, "base")]
     inset = 0.02
