@@ -46,7 +46,7 @@ class StateJob:
 
 
 def plan_states(config: CollectConfig) -> list[StateJob]:
-    from sim_harness.assets import instances_for
+    from sim_harness.assets.splits import instances_for
 
     instances = [f"{c}-{i}" for c, i in instances_for(config.task, config.split)]
     if not instances:

@@ -23,7 +23,7 @@ class Episode:
 
 
 def plan_episodes(task: str, split: str, n: int, seed: int = 0) -> list[Episode]:
-    from sim_harness.assets import instances_for
+    from sim_harness.assets.splits import instances_for
 
     instances = [f"{c}-{i}" for c, i in instances_for(task, split)]
     if not instances:

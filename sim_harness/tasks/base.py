@@ -2,7 +2,7 @@
 
 Common criteria (all tasks): the object must not fall or flip (the base part's up axis turns
 less than ``max_tilt_deg`` = 30 deg) and must not be dragged away (its centre moves less than
-``max_object_shift`` = 0.08 m, well under the 0.10 m each hand pulls).
+``max_object_shift`` = 0.05 m, half of the 0.10 m each hand pulls).
 Revolute tasks need the joint to move more than 0.10 of its range in the task's direction;
 prismatic tasks need the two parts to separate / approach by more than 0.05 m.
 """
@@ -31,7 +31,7 @@ class SuccessCriteria:
     revolute_fraction: float = 0.10
     prismatic_distance: float = 0.05
     max_tilt_deg: float = 30.0
-    max_object_shift: float = 0.08
+    max_object_shift: float = 0.05
 
 
 class SimTask:

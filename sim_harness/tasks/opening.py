@@ -1,4 +1,4 @@
-"""Opening: Lids start partly open so their edge can be grasped; they must open further."""
+"""Opening: Lids start 35-55% open, so their free edge stands clear of the ground for a hand; they must open further."""
 
 from sim_harness.tasks.base import SimTask, register_task
 
@@ -6,4 +6,4 @@ from sim_harness.tasks.base import SimTask, register_task
 @register_task
 class OpeningTask(SimTask):
     name = "opening"
-    start_fraction = (0.25, 0.45)
+    start_fraction = (0.35, 0.55)
