@@ -107,14 +107,15 @@ def eval_command(
     obs: list[Path] = typer.Option(None, "--obs", help="folders of observation .npz with keypoints (searched recursively)"),
     synthetic: bool = typer.Option(False, help="use synthetic scissors->pliers observations instead"),
     backbone: list[str] = typer.Option(list(BACKBONE_NAMES), help="backbones to try (those without weights are skipped)"),
-    pairs: int = typer.Option(12, help="(source, target) pairs per category pair"),
+    targets: int = typer.Option(12, help="novel-category targets per task"),
+    candidates: int = typer.Option(8, help="training-category sources offered to retrieval per target"),
     seed: int = typer.Option(0),
     as_json: bool = typer.Option(False, "--json"),
 ):
     """PCK@0.1 of keypoints mapped from training to novel categories, per family, side by side."""
     from models.correspondence.evaluation import EvalConfig, evaluate_pck, load_keypoint_observations
 
-    config = EvalConfig(pairs_per_category_pair=pairs, seed=seed)
+    config = EvalConfig(targets_per_task=targets, candidates=candidates, seed=seed)
     if synthetic:
         from models.correspondence.synthetic import synthetic_observation
 
@@ -122,20 +123,20 @@ def eval_command(
         by_cat = {c: [synthetic_observation(c, angle=rng.uniform(0, 2 * np.pi), opening=rng.uniform(0.2, 0.8),
                                             tilt=tuple(rng.uniform(-0.3, 0.3, 2)), seed=i) for i in range(6)]
                   for c in ("syn-scissors", "syn-pliers")}
-        config = EvalConfig(pairs_per_category_pair=pairs, seed=seed, transfer={"unfolding": (("syn-scissors",), ("syn-pliers",))})
+        config = EvalConfig(targets_per_task=targets, candidates=candidates, seed=seed, transfer={"unfolding": (("syn-scissors",), ("syn-pliers",))})
     elif obs:
         by_cat = load_keypoint_observations(obs)
     else:
         raise typer.BadParameter("give --obs DIR... or --synthetic")
     console.print("observations: " + ", ".join(f"{c} {len(v)}" for c, v in sorted(by_cat.items())))
     backbones, skipped = _available_backbones(backbone)
-    with console.status(f"matching {pairs} pairs per category pair"):
+    with console.status(f"retrieving and matching for {targets} targets per task"):
         result = evaluate_pck(by_cat, backbones, config)
     result["skipped"] = skipped
     for fam, scores in result["families"].items():
-        table = Table("method", "PCK@0.1", title=f"{fam} ({result['n_keypoints'][fam]} keypoints)")
+        table = Table("method", "PCK@0.1", "keypoints", title=fam)
         for m, v in scores.items():
-            table.add_row(m, "-" if v is None else f"{v:.3f}")
+            table.add_row(m, "-" if v is None else f"{v:.3f}", str(result["n_keypoints"][m].get(fam, 0)))
         console.print(table)
     if as_json:
         print(json.dumps(result))

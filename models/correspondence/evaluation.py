@@ -1,10 +1,13 @@
 """PCK of semantic keypoints mapped from training-category to novel-category instances.
 
-A keypoint counts as correct when it lands within 0.1 x max(width, height) of the target
-object's bounding box (PCK@0.1).  Every method sees the same seeded (source, target) pairs
-and the same visible keypoints: the backbones, a random pixel on the target mask, and
-plain normalised-coordinate matching (the keypoint's relative position in the source
-object's bounding box, placed in the target's box and snapped to its mask).
+Per task, each novel-category target gets a seeded pool of training-category candidates;
+each method retrieves one source from the pool and maps the source's visible keypoints.
+A keypoint is correct within 0.1 x max(width, height) of the target object's bounding box
+(PCK@0.1).  Methods: every backbone (retrieval by its global descriptor), a random pixel
+on the target mask, and plain normalised-coordinate matching (the keypoint's relative
+position in the source's bounding box, placed in the target's box and snapped to its
+mask; retrieval by the IoU of bounding-box-normalised silhouettes).  Results are per task
+family (pooled over its tasks), per task, per retrieved category pair and per keypoint.
 """
 
 from __future__ import annotations
@@ -30,12 +33,12 @@ TRANSFER: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "uncapping": (("pen", "usb"), ("marker",)),
     "capping": (("pen", "usb"), ("marker",)),
 }
-BASELINES = ("random", "normalized-coords")
 
 
 @dataclass(frozen=True)
 class EvalConfig:
-    pairs_per_category_pair: int = 12
+    targets_per_task: int = 12
+    candidates: int = 8  # training-category sources offered to each method's retrieval
     threshold: float = 0.1
     seed: int = 0
     transfer: dict = field(default_factory=lambda: TRANSFER)
@@ -84,23 +87,46 @@ def _bbox(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.array([uu.min(), vv.min()], float), np.array([uu.max(), vv.max()], float)
 
 
-class _BackboneMatcher:
-    """Per-observation feature cache, so each image is described once per backbone."""
+class _BackboneMethod:
+    """Retrieval and matching with one backbone; each image is described once."""
 
     def __init__(self, backbone: Backbone):
         self.backbone = backbone
         self._described: dict[int, Description] = {}
 
     def describe(self, obs: Observation) -> Description:
-        key = id(obs)
-        if key not in self._described:
-            self._described[key] = self.backbone.describe(obs.rgb, obs.depth, obs.intrinsics, obs.part_mask)
-        return self._described[key]
+        if id(obs) not in self._described:
+            self._described[id(obs)] = self.backbone.describe(obs.rgb, obs.depth, obs.intrinsics, obs.part_mask)
+        return self._described[id(obs)]
 
-    def __call__(self, src: Observation, src_uv: np.ndarray, tgt: Observation, rng) -> np.ndarray:
+    def retrieve(self, pool: list[Observation], tgt: Observation) -> Observation:
+        t = self.describe(tgt).descriptors
+        return pool[int(np.argmax([(self.describe(o).descriptors[0] @ t.T).max() for o in pool]))]
+
+    def match(self, src: Observation, src_uv: np.ndarray, tgt: Observation, rng) -> np.ndarray:
         d = self.describe(src)
         sf = SourceFeatures(self.backbone.label, sample_features(d.variants[0], src_uv, src.depth.shape)[None], d.descriptors[:1])
         return match_sources(self.backbone, tgt, sf, k=1, described=self.describe(tgt))[0].uv
+
+
+def _silhouette(obs: Observation, n: int = 32) -> np.ndarray:
+    """The object mask cropped to its bounding box, resampled to n x n."""
+    m = obs.part_mask > 0
+    (u0, v0), (u1, v1) = _bbox(m)
+    rows = np.linspace(v0, v1, n).round().astype(int)
+    cols = np.linspace(u0, u1, n).round().astype(int)
+    return m[np.ix_(rows, cols)]
+
+
+class _Baseline:
+    """Silhouette-IoU retrieval, then a pixel rule."""
+
+    def __init__(self, rule):
+        self.match = rule
+
+    def retrieve(self, pool: list[Observation], tgt: Observation) -> Observation:
+        t = _silhouette(tgt)
+        return pool[int(np.argmax([(_silhouette(o) & t).sum() / max((_silhouette(o) | t).sum(), 1) for o in pool]))]
 
 
 def _random(src, src_uv, tgt, rng) -> np.ndarray:
@@ -116,51 +142,59 @@ def _normalized_coords(src, src_uv, tgt, rng) -> np.ndarray:
 
 
 def evaluate_pck(by_cat: dict[str, list[Observation]], backbones: list[Backbone], config: EvalConfig = EvalConfig(), progress=None) -> dict:
-    """PCK per task family, per category pair and per keypoint, for every method."""
-    methods = {b.name: _BackboneMatcher(b) for b in backbones} | {"random": _random, "normalized-coords": _normalized_coords}
-    pairs_by_family: dict[str, set[tuple[str, str]]] = {}
+    """PCK of every method, side by side (see the module docstring)."""
+    methods = {b.name: _BackboneMethod(b) for b in backbones} | {"random": _Baseline(_random), "normalized-coords": _Baseline(_normalized_coords)}
+    hits: dict[tuple[str, str, str, str, str], list[bool]] = {}  # (family, task, category pair, method, keypoint)
+    rng = np.random.default_rng(config.seed)
     for task in TASK_NAMES:
         train, novel = config.transfer.get(task, ((), ()))
+        pool = [o for c in train for o in by_cat.get(c, [])]
+        targets = [o for c in novel for o in by_cat.get(c, [])]
+        if not pool or not targets:
+            continue
         fam = get_task(task).joint_type
-        pairs_by_family.setdefault(fam, set()).update((s, t) for s in train for t in novel if s in by_cat and t in by_cat)
-    hits: dict[tuple[str, str, str, str], list[bool]] = {}  # (family, pair, method, keypoint)
-    rng = np.random.default_rng(config.seed)
-    for fam, cat_pairs in sorted(pairs_by_family.items()):
-        for s_cat, t_cat in sorted(cat_pairs):
-            for _ in range(config.pairs_per_category_pair):
-                src = by_cat[s_cat][rng.integers(len(by_cat[s_cat]))]
-                tgt = by_cat[t_cat][rng.integers(len(by_cat[t_cat]))]
-                names = [n for n in src.meta["keypoints_px"] if n in tgt.meta["keypoints_px"]
-                         and _visible(src, src.meta["keypoints_px"][n]) and _visible(tgt, tgt.meta["keypoints_px"][n])]
+        for ti in rng.choice(len(targets), min(config.targets_per_task, len(targets)), replace=False):
+            tgt = targets[ti]
+            cands = [pool[i] for i in rng.choice(len(pool), min(config.candidates, len(pool)), replace=False)]
+            seed = int(rng.integers(1 << 31))
+            for mname, method in methods.items():
+                src = method.retrieve(cands, tgt)
+                kp_s, kp_t = src.meta["keypoints_px"], tgt.meta["keypoints_px"]
+                names = [n for n in kp_s if n in kp_t and _visible(src, kp_s[n]) and _visible(tgt, kp_t[n])]
                 if not names:
                     continue
-                src_uv = _snap_to_mask(src.part_mask > 0, np.array([src.meta["keypoints_px"][n] for n in names]))
-                gt = np.array([tgt.meta["keypoints_px"][n] for n in names], float)
+                src_uv = _snap_to_mask(src.part_mask > 0, np.array([kp_s[n] for n in names]))
                 lo, hi = _bbox(tgt.part_mask > 0)
-                tol = config.threshold * max(hi - lo)
-                for mname, fn in methods.items():
-                    pred = fn(src, src_uv, tgt, np.random.default_rng(rng.integers(1 << 31)))
-                    for n, ok in zip(names, np.linalg.norm(pred - gt, axis=1) <= tol):
-                        hits.setdefault((fam, f"{s_cat}->{t_cat}", mname, n), []).append(bool(ok))
-                if progress:
-                    progress()
+                err = np.linalg.norm(method.match(src, src_uv, tgt, np.random.default_rng(seed)) - np.array([kp_t[n] for n in names]), axis=1)
+                pair = f"{src.meta['category']}->{tgt.meta['category']}"
+                for n, ok in zip(names, err <= config.threshold * max(hi - lo)):
+                    hits.setdefault((fam, task, pair, mname, n), []).append(bool(ok))
+            if progress:
+                progress()
     return _summarise(hits, backbones, list(methods))
 
 
 def _summarise(hits, backbones, methods) -> dict:
-    def pck(pred) -> dict:
+    def pck(field_index: int, value: str) -> dict:
         out = {}
         for m in methods:
-            vals = [v for key, vs in hits.items() if pred(key) and key[2] == m for v in vs]
+            vals = [v for key, vs in hits.items() if key[field_index] == value and key[3] == m for v in vs]
             out[m] = round(float(np.mean(vals)), 4) if vals else None
         return out
 
-    fams = sorted({k[0] for k in hits})
+    def keys(i: int) -> list[str]:
+        return sorted({k[i] for k in hits})
+
+    def count(i: int, value: str, method: str) -> int:
+        return sum(len(v) for k, v in hits.items() if k[i] == value and k[3] == method)
+
     return {
         "metric": "pck@0.1",
         "backbones": {b.name: b.label for b in backbones},
-        "families": {f: pck(lambda k, f=f: k[0] == f) for f in fams},
-        "category_pairs": {p: pck(lambda k, p=p: k[1] == p) for p in sorted({k[1] for k in hits})},
-        "keypoints": {f: {n: pck(lambda k, f=f, n=n: k[0] == f and k[3] == n) for n in sorted({k[3] for k in hits if k[0] == f})} for f in fams},
-        "n_keypoints": {f: sum(len(v) for k, v in hits.items() if k[0] == f and k[2] == methods[0]) for f in fams},
+        "families": {f: pck(0, f) for f in keys(0)},
+        "tasks": {t: pck(1, t) for t in keys(1)},
+        "keypoints": {n: pck(4, n) for n in keys(4)},
+        # how often each method's retrieval picked each (source -> target) category pair
+        "retrieved_pairs": {m: {p: count(2, p, m) for p in keys(2) if count(2, p, m)} for m in methods},
+        "n_keypoints": {m: {f: count(0, f, m) for f in keys(0)} for m in methods},
     }

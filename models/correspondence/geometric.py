@@ -40,6 +40,7 @@ class GeometricConfig:
     color_scale: float | None = None  # colour differs across categories: off by default
     max_other_part_points: int = 1024  # subsample for the distance-to-other-part cue
     descriptor_bins: int = 8  # global shape descriptor: bins per axis
+    pose_weight: float = 1.0  # weight of the viewpoint prior in the global descriptor
     seed: int = 0
 
 
@@ -54,10 +55,12 @@ class _Geometry:
     boundary: np.ndarray  # (n,) distance to the other part / first half-extent
     color: np.ndarray  # (n, 3) in [0, 1]
     aspect: np.ndarray  # (2,) second and third half-extent over the first
+    axes: np.ndarray  # (3, 3) the canonical axes (columns) in the camera frame
 
     def flipped(self, s1: int, s2: int) -> "_Geometry":
         sign = np.array([s1, s2, 1.0])
-        return _Geometry(self.valid, self.coords * sign, self.normals * sign, self.parts, self.boundary, self.color, self.aspect)
+        return _Geometry(self.valid, self.coords * sign, self.normals * sign, self.parts, self.boundary, self.color,
+                         self.aspect, self.axes * sign)
 
 
 class GeometricBackbone(Backbone):
@@ -99,16 +102,20 @@ class GeometricBackbone(Backbone):
 
     def _shape_descriptor(self, g: _Geometry) -> np.ndarray:
         """Where each part lies in the canonical frame (a per-part occupancy histogram of
-        the first two coordinates, square-rooted) and how elongated and flat the object is
-        (soft bins of its aspect ratios); both halves weigh the same."""
+        the first two coordinates, square-rooted), how elongated and flat the object is
+        (soft bins of its aspect ratios) and, weighted by ``pose_weight``, how the frame's
+        two in-surface axes point in the camera frame (a prior that sources and targets
+        are seen from similar viewpoints)."""
         n = self.config.descriptor_bins
         hists = [np.histogram2d(g.coords[g.parts == p, 0], g.coords[g.parts == p, 1], bins=n, range=[[-1, 1], [-1, 1]])[0].ravel()
                  for p in (BASE_PART, MOVING_PART)]
         occupancy = np.sqrt(np.concatenate(hists) / max(len(g.parts), 1))
         centres = np.linspace(0, 1, n)
         aspect = np.exp(-((g.aspect[:, None] - centres[None]) ** 2) / (2 * (1.0 / n) ** 2)).ravel()
-        unit = [v / max(np.linalg.norm(v), 1e-12) for v in (occupancy, aspect)]
-        return (np.concatenate(unit) / np.sqrt(2)).astype(np.float32)
+        pose = g.axes[:, :2].T.ravel()
+        blocks = [(occupancy, 1.0), (aspect, 1.0), (pose, self.config.pose_weight)]
+        out = np.concatenate([w * v / max(np.linalg.norm(v), 1e-12) for v, w in blocks])
+        return (out / np.linalg.norm(out)).astype(np.float32)
 
     def _geometry(self, rgb, depth, intrinsics, mask) -> _Geometry:
         cfg = self.config
@@ -135,6 +142,7 @@ class GeometricBackbone(Backbone):
             boundary=_distance_to_other_part(pts, parts, cfg.max_other_part_points, cfg.seed) / half[0],
             color=rgb[rows[vv], cols[uu]].astype(np.float64) / 255.0,
             aspect=half[1:] / half[0],
+            axes=axes,
         )
 
 

@@ -44,7 +44,7 @@ def test_build_map_and_show(tmp_path):
 
 def test_eval_and_bench_print_one_json_object_last():
     runner = CliRunner()
-    res = runner.invoke(_app(), ["eval-correspondence", "--synthetic", "--pairs", "3", "--backbone", "geometric", "--backbone", "dift", "--json"])
+    res = runner.invoke(_app(), ["eval-correspondence", "--synthetic", "--targets", "3", "--backbone", "geometric", "--backbone", "dift", "--json"])
     assert res.exit_code == 0, res.output
     out = _last_json(res.stdout)
     assert set(out["families"]["revolute"]) == {"geometric", "random", "normalized-coords"}

@@ -55,11 +55,14 @@ def test_map_from_a_saved_set_retrieves_and_checks_the_task(tmp_path):
     write_dataset(tmp_path / "data")
     SupportingSet.build([tmp_path / "data"], "unfolding").save(tmp_path / "set")
     ss = SupportingSet.load(tmp_path / "set")
-    target = synthetic_observation("syn-scissors", angle=2.5, opening=0.55, seed=9)
+    target = synthetic_observation("syn-scissors", angle=0.9, opening=0.55, seed=9)
     pairs = map_contacts(get_backbone("geometric"), target, ss, task="unfolding", k=4)
     assert len(pairs) == 4
     assert [p.global_similarity for p in pairs] == sorted((p.global_similarity for p in pairs), reverse=True)
-    assert pairs[0].source_id.startswith("o1-")  # opened 0.5 rad: the closest shape to 0.55 rad
+    assert pairs[0].source_id.startswith("o1-")  # opened 0.5 rad at 0.8 rad: closest in shape and pose
+    # without the viewpoint prior, the shape alone decides, whatever the in-image rotation
+    turned = synthetic_observation("syn-scissors", angle=2.5, opening=0.55, seed=9)
+    assert map_contacts(get_backbone("geometric", pose_weight=0.0), turned, ss, k=1)[0].source_id.startswith("o1-")
     kp = target.meta["keypoints_px"]
     assert np.linalg.norm(pairs[0].uv1 - kp["base_grip"]) < 12
     with pytest.raises(ValueError, match="for 'unfolding'"):
