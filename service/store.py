@@ -26,11 +26,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from client.bundle import BUNDLE_FILES, META_FILE, MODEL_FILE, pack_bundle
 from client.schemas import VERSION_NAME_PATTERN
 from service.errors import ApiError, bad_input
 
-MODEL_FILE, META_FILE = "model.safetensors", "meta.json"
-BUNDLE_FILES = (MODEL_FILE, META_FILE)
 _NAME = re.compile(VERSION_NAME_PATTERN)
 
 
@@ -161,14 +160,7 @@ class VersionStore:
     # -- bundles: an uncompressed tar holding exactly model.safetensors and meta.json
     def export_bundle(self, name: str) -> bytes:
         info = self.get(name)
-        buf = io.BytesIO()
-        with tarfile.open(fileobj=buf, mode="w") as tar:
-            for fname in BUNDLE_FILES:
-                data = (info.path / fname).read_bytes()
-                member = tarfile.TarInfo(fname)
-                member.size, member.mtime, member.mode = len(data), int(info.created), 0o644
-                tar.addfile(member, io.BytesIO(data))
-        return buf.getvalue()
+        return pack_bundle({fname: (info.path / fname).read_bytes() for fname in BUNDLE_FILES}, mtime=info.created)
 
     @staticmethod
     def read_bundle(bundle: bytes) -> dict[str, bytes]:

@@ -61,26 +61,34 @@ def eval_command(
     task: str = typer.Option(..., help=f"One of {', '.join(TASK_NAMES)}, or 'all'."),
     split: Split = typer.Option(Split.train_test, help="train-test is the paper's Table II 'Train' column."),
     episodes: int = typer.Option(100, min=1, help="Episodes per task (a fixed, seeded list)."),
-    workers: int = typer.Option(1, min=1),
-    seed: int = typer.Option(0),
+    workers: int = typer.Option(1, min=1, help="Simulation worker processes."),
+    seed: int = typer.Option(0, help="Seed of the episode list."),
     server: str = typer.Option(None, help="URL of a running Bi-Adapt server for learned policies."),
-    checkpoint: Path = typer.Option(None, help="Checkpoint to serve locally when no --server is given."),
+    checkpoint: list[Path] = typer.Option(None, help="Checkpoint folder(s) to serve locally when no --server is given."),
+    supporting_set: Path = typer.Option(None, help="Supporting-set folder (<dir>/<task>/) for --policy ours on a local server."),
     out: Path = typer.Option(None, help="Write the raw per-episode results here (JSON)."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object last."),
 ) -> None:
     """Success rate of a policy, with the number of trials and a 95% interval."""
+    from contextlib import nullcontext
+
     from sim_harness.evaluate import PolicySpec, evaluate
+    from sim_harness.serving import local_server
 
     tasks = list(TASK_NAMES) if task == "all" else [task]
-    spec = PolicySpec(name=policy, server_url=server, options=(("checkpoint", str(checkpoint)),) if checkpoint else ())
+    if policy != "heuristic" and not server and not checkpoint:
+        raise typer.BadParameter(f"policy {policy!r} needs --server URL or --checkpoint DIR", param_hint="--policy")
+    serving = local_server(checkpoint, supporting_set) if policy != "heuristic" and not server else nullcontext((server, None))
     summaries = {}
-    for name in tasks:
-        with progress_bar(f"eval {policy} {name}/{split.value}", total=episodes) as update:
-            result = evaluate(spec, name, split.value, episodes, workers=workers, seed=seed, progress=lambda d, t: update(d))
-        lo, hi = result["ci95"]
-        stderr.print(f"{policy} {name} {split.value}: {100 * result['success_rate']:.1f}% of {result['episodes']} "
-                     f"(95% CI {100 * lo:.1f}-{100 * hi:.1f}), {result['valid']} valid")
-        summaries[name] = result
+    with serving as (url, _):
+        spec = PolicySpec(name=policy, server_url=url)
+        for name in tasks:
+            with progress_bar(f"eval {policy} {name}/{split.value}", total=episodes) as update:
+                result = evaluate(spec, name, split.value, episodes, workers=workers, seed=seed, progress=lambda d, t: update(d))
+            lo, hi = result["ci95"]
+            stderr.print(f"{policy} {name} {split.value}: {100 * result['success_rate']:.1f}% of {result['episodes']} "
+                         f"(95% CI {100 * lo:.1f}-{100 * hi:.1f}), {result['valid']} valid")
+            summaries[name] = result
     if out:
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(json.dumps(summaries, indent=1))

@@ -37,7 +37,6 @@ class PolicySpec:
 
     name: str  # "heuristic" | a learned policy served by a server
     server_url: str | None = None
-    options: tuple = ()
 
 
 def build_policy(spec: PolicySpec):
