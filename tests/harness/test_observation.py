@@ -1,0 +1,58 @@
+"""The camera's depth, back-projection and point cloud against the simulated geometry."""
+
+import numpy as np
+import trimesh
+
+from biadapt.observation import backproject, project
+
+
+def _distance_to_object_surface(sim, points: np.ndarray) -> np.ndarray:
+    """Distance to the nearest convex collision piece's boundary, from its face planes
+    (exact for points on or inside a piece, a lower bound just outside one)."""
+    best = np.full(len(points), np.inf)
+    for link in sim.object.get_links():
+        for shape in link.get_collision_shapes():
+            pose = (link.entity_pose * shape.get_local_pose()).to_transformation_matrix()
+            mesh = trimesh.Trimesh(shape.get_vertices() * shape.get_scale(), shape.get_triangles()).apply_transform(pose)
+            offsets = np.einsum("fk,fk->f", mesh.face_normals, mesh.triangles[:, 0])
+            signed = (points @ mesh.face_normals.T - offsets).max(axis=1)
+            best = np.minimum(best, np.abs(signed))
+    return best
+
+
+def test_backprojected_depth_lands_on_the_surface(env):
+    observation, _ = env.reset(seed=2, options={"object": "scissors-1", "task": "unfolding"})
+    rng = np.random.default_rng(0)
+    pick = rng.choice(len(observation.points), 400, replace=False)
+    world = backproject(observation.point_pixels[pick], observation.depth, observation.intrinsics, observation.cam_to_world)
+    assert np.allclose(world, observation.points[pick], atol=1e-5)
+    distance = _distance_to_object_surface(env.sim, world)
+    assert np.percentile(distance, 99) < 0.002, f"99th percentile {np.percentile(distance, 99) * 1000:.2f} mm off the mesh"
+
+
+def test_observation_shapes_labels_and_keypoints(env):
+    observation, _ = env.reset(seed=4, options={"object": "pen-2", "task": "uncapping"})
+    assert observation.rgb.shape == (448, 448, 3) and observation.rgb.dtype == np.uint8
+    assert observation.depth.shape == (448, 448) and observation.points.shape == (8192, 3)
+    assert set(np.unique(observation.point_parts)) == {1, 2}
+    assert np.all(observation.depth[observation.part_mask > 0] > 0)
+    # Normals point towards the camera.
+    eye = observation.cam_to_world[:3, 3]
+    facing = np.sum(observation.point_normals * (eye - observation.points), axis=1)
+    assert np.mean(facing > 0) > 0.99
+    # Keypoints project where the meta says, inside the image.
+    names = list(observation.meta["keypoints_world"])
+    uv = project(np.array([observation.meta["keypoints_world"][n] for n in names]), observation.intrinsics, observation.cam_to_world)
+    assert np.allclose(uv, [observation.meta["keypoints_px"][n] for n in names], atol=1e-6)
+    assert np.all((uv >= 0) & (uv < 448))
+
+
+def test_a_missing_renderer_says_how_to_fix_it(monkeypatch):
+    import subprocess
+    import sys
+
+    code = "import sim_harness.render as r; r.create_scene()"
+    env = {"VK_ICD_FILENAMES": "/nonexistent/icd.json", "PATH": "/usr/bin:/bin"}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert out.returncode != 0
+    assert "RenderDeviceError" in out.stderr and "setup_vulkan.sh" in out.stderr
