@@ -1,0 +1,29 @@
+"""The paper's Heuristic on the training categories: above 40% for every task."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from biadapt.tasks import TASK_NAMES
+from sim_harness.evaluate import PolicySpec, evaluate
+
+EPISODES = 16
+
+
+@pytest.mark.parametrize("task", TASK_NAMES)
+def test_heuristic_above_40_percent_on_training_categories(task):
+    result = evaluate(PolicySpec("heuristic"), task, "train-test", EPISODES, workers=1, seed=7)
+    assert result["episodes"] == EPISODES
+    assert result["success_rate"] > 0.40, f"{task}: {result['successes']}/{EPISODES}, invalid {result['invalid_reasons']}"
+
+
+def test_eval_cli_prints_json_last():
+    out = subprocess.run([sys.executable, "-m", "biadapt.cli", "eval", "--policy", "heuristic", "--task", "capping",
+                          "--split", "novel-unseen", "--episodes", "3", "--json"], capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    result = json.loads(out.stdout.strip().splitlines()[-1])
+    assert result["episodes"] == 3 and result["valid"] <= 3 and 0 <= result["success_rate"] <= 1
+    lo, hi = result["ci95"]
+    assert 0 <= lo <= result["success_rate"] <= hi <= 1
