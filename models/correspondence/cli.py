@@ -15,6 +15,7 @@ from rich.table import Table
 from models.correspondence.backbone import BACKBONE_NAMES, WeightsNotFoundError, get_backbone
 
 console = Console(stderr=True)
+DEFAULT_SPLITS = Path(__file__).resolve().parents[2] / "sim_harness" / "assets" / "splits.json"
 
 
 def _uv(text: str) -> np.ndarray:
@@ -105,6 +106,7 @@ def build_set_command(
 
 def eval_command(
     obs: list[Path] = typer.Option(None, "--obs", help="folders of observation .npz with keypoints (searched recursively)"),
+    splits: Path = typer.Option(DEFAULT_SPLITS, help="splits file: training/novel categories per task, instances per split"),
     synthetic: bool = typer.Option(False, help="use synthetic scissors->pliers observations instead"),
     backbone: list[str] = typer.Option(list(BACKBONE_NAMES), help="backbones to try (those without weights are skipped)"),
     targets: int = typer.Option(12, help="novel-category targets per task"),
@@ -113,9 +115,8 @@ def eval_command(
     as_json: bool = typer.Option(False, "--json"),
 ):
     """PCK@0.1 of keypoints mapped from training to novel categories, per family, side by side."""
-    from models.correspondence.evaluation import EvalConfig, evaluate_pck, load_keypoint_observations
+    from models.correspondence.evaluation import EvalConfig, evaluate_pck, load_keypoint_observations, load_splits
 
-    config = EvalConfig(targets_per_task=targets, candidates=candidates, seed=seed)
     if synthetic:
         from models.correspondence.synthetic import synthetic_observation
 
@@ -123,11 +124,15 @@ def eval_command(
         by_cat = {c: [synthetic_observation(c, angle=rng.uniform(0, 2 * np.pi), opening=rng.uniform(0.2, 0.8),
                                             tilt=tuple(rng.uniform(-0.3, 0.3, 2)), seed=i) for i in range(6)]
                   for c in ("syn-scissors", "syn-pliers")}
-        config = EvalConfig(targets_per_task=targets, candidates=candidates, seed=seed, transfer={"unfolding": (("syn-scissors",), ("syn-pliers",))})
+        transfer, instances = {"unfolding": {"train": ["syn-scissors"], "novel": ["syn-pliers"]}}, None
     elif obs:
         by_cat = load_keypoint_observations(obs)
+        if not splits.exists():
+            raise typer.BadParameter(f"splits file {splits} not found: pass --splits")
+        transfer, instances = load_splits(splits)
     else:
         raise typer.BadParameter("give --obs DIR... or --synthetic")
+    config = EvalConfig(transfer, instances, targets_per_task=targets, candidates=candidates, seed=seed)
     console.print("observations: " + ", ".join(f"{c} {len(v)}" for c, v in sorted(by_cat.items())))
     backbones, skipped = _available_backbones(backbone)
     with console.status(f"retrieving and matching for {targets} targets per task"):

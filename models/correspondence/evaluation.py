@@ -1,6 +1,7 @@
 """PCK of semantic keypoints mapped from training-category to novel-category instances.
 
-Per task, each novel-category target gets a seeded pool of training-category candidates;
+Per task (categories and instances from the project's splits file), each novel-unseen
+target gets a seeded pool of training-category candidates;
 each method retrieves one source from the pool and maps the source's visible keypoints.
 A keypoint is correct within 0.1 x max(width, height) of the target object's bounding box
 (PCK@0.1).  Methods: every backbone (retrieval by its global descriptor), a random pixel
@@ -13,7 +14,7 @@ family (pooled over its tasks), per task, per retrieved category pair and per ke
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -25,23 +26,34 @@ from models.correspondence.mapping import match_sources, target_valid_mask
 from models.correspondence.matching import sample_features
 from models.correspondence.supporting_set import SourceFeatures
 
-# Training -> novel categories per task (the project's split; see sim_harness/assets/splits.json).
-TRANSFER: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
-    "unfolding": (("scissors",), ("pliers",)),
-    "opening": (("laptop",), ("box",)),
-    "closing": (("laptop", "scissors"), ("box", "pliers")),
-    "uncapping": (("pen", "usb"), ("marker",)),
-    "capping": (("pen", "usb"), ("marker",)),
-}
-
-
 @dataclass(frozen=True)
 class EvalConfig:
+    transfer: dict  # task -> {"train": [categories], "novel": [categories]}
+    instances: dict | None = None  # category -> {split: [indices]}: sources "train", targets "novel-unseen"
     targets_per_task: int = 12
     candidates: int = 8  # training-category sources offered to each method's retrieval
     threshold: float = 0.1
     seed: int = 0
-    transfer: dict = field(default_factory=lambda: TRANSFER)
+
+
+def load_splits(path: str | Path) -> tuple[dict, dict]:
+    """(transfer, instances) from a splits file: {"tasks": {task: {"train", "novel"}},
+    "instances": {category: {split: [index, ...]}}} (sim_harness/assets/splits.json)."""
+    data = json.loads(Path(path).read_text())
+    try:
+        transfer = {t: {"train": list(v["train"]), "novel": list(v["novel"])} for t, v in data["tasks"].items()}
+    except (KeyError, TypeError):
+        raise ValueError(f"{path}: expected {{'tasks': {{task: {{'train': [...], 'novel': [...]}}}}}}") from None
+    return transfer, data.get("instances", {})
+
+
+def _in_split(obs: Observation, instances: dict | None, split: str) -> bool:
+    """Whether the observation's instance is in ``split`` (always true without splits)."""
+    if not instances:
+        return True
+    cat, inst = obs.meta["category"], str(obs.meta.get("instance_id", ""))
+    index = inst.rsplit("-", 1)[-1]
+    return index.isdigit() and int(index) in instances.get(cat, {}).get(split, [])
 
 
 def load_keypoint_observations(dirs: list[str | Path]) -> dict[str, list[Observation]]:
@@ -141,15 +153,15 @@ def _normalized_coords(src, src_uv, tgt, rng) -> np.ndarray:
     return _snap_to_mask(target_valid_mask(tgt), t0 + rel * (t1 - t0))
 
 
-def evaluate_pck(by_cat: dict[str, list[Observation]], backbones: list[Backbone], config: EvalConfig = EvalConfig(), progress=None) -> dict:
+def evaluate_pck(by_cat: dict[str, list[Observation]], backbones: list[Backbone], config: EvalConfig, progress=None) -> dict:
     """PCK of every method, side by side (see the module docstring)."""
     methods = {b.name: _BackboneMethod(b) for b in backbones} | {"random": _Baseline(_random), "normalized-coords": _Baseline(_normalized_coords)}
     hits: dict[tuple[str, str, str, str, str], list[bool]] = {}  # (family, task, category pair, method, keypoint)
     rng = np.random.default_rng(config.seed)
     for task in TASK_NAMES:
-        train, novel = config.transfer.get(task, ((), ()))
-        pool = [o for c in train for o in by_cat.get(c, [])]
-        targets = [o for c in novel for o in by_cat.get(c, [])]
+        split = config.transfer.get(task, {})
+        pool = [o for c in split.get("train", []) for o in by_cat.get(c, []) if _in_split(o, config.instances, "train")]
+        targets = [o for c in split.get("novel", []) for o in by_cat.get(c, []) if _in_split(o, config.instances, "novel-unseen")]
         if not pool or not targets:
             continue
         fam = get_task(task).joint_type

@@ -1,6 +1,6 @@
 """Synthetic RGB-D observations with known keypoints, drawn with numpy (no renderer).
 
-Two-part "revolute" objects (two crossing arms: scissors-like and pliers-like shapes) lie
+Two-part "revolute" objects (two crossing arms: scissors-, shears- and pliers-like) lie
 on an exactly planar depth surface, so tests and the default benchmark have ground truth
 on any machine.  They are test data, not a stand-in for rendered objects.
 """
@@ -32,6 +32,8 @@ class ArmShape:
 
 CATEGORIES: dict[str, ArmShape] = {
     "syn-scissors": ArmShape(120, 70, 12, 22, (200, 200, 210), (40, 90, 200)),
+    "syn-shears": ArmShape(100, 80, 16, 18, (150, 150, 160), (60, 160, 60)),
+    # the hard case: tip and grip lengths reversed, so shape alone suggests the wrong end
     "syn-pliers": ArmShape(55, 115, 20, 0, (90, 90, 90), (200, 60, 40)),
 }
 
