@@ -19,9 +19,10 @@ from .asset import META_NAME, Grasp, JointInfo, Keypoint, ObjectAsset, SurfaceFr
 from .categories import get_category, registered
 from .design import ROLES, Design
 from .physics import physics_for
+from .scale import scale_design, scale_for
 from .urdf import write_urdf
 
-GENERATOR_VERSION = "procgen-v2"
+GENERATOR_VERSION = "procgen-v3"
 INSTANCES_PER_CATEGORY = 12
 CATEGORIES: tuple[str, ...] = registered()
 REPO_ROOT = Path(__file__).resolve().parents[2]
@@ -69,7 +70,7 @@ def build_instance(category: str, index: int, cache_dir: str | Path | None = Non
     if (target / META_NAME).is_file() and not force:
         return ObjectAsset.load(target)
     rng = instance_rng(category, index)
-    design = get_category(category).generate(rng)
+    design = scale_design(get_category(category).generate(rng), scale_for(category))
     mass = float(rng.uniform(*physics_for(category).mass_range))
     # Write beside the target, then rename: concurrent builders never see half a folder.
     tmp = target.with_name(f".{target.name}.tmp-{os.getpid()}")

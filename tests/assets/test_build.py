@@ -48,7 +48,7 @@ def test_meta_is_complete_and_plausible(category, cache):
         assert 0.04 <= asset.mass <= 0.40
         assert asset.spawn_height > 0
         footprint = max(asset.extents["object"][:2])
-        assert 0.08 <= footprint <= 0.42, footprint
+        assert 0.08 <= footprint <= 0.80, footprint
         footprints.append(footprint)
         upper = asset.joint.upper
         if category in ("scissors", "pliers"):
@@ -78,6 +78,18 @@ def test_keypoints_and_grasps_lie_on_their_parts(category, cache):
         for link, xyz, name in points:
             distance = outside_distance(pieces[link], xyz)[0]
             assert distance < 0.004, f"{asset.instance_id} {name} is {distance:.4f} m off {link}"
+
+
+@pytest.mark.parametrize("category", ["pen", "usb", "marker"])
+def test_stick_grasps_leave_room_for_two_palms(category, cache):
+    """Two top-down palms are 0.064 m long along the stick: cap and body grips >= 0.10 m
+    apart at q = 0 (capping ends there), and the stick fits between open fingers."""
+    for index in range(12):
+        asset = build_instance(category, index, cache_dir=cache)
+        cap = np.asarray(asset.joint.origin) + asset.grasps["moving"].point
+        gap = float(np.dot(cap - asset.grasps["base"].point, asset.joint.axis))
+        assert gap >= 0.10, f"{asset.instance_id}: grips {gap:.3f} m apart"
+        assert max(asset.extents["object"][1:]) <= 0.065, asset.extents
 
 
 @pytest.mark.parametrize("category", CATEGORIES)

@@ -72,8 +72,10 @@ def capped_stick_design(shape: CappedStickShape, colors: CappedStickColors, name
         raise ValueError(f"cap ({s.cap_length:.3f} m) must cover the neck and tip ({covered:.3f} m)")
     down = (0.0, 0.0, -1.0)
     # Separation runs along approach x finger_axis: (0,0,-1) x (0,+-1,0) = (+-1,0,0).
-    body_grip = (barrel_end / 2, 0.0, 0.0)
-    cap_grip = (0.45 * s.cap_length, 0.0, 0.0)
+    # The body grip sits well back on the barrel so that, once scaled, two top-down palms
+    # (0.064 m long along the stick) stay apart even after capping closes the gap.
+    body_grip = (0.75 * barrel_end, 0.0, 0.0)
+    cap_grip = (0.6 * s.cap_length, 0.0, 0.0)
     grasps = {
         "base": Grasp(body_grip, down, (0.0, -1.0, 0.0), polygon_width_y(body_poly, 0.0)),
         "moving": Grasp(cap_grip, down, (0.0, 1.0, 0.0), polygon_width_y(cap_poly, 0.0)),

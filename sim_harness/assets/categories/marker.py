@@ -1,5 +1,6 @@
-"""Marker: thicker and shorter than a pen, octagonal, with a rounder, wider cap (a
-12-sided collar) and a matching tail ring the body rests on."""
+"""Marker: thicker and shorter than a pen, octagonal, with a rounder cap (12-sided) that
+is wider but not taller than the body, so body and cap both rest on the ground (a cap that
+alone carried the body's front would be pinned by it and let one hand push the body in)."""
 
 from __future__ import annotations
 
@@ -23,12 +24,12 @@ def generate(rng: np.random.Generator) -> Design:
     tip_length = float(rng.uniform(0.008, 0.014))
     shape = CappedStickShape(
         body=Section(8, apothem),
-        cap=Section(12, apothem * cap_scale),
+        cap=Section(12, apothem, cap_scale),
         neck=Section(8, apothem * 0.6),
         body_length=float(rng.uniform(0.07, 0.095)),
         grip_length=0.0,
         tail_length=float(rng.uniform(0.006, 0.012)),
-        tail_scale=cap_scale,
+        tail_scale=1.0,
         neck_length=neck_length,
         tip_length=tip_length,
         cap_length=neck_length + tip_length + float(rng.uniform(0.01, 0.02)),

@@ -1,4 +1,5 @@
-"""Pen: slim hexagonal barrel, tapered writing tip, a cap with a clip."""
+"""Pen: slim 8- or 12-sided barrel (both have vertical side faces the fingers hold without
+slipping, and a flat bottom), tapered writing tip, a cap with a clip."""
 
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ METAL = [(0.75, 0.75, 0.70, 1.0)]
 
 @register("pen", "prismatic")
 def generate(rng: np.random.Generator) -> Design:
-    sides = int(rng.choice([6, 8]))
+    sides = int(rng.choice([8, 12]))
     apothem = float(rng.uniform(0.0075, 0.0085))
     neck_length = float(rng.uniform(0.012, 0.02))
     tip_length = float(rng.uniform(0.008, 0.014))
