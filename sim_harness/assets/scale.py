@@ -37,8 +37,8 @@ class SizeScale:
 
 # Sticks lie along x; pivot tools lie flat in xy; lids hinge along y.
 SCALES: dict[str, SizeScale] = {
-    "scissors": SizeScale(1.0, 1.0, 1.0),
-    "pliers": SizeScale(1.0, 1.0, 1.0),
+    "scissors": SizeScale(2.2, 2.2, 1.5),
+    "pliers": SizeScale(2.2, 2.2, 1.5),
     "laptop": SizeScale(1.0, 1.0, 1.0),
     "box": SizeScale(1.0, 1.0, 1.0),
     "pen": SizeScale(2.75, 2.25, 2.25),

@@ -17,6 +17,8 @@ from ..asset import Grasp
 from ..design import Design
 from ..geometry import RGBA, Piece, bar, cylinder_z, hull, shade
 
+GRIP_FAR, GRIP_NEAR = 0.9, 0.25  # grasp positions along the handles (start = 0, end = 1)
+
 
 @dataclass(frozen=True)
 class PivotToolShape:
@@ -34,8 +36,9 @@ class PivotToolShape:
     sleeve: bool  # a grip sleeve over the handle (pliers) instead of a plain handle
 
 
-def _half(shape: PivotToolShape, side: float, z0: float, blade_rgba: RGBA, handle_rgba: RGBA) -> tuple[list[Piece], np.ndarray, np.ndarray, np.ndarray]:
-    """Pieces of one half; ``side`` = +1 (handle at +y) or -1. Returns the pieces, the
+def _half(shape: PivotToolShape, side: float, z0: float, grip_at: float, blade_rgba: RGBA, handle_rgba: RGBA) -> tuple[list[Piece], np.ndarray, np.ndarray, np.ndarray]:
+    """Pieces of one half; ``side`` = +1 (handle at +y) or -1; the grasp point sits
+    ``grip_at`` of the way from the handle's start to its end. Returns the pieces, the
     handle grasp point, the handle's outward normal in xy and the blade tip."""
     s = shape
     z1, top = z0 + s.layer, 2 * s.layer
@@ -52,10 +55,9 @@ def _half(shape: PivotToolShape, side: float, z0: float, blade_rgba: RGBA, handl
         cut = start + 0.25 * (end - start)
         pieces.append(Piece(bar(tuple(start), tuple(cut), s.handle_width * 0.8, 0.0, top * 0.85), handle_rgba, "handle"))
         pieces.append(Piece(bar(tuple(cut), tuple(end), s.handle_width, 0.0, top), shade(handle_rgba, 0.6), "grip"))
-        grip_center = (cut + end) / 2
     else:
         pieces.append(Piece(bar(tuple(start), tuple(end), s.handle_width, 0.0, top), handle_rgba, "handle"))
-        grip_center = (start + end) / 2
+    grip_center = start + grip_at * (end - start)
     direction = (end - start) / np.linalg.norm(end - start)
     outward = np.array([-direction[1], direction[0]])
     outward = outward if outward[1] * side > 0 else -outward
@@ -66,8 +68,11 @@ def _half(shape: PivotToolShape, side: float, z0: float, blade_rgba: RGBA, handl
 
 def pivot_tool_design(shape: PivotToolShape, blade_rgba: tuple[RGBA, RGBA], handle_rgba: tuple[RGBA, RGBA], names: tuple[str, str]) -> Design:
     """Build a two-half pivot tool; colours and link names are (base, moving)."""
-    base, base_grip, base_out, base_tip = _half(shape, +1.0, 0.0, blade_rgba[0], handle_rgba[0])
-    moving, moving_grip, moving_out, moving_tip = _half(shape, -1.0, shape.layer, blade_rgba[1], handle_rgba[1])
+    # One grip near the base handle's end, the other near the moving handle's start: two
+    # top-down palms (0.204 m across the handles, 0.064 m along them) then sit side by side
+    # along the tool instead of on top of each other.
+    base, base_grip, base_out, base_tip = _half(shape, +1.0, 0.0, GRIP_FAR, blade_rgba[0], handle_rgba[0])
+    moving, moving_grip, moving_out, moving_tip = _half(shape, -1.0, shape.layer, GRIP_NEAR, blade_rgba[1], handle_rgba[1])
     down = (0.0, 0.0, -1.0)
     # Base moving away from the moving handle (+y) or the moving handle moving further
     # out (-y) both open the tool: finger axes point outward.
