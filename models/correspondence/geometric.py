@@ -36,7 +36,7 @@ class GeometricConfig:
     thickness_scale: float | None = 0.5
     normal_scale: float | None = 1.0
     part_scale: float | None = 0.3
-    boundary_scale: float | None = 0.2
+    boundary_scale: float | None = 0.5  # 0.2 hurt lid-on-box objects (PCK 0.56 vs 0.79 revolute)
     color_scale: float | None = None  # colour differs across categories: off by default
     max_other_part_points: int = 1024  # subsample for the distance-to-other-part cue
     descriptor_bins: int = 8  # global shape descriptor: bins per axis
@@ -65,7 +65,7 @@ class _Geometry:
 
 class GeometricBackbone(Backbone):
     name = "geometric"
-    version = "2"
+    version = "3"
 
     def __init__(self, config: GeometricConfig | None = None):
         self.config = config or GeometricConfig()
