@@ -22,7 +22,7 @@ from .physics import physics_for
 from .scale import scale_design, scale_for
 from .urdf import write_urdf
 
-GENERATOR_VERSION = "procgen-v4"
+GENERATOR_VERSION = "procgen-v5"
 INSTANCES_PER_CATEGORY = 12
 CATEGORIES: tuple[str, ...] = registered()
 REPO_ROOT = Path(__file__).resolve().parents[2]

@@ -39,8 +39,8 @@ class SizeScale:
 SCALES: dict[str, SizeScale] = {
     "scissors": SizeScale(2.2, 2.2, 1.5),
     "pliers": SizeScale(2.2, 2.2, 1.5),
-    "laptop": SizeScale(1.0, 1.0, 1.0),
-    "box": SizeScale(1.0, 1.0, 1.0),
+    "laptop": SizeScale(1.75, 1.75, 1.75),
+    "box": SizeScale(1.75, 1.75, 1.75),
     "pen": SizeScale(2.75, 2.25, 2.25),
     "usb": SizeScale(2.75, 2.0, 2.0),
     "marker": SizeScale(2.5, 2.0, 2.0),

@@ -98,7 +98,7 @@ def test_top_down_grasps_reach_tall_enough_parts(category, cache):
     for role, grasp in asset.grasps.items():
         if grasp.approach != [0.0, 0.0, -1.0]:
             continue
-        column = np.column_stack([np.full(400, grasp.point[0]), np.full(400, grasp.point[1]), np.linspace(-0.05, 0.15, 400)])
+        column = np.column_stack([np.full(800, grasp.point[0]), np.full(800, grasp.point[1]), np.linspace(-0.05, 0.35, 800)])
         solid = column[outside_distance(link_pieces(asset, asset.link_of(role)), column) == 0]
         assert len(solid), f"{asset.instance_id} {role}: nothing under the grasp point"
         origin_z = asset.joint.origin[2] if role == "moving" else 0.0

@@ -71,6 +71,12 @@ def hinged_lid_design(
     )
 
 
+def ridge_grasp(point: tuple[float, float, float], width: float) -> Grasp:
+    """A top-down grasp of a ridge along y on the base, fingers closing front-back. With
+    the lid held, moving the base forward (+x, away from the hinge) raises the lid."""
+    return Grasp(point, (0.0, 0.0, -1.0), (1.0, 0.0, 0.0), width)
+
+
 def lid_plate(lid: LidShape, rgba: RGBA, tag: str = "lid") -> Piece:
     return Piece(box((lid.depth, lid.width, lid.thickness), (lid.depth / 2, 0.0, lid.thickness / 2)), rgba, tag)
 
