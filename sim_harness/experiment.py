@@ -1,0 +1,510 @@
+"""The paper's experiments end to end: assets, collection, training, supporting sets,
+few-shot adaptation, evaluation, then tables and figures, all under one run folder.
+
+Each stage leaves its outputs and a done-marker (``<run>/stages/<stage>.done``), so a rerun
+skips finished stages; evaluation episodes are appended to one JSONL per cell as they end,
+so a killed run loses no finished episode.  Training and supporting sets run as ``biadapt``
+subprocesses: this process never imports torch, and reaches the models through one local
+server and the client.
+
+What is evaluated (every cell is a method x task x split, on a fixed seeded episode list):
+
+* Table I, on ``novel-unseen``: heuristic; m-where2act and dualafford (their base checkpoints,
+  contacts from the affordance heads, no adaptation); ours (mapped contacts, adapted).
+* Table II, on ``novel-seen`` / ``novel-unseen``: ours w/o AT (affordance contacts,
+  fine-tuned on the same budget: DualAfford fine-tuned, since the Perception Module is
+  DualAfford's collaborative network), ours w/o FA (mapped contacts, base), ours.  Its
+  "Train" column is one number shared by the three rows, as in the paper: the base model
+  with its own affordance contacts on ``train-test`` (adaptation is per novel category).
+* Efficiency: ours and DualAfford fine-tuned on the first b interactions, b in ``budgets``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import subprocess
+import sys
+import time
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from biadapt.tasks import TASK_NAMES, get_task
+from sim_harness.adaptation import CONTACT_SOURCES, AdaptConfig, InteractionLog, adapt_version, adapted_name, explore
+from sim_harness.progress import progress_bar, stderr
+
+TABLE1_METHODS = ("heuristic", "m-where2act", "dualafford", "ours")
+TABLE2_VARIANTS = ("ours-wo-at", "ours-wo-fa", "ours")
+TABLE2_SPLITS = ("train-test", "novel-seen", "novel-unseen")
+EFFICIENCY_METHODS = ("ours", "dualafford")
+PAPER_TABLE1 = {"ours": [70.00, 67.00, 61.62, 61.12, 59.00], "dualafford": [33.50, 21.90, 19.60, 25.50, 35.00]}
+PAPER_TASK_ORDER = ("unfolding", "opening", "uncapping", "closing", "capping")
+
+
+# ------------------------------------------------------------------------------ config
+@dataclass(frozen=True)
+class CollectSettings:
+    n_interactions: int = 2000  # random interactions per task on training instances
+    interactions_per_state: int = 20
+    workers: int = 1
+
+
+@dataclass(frozen=True)
+class TrainSettings:
+    epochs: int = 40
+    head_epochs: int = 8
+    n_points: int = 1024
+    patience: int = 6
+    threads: int = 1
+
+
+@dataclass(frozen=True)
+class EvalSettings:
+    episodes: int = 100  # per cell of Tables I and II
+    efficiency_episodes: int = 100  # per point of the efficiency curves
+    workers: int = 1
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    name: str
+    tasks: tuple[str, ...] = TASK_NAMES
+    seed: int = 0
+    collect: CollectSettings = field(default_factory=CollectSettings)
+    train: TrainSettings = field(default_factory=TrainSettings)
+    max_sources: int | None = 64  # supporting-set sources per task (seeded subsample)
+    adapt: AdaptConfig = field(default_factory=AdaptConfig)
+    eval: EvalSettings = field(default_factory=EvalSettings)
+    table1: tuple[str, ...] = TABLE1_METHODS
+    table2: tuple[str, ...] = TABLE2_VARIANTS
+    budgets: tuple[int, ...] = (0, 1, 3, 5, 10, 20, 50)  # efficiency curve; () for none
+
+    def __post_init__(self) -> None:
+        for task in self.tasks:
+            get_task(task)
+        _check_names("table1", self.table1, TABLE1_METHODS)
+        _check_names("table2", self.table2, TABLE2_VARIANTS)
+        bad = [b for b in self.budgets if not 0 <= b <= self.adapt.budget]
+        if bad:
+            raise ValueError(f"budgets {bad} must lie in [0, adapt.budget={self.adapt.budget}]")
+
+    def to_json(self) -> dict:
+        return dataclasses.asdict(self)
+
+    @property
+    def learned(self) -> bool:
+        """Whether any cell needs trained models (else only assets and the heuristic run)."""
+        return bool(set(self.table1) - {"heuristic"} or self.table2 or self.budgets)
+
+
+def _check_names(key: str, names: Iterable[str], allowed: tuple[str, ...]) -> None:
+    unknown = [n for n in names if n not in allowed]
+    if unknown:
+        raise ValueError(f"{key}: unknown {unknown}; expected some of {', '.join(allowed)}")
+
+
+def _build(cls, data: dict, where: str):
+    """A dataclass from JSON, refusing unknown keys (a typo should not silently use a default)."""
+    if not isinstance(data, dict):
+        raise ValueError(f"{where}: expected an object, got {type(data).__name__}")
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = set(data) - set(fields)
+    if unknown:
+        raise ValueError(f"{where}: unknown keys {sorted(unknown)}; known: {', '.join(fields)}")
+    nested = {"collect": CollectSettings, "train": TrainSettings, "adapt": AdaptConfig, "eval": EvalSettings}
+    kwargs = {}
+    for key, value in data.items():
+        if cls is ExperimentConfig and key in nested:
+            value = _build(nested[key], value, f"{where}.{key}")
+        elif isinstance(value, list):
+            value = tuple(value)
+        kwargs[key] = value
+    try:
+        return cls(**kwargs)
+    except TypeError as err:
+        raise ValueError(f"{where}: {err}") from None
+
+
+def load_config(path: str | Path) -> ExperimentConfig:
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise ValueError(f"config {path} not found") from None
+    except json.JSONDecodeError as err:
+        raise ValueError(f"config {path} is not valid JSON: {err}") from None
+    return _build(ExperimentConfig, data, str(path))
+
+
+# ------------------------------------------------------------------------------ cells
+@dataclass(frozen=True)
+class Cell:
+    """One evaluated combination.  ``policy`` says where contacts come from (``ours``:
+    /map; ``dualafford`` / ``m-where2act``: affordance heads; ``heuristic``: no server);
+    ``model`` which checkpoint answers: ``base`` (collaborative), ``m2a``, or one adapted on
+    ``mapped`` / ``affordance`` interactions with ``budget`` of them."""
+
+    policy: str
+    model: str
+    budget: int
+    task: str
+    split: str
+
+    @property
+    def key(self) -> str:
+        return f"{self.policy}.{self.model}-b{self.budget}.{self.task}.{self.split}"
+
+
+def table1_cell(method: str, task: str, budget: int) -> Cell:
+    model = {"heuristic": "none", "m-where2act": "m2a", "dualafford": "base", "ours": "mapped"}[method]
+    return Cell(method, model, budget if model == "mapped" else 0, task, "novel-unseen")
+
+
+def table2_cell(variant: str, task: str, split: str, budget: int) -> Cell:
+    if split == "train-test":  # before any adaptation: one cell shared by the rows
+        return Cell("dualafford", "base", 0, task, split)
+    return {"ours-wo-at": Cell("dualafford", "affordance", budget, task, split),
+            "ours-wo-fa": Cell("ours", "base", 0, task, split),
+            "ours": Cell("ours", "mapped", budget, task, split)}[variant]
+
+
+def efficiency_cell(method: str, task: str, budget: int) -> Cell:
+    if budget == 0:
+        return Cell(method, "base", 0, task, "novel-unseen")
+    return Cell(method, "mapped" if method == "ours" else "affordance", budget, task, "novel-unseen")
+
+
+def planned_cells(config: ExperimentConfig) -> dict[Cell, int]:
+    """Every cell the config asks for, with the episodes it needs (shared cells: the most)."""
+    cells: dict[Cell, int] = {}
+
+    def want(cell: Cell, n: int) -> None:
+        cells[cell] = max(n, cells.get(cell, 0))
+
+    b, n, n_eff = config.adapt.budget, config.eval.episodes, config.eval.efficiency_episodes
+    for task in config.tasks:
+        for method in config.table1:
+            want(table1_cell(method, task, b), n)
+        for variant in config.table2:
+            for split in TABLE2_SPLITS:
+                want(table2_cell(variant, task, split, b), n)
+        for method in EFFICIENCY_METHODS:
+            for budget in config.budgets:
+                want(efficiency_cell(method, task, budget), n_eff)
+    return cells
+
+
+def adaptations_needed(config: ExperimentConfig) -> dict[tuple[str, str], set[int]]:
+    """(contact source, task) -> budgets to fine-tune on."""
+    out: dict[tuple[str, str], set[int]] = {}
+    for cell in planned_cells(config):
+        if cell.model in CONTACT_SOURCES:
+            out.setdefault((cell.model, cell.task), set()).add(cell.budget)
+    return out
+
+
+def novel_categories(task: str) -> tuple[str, ...]:
+    from sim_harness.assets.splits import load_splits
+
+    return load_splits().tasks[get_task(task).name].novel
+
+
+def version_for(cell: Cell, episode) -> str | None:
+    """The checkpoint that answers ``episode`` of ``cell`` (None: no server involved)."""
+    if cell.model == "none":
+        return None
+    if cell.model in ("base", "m2a"):
+        return f"{cell.model}-{cell.task}"
+    category = episode.instance_id.rpartition("-")[0]
+    if category not in novel_categories(cell.task):
+        raise ValueError(f"cell {cell.key}: adapted models answer only novel categories, not {episode.instance_id}")
+    return adapted_name(cell.model, cell.task, category, cell.budget)
+
+
+# ------------------------------------------------------------------------------ episodes on disk
+class EpisodeLog:
+    """A cell's finished episodes, one JSON line each, appended and fsynced as they end."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        path.parent.mkdir(parents=True, exist_ok=True)
+
+    def done(self) -> dict[int, dict]:
+        if not self.path.exists():
+            return {}
+        out = {}
+        for line in self.path.read_text().splitlines():
+            try:
+                row = json.loads(line)
+            except json.JSONDecodeError:  # the last line of a killed run may be cut short
+                continue
+            out[int(row["index"])] = row
+        return out
+
+    def append(self, row: dict) -> None:
+        with open(self.path, "a") as f:
+            f.write(json.dumps(row) + "\n")
+            f.flush()
+            os.fsync(f.fileno())
+
+
+class _EvalWorker:
+    """Per-process state of evaluation: one environment, a policy per name (lazily)."""
+
+    def __init__(self, server_url: str | None):
+        from sim_harness.env import BimanualEnv
+
+        self.env = BimanualEnv()
+        self.server_url = server_url
+        self.policies: dict = {}
+
+    def run(self, policy_name: str, episode) -> dict:
+        from types import SimpleNamespace
+
+        from sim_harness.evaluate import PolicySpec, build_policy, run_episode
+
+        if policy_name not in self.policies:
+            self.policies[policy_name] = build_policy(PolicySpec(policy_name, self.server_url))
+        return run_episode(SimpleNamespace(env=self.env, policy=self.policies[policy_name]), episode)
+
+
+class _WorkerInit:
+    def __init__(self, server_url: str | None):
+        self.server_url = server_url
+
+    def __call__(self) -> _EvalWorker:
+        return _EvalWorker(self.server_url)
+
+
+def _run_item(worker: _EvalWorker, item) -> tuple[str, dict]:
+    key, policy_name, episode = item
+    return key, worker.run(policy_name, episode)
+
+
+# ------------------------------------------------------------------------------ the run
+class Experiment:
+    def __init__(self, config: ExperimentConfig, run_dir: str | Path):
+        self.config = config
+        self.dir = Path(run_dir)
+        self.results_dir = self.dir / "results"
+        self.timings: dict[str, float] = {}
+
+    # -- stage bookkeeping
+    def _marker(self, stage: str) -> Path:
+        return self.dir / "stages" / f"{stage}.done"
+
+    def _stage(self, stage: str, fn) -> None:
+        if self._marker(stage).exists():
+            stderr.print(f"[dim]{stage}: done before, skipped[/]")
+            return
+        started = time.perf_counter()
+        fn()
+        self.timings[stage] = time.perf_counter() - started
+        self._marker(stage).parent.mkdir(parents=True, exist_ok=True)
+        self._marker(stage).write_text(json.dumps({"seconds": self.timings[stage], "finished": time.time()}))
+
+    def _check_config(self) -> None:
+        """A run folder belongs to one config: resuming with another would mix results."""
+        path = self.dir / "config.json"
+        current = self.config.to_json()
+        if path.exists():
+            saved = json.loads(path.read_text())
+            if saved != json.loads(json.dumps(current)):
+                raise ValueError(f"{self.dir} was started with a different config ({path}); use another --run-dir")
+        else:
+            self.dir.mkdir(parents=True, exist_ok=True)
+            path.write_text(json.dumps(current, indent=2))
+
+    def run(self) -> dict:
+        self._check_config()
+        self._stage("assets", self.build_assets)
+        if self.config.learned:
+            self._stage("collect", self.collect)
+            self._stage("train", self.train)
+            self._stage("supporting-set", self.supporting_sets)
+        with self._server() as (url, token):
+            if self.config.learned:
+                self._stage("adapt", lambda: self.adapt_all(url, token))
+            self._stage("evaluate", lambda: self.evaluate_all(url, token))
+        from sim_harness.experiment_report import write_results
+
+        summary = write_results(self)
+        self._save_timings()
+        return summary
+
+    def _save_timings(self) -> None:
+        path = self.dir / "stages" / "timings.json"
+        previous = json.loads(path.read_text()) if path.exists() else {}
+        path.write_text(json.dumps(previous | self.timings, indent=1))
+
+    # -- stages
+    def categories(self) -> list[str]:
+        from sim_harness.assets.splits import load_splits
+
+        splits = load_splits()
+        return sorted({c for t in self.config.tasks for c in splits.tasks[t].train + splits.tasks[t].novel})
+
+    def build_assets(self) -> None:
+        from sim_harness.assets import build_instance
+        from sim_harness.assets.splits import load_splits
+
+        instances = [(c, i) for c in self.categories() for split in load_splits().instances[c].values() for i in split]
+        with progress_bar("assets", total=len(instances)) as update:
+            for done, (category, index) in enumerate(instances, 1):
+                build_instance(category, index)
+                update(done)
+
+    def collect(self) -> None:
+        from sim_harness.collect import CollectConfig, collect
+
+        c = self.config.collect
+        for task in self.config.tasks:
+            config = CollectConfig(task=task, n_interactions=c.n_interactions, interactions_per_state=c.interactions_per_state,
+                                   workers=c.workers, seed=self.config.seed)
+            with progress_bar(f"collect {task}", total=-(-c.n_interactions // c.interactions_per_state)) as update:
+                collect(config, self.dir / "data" / task, progress=lambda done, total, n, valid: update(done, f"{valid} valid"))
+
+    def _biadapt(self, *args: str) -> None:
+        """A ``biadapt`` subcommand in a child process (the models live there, not here)."""
+        command = [sys.executable, "-m", "biadapt.cli", *args]
+        result = subprocess.run(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        if result.returncode != 0:
+            raise RuntimeError(f"{' '.join(args[:2])} failed ({result.returncode}):\n{result.stdout[-3000:]}")
+
+    def _models_needed(self) -> list[str]:
+        models = {"base"}
+        if "m-where2act" in self.config.table1:
+            models.add("m2a")
+        return sorted(models)
+
+    def checkpoint_dir(self, model: str, task: str) -> Path:
+        return self.dir / "models" / f"{model}-{task}"
+
+    def train(self) -> None:
+        t = self.config.train
+        jobs = [(m, task) for task in self.config.tasks for m in self._models_needed()]
+        with progress_bar("train", total=len(jobs)) as update:
+            for done, (model, task) in enumerate(jobs, 1):
+                out = self.checkpoint_dir(model, task)
+                update(done - 1, f"{model}-{task}")
+                if not (out / "model.safetensors").exists():
+                    variant = "m-where2act" if model == "m2a" else "dualafford"
+                    self._biadapt("train", "--task", task, "--data", str(self.dir / "data" / task), "--out", str(out),
+                                  "--variant", variant, "--epochs", str(t.epochs), "--head-epochs", str(t.head_epochs),
+                                  "--n-points", str(t.n_points), "--patience", str(t.patience), "--seed", str(self.config.seed),
+                                  "--threads", str(t.threads))
+                update(done, f"{model}-{task}")
+
+    def supporting_sets(self) -> None:
+        for task in self.config.tasks:
+            out = self.dir / "support" / task
+            if (out / "supporting_set.json").exists():
+                continue
+            args = ["supporting-set", "build", "--task", task, "--data", str(self.dir / "data" / task), "--out", str(out),
+                    "--seed", str(self.config.seed)]
+            if self.config.max_sources:
+                args += ["--max-sources", str(self.config.max_sources)]
+            with stderr.status(f"supporting set {task}"):
+                self._biadapt(*args)
+
+    def _server(self):
+        from contextlib import nullcontext
+
+        from sim_harness.serving import local_server
+
+        if not self.config.learned:
+            return nullcontext((None, None))
+        return local_server([], self.dir / "support", torch_threads=self.config.train.threads)
+
+    def _import_bases(self, url: str, token: str) -> None:
+        from client import BiAdaptClient
+        from client.bundle import pack_checkpoint_dir
+
+        with BiAdaptClient(url, token=token, timeout=300.0) as client:
+            have = {v.name for v in client.checkpoints().versions}
+            for task in self.config.tasks:
+                for model in self._models_needed():
+                    name = f"{model}-{task}"
+                    if name not in have:
+                        client.import_checkpoint(pack_checkpoint_dir(self.checkpoint_dir(model, task)), name)
+
+    def adapt_all(self, url: str, token: str) -> None:
+        """The loop per (contact source, task, novel category), then /adapt per budget."""
+        from client import BiAdaptClient
+        from sim_harness.env import BimanualEnv
+
+        self._import_bases(url, token)
+        needed = adaptations_needed(self.config)
+        env = BimanualEnv()
+        with BiAdaptClient(url, token=token, timeout=300.0) as client:
+            for (contacts, task), budgets in sorted(needed.items()):
+                for category in novel_categories(task):
+                    base = f"base-{task}"
+                    client.activate(base)
+                    log = InteractionLog(self.dir / "adapt" / contacts / task / category)
+                    with progress_bar(f"adapt {contacts} {task}/{category}", total=self.config.adapt.budget) as update:
+                        rows = explore(client, env, task, category, contacts, self.config.adapt, log,
+                                       progress=lambda d, t: update(d))
+                    for budget in sorted(b for b in budgets if b > 0):
+                        name = adapted_name(contacts, task, category, budget)
+                        with stderr.status(f"/adapt {name} ({sum(r['success'] for r in rows[:budget])}/{budget} successes)"):
+                            adapt_version(client, base, task, category, log.records(budget), name, self.config.adapt,
+                                          log.dir / "bundles" / f"{name}.tar")
+
+    def evaluate_all(self, url: str | None, token: str | None) -> None:
+        from client import BiAdaptClient
+        from sim_harness.evaluate import plan_episodes
+        from sim_harness.pool import make_pool
+
+        if url:
+            self._import_bases(url, token)
+            self._import_adapted(url, token)
+        cells = planned_cells(self.config)
+        pool = make_pool(_WorkerInit(url), _run_item, self.config.eval.workers)
+        client = BiAdaptClient(url, token=token, timeout=300.0) if url else None
+        try:
+            total = sum(cells.values())
+            done_total = sum(min(n, len(EpisodeLog(self.episode_path(c)).done())) for c, n in cells.items())
+            with progress_bar("evaluate", total=total) as update:
+                update(done_total)
+                for cell, n in cells.items():
+                    log = EpisodeLog(self.episode_path(cell))
+                    finished = log.done()
+                    todo = [e for e in plan_episodes(cell.task, cell.split, n, self.config.seed) if e.index not in finished]
+                    groups: dict[str | None, list] = {}
+                    for episode in todo:
+                        groups.setdefault(version_for(cell, episode), []).append(episode)
+                    for version, episodes in groups.items():
+                        if version is not None:
+                            client.activate(version)  # every episode of the group finishes before the next switch
+                        for _, row in pool.imap_unordered([(cell.key, cell.policy, e) for e in episodes]):
+                            log.append({**row, "version": version})
+                            done_total += 1
+                            update(done_total, cell.key)
+        finally:
+            pool.close()
+            if client:
+                client.close()
+
+    def _import_adapted(self, url: str, token: str) -> None:
+        """Adapted versions kept on disk, back into a fresh server (a resumed run)."""
+        from client import BiAdaptClient
+
+        with BiAdaptClient(url, token=token, timeout=300.0) as client:
+            have = {v.name for v in client.checkpoints().versions}
+            for bundle in sorted((self.dir / "adapt").glob("*/*/*/bundles/*.tar")):
+                if bundle.stem not in have:
+                    client.import_checkpoint(bundle.read_bytes(), bundle.stem)
+
+    def episode_path(self, cell: Cell) -> Path:
+        return self.dir / "episodes" / f"{cell.key}.jsonl"
+
+    def cell_results(self, cell: Cell, n: int) -> list[dict]:
+        """The first ``n`` episodes of a cell (raises if the cell is incomplete)."""
+        done = EpisodeLog(self.episode_path(cell)).done()
+        missing = [i for i in range(n) if i not in done]
+        if missing:
+            raise RuntimeError(f"cell {cell.key} lacks episodes {missing[:5]}: rerun the experiment to finish it")
+        return [done[i] for i in range(n)]

@@ -1,0 +1,110 @@
+"""``biadapt experiment`` (the paper's experiments in one resumable command) and
+``biadapt adapt`` (the few-shot loop on one novel category)."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import typer
+
+from sim_harness.progress import progress_bar, stderr
+
+
+def register(app: typer.Typer, bench: typer.Typer) -> None:
+    app.command("experiment")(experiment_command)
+    app.command("adapt")(adapt_command)
+
+
+def experiment_command(
+    config: Path = typer.Option(..., help="Experiment config (JSON), e.g. configs/smoke.json or configs/paper.json."),
+    run_dir: Path = typer.Option(None, help="Run folder (default runs/<config name>); rerun the same command to resume."),
+    json_out: bool = typer.Option(False, "--json", help="Print one JSON object (Table I, n, goals, paths) last."),
+) -> None:
+    """Assets, collection, training, supporting sets, adaptation and evaluation; tables with
+    n and 95% intervals, figures and raw JSON in <run>/results/.  Resumes after an interruption."""
+    from sim_harness.experiment import Experiment, load_config
+
+    try:
+        cfg = load_config(config)
+    except ValueError as err:
+        raise typer.BadParameter(str(err), param_hint="--config") from None
+    run_dir = run_dir or Path("runs") / cfg.name
+    started = time.perf_counter()
+    summary = Experiment(cfg, run_dir).run()
+    summary["wall_seconds"] = time.perf_counter() - started
+    stderr.print((Path(summary["results"]) / "tables.md").read_text())
+    stderr.print(f"results in {summary['results']} ({summary['wall_seconds']:.0f} s this invocation)")
+    if json_out:
+        print(json.dumps(summary))
+
+
+def adapt_command(
+    task: str = typer.Option(..., help="Task to adapt."),
+    category: str = typer.Option(..., help="A novel category of the task (its novel-seen instances are used)."),
+    out: Path = typer.Option(..., help="Folder for the interaction log and the adapted bundle (resumable)."),
+    server: str = typer.Option(None, help="URL of a running server (its active version for TASK is the base)."),
+    token: str = typer.Option(None, envvar="BIADAPT_TOKEN", help="Bearer token of --server (needed by /adapt)."),
+    checkpoint: Path = typer.Option(None, help="Base checkpoint to serve locally when no --server is given."),
+    supporting_set: Path = typer.Option(None, help="Supporting-set folder (<dir>/<task>/) for a local server."),
+    contacts: str = typer.Option("mapped", help="mapped (/map candidates: Ours) | affordance (affordance heads: DualAfford)."),
+    budget: int = typer.Option(50, min=1, help="Interactions before /adapt."),
+    epsilon: float = typer.Option(0.2, min=0.0, max=1.0, help="Chance of executing a random one of the top-k instead of the best."),
+    top_k: int = typer.Option(5, min=1),
+    steps: int = typer.Option(100, min=1, help="Fine-tuning steps."),
+    lr: float = typer.Option(1e-4),
+    seed: int = typer.Option(0),
+    episodes: int = typer.Option(0, min=0, help="Then evaluate base and adapted versions on this many novel-unseen episodes."),
+    json_out: bool = typer.Option(False, "--json", help="Print one JSON object last."),
+) -> None:
+    """The few-shot loop (observe, /map, /propose, act by the exploration rule, record), then
+    /adapt; the adapted checkpoint is kept as a bundle in OUT/bundles/."""
+    from contextlib import nullcontext
+
+    from sim_harness.adaptation import AdaptConfig
+    from sim_harness.serving import local_server
+
+    if not server and not checkpoint:
+        raise typer.BadParameter("give --server URL (with --token) or --checkpoint DIR", param_hint="--server")
+    config = AdaptConfig(budget=budget, epsilon=epsilon, top_k=top_k, steps=steps, lr=lr, seed=seed)
+    serving = nullcontext((server, token)) if server else local_server([checkpoint], supporting_set)
+    with serving as (url, tok):
+        summary = run_adapt(url, tok, task, category, contacts, config, out, episodes)
+    stderr.print(f"{summary['base']} -> {summary['adapted']}: {summary['successes']}/{budget} successful interactions")
+    for name in ("base_eval", "adapted_eval"):
+        if name in summary:
+            stderr.print(f"{name}: {100 * summary[name]['success_rate']:.1f}% of {summary[name]['episodes']}")
+    if json_out:
+        print(json.dumps(summary))
+
+
+def run_adapt(url: str, token: str | None, task: str, category: str, contacts: str, config, out: Path, episodes: int = 0) -> dict:
+    """One (task, category) through the loop and /adapt; optionally evaluated before and after."""
+    from client import BiAdaptClient
+    from sim_harness.adaptation import InteractionLog, adapt_version, adapted_name, category_episodes, evaluate_version, explore
+    from sim_harness.env import BimanualEnv
+    from sim_harness.evaluate import summarise
+
+    env = BimanualEnv()
+    log = InteractionLog(out)
+    with BiAdaptClient(url, token=token, timeout=300.0) as client:
+        base = client.checkpoints().active.get(task)
+        if base is None:
+            raise typer.BadParameter(f"the server has no active version for {task!r}")
+        with progress_bar(f"adapt {contacts} {task}/{category}", total=config.budget) as update:
+            rows = explore(client, env, task, category, contacts, config, log, progress=lambda d, t: update(d))
+        name = adapted_name(contacts, task, category, config.budget)
+        with stderr.status(f"/adapt {name}"):
+            adapt_version(client, base, task, category, log.records(config.budget), name, config, log.dir / "bundles" / f"{name}.tar")
+        summary = {"task": task, "category": category, "contacts": contacts, "base": base, "adapted": name,
+                   "interactions": len(rows), "successes": sum(r["success"] for r in rows), "valid": sum(r["valid"] for r in rows),
+                   "bundle": str(log.dir / "bundles" / f"{name}.tar")}
+        if episodes:
+            policy = "ours" if contacts == "mapped" else "dualafford"
+            plan = category_episodes(task, "novel-unseen", category, episodes, config.seed)
+            for key, version in (("base_eval", base), ("adapted_eval", name)):
+                summary[key] = summarise(evaluate_version(url, client, env, version, policy, plan))
+        client.activate(name)
+        summary["active"] = client.checkpoints().active[task]
+    return summary

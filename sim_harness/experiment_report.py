@@ -1,0 +1,170 @@
+"""Tables, figures and raw JSON of an experiment, from its episode logs (``<run>/results/``).
+
+Every rate is a percentage of all episodes of its cell (an invalid trial is a failure),
+with the Wilson 95% interval and n beside it.  ``goals`` compares against the paper: Ours
+above DualAfford with intervals that do not overlap, and the ablation ordering
+Ours > w/o FA > w/o AT on unseen novel instances.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from biadapt.stats import rate_summary
+from sim_harness.experiment import (
+    EFFICIENCY_METHODS,
+    PAPER_TABLE1,
+    PAPER_TASK_ORDER,
+    TABLE2_SPLITS,
+    Experiment,
+    efficiency_cell,
+    planned_cells,
+    table1_cell,
+    table2_cell,
+)
+
+LABELS = {"heuristic": "Heuristic", "m-where2act": "M-Where2Act", "dualafford": "DualAfford", "ours": "Ours",
+          "ours-wo-at": "Ours w/o AT", "ours-wo-fa": "Ours w/o FA"}
+
+
+def _summary(rows: list[dict]) -> dict:
+    s = rate_summary(sum(bool(r["success"]) for r in rows), len(rows))
+    return {"rate": 100 * s["success_rate"], "ci95": [100 * s["ci95"][0], 100 * s["ci95"][1]], "n": s["episodes"],
+            "successes": s["successes"], "valid": sum(bool(r["valid"]) for r in rows)}
+
+
+def _fmt(s: dict) -> str:
+    return f"{s['rate']:.1f} [{s['ci95'][0]:.1f}, {s['ci95'][1]:.1f}] (n={s['n']})"
+
+
+def collect_summaries(exp: Experiment) -> dict:
+    c = exp.config
+    b, n, n_eff = c.adapt.budget, c.eval.episodes, c.eval.efficiency_episodes
+    out = {"table1": {m: {t: _summary(exp.cell_results(table1_cell(m, t, b), n)) for t in c.tasks} for m in c.table1},
+           "table2": {v: {s: {t: _summary(exp.cell_results(table2_cell(v, t, s, b), n)) for t in c.tasks} for s in TABLE2_SPLITS}
+                      for v in c.table2},
+           "efficiency": {m: {t: [_summary(exp.cell_results(efficiency_cell(m, t, budget), n_eff)) for budget in c.budgets]
+                              for t in c.tasks} for m in EFFICIENCY_METHODS} if c.budgets else {}}
+    out["cells"] = {cell.key: _summary(exp.cell_results(cell, k)) for cell, k in planned_cells(c).items()}
+    return out
+
+
+def goals(s: dict, tasks: tuple[str, ...]) -> dict:
+    t1, t2 = s["table1"], s["table2"]
+    out = {}
+    if "ours" in t1 and "dualafford" in t1:
+        out["ours_above_dualafford_no_overlap"] = {t: t1["ours"][t]["ci95"][0] > t1["dualafford"][t]["ci95"][1] for t in tasks}
+    if all(v in t2 for v in ("ours", "ours-wo-fa", "ours-wo-at")):
+        u = {v: t2[v]["novel-unseen"] for v in ("ours", "ours-wo-fa", "ours-wo-at")}
+        out["ablation_order_unseen"] = {t: u["ours"][t]["rate"] > u["ours-wo-fa"][t]["rate"] > u["ours-wo-at"][t]["rate"] for t in tasks}
+    return out
+
+
+def markdown(s: dict, exp: Experiment, checks: dict) -> str:
+    c = exp.config
+    lines = [f"# Experiment `{c.name}`", "",
+             "Success rate % of all episodes, [Wilson 95% interval], (n episodes). "
+             f"Adaptation budget {c.adapt.budget} interactions per novel category, exploration epsilon {c.adapt.epsilon} "
+             f"over the top {c.adapt.top_k}.", ""]
+    if s["table1"]:
+        lines += ["## Table I: unseen instances of novel categories", "", "| Method | " + " | ".join(c.tasks) + " |",
+                  "|---" * (len(c.tasks) + 1) + "|"]
+        lines += [f"| {LABELS[m]} | " + " | ".join(_fmt(s['table1'][m][t]) for t in c.tasks) + " |" for m in s["table1"]]
+        for m, rates in PAPER_TABLE1.items():
+            paper = dict(zip(PAPER_TASK_ORDER, rates))
+            lines.append(f"| {LABELS[m]} (paper) | " + " | ".join(f"{paper[t]:.2f}" for t in c.tasks) + " |")
+        lines.append("")
+    if s["table2"]:
+        lines += ["## Table II: ablations", "", "Train: the base model on held-out instances of training categories "
+                  "(one number per task, shared by the rows as in the paper).", "",
+                  "| Method | split | " + " | ".join(c.tasks) + " |", "|---" * (len(c.tasks) + 2) + "|"]
+        for v, per_split in s["table2"].items():
+            for split in TABLE2_SPLITS:
+                lines.append(f"| {LABELS[v]} | {split} | " + " | ".join(_fmt(per_split[split][t]) for t in c.tasks) + " |")
+        lines.append("")
+    if s["efficiency"]:
+        lines += ["## Efficiency: unseen novel instances against the interaction budget", "",
+                  "| Method | task | " + " | ".join(f"b={b}" for b in c.budgets) + " |", "|---" * (len(c.budgets) + 2) + "|"]
+        for m, per_task in s["efficiency"].items():
+            for t, points in per_task.items():
+                lines.append(f"| {LABELS[m]} | {t} | " + " | ".join(f"{p['rate']:.1f} (n={p['n']})" for p in points) + " |")
+        lines.append("")
+    if checks:
+        lines += ["## Goals", ""] + [f"- {goal}: " + ", ".join(f"{t} {'yes' if ok else 'no'}" for t, ok in per.items())
+                                     for goal, per in checks.items()] + [""]
+    return "\n".join(lines)
+
+
+def efficiency_figure(s: dict, exp: Experiment, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    tasks, budgets = exp.config.tasks, list(exp.config.budgets)
+    fig, axes = plt.subplots(1, len(tasks), figsize=(3.4 * len(tasks), 3.2), squeeze=False)
+    for ax, task in zip(axes[0], tasks):
+        for method, colour in zip(EFFICIENCY_METHODS, ("#c44e52", "#4c72b0")):
+            points = s["efficiency"][method][task]
+            rates = [p["rate"] for p in points]
+            ax.plot(budgets, rates, "o-", color=colour, label=LABELS[method])
+            ax.fill_between(budgets, [p["ci95"][0] for p in points], [p["ci95"][1] for p in points], color=colour, alpha=0.15)
+        ax.set_title(f"{task} (n={points[0]['n']})", fontsize=10)
+        ax.set_xlabel("interaction budget")
+        ax.set_ylim(0, 100)
+    axes[0][0].set_ylabel("success on unseen novel instances (%)")
+    axes[0][0].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def table1_figure(s: dict, exp: Experiment, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    tasks, methods = exp.config.tasks, list(s["table1"])
+    width = 0.8 / len(methods)
+    fig, ax = plt.subplots(figsize=(1.6 * len(tasks) + 2, 3.2))
+    for k, m in enumerate(methods):
+        rates = np.array([s["table1"][m][t]["rate"] for t in tasks])
+        err = np.array([[r - s["table1"][m][t]["ci95"][0], s["table1"][m][t]["ci95"][1] - r] for r, t in zip(rates, tasks)]).T
+        err = np.clip(err, 0, None)  # a Wilson bound can sit a rounding error past the rate
+        ax.bar(np.arange(len(tasks)) + k * width, rates, width, yerr=err, capsize=3, label=LABELS[m])
+    ax.set_xticks(np.arange(len(tasks)) + width * (len(methods) - 1) / 2, tasks)
+    ax.set_ylabel("success rate (%)")
+    ax.set_ylim(0, 100)
+    ax.set_title("Unseen instances of novel categories (95% CI)")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def write_results(exp: Experiment) -> dict:
+    """Writes ``<run>/results/`` and returns the summary the CLI prints."""
+    out = exp.results_dir
+    out.mkdir(parents=True, exist_ok=True)
+    s = collect_summaries(exp)
+    checks = goals(s, exp.config.tasks)
+    table1 = {"table1": {m: {t: v["rate"] for t, v in per.items()} for m, per in s["table1"].items()},
+              "n": {m: {t: v["n"] for t, v in per.items()} for m, per in s["table1"].items()}}
+    (out / "table1.json").write_text(json.dumps(table1, indent=1))
+    (out / "table2.json").write_text(json.dumps({"table2": s["table2"]}, indent=1))
+    (out / "efficiency.json").write_text(json.dumps({"budgets": list(exp.config.budgets), "efficiency": s["efficiency"]}, indent=1))
+    (out / "cells.json").write_text(json.dumps(s["cells"], indent=1))
+    (out / "goals.json").write_text(json.dumps(checks, indent=1))
+    (out / "config.json").write_text(json.dumps(exp.config.to_json(), indent=2))
+    (out / "tables.md").write_text(markdown(s, exp, checks))
+    figures = []
+    if s["table1"]:
+        table1_figure(s, exp, out / "table1.png")
+        figures.append("table1.png")
+    if s["efficiency"]:
+        efficiency_figure(s, exp, out / "efficiency.png")
+        figures.append("efficiency.png")
+    return {"results": str(out), "figures": figures, **table1, "goals": checks}
