@@ -1,0 +1,66 @@
+"""Configs, cell planning and the exploration rule: cheap checks, no simulation."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sim_harness.adaptation import choose_action, plan_interactions
+from sim_harness.assets.splits import instances_for
+from sim_harness.experiment import Cell, ExperimentConfig, adaptations_needed, load_config, planned_cells
+
+CONFIGS = Path(__file__).resolve().parents[2] / "configs"
+
+
+@pytest.mark.parametrize("name", ["smoke.json", "paper.json", "demo.json"])
+def test_shipped_configs_load(name):
+    config = load_config(CONFIGS / name)
+    assert config.adapt.budget >= max(config.budgets, default=0)
+
+
+def test_paper_config_has_at_least_100_episodes_per_cell():
+    config = load_config(CONFIGS / "paper.json")
+    assert config.eval.episodes >= 100 and config.eval.efficiency_episodes >= 100
+    assert config.budgets == (0, 1, 3, 5, 10, 20, 50) and config.adapt.budget == 50
+
+
+def test_unknown_keys_and_bad_values_are_refused(tmp_path):
+    path = tmp_path / "c.json"
+    path.write_text(json.dumps({"name": "x", "adapt": {"budgett": 3}}))
+    with pytest.raises(ValueError, match="budgett"):
+        load_config(path)
+    path.write_text(json.dumps({"name": "x", "adapt": {"budget": 5}, "budgets": [0, 10]}))
+    with pytest.raises(ValueError, match="budgets"):
+        load_config(path)
+    path.write_text(json.dumps({"name": "x", "table1": ["where2act"]}))
+    with pytest.raises(ValueError, match="where2act"):
+        load_config(path)
+
+
+def test_cells_are_shared_and_sized_by_their_largest_use():
+    config = ExperimentConfig(name="t", tasks=("closing",))
+    cells = planned_cells(config)
+    # Ours on novel-unseen serves Table I, Table II and the b=50 point of the curve.
+    assert cells[Cell("ours", "mapped", 50, "closing", "novel-unseen")] == 100
+    # DualAfford at b=0 is Table I's DualAfford; w/o AT is DualAfford fine-tuned on 50.
+    assert Cell("dualafford", "base", 0, "closing", "novel-unseen") in cells
+    assert adaptations_needed(config) == {("mapped", "closing"): {1, 3, 5, 10, 20, 50},
+                                          ("affordance", "closing"): {1, 3, 5, 10, 20, 50}}
+
+
+def test_interaction_plan_cycles_over_seen_instances_only():
+    plan = plan_interactions("uncapping", "marker", 12, seed=3)
+    seen = {f"marker-{i}" for c, i in instances_for("uncapping", "novel-seen") if c == "marker"}
+    assert {e.instance_id for e in plan} == seen
+    assert [e.seed for e in plan] == [e.seed for e in plan_interactions("uncapping", "marker", 12, seed=3)]
+    assert len({e.seed for e in plan}) == 12
+    with pytest.raises(ValueError, match="novel-seen"):
+        plan_interactions("uncapping", "pen", 3)
+
+
+def test_exploration_rule():
+    assert {choose_action(5, 0.0, np.random.default_rng(i)) for i in range(50)} == {0}
+    assert {choose_action(5, 1.0, np.random.default_rng(i)) for i in range(200)} == set(range(5))
+    picks = [choose_action(5, 0.2, np.random.default_rng(i)) for i in range(2000)]
+    assert 0.75 < np.mean(np.array(picks) == 0) < 0.9  # 0.8 + 0.2/5 = 0.84

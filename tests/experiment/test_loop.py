@@ -1,0 +1,69 @@
+"""The adaptation loop end to end against a live server: real checkpoint, real physics."""
+
+import json
+
+import numpy as np
+import pytest
+
+from client import BiAdaptClient
+from sim_harness.adaptation import AdaptConfig
+from sim_harness.experiment_cli import run_adapt
+from sim_harness.heuristic import heuristic_actions
+from sim_harness.serving import local_server
+
+TASK, CATEGORY = "uncapping", "marker"
+
+
+@pytest.fixture(scope="module")
+def served(tmp_path_factory, env):
+    torch = pytest.importorskip("torch")  # the test builds a checkpoint; the harness itself never imports torch
+    from models import PerceptionConfig, PerceptionModel, PointNet2Config, save_checkpoint
+    from models.correspondence import Source, SupportingSet
+
+    root = tmp_path_factory.mktemp("loop")
+    torch.manual_seed(0)
+    config = PerceptionConfig(task=TASK, n_points=256, hidden=32, z_dim=8, point_dim=16, rot_dim=16,
+                              backbone=PointNet2Config(npoints=(128, 64, 16, 8), nsample=8,
+                                                       sa_channels=((16, 16), (16, 32), (32, 32), (32, 32)),
+                                                       fp_channels=((32,), (32,), (32,), (32,)), feat_dim=32))
+    save_checkpoint(PerceptionModel(config), root / "ckpt", {"note": "untrained, for plumbing"})
+    observation, _ = env.reset(seed=5, options={"object": "pen-1", "task": TASK})
+    from biadapt.observation import project
+
+    uv = [np.round(project(a.point[None], observation.intrinsics, observation.cam_to_world)[0]).astype(int)
+          for a in heuristic_actions(env)]
+    SupportingSet(TASK, [Source.from_observation(observation, uv[0], uv[1], "pen-1-s5")]).save(root / "support" / TASK)
+    with local_server([root / "ckpt"], root / "support") as (url, token):
+        yield url, token
+
+
+def test_loop_adapts_and_evaluates(served, tmp_path):
+    url, token = served
+    config = AdaptConfig(budget=3, epsilon=0.5, top_k=3, k_candidates=2, n_samples=4, steps=2)
+    summary = run_adapt(url, token, TASK, CATEGORY, "mapped", config, tmp_path / "loop", episodes=2)
+
+    rows = [json.loads(line) for line in (tmp_path / "loop" / "interactions.jsonl").read_text().splitlines()]
+    assert [r["index"] for r in rows] == [0, 1, 2]
+    assert all(r["instance_id"].startswith("marker-") and r["version"] == "local-0" and 0 <= r["rank"] < 3 for r in rows)
+    assert len(list((tmp_path / "loop" / "points").glob("*.npz"))) == 3
+    assert summary["base"] == "local-0" and summary["adapted"] == "mapped-uncapping-marker-b3"
+    assert summary["active"] == summary["adapted"]  # the active version changed
+    assert (tmp_path / "loop" / "bundles" / "mapped-uncapping-marker-b3.tar").stat().st_size > 10_000
+    for key in ("base_eval", "adapted_eval"):
+        assert summary[key]["episodes"] == 2 and 0 <= summary[key]["successes"] <= 2
+    with BiAdaptClient(url) as client:
+        meta = client.checkpoint(summary["adapted"]).checkpoint.meta
+    assert meta["adapted_on"] == CATEGORY and meta["n_interactions"] == 3 and meta["parent"] == "local-0"
+
+
+def test_loop_resumes_without_repeating_interactions(served, tmp_path):
+    url, token = served
+    out = tmp_path / "loop"
+    config = AdaptConfig(budget=2, top_k=2, k_candidates=2, n_samples=4, steps=1)
+    with BiAdaptClient(url, token=token) as client:
+        client.activate("local-0")
+    first = run_adapt(url, token, TASK, CATEGORY, "affordance", config, out)
+    before = (out / "interactions.jsonl").read_text()
+    again = run_adapt(url, token, TASK, CATEGORY, "affordance", config, out)
+    assert (out / "interactions.jsonl").read_text() == before
+    assert again["adapted"] == first["adapted"] == "affordance-uncapping-marker-b2"
