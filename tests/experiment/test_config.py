@@ -64,3 +64,12 @@ def test_exploration_rule():
     assert {choose_action(5, 1.0, np.random.default_rng(i)) for i in range(200)} == set(range(5))
     picks = [choose_action(5, 0.2, np.random.default_rng(i)) for i in range(2000)]
     assert 0.75 < np.mean(np.array(picks) == 0) < 0.9  # 0.8 + 0.2/5 = 0.84
+
+
+def test_harness_side_never_imports_torch():
+    import subprocess
+    import sys
+
+    code = ("import sys, sim_harness.experiment_cli, sim_harness.experiment, sim_harness.experiment_report, "
+            "sim_harness.adaptation; sys.exit('torch' in sys.modules)")
+    assert subprocess.run([sys.executable, "-c", code]).returncode == 0
