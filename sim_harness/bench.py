@@ -52,16 +52,16 @@ def _one_fresh_trial(trial: int) -> dict:
     """What one DualAfford-style subprocess does: everything from scratch, one trial."""
     import numpy as np
 
-    from sim_harness.collect import plan_states
+    from sim_harness.collect import CollectConfig, plan_states
     from sim_harness.env import BimanualEnv, EnvConfig
     from sim_harness.primitive import PrimitiveConfig
-    from sim_harness.sampling import sample_action_pair
-    from sim_harness.collect import CollectConfig
+    from sim_harness.sampling import sample_interaction
 
+    # The collector's first state and its trial number ``trial``: the same interaction.
     job = plan_states(CollectConfig(task=BENCH_TASK, n_interactions=20, seed=123))[0]
     env = BimanualEnv(EnvConfig(primitive=PrimitiveConfig(**DUALAFFORD_STEPS)))
     observation, _ = env.reset(seed=job.state_seed, options={"object": job.instance_id, "task": BENCH_TASK})
-    pair, _ = sample_action_pair(observation, np.random.default_rng([job.state_seed, trial]))
+    pair, _, _ = sample_interaction(env, observation, np.random.default_rng([job.state_seed, trial]), job.sampling)
     _, _, _, _, info = env.step(pair)
     return {"valid": int(info["valid"])}
 

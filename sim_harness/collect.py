@@ -19,7 +19,7 @@ import numpy as np
 from biadapt.tasks import get_task, pull_direction_world
 from sim_harness.dataset import DatasetWriter
 from sim_harness.pool import make_pool
-from sim_harness.sampling import SamplingConfig, sample_action_pair
+from sim_harness.sampling import SamplingConfig, sample_interaction
 
 
 @dataclass(frozen=True)
@@ -80,9 +80,9 @@ def run_state(env, job: StateJob):
     for k in range(job.n):
         seed = [job.state_seed, k]
         rng = np.random.default_rng(seed)
-        (a1, a2), (i1, i2) = sample_action_pair(observation, rng, job.sampling)
+        (a1, a2), (i1, i2), how = sample_interaction(env, observation, rng, job.sampling)
         _, _, _, _, info = env.step((a1, a2))
-        records.append(interaction_record(obs_id, f"{obs_id}-{k}", job, k, observation, a1, a2, i1, i2, info))
+        records.append(interaction_record(obs_id, f"{obs_id}-{k}", job, k, observation, a1, a2, i1, i2, info) | {"sampler": how})
     return job.unit, observation, records, time.perf_counter() - started
 
 

@@ -104,6 +104,10 @@ class FlyingGripper:
     def place(self, tcp: np.ndarray, rotation: np.ndarray, opening: float = FINGER_STROKE) -> None:
         """Put the hand at rest at a pose with fingers at ``opening``, target there too."""
         pose = self.flange_pose(tcp, rotation)
+        self.place_flange(pose.p, pose.q, opening)
+
+    def place_flange(self, flange: np.ndarray, quat: np.ndarray, opening: float = FINGER_STROKE) -> None:
+        pose = sapien.Pose(flange, quat)
         self.articulation.set_root_pose(pose)
         self.articulation.set_root_linear_velocity(np.zeros(3))
         self.articulation.set_root_angular_velocity(np.zeros(3))
@@ -112,8 +116,9 @@ class FlyingGripper:
         self.drive.set_drive_target(pose)
         self.set_fingers(opening)
 
-    def set_target(self, tcp: np.ndarray, rotation: np.ndarray) -> None:
-        self.drive.set_drive_target(self.flange_pose(tcp, rotation))
+    def set_flange_target(self, flange: np.ndarray, quat: np.ndarray) -> None:
+        """Drive target as a palm pose (the hot path: no rotation conversion per step)."""
+        self.drive.set_drive_target(sapien.Pose(flange, quat))
 
     def set_fingers(self, opening: float) -> None:
         for joint in self.finger_joints:

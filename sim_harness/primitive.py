@@ -19,7 +19,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from biadapt.rotations import matrix_to_quat
 from biadapt.tasks import pull_direction_world
+from sim_harness.gripper import TCP_OFFSET, FlyingGripper
 from sim_harness.scene import SimScene
 
 
@@ -54,7 +56,7 @@ class TrialOutcome:
     valid: bool
     invalid_reason: str | None
     joint_delta: float
-    object_shift: float  # metres the object's centre moved
+    object_shift: float  # metres the object's centre of mass moved
     tilt_deg: float  # how far the base part's up axis turned
     n_contacts: int
     grasped: tuple[bool, ...] = field(default_factory=tuple)
@@ -64,44 +66,34 @@ def run_primitive(sim: SimScene, task: str, actions: list[GripperAction | None],
                   stop_after_grasp: bool = False) -> TrialOutcome:
     """Execute one trial from the scene's current state. ``None`` parks that hand.
     ``stop_after_grasp`` ends it once the fingers have closed (for pictures)."""
-    active = [(hand, action) for hand, action in zip(sim.hands, actions) if action is not None]
     sim.park_hands()
-    plans = []
-    for hand, action in active:
-        rotation = np.asarray(action.rotation, dtype=np.float64)
-        forward = rotation[:, 0]
-        point = np.asarray(action.point, dtype=np.float64)
-        start = point - forward * config.standoff
-        pre_contact = point - forward * config.contact_margin
-        grasp = point + forward * config.insertion
-        pull = grasp + pull_direction_world(task, rotation) * _pull_distance(task)
-        plans.append((hand, rotation, start, pre_contact, grasp, pull))
-        hand.place(start, rotation)
+    plans = [_HandPlan.make(hand, action, task, config) for hand, action in zip(sim.hands, actions) if action is not None]
+    for plan in plans:
+        plan.hand.place_flange(plan.start, plan.quat)
 
     probe = StateProbe(sim)
     guard = _ContactGuard(sim, config)  # contacts exist only after a step: checked from step 1
 
     free_steps = int(round(config.approach_steps * (config.standoff - config.contact_margin) / (config.standoff + config.insertion)))
     for i in range(config.approach_steps):
-        a = (i + 1) / config.approach_steps
-        for hand, rotation, start, _, grasp, _ in plans:
-            hand.set_target(start + (grasp - start) * a, rotation)
+        for plan in plans:
+            plan.move(plan.start, plan.grasp, (i + 1) / config.approach_steps)
         sim.step()
-        if not guard.check(early=i < free_steps):
+        early = i < free_steps
+        if (early or i % config.contact_check_every == 0) and not guard.check(early=early):
             return guard.outcome(probe)
 
-    for hand, *_ in plans:
-        hand.set_fingers(0.0)
+    for plan in plans:
+        plan.hand.set_fingers(0.0)
     if not _run_checked(sim, guard, config.close_steps, config.contact_check_every):
         return guard.outcome(probe)
-    grasped = tuple(hand.finger_opening() > 0.002 for hand, *_ in plans)
+    grasped = tuple(plan.hand.finger_opening() > 0.002 for plan in plans)
     if stop_after_grasp:
         return guard.outcome(probe)
 
     for i in range(config.pull_steps):
-        a = (i + 1) / config.pull_steps
-        for hand, rotation, _, _, grasp, pull in plans:
-            hand.set_target(grasp + (pull - grasp) * a, rotation)
+        for plan in plans:
+            plan.move(plan.grasp, plan.pull, (i + 1) / config.pull_steps)
         sim.step()
         if i % config.contact_check_every == 0 and not guard.check(early=False):
             return guard.outcome(probe)
@@ -110,6 +102,29 @@ def run_primitive(sim: SimScene, task: str, actions: list[GripperAction | None],
     outcome = guard.outcome(probe)
     outcome.grasped = grasped
     return outcome
+
+
+@dataclass
+class _HandPlan:
+    """One hand's straight-line waypoints, as palm (flange) positions with a fixed orientation."""
+
+    hand: "FlyingGripper"
+    quat: np.ndarray
+    start: np.ndarray
+    grasp: np.ndarray
+    pull: np.ndarray
+
+    @classmethod
+    def make(cls, hand, action: GripperAction, task: str, config: PrimitiveConfig) -> "_HandPlan":
+        rotation = np.asarray(action.rotation, dtype=np.float64)
+        forward = rotation[:, 0]
+        flange_point = np.asarray(action.point, dtype=np.float64) - forward * TCP_OFFSET
+        grasp = flange_point + forward * config.insertion
+        pull = grasp + pull_direction_world(task, rotation) * _pull_distance(task)
+        return cls(hand, matrix_to_quat(rotation), flange_point - forward * config.standoff, grasp, pull)
+
+    def move(self, frm: np.ndarray, to: np.ndarray, fraction: float) -> None:
+        self.hand.set_flange_target(frm + (to - frm) * fraction, self.quat)
 
 
 def _pull_distance(task: str) -> float:
@@ -136,7 +151,11 @@ class StateProbe:
         self.up0 = self._up()
 
     def _centre(self) -> np.ndarray:
-        return np.mean([np.asarray(link.entity_pose.p) for link in self.sim.object.get_links()], axis=0)
+        """The object's centre of mass: parts moving apart leave it in place, dragging moves it."""
+        links = self.sim.object.get_links()
+        centres = np.array([(link.entity_pose * link.cmass_local_pose).p for link in links])
+        masses = np.array([link.mass for link in links])
+        return masses @ centres / masses.sum()
 
     def _up(self) -> np.ndarray:
         return self.sim.base_link.entity_pose.to_transformation_matrix()[:3, 2]
@@ -161,26 +180,29 @@ class _ContactGuard:
         self.config = config
         self.reason: str | None = None
         self.max_contacts = 0
-        self.hand_ids = [h.entity_ids for h in sim.hands]
+        self.hand_of = {entity_id: index for index, hand in enumerate(sim.hands) for entity_id in hand.entity_ids}
         self.palm_ids = {h.palm_entity_id for h in sim.hands}
 
     def check(self, early: bool) -> bool:
         n = 0
+        hand_of = self.hand_of
         for contact in self.sim.contacts():
-            # PhysX reports pairs within its contact offset too; only touching ones count.
-            if not contact.points or min(p.separation for p in contact.points) > TOUCH_DISTANCE:
-                continue
             a, b = (body.entity.per_scene_id for body in contact.bodies)
-            hand_a = self._hand_of(a)
-            hand_b = self._hand_of(b)
+            hand_a, hand_b = hand_of.get(a), hand_of.get(b)
             if hand_a is None and hand_b is None:
+                continue  # object-ground and the like
+            # PhysX reports pairs within its contact offset too; only touching ones count.
+            points = contact.points
+            if not points:
+                continue
+            separation = min(p.separation for p in points)
+            if separation > TOUCH_DISTANCE:
                 continue
             if hand_a is not None and hand_b is not None:
                 if hand_a != hand_b:
                     self.reason = self.reason or "hands_collide"
                 continue
-            other = b if hand_a is not None else a
-            mine = a if hand_a is not None else b
+            other, mine = (b, a) if hand_a is not None else (a, b)
             if other not in self.sim.object_entity_ids:
                 continue  # the ground
             n += 1
@@ -188,16 +210,10 @@ class _ContactGuard:
                 self.reason = self.reason or "early_contact"
             elif mine in self.palm_ids:
                 self.reason = self.reason or "palm_collision"
-            elif min(p.separation for p in contact.points) < -self.config.penetration_tolerance:
+            elif separation < -self.config.penetration_tolerance:
                 self.reason = self.reason or "penetration"
         self.max_contacts = max(self.max_contacts, n)
         return self.reason is None
-
-    def _hand_of(self, entity_id: int) -> int | None:
-        for index, ids in enumerate(self.hand_ids):
-            if entity_id in ids:
-                return index
-        return None
 
     def outcome(self, probe: StateProbe) -> TrialOutcome:
         return probe.measure(self.reason, self.max_contacts)

@@ -1,10 +1,17 @@
-"""Random interactions for offline data, sampled as DualAfford samples them.
+"""Interactions for offline data: DualAfford's random sampling, mixed with guided samples.
 
-A contact point is a random point of the observed cloud; the approach direction is the
-negative surface normal tilted by |N(0, 25 deg)| in a random azimuth; the roll about the
-approach axis is uniform.  With probability ``part_bias`` the first contact is drawn from
-the moving part and the second from the base (by the cloud's ground-truth part labels),
-which raises the share of successes without fixing where on the part the hands go.
+Random (DualAfford): a contact point is a random point of the observed cloud; the approach
+direction is the negative surface normal tilted by |N(0, 25 deg)| in a random azimuth; the
+roll about the approach axis is uniform.  With probability ``part_bias`` the first contact is
+drawn from the moving part and the second from the base (ground-truth part labels).
+
+Guided (with probability ``guided_fraction``): two random bimanual poses rarely succeed
+together (about 1% here), and DualAfford needed millions of trials for its positives.  So
+part of the data perturbs the heuristic's ground-truth grasps on the training objects: each
+contact is a random observed point of the same part within ``guided_radius`` of the
+heuristic's point, the approach is tilted by |N(0, ``guided_tilt_deg``)| and the roll
+turned by N(0, ``guided_roll_deg``).  This yields successes and near-miss failures around
+them, which is what the critics need; the policies never see ground truth.
 """
 
 from __future__ import annotations
@@ -22,12 +29,21 @@ from sim_harness.primitive import GripperAction
 class SamplingConfig:
     tilt_std_deg: float = 25.0
     part_bias: float = 0.7
+    guided_fraction: float = 0.5
+    guided_radius: float = 0.04
+    guided_tilt_deg: float = 15.0
+    guided_roll_deg: float = 25.0
 
 
 def sample_direction_around(normal: np.ndarray, rng: np.random.Generator, tilt_std_deg: float) -> np.ndarray:
     """A unit vector at |N(0, tilt_std)| from ``-normal``, uniform in azimuth."""
-    forward = -np.asarray(normal, dtype=np.float64)
-    forward /= np.linalg.norm(forward)
+    return tilt_direction(-np.asarray(normal, dtype=np.float64), rng, tilt_std_deg)
+
+
+def tilt_direction(direction: np.ndarray, rng: np.random.Generator, tilt_std_deg: float) -> np.ndarray:
+    """A unit vector at |N(0, tilt_std)| from ``direction``, uniform in azimuth."""
+    forward = np.asarray(direction, dtype=np.float64)
+    forward = forward / np.linalg.norm(forward)
     helper = np.array([1.0, 0.0, 0.0]) if abs(forward[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
     u = np.cross(forward, helper)
     u /= np.linalg.norm(u)
@@ -59,6 +75,33 @@ def sample_contact_indices(observation: Observation, rng: np.random.Generator, c
 
 
 def sample_action_pair(observation: Observation, rng: np.random.Generator, config: SamplingConfig = SamplingConfig()):
-    """Returns ((action1, action2), (index1, index2))."""
+    """A DualAfford-style random pair: ((action1, action2), (index1, index2))."""
     i1, i2 = sample_contact_indices(observation, rng, config)
     return (sample_gripper_action(observation, i1, rng, config), sample_gripper_action(observation, i2, rng, config)), (i1, i2)
+
+
+def perturb_action(observation: Observation, action: GripperAction, part: int, rng: np.random.Generator, config: SamplingConfig):
+    """A guided sample around ``action``: a nearby observed point of ``part``, a jittered pose."""
+    candidates = np.flatnonzero(observation.point_parts == part)
+    distance = np.linalg.norm(observation.points[candidates] - action.point, axis=1)
+    near = candidates[distance <= max(config.guided_radius, float(distance.min()))]
+    index = int(rng.choice(near))
+    rotation = np.asarray(action.rotation, dtype=np.float64)
+    forward = tilt_direction(rotation[:, 0], rng, config.guided_tilt_deg)
+    roll = np.deg2rad(rng.normal(0.0, config.guided_roll_deg))
+    left = np.cos(roll) * rotation[:, 1] + np.sin(roll) * rotation[:, 2]
+    return GripperAction(point=observation.points[index].astype(np.float64), rotation=gripper_rotation(forward, left)), index
+
+
+def sample_interaction(env, observation: Observation, rng: np.random.Generator, config: SamplingConfig = SamplingConfig()):
+    """The collector's mixture: guided with probability ``guided_fraction``, else random.
+    Returns ((action1, action2), (index1, index2), "guided" | "random")."""
+    if rng.random() < config.guided_fraction:
+        from sim_harness.heuristic import heuristic_actions
+
+        first, second = heuristic_actions(env)
+        (a1, i1), (a2, i2) = (perturb_action(observation, first, MOVING_PART, rng, config),
+                              perturb_action(observation, second, BASE_PART, rng, config))
+        return (a1, a2), (i1, i2), "guided"
+    pair, indices = sample_action_pair(observation, rng, config)
+    return pair, indices, "random"

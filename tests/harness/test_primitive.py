@@ -48,12 +48,27 @@ def test_start_overlapping_the_object_is_early_contact(env):
     assert not info["valid"] and info["invalid_reason"] == "early_contact" and not info["success"]
 
 
-def test_palm_driven_into_the_object_is_invalid(env):
-    _reset(env)
-    deep = BimanualEnv(EnvConfig(primitive=PrimitiveConfig(insertion=0.09)))
-    deep.reset(seed=3, options={"object": "pen-0", "task": "uncapping"})
-    info = deep.step(heuristic_actions(deep))[4]
-    assert not info["valid"] and info["invalid_reason"] in {"palm_collision", "penetration"}
+def _pushed_in(action: GripperAction, depth: float) -> GripperAction:
+    return GripperAction(point=action.point + action.rotation[:, 0] * depth, rotation=action.rotation)
+
+
+def test_palm_driven_into_the_object_is_invalid():
+    env = BimanualEnv(EnvConfig(dual_check=False))
+    env.reset(seed=0, options={"object": "marker-2", "task": "uncapping"})
+    for index, action in enumerate(heuristic_actions(env)):
+        pair = [None, None]
+        pair[index] = action
+        assert env.step(tuple(pair))[4]["valid"]
+        pair[index] = _pushed_in(action, 0.07)  # past the fingers: the palm meets the marker
+        assert env.step(tuple(pair))[4]["invalid_reason"] == "palm_collision"
+
+
+def test_fingers_driven_through_the_object_is_penetration():
+    env = BimanualEnv(EnvConfig(dual_check=False))
+    env.reset(seed=0, options={"object": "scissors-1", "task": "closing"})
+    first, _ = heuristic_actions(env)
+    assert env.step((first, None))[4]["valid"]
+    assert env.step((_pushed_in(first, 0.07), None))[4]["invalid_reason"] == "penetration"
 
 
 def test_hands_colliding_is_invalid(env):
