@@ -136,7 +136,8 @@ def make_affordance_step(cfg: TrainConfig) -> StepFn:
             q = _random_network_points(e, cfg.affordance_points, gen)
             fq = model.features_at(e.xyz, e.feats, e.rows, q)
             ctx1 = model.m1.context(fq, q, None)
-            ctx2 = model.m2.context(fq, q, model.m2.condition(e.f1, e.p1, e.r1)[:, None])
+            condition = model.m2.condition(e.f1, e.p1, e.r1)  # None when M2 is unconditioned (M-Where2Act)
+            ctx2 = model.m2.context(fq, q, None if condition is None else condition[:, None])
             t1 = expected_score(model.m1, ctx1, cfg.affordance_samples, gen)
             t2 = expected_score(model.m2, ctx2, cfg.affordance_samples, gen)
         a1, a2 = model.m1.affordance(ctx1)[..., 0], model.m2.affordance(ctx2)[..., 0]

@@ -3,6 +3,7 @@
 import json
 
 import numpy as np
+import pytest
 import torch
 import typer
 from typer.testing import CliRunner
@@ -42,12 +43,13 @@ def test_balanced_batches_group_by_observation(synthetic_dir):
     assert all(len(torch.unique(data.obs_index[b])) <= 2 for b in batches)
 
 
-def test_train_command_writes_checkpoint_and_curves(synthetic_dir, tmp_path):
+@pytest.mark.parametrize("variant", ["ours", "m-where2act"])
+def test_train_command_writes_checkpoint_and_curves(synthetic_dir, tmp_path, variant):
     app, bench = typer.Typer(), typer.Typer()
     app.add_typer(bench, name="bench")
     register(app, bench)
     out = tmp_path / "ckpt"
-    res = CliRunner().invoke(app, ["train", "--task", "opening", "--data", str(synthetic_dir), "--out", str(out),
+    res = CliRunner().invoke(app, ["train", "--task", "opening", "--data", str(synthetic_dir), "--out", str(out), "--variant", variant,
                                    "--epochs", "2", "--head-epochs", "1", "--n-points", "512", "--threads", "1", "--json"])
     assert res.exit_code == 0, res.output
     summary = json.loads(res.stdout.strip().splitlines()[-1])
