@@ -94,9 +94,10 @@ def perturb_action(observation: Observation, action: GripperAction, part: int, r
 
 
 def sample_interaction(env, observation: Observation, rng: np.random.Generator, config: SamplingConfig = SamplingConfig()):
-    """The collector's mixture: guided with probability ``guided_fraction``, else random.
-    Returns ((action1, action2), (index1, index2), "guided" | "random")."""
-    if rng.random() < config.guided_fraction:
+    """The collector's mixture: guided with probability ``guided_fraction`` (when the camera
+    sees both parts), else random.  Returns ((action1, action2), (index1, index2), "guided" | "random")."""
+    both_parts_seen = np.isin([MOVING_PART, BASE_PART], observation.point_parts).all()
+    if rng.random() < config.guided_fraction and both_parts_seen:
         from sim_harness.heuristic import heuristic_actions
 
         first, second = heuristic_actions(env)
