@@ -10,8 +10,11 @@ $(VENV)/.installed: pyproject.toml scripts/setup.sh scripts/setup_vulkan.sh
 
 setup: $(VENV)/.installed
 
+# The small pipeline (collect, train, supporting set, adapt, evaluate: ~6 min on 2 cores),
+# then the heuristic's table and pictures of both hands at their contact points.
 demo: $(VENV)/.installed
-	$(VENV)/bin/biadapt demo
+	$(VENV)/bin/biadapt experiment --config configs/demo.json --run-dir runs/demo
+	$(VENV)/bin/biadapt demo --out runs/demo/heuristic --episodes 10
 
 test: $(VENV)/.installed
 	$(PY) -m pytest -q tests

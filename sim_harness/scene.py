@@ -13,6 +13,7 @@ import numpy as np
 import sapien
 
 from sim_harness import render
+from sim_harness.assets.sapien_io import load_articulation
 from sim_harness.gripper import FlyingGripper
 
 TIMESTEP = 1.0 / 240.0
@@ -52,20 +53,11 @@ class SimScene:
         """Load an ``ObjectAsset`` with its materials and joint friction, resting on the ground."""
         if self.object is not None:
             raise RuntimeError("SimScene holds one object; build a new scene for another")
-        loader = self.scene.create_urdf_loader()
-        loader.fix_root_link = False
-        articulation = loader.load(str(asset.urdf_path))
-        material = self.scene.create_physical_material(asset.friction.static, asset.friction.dynamic, 0.0)
+        articulation = load_articulation(self.scene, asset)
         for link in articulation.get_links():
-            for shape in link.get_collision_shapes():
-                shape.set_physical_material(material)
             link.set_linear_damping(0.5)
             link.set_angular_damping(0.5)
         joint = self.movable_joint(articulation, asset)
-        joint.set_friction(asset.joint.friction)
-        joint.set_drive_property(0.0, asset.joint.damping)
-        articulation.set_root_pose(sapien.Pose([0, 0, asset.spawn_height]))
-        articulation.set_qpos(np.zeros(articulation.dof))
         self.object, self.asset = articulation, asset
         self.object_entity_ids = {link.entity.per_scene_id for link in articulation.get_links()}
         self.base_link = next(l for l in articulation.get_links() if l.name == asset.base_link)

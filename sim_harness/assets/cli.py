@@ -56,17 +56,22 @@ def register_assets(app: typer.Typer) -> None:
         index: int,
         out: Path = typer.Option(Path("out/asset.png"), help="PNG to write."),
         q: float = typer.Option(0.0, help="Joint value (clipped to the limits)."),
-        cache_dir: Optional[Path] = typer.Option(None),
+        seed: int = typer.Option(0, help="Seed of the camera placement (as in the environment)."),
     ) -> None:
-        """Render one instance to a PNG (SAPIEN renderer; set VK_ICD_FILENAMES on CPU)."""
-        from .preview import render, save_png
+        """Render one instance to a PNG through the environment's own camera."""
+        from PIL import Image
+
+        from sim_harness.observe import observe_instance
 
         try:
-            asset = build_instance(category, index, cache_dir=cache_dir)
+            asset = build_instance(category, index)
         except ValueError as err:
             raise typer.BadParameter(str(err)) from None
-        path = save_png(render(asset, q=q), out)
-        console.print(f"{asset.instance_id} at q={q:g} -> {path}")
+        q = min(max(q, asset.joint.lower), asset.joint.upper)
+        observation = observe_instance(category, index, joint_q=q, seed=seed)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        Image.fromarray(observation.rgb).save(out)
+        console.print(f"{asset.instance_id} at q={q:g} -> {out}")
 
 
 def register(app: typer.Typer, bench: typer.Typer) -> None:

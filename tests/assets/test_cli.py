@@ -33,7 +33,7 @@ def test_build_and_show_render_a_png(tmp_path):
     assert result.exit_code == 0, result.output
     assert len(list(tmp_path.glob("*/scissors-*/meta.json"))) == 12
     out = tmp_path / "s.png"
-    result = runner.invoke(make_app(), ["assets", "show", "scissors", "3", "--q", "0.5", "--out", str(out), "--cache-dir", str(tmp_path)])
+    result = runner.invoke(make_app(), ["assets", "show", "scissors", "3", "--q", "0.5", "--out", str(out)])
     assert result.exit_code == 0, result.output
     image = np.asarray(Image.open(out))
     assert image.shape == (448, 448, 3)
