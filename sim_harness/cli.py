@@ -66,6 +66,7 @@ def eval_command(
     server: str = typer.Option(None, help="URL of a running Bi-Adapt server for learned policies."),
     checkpoint: list[Path] = typer.Option(None, help="Checkpoint folder(s) to serve locally when no --server is given."),
     supporting_set: Path = typer.Option(None, help="Supporting-set folder (<dir>/<task>/) for --policy ours on a local server."),
+    dual_check: bool = typer.Option(True, help="Relabel successes that one hand alone achieves."),
     out: Path = typer.Option(None, help="Write the raw per-episode results here (JSON)."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object last."),
 ) -> None:
@@ -84,7 +85,8 @@ def eval_command(
         spec = PolicySpec(name=policy, server_url=url)
         for name in tasks:
             with progress_bar(f"eval {policy} {name}/{split.value}", total=episodes) as update:
-                result = evaluate(spec, name, split.value, episodes, workers=workers, seed=seed, progress=lambda d, t: update(d))
+                result = evaluate(spec, name, split.value, episodes, workers=workers, seed=seed, progress=lambda d, t: update(d),
+                                  dual_check=dual_check)
             lo, hi = result["ci95"]
             stderr.print(f"{policy} {name} {split.value}: {100 * result['success_rate']:.1f}% of {result['episodes']} "
                          f"(95% CI {100 * lo:.1f}-{100 * hi:.1f}), {result['valid']} valid")

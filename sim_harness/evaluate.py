@@ -50,10 +50,10 @@ def build_policy(spec: PolicySpec):
 
 
 class _EvalWorker:
-    def __init__(self, spec: PolicySpec):
-        from sim_harness.env import BimanualEnv
+    def __init__(self, spec: PolicySpec, dual_check: bool):
+        from sim_harness.env import BimanualEnv, EnvConfig
 
-        self.env = BimanualEnv()
+        self.env = BimanualEnv(EnvConfig(dual_check=dual_check))
         self.policy = build_policy(spec)
 
 
@@ -65,9 +65,9 @@ def run_episode(worker: _EvalWorker, episode: Episode) -> dict:
 
 
 def evaluate(spec: PolicySpec, task: str, split: str, n: int, workers: int = 1, seed: int = 0,
-             progress: Callable[[int, int], None] | None = None) -> dict:
+             progress: Callable[[int, int], None] | None = None, dual_check: bool = True) -> dict:
     episodes = plan_episodes(task, split, n, seed)
-    pool = make_pool(_WorkerFactory(spec), run_episode, workers)
+    pool = make_pool(_WorkerFactory(spec, dual_check), run_episode, workers)
     results = []
     try:
         for result in pool.imap_unordered(episodes):
@@ -77,7 +77,8 @@ def evaluate(spec: PolicySpec, task: str, split: str, n: int, workers: int = 1, 
     finally:
         pool.close()
     results.sort(key=lambda r: r["index"])
-    return summarise(results) | {"policy": spec.name, "task": task, "split": split, "seed": seed, "results": results}
+    return summarise(results) | {"policy": spec.name, "task": task, "split": split, "seed": seed, "dual_check": dual_check,
+                                 "results": results}
 
 
 def summarise(results: list[dict]) -> dict:
@@ -93,8 +94,8 @@ def summarise(results: list[dict]) -> dict:
 class _WorkerFactory:
     """Module-level callable (lambdas do not pickle into spawned workers)."""
 
-    def __init__(self, spec: PolicySpec):
-        self.spec = spec
+    def __init__(self, spec: PolicySpec, dual_check: bool):
+        self.spec, self.dual_check = spec, dual_check
 
     def __call__(self) -> _EvalWorker:
-        return _EvalWorker(self.spec)
+        return _EvalWorker(self.spec, self.dual_check)
