@@ -50,9 +50,14 @@ def _best_orientation(module, ctx: torch.Tensor, n: int, gen: torch.Generator) -
     return rots[rows, best], scores[rows, best]
 
 
+# Without candidates the second contact is the affordance argmax among points at least this
+# far from the first: two Panda hands (palms 0.2 m wide) cannot hold points closer together.
+MIN_PAIR_DISTANCE = 0.12
+
+
 @torch.no_grad()
 def propose(model: PerceptionModel, points: np.ndarray, task: str, candidates: np.ndarray | None = None,
-            n_samples: int = 32, top_k: int = 5, seed: int = 0) -> list[ProposedAction]:
+            n_samples: int = 32, top_k: int = 5, seed: int = 0, min_pair_distance: float = MIN_PAIR_DISTANCE) -> list[ProposedAction]:
     """Up to ``top_k`` action pairs, best first (see the Perception API in docs/contracts.md)."""
     task = get_task(task).name
     if task != model.task:
@@ -85,7 +90,9 @@ def propose(model: PerceptionModel, points: np.ndarray, task: str, candidates: n
         f2 = model.features_at(xyz, feats, rows, p2[:, None])[:, 0]
     else:  # the best second contact given each u1, over all network points
         ctx_all = m2.context(feats[0][None].expand(k, -1, -1), xyz[0][None].expand(k, -1, -1), None if cond is None else cond[:, None])
-        best = m2.affordance(ctx_all)[..., 0].argmax(-1)
+        affordance = m2.affordance(ctx_all)[..., 0]
+        too_close = torch.cdist(p1, xyz[0]) * scale[0] < min_pair_distance  # (k, N), in metres
+        best = torch.where(too_close.all(-1), affordance.argmax(-1), affordance.masked_fill(too_close, float("-inf")).argmax(-1))
         p2, f2 = xyz[0, best], feats[0, best]
     r2, s2 = _best_orientation(m2, m2.context(f2, p2, cond), n_samples, gen)
 

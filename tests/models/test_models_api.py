@@ -69,6 +69,9 @@ def test_affordance_contacts_without_candidates(model, cloud):
     assert len(out) == 3 and all(x.candidate_index is None for x in out)
     dist = np.linalg.norm(cloud[None] - out[0].p1[None, :], axis=-1).min()
     assert dist < 1e-5  # a contact on the observed cloud
+    extent = np.ptp(cloud, axis=0).max()
+    spread = propose(model, cloud, "opening", n_samples=4, top_k=8, seed=0, min_pair_distance=0.3 * extent)
+    assert all(np.linalg.norm(x.p1 - x.p2) >= 0.3 * extent - 1e-6 for x in spread)  # room for two hands
 
 
 @pytest.mark.parametrize("bad, message", [
