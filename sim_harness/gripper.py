@@ -89,9 +89,6 @@ class FlyingGripper:
         for axis in ("x", "y", "z"):
             getattr(self.drive, f"set_drive_property_{axis}")(drive.linear_stiffness, drive.linear_damping, drive.linear_force_limit)
         self.drive.set_drive_property_slerp(drive.angular_stiffness, drive.angular_damping, drive.angular_force_limit)
-        # Contacts name bodies by their entity's per-scene id.
-        self.entity_ids = {link.entity.per_scene_id for link in self.links}
-        self.palm_entity_id = self.palm.entity.per_scene_id
 
     # -- poses -------------------------------------------------------------------------------
     @staticmethod

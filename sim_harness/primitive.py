@@ -79,8 +79,7 @@ def run_primitive(sim: SimScene, task: str, actions: list[GripperAction | None],
         for plan in plans:
             plan.move(plan.start, plan.grasp, (i + 1) / config.approach_steps)
         sim.step()
-        early = i < free_steps
-        if (early or i % config.contact_check_every == 0) and not guard.check(early=early):
+        if i % config.contact_check_every == 0 and not guard.check(early=i < free_steps):
             return guard.outcome(probe)
 
     for plan in plans:
@@ -180,14 +179,18 @@ class _ContactGuard:
         self.config = config
         self.reason: str | None = None
         self.max_contacts = 0
-        self.hand_of = {entity_id: index for index, hand in enumerate(sim.hands) for entity_id in hand.entity_ids}
-        self.palm_ids = {h.palm_entity_id for h in sim.hands}
+        # Bodies are matched by the identity of their Python wrappers: pybind11 hands back the
+        # same wrapper for a component while a reference to it lives, and the scene and the
+        # hands keep references to all their links.  (Cheaper than entity ids in this loop.)
+        self.hand_of = {id(link): index for index, hand in enumerate(sim.hands) for link in hand.links}
+        self.palm_ids = {id(hand.palm) for hand in sim.hands}
+        self.object_ids = {id(link) for link in sim.object_links}
 
     def check(self, early: bool) -> bool:
         n = 0
         hand_of = self.hand_of
         for contact in self.sim.contacts():
-            a, b = (body.entity.per_scene_id for body in contact.bodies)
+            a, b = (id(body) for body in contact.bodies)
             hand_a, hand_b = hand_of.get(a), hand_of.get(b)
             if hand_a is None and hand_b is None:
                 continue  # object-ground and the like
@@ -203,7 +206,7 @@ class _ContactGuard:
                     self.reason = self.reason or "hands_collide"
                 continue
             other, mine = (b, a) if hand_a is not None else (a, b)
-            if other not in self.sim.object_entity_ids:
+            if other not in self.object_ids:
                 continue  # the ground
             n += 1
             if early:

@@ -59,7 +59,7 @@ class SimScene:
             link.set_angular_damping(0.5)
         joint = self.movable_joint(articulation, asset)
         self.object, self.asset = articulation, asset
-        self.object_entity_ids = {link.entity.per_scene_id for link in articulation.get_links()}
+        self.object_links = list(articulation.get_links())
         self.base_link = next(l for l in articulation.get_links() if l.name == asset.base_link)
         self.moving_link = next(l for l in articulation.get_links() if l.name == asset.moving_link)
         self.joint = joint
