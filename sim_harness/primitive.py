@@ -38,7 +38,7 @@ class PrimitiveConfig:
     pull_steps: int = 120
     settle_steps: int = 30
     penetration_tolerance: float = 0.006
-    contact_check_every: int = 2  # steps between contact checks after the approach
+    contact_check_every: int = 2  # steps between contact checks (4 ms of motion at 240 Hz)
 
     @property
     def total_steps(self) -> int:
