@@ -18,8 +18,6 @@ contact source is used, so the mapped and affordance loops are paired.
 
 from __future__ import annotations
 
-import json
-import os
 import zlib
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -28,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from client import BiAdaptClient, InteractionRecord
+from sim_harness.jsonl import append_json_lines, read_json_lines
 from sim_harness.evaluate import Episode
 from sim_harness.primitive import GripperAction
 
@@ -92,23 +91,11 @@ class InteractionLog:
         self.path = self.dir / "interactions.jsonl"
 
     def rows(self) -> dict[int, dict]:
-        if not self.path.exists():
-            return {}
-        out = {}
-        for line in self.path.read_text().splitlines():
-            try:
-                row = json.loads(line)
-            except json.JSONDecodeError:  # a line cut short by a kill: that interaction reruns
-                continue
-            out[int(row["index"])] = row
-        return out
+        return {int(row["index"]): row for row in read_json_lines(self.path)}
 
     def append(self, row: dict, points: np.ndarray) -> None:
         np.savez(self.dir / "points" / f"{row['index']}.npz", points=np.asarray(points, np.float32))
-        with open(self.path, "a") as f:
-            f.write(json.dumps(row) + "\n")
-            f.flush()
-            os.fsync(f.fileno())
+        append_json_lines(self.path, [row])
 
     def records(self, n: int) -> list[InteractionRecord]:
         """The first ``n`` interactions, in order, as /adapt takes them."""

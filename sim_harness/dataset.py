@@ -8,12 +8,12 @@ written, and its observation file is written before that line.
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import numpy as np
 
 from biadapt.observation import Observation
+from sim_harness.jsonl import append_json_lines, read_json_lines
 
 FORMAT = "biadapt-interactions"
 VERSION = 1
@@ -34,38 +34,22 @@ class DatasetWriter:
             header_path.write_text(json.dumps(header, indent=2) + "\n")
 
     def done_units(self) -> set[int]:
-        return {int(row["unit"]) for row in _json_lines(self.root / "observations.jsonl")}
+        return {int(row["unit"]) for row in read_json_lines(self.root / "observations.jsonl")}
 
     def write_state(self, unit: int, observation: Observation, records: list[dict]) -> None:
         obs_id = records[0]["obs_id"] if records else f"unit{unit}"
         observation.save(self.root / "observations" / f"{obs_id}.npz")
-        with open(self.root / "interactions.jsonl", "a") as f:
-            for record in records:
-                f.write(json.dumps(record) + "\n")
-            f.flush()
-            os.fsync(f.fileno())
-        meta = {"unit": unit, "obs_id": obs_id, **observation.meta}
-        with open(self.root / "observations.jsonl", "a") as f:
-            f.write(json.dumps(meta) + "\n")
-
-
-def _json_lines(path: Path) -> list[dict]:
-    rows = []
-    for line in path.read_text().splitlines() if path.exists() else []:
-        try:
-            rows.append(json.loads(line))
-        except json.JSONDecodeError:
-            continue  # a line cut short by an interruption
-    return rows
+        append_json_lines(self.root / "interactions.jsonl", records)
+        append_json_lines(self.root / "observations.jsonl", [{"unit": unit, "obs_id": obs_id, **observation.meta}])
 
 
 def read_interactions(root: str | Path) -> list[dict]:
     """Interactions of completed states only, each once (a state interrupted between its
     two appends is redone on resume, so its first, partial copy is ignored)."""
     root = Path(root)
-    complete = {row["obs_id"] for row in _json_lines(root / "observations.jsonl")}
+    complete = {row["obs_id"] for row in read_json_lines(root / "observations.jsonl")}
     seen, records = set(), []
-    for record in _json_lines(root / "interactions.jsonl"):
+    for record in read_json_lines(root / "interactions.jsonl"):
         if record["obs_id"] in complete and record["id"] not in seen:
             seen.add(record["id"])
             records.append(record)

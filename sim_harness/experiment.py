@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
 import subprocess
 import sys
 import time
@@ -32,6 +31,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from biadapt.tasks import TASK_NAMES, get_task
+from sim_harness.jsonl import append_json_lines, read_json_lines
 from sim_harness.adaptation import CONTACT_SOURCES, AdaptConfig, InteractionLog, adapt_version, adapted_name, explore
 from sim_harness.progress import progress_bar, stderr
 
@@ -232,22 +232,10 @@ class EpisodeLog:
         path.parent.mkdir(parents=True, exist_ok=True)
 
     def done(self) -> dict[int, dict]:
-        if not self.path.exists():
-            return {}
-        out = {}
-        for line in self.path.read_text().splitlines():
-            try:
-                row = json.loads(line)
-            except json.JSONDecodeError:  # the last line of a killed run may be cut short
-                continue
-            out[int(row["index"])] = row
-        return out
+        return {int(row["index"]): row for row in read_json_lines(self.path)}
 
     def append(self, row: dict) -> None:
-        with open(self.path, "a") as f:
-            f.write(json.dumps(row) + "\n")
-            f.flush()
-            os.fsync(f.fileno())
+        append_json_lines(self.path, [row])
 
 
 class _EvalWorker:

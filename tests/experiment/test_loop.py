@@ -2,39 +2,19 @@
 
 import json
 
-import numpy as np
 import pytest
 
 from client import BiAdaptClient
 from sim_harness.adaptation import AdaptConfig
 from sim_harness.experiment_cli import run_adapt
-from sim_harness.heuristic import heuristic_actions
-from sim_harness.serving import local_server
 
 TASK, CATEGORY = "uncapping", "marker"
 
 
 @pytest.fixture(scope="module")
-def served(tmp_path_factory, env):
-    torch = pytest.importorskip("torch")  # the test builds a checkpoint; the harness itself never imports torch
-    from models import PerceptionConfig, PerceptionModel, PointNet2Config, save_checkpoint
-    from models.correspondence import Source, SupportingSet
-
-    root = tmp_path_factory.mktemp("loop")
-    torch.manual_seed(0)
-    config = PerceptionConfig(task=TASK, n_points=256, hidden=32, z_dim=8, point_dim=16, rot_dim=16,
-                              backbone=PointNet2Config(npoints=(128, 64, 16, 8), nsample=8,
-                                                       sa_channels=((16, 16), (16, 32), (32, 32), (32, 32)),
-                                                       fp_channels=((32,), (32,), (32,), (32,)), feat_dim=32))
-    save_checkpoint(PerceptionModel(config), root / "ckpt", {"note": "untrained, for plumbing"})
-    observation, _ = env.reset(seed=5, options={"object": "pen-1", "task": TASK})
-    from biadapt.observation import project
-
-    uv = [np.round(project(a.point[None], observation.intrinsics, observation.cam_to_world)[0]).astype(int)
-          for a in heuristic_actions(env)]
-    SupportingSet(TASK, [Source.from_observation(observation, uv[0], uv[1], "pen-1-s5")]).save(root / "support" / TASK)
-    with local_server([root / "ckpt"], root / "support") as (url, token):
-        yield url, token
+def served(tmp_path_factory, tiny_server):
+    with tiny_server(tmp_path_factory.mktemp("loop"), TASK) as running:
+        yield running
 
 
 def test_loop_adapts_and_evaluates(served, tmp_path):

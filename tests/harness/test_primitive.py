@@ -7,7 +7,7 @@ import numpy as np
 from biadapt.rotations import gripper_rotation
 from sim_harness.env import BimanualEnv, EnvConfig
 from sim_harness.heuristic import heuristic_actions
-from sim_harness.primitive import GripperAction, PrimitiveConfig
+from sim_harness.primitive import GripperAction
 
 
 def _reset(env, obj="pen-0", task="uncapping", seed=3):

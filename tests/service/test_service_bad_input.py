@@ -1,6 +1,5 @@
 """A table of malformed requests: each gets its 4xx naming the field; the server stays up."""
 
-import base64
 import io
 import json
 import pickle
