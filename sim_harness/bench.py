@@ -1,7 +1,9 @@
 """``biadapt bench collect``: our collection throughput against a DualAfford-like protocol.
 
 Ours: one long-lived process per core, one render per object state, 20 interactions per
-state restored from a physics snapshot, 270 steps per interaction.  DualAfford-like: a fresh
+state restored from a physics snapshot, 270 steps per interaction.  Rates count valid
+interactions; the first is over the whole run, process start-up and SAPIEN's first-frame
+shader compilation included, the steady-state one from the first finished state on.  DualAfford-like: a fresh
 Python process per trial that imports SAPIEN, builds the scene, renders, and runs the
 interaction with DualAfford's step counts (about 5,500 steps, here at our 240 Hz).
 """
@@ -18,13 +20,22 @@ DUALAFFORD_STEPS = {"approach_steps": 2000, "close_steps": 500, "pull_steps": 25
 BENCH_TASK = "uncapping"
 
 
-def bench_collect(interactions: int = 200, baseline_trials: int = 4) -> dict:
+def bench_collect(interactions: int = 1000, baseline_trials: int = 4) -> dict:
     from sim_harness.collect import CollectConfig, collect
 
     config = CollectConfig(task=BENCH_TASK, split="train", n_interactions=interactions, interactions_per_state=20, workers=1, seed=123)
+    first_state: dict = {}  # when the first state came back: start-up (imports, shader compilation) is behind us
+
+    def note_first(done, total, n, valid):
+        first_state.setdefault("t", time.perf_counter())
+        first_state.setdefault("valid", valid)
+
+    collect_started = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
-        counts = collect(config, tmp)
+        counts = collect(config, tmp, progress=note_first)
+    finished = time.perf_counter()
     ours = counts["valid"] / counts["wall_seconds"]
+    steady = (counts["valid"] - first_state["valid"]) / (finished - first_state["t"])
 
     started = time.perf_counter()
     valid = 0
@@ -38,7 +49,9 @@ def bench_collect(interactions: int = 200, baseline_trials: int = 4) -> dict:
         "interactions": counts["interactions"],
         "valid": counts["valid"],
         "seconds": round(counts["wall_seconds"], 3),
-        "interactions_per_s_per_core": round(ours, 2),
+        "interactions_per_s_per_core": round(ours, 2),  # valid ones, start-up included
+        "steady_state_per_s_per_core": round(steady, 2),  # after the first state (renderer warm)
+        "startup_seconds": round(first_state["t"] - collect_started, 2),
         "dualafford_protocol_trials": baseline_trials,
         "dualafford_protocol_valid": valid,
         "dualafford_protocol_seconds_per_trial": round(baseline_seconds / baseline_trials, 3),

@@ -102,7 +102,6 @@ class RGBDCamera:
 
         model = self.camera.get_model_matrix()
         cam_to_world = (model @ GL_TO_CV).astype(np.float32)
-        normals_cam = _normals_from_positions(position[..., :3])
         v, u = np.nonzero(part_mask)
         if len(u) == 0:
             raise RuntimeError("the object is not visible from this camera placement")
@@ -110,7 +109,7 @@ class RGBDCamera:
         u, v = u[pick], v[pick]
         points_gl = position[v, u, :3]
         points = points_gl @ model[:3, :3].T + model[:3, 3]
-        normals = normals_cam[v, u] @ model[:3, :3].T
+        normals = _normals_at(position[..., :3], u, v) @ model[:3, :3].T
         return Observation(
             rgb=rgb,
             depth=depth,
@@ -125,17 +124,17 @@ class RGBDCamera:
         )
 
 
-def _normals_from_positions(position: np.ndarray) -> np.ndarray:
-    """Per-pixel normals from the camera-frame position map, facing the camera (+z in GL)."""
-    du = np.zeros_like(position)
-    dv = np.zeros_like(position)
-    du[:, 1:-1] = position[:, 2:] - position[:, :-2]
-    dv[1:-1] = position[2:] - position[:-2]
+def _normals_at(position: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Normals at pixels (u, v) from the camera-frame position map (central differences,
+    clamped at the border), facing the camera (+z in GL)."""
+    h, w = position.shape[:2]
+    du = position[v, np.minimum(u + 1, w - 1)] - position[v, np.maximum(u - 1, 0)]
+    dv = position[np.minimum(v + 1, h - 1), u] - position[np.maximum(v - 1, 0), u]
     normals = np.cross(du, dv)
     norm = np.linalg.norm(normals, axis=-1, keepdims=True)
     normals = np.divide(normals, norm, out=np.zeros_like(normals), where=norm > 1e-12)
-    # GL camera looks along -z: a visible surface's normal points to +z (towards the eye).
-    view = -position / np.maximum(np.linalg.norm(position, axis=-1, keepdims=True), 1e-9)
+    # GL camera looks along -z: a visible surface's normal points towards the eye.
+    view = -position[v, u]
     flip = np.sum(normals * view, axis=-1, keepdims=True) < 0
     return np.where(flip, -normals, normals)
 

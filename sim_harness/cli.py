@@ -111,7 +111,7 @@ def demo_command(
 
 
 def bench_collect_command(
-    interactions: int = typer.Option(200, min=10, help="Interactions for the batched protocol."),
+    interactions: int = typer.Option(1000, min=10, help="Interactions for the batched protocol (one process, start-up included)."),
     baseline_trials: int = typer.Option(4, min=1, help="Trials under the DualAfford-like protocol."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object last."),
 ) -> None:
