@@ -60,7 +60,8 @@ def plot_success(results: dict, path: Path) -> None:
     lo = np.array([100 * results[t]["ci95"][0] for t in tasks])
     hi = np.array([100 * results[t]["ci95"][1] for t in tasks])
     fig, ax = plt.subplots(figsize=(6, 3.2))
-    ax.bar(tasks, rates, yerr=[rates - lo, hi - rates], capsize=4, color="#4c72b0")
+    errors = np.clip([rates - lo, hi - rates], 0, None)  # float round-off at 0% and 100%
+    ax.bar(tasks, rates, yerr=errors, capsize=4, color="#4c72b0")
     ax.set_ylabel("success rate (%)")
     ax.set_ylim(0, 100)
     ax.set_title(f"Heuristic, {SPLIT}, n={results[tasks[0]]['episodes']} per task (95% CI)")

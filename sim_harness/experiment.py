@@ -15,7 +15,8 @@ What is evaluated (every cell is a method x task x split, on a fixed seeded epis
   fine-tuned on the same budget: DualAfford fine-tuned, since the Perception Module is
   DualAfford's collaborative network), ours w/o FA (mapped contacts, base), ours.  Its
   "Train" column is one number shared by the three rows, as in the paper: the base model
-  with its own affordance contacts on ``train-test`` (adaptation is per novel category).
+  on ``train-test`` with contacts mapped from the supporting set, the method's own
+  inference path (adaptation is per novel category, so it does not apply there).
 * Efficiency: ours and DualAfford fine-tuned on the first b interactions, b in ``budgets``.
 """
 
@@ -164,7 +165,7 @@ def table1_cell(method: str, task: str, budget: int) -> Cell:
 
 def table2_cell(variant: str, task: str, split: str, budget: int) -> Cell:
     if split == "train-test":  # before any adaptation: one cell shared by the rows
-        return Cell("dualafford", "base", 0, task, split)
+        return Cell("ours", "base", 0, task, split)
     return {"ours-wo-at": Cell("dualafford", "affordance", budget, task, split),
             "ours-wo-fa": Cell("ours", "base", 0, task, split),
             "ours": Cell("ours", "mapped", budget, task, split)}[variant]

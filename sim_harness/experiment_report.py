@@ -76,7 +76,7 @@ def markdown(s: dict, exp: Experiment, checks: dict) -> str:
             lines.append(f"| {LABELS[m]} (paper) | " + " | ".join(f"{paper[t]:.2f}" for t in c.tasks) + " |")
         lines.append("")
     if s["table2"]:
-        lines += ["## Table II: ablations", "", "Train: the base model on held-out instances of training categories "
+        lines += ["## Table II: ablations", "", "Train: the base model, contacts mapped from the supporting set, on held-out instances of training categories "
                   "(one number per task, shared by the rows as in the paper).", "",
                   "| Method | split | " + " | ".join(c.tasks) + " |", "|---" * (len(c.tasks) + 2) + "|"]
         for v, per_split in s["table2"].items():
