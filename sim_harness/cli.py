@@ -38,7 +38,7 @@ def collect_command(
     dual_check: bool = typer.Option(True, help="Relabel successes that one hand alone achieves."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object last."),
 ) -> None:
-    """Random two-gripper interactions (DualAfford-style sampling) written as an offline dataset."""
+    """Offline two-gripper interactions (DualAfford-style random samples mixed with perturbed ground-truth grasps) written as a resumable dataset."""
     from sim_harness.collect import CollectConfig, collect
 
     config = CollectConfig(task=task.value, split=split.value, n_interactions=n, interactions_per_state=per_state,
@@ -104,7 +104,7 @@ def demo_command(
     episodes: int = typer.Option(20, min=1, help="Episodes per task."),
     workers: int = typer.Option(2, min=1),
 ) -> None:
-    """The main job: the heuristic on every task's held-out training instances, a table and pictures."""
+    """The heuristic on every task's held-out training instances: a table, a chart, and a picture of both hands at their contact points (the second half of make demo)."""
     from sim_harness.demo import run_demo
 
     run_demo(out, episodes=episodes, workers=workers)

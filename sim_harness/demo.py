@@ -1,4 +1,4 @@
-"""The main job (``make demo``): the heuristic on every task, a table, and pictures.
+"""The heuristic on every task, a table, and pictures (the second half of ``make demo``).
 
 Writes ``table.md`` (success rate, trials, 95% interval per task), ``results.json`` (every
 episode), ``config.json``, ``success.png`` (bar chart with intervals) and ``grasps.png``
