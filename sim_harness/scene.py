@@ -57,32 +57,21 @@ class SimScene:
         for link in articulation.get_links():
             link.set_linear_damping(0.5)
             link.set_angular_damping(0.5)
-        joint = self.movable_joint(articulation, asset)
+        (self.joint,) = articulation.get_active_joints()  # load_articulation allows exactly one
+        if self.joint.name != asset.joint.name:
+            raise ValueError(f"{asset.instance_id}: meta names joint {asset.joint.name!r}, the URDF {self.joint.name!r}")
         self.object, self.asset = articulation, asset
         self.object_links = list(articulation.get_links())
-        self.base_link = next(l for l in articulation.get_links() if l.name == asset.base_link)
-        self.moving_link = next(l for l in articulation.get_links() if l.name == asset.moving_link)
-        self.joint = joint
+        self.base_link = next(l for l in self.object_links if l.name == asset.base_link)
+        self.moving_link = next(l for l in self.object_links if l.name == asset.moving_link)
         return articulation
 
-    @staticmethod
-    def movable_joint(articulation, asset):
-        joints = {j.name: j for j in articulation.get_active_joints()}
-        if asset.joint.name not in joints:
-            raise ValueError(f"{asset.instance_id}: joint {asset.joint.name!r} not in URDF ({sorted(joints)})")
-        return joints[asset.joint.name]
-
     def joint_value(self) -> float:
-        return float(self.object.get_qpos()[self._joint_index()])
+        return float(self.object.get_qpos()[0])
 
     def set_joint_value(self, value: float) -> None:
-        qpos = np.zeros(self.object.dof)
-        qpos[self._joint_index()] = value
-        self.object.set_qpos(qpos)
-        self.object.set_qvel(np.zeros(self.object.dof))
-
-    def _joint_index(self) -> int:
-        return [j.name for j in self.object.get_active_joints()].index(self.joint.name)
+        self.object.set_qpos(np.array([value], dtype=np.float32))
+        self.object.set_qvel(np.zeros(1, dtype=np.float32))
 
     def place_object_on_ground(self, joint_value: float, settle_steps: int = 240) -> None:
         """Set the joint, drop the object so its lowest point touches the ground, let it settle."""
