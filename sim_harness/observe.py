@@ -10,8 +10,9 @@ from biadapt.observation import Observation
 
 
 def observe_instance(category: str, index: int, joint_q: float | None = None, seed: int = 0, task: str | None = None, env=None) -> Observation:
-    """Render ``category-index`` at joint value ``joint_q`` (default: the task's sampled
-    start, or 0 without a task).  Pass ``env`` to reuse a renderer across calls."""
+    """Render ``category-index`` at joint value ``joint_q`` (default: the start that ``task``,
+    or the first task of the category's joint family, samples).  Pass ``env`` to reuse a
+    renderer across calls."""
     from sim_harness.env import BimanualEnv
 
     env = env or BimanualEnv()
@@ -24,7 +25,6 @@ def observe_instance(category: str, index: int, joint_q: float | None = None, se
 
 
 def _default_task(category: str) -> str:
-    from sim_harness.assets import build_instance
+    from sim_harness.assets import get_category
 
-    joint_type = build_instance(category, 0).joint.type
-    return "unfolding" if joint_type == "revolute" else "uncapping"
+    return "unfolding" if get_category(category).family == "revolute" else "uncapping"
