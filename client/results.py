@@ -10,6 +10,11 @@ from client import schemas
 from client.wire import decode_array
 
 
+def _with_arrays(fields: dict, keys: tuple[str, ...]) -> dict:
+    """The wire's nested lists as float64 arrays."""
+    return fields | {key: np.asarray(fields[key], dtype=np.float64) for key in keys}
+
+
 @dataclass
 class CandidatePair:
     """Two contact points on the target, mapped from a source: pixels and world points."""
@@ -26,10 +31,7 @@ class CandidatePair:
 
     @classmethod
     def from_wire(cls, out: schemas.CandidatePairOut) -> "CandidatePair":
-        d = out.model_dump()
-        for key in ("uv1", "uv2", "p1", "p2"):
-            d[key] = np.asarray(d[key], dtype=np.float64)
-        return cls(**d)
+        return cls(**_with_arrays(out.model_dump(), ("uv1", "uv2", "p1", "p2")))
 
 
 @dataclass
@@ -68,10 +70,7 @@ class ProposedAction:
 
     @classmethod
     def from_wire(cls, out: schemas.ActionOut) -> "ProposedAction":
-        d = out.model_dump()
-        for key in ("p1", "R1", "q1", "p2", "R2", "q2", "pull1", "pull2"):
-            d[key] = np.asarray(d[key], dtype=np.float64)
-        return cls(**d)
+        return cls(**_with_arrays(out.model_dump(), ("p1", "R1", "q1", "p2", "R2", "q2", "pull1", "pull2")))
 
 
 @dataclass
