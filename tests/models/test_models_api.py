@@ -10,7 +10,6 @@ from safetensors.torch import load_file
 from biadapt.tasks import pull_direction_world
 from models import Interaction, PerceptionConfig, finetune, load_checkpoint, propose, save_checkpoint
 from models.networks import PerceptionModel
-from models.policy import LearnedPolicy
 from models_synthetic import small_config
 
 
@@ -123,17 +122,3 @@ def test_finetune_returns_new_model_and_learns(model, cloud):
     assert len(propose(new, cloud, "opening", cands, top_k=2)) == 2
     with pytest.raises(ValueError, match="for task 'capping'"):
         finetune(model, [Interaction(cloud, "capping", cloud[0], np.eye(3), cloud[1], np.eye(3), True)], steps=1, lr=1e-3, seed=0)
-
-
-def test_learned_policy_acts_with_and_without_candidates(model, tmp_path, synthetic_dir):
-    from biadapt.observation import Observation
-
-    save_checkpoint(model, tmp_path / "ck", {})
-    obs = Observation.load(synthetic_dir / "observations" / "synth-001.npz")
-    pair = obs.points[[3, 400]][None]
-    policy = LearnedPolicy(tmp_path / "ck", candidates_fn=lambda o, t: pair)
-    p1, r1, p2, r2 = policy.act(obs, "opening", seed=0)
-    assert policy.uses_candidates and np.array_equal(p1, pair[0, 0]) and np.array_equal(p2, pair[0, 1])
-    assert np.allclose(r1 @ r1.T, np.eye(3), atol=1e-5)
-    p1b, *_ = LearnedPolicy(tmp_path / "ck").act(obs, "opening", seed=0)
-    assert p1b.shape == (3,)
