@@ -181,10 +181,8 @@ def category_episodes(task: str, split: str, category: str, n: int, seed: int = 
 
 def evaluate_version(server_url: str, client: BiAdaptClient, env, version: str, policy: str, episodes: list[Episode]) -> list[dict]:
     """Make ``version`` active and run ``episodes`` with ``policy`` (ours | dualafford | m-where2act)."""
-    from types import SimpleNamespace
-
     from sim_harness.evaluate import PolicySpec, build_policy, run_episode
 
     client.activate(version)
-    worker = SimpleNamespace(env=env, policy=build_policy(PolicySpec(policy, server_url)))
-    return [run_episode(worker, e) for e in episodes]
+    acting = build_policy(PolicySpec(policy, server_url))
+    return [run_episode(env, acting, e) for e in episodes]

@@ -57,17 +57,21 @@ class _EvalWorker:
         self.policy = build_policy(spec)
 
 
-def run_episode(worker: _EvalWorker, episode: Episode) -> dict:
-    observation, _ = worker.env.reset(seed=episode.seed, options={"object": episode.instance_id, "task": episode.task})
-    action_pair = worker.policy.act(worker.env, observation, episode)
-    _, _, _, _, info = worker.env.step(action_pair)
+def run_episode(env, policy, episode: Episode) -> dict:
+    """One episode: reset from its seed, one action pair from ``policy``, one interaction."""
+    observation, _ = env.reset(seed=episode.seed, options={"object": episode.instance_id, "task": episode.task})
+    _, _, _, _, info = env.step(policy.act(env, observation, episode))
     return {"index": episode.index, "instance_id": episode.instance_id, "seed": episode.seed, **info}
+
+
+def _run_in_worker(worker: _EvalWorker, episode: Episode) -> dict:
+    return run_episode(worker.env, worker.policy, episode)
 
 
 def evaluate(spec: PolicySpec, task: str, split: str, n: int, workers: int = 1, seed: int = 0,
              progress: Callable[[int, int], None] | None = None, dual_check: bool = True) -> dict:
     episodes = plan_episodes(task, split, n, seed)
-    pool = make_pool(_WorkerFactory(spec, dual_check), run_episode, workers)
+    pool = make_pool(_WorkerFactory(spec, dual_check), _run_in_worker, workers)
     results = []
     try:
         for result in pool.imap_unordered(episodes):

@@ -250,13 +250,11 @@ class _EvalWorker:
         self.policies: dict = {}
 
     def run(self, policy_name: str, episode) -> dict:
-        from types import SimpleNamespace
-
         from sim_harness.evaluate import PolicySpec, build_policy, run_episode
 
         if policy_name not in self.policies:
             self.policies[policy_name] = build_policy(PolicySpec(policy_name, self.server_url))
-        return run_episode(SimpleNamespace(env=self.env, policy=self.policies[policy_name]), episode)
+        return run_episode(self.env, self.policies[policy_name], episode)
 
 
 class _WorkerInit:
