@@ -76,9 +76,20 @@ def eval_command(
     from sim_harness.evaluate import PolicySpec, evaluate
     from sim_harness.serving import local_server
 
+    from client.bundle import BUNDLE_FILES
+    from sim_harness.remote_policy import LEARNED_POLICIES
+
+    if policy not in ("heuristic", *LEARNED_POLICIES):
+        raise typer.BadParameter(f"unknown policy {policy!r}; expected heuristic, {', '.join(LEARNED_POLICIES)}", param_hint="--policy")
+    if task != "all" and task not in TASK_NAMES:
+        raise typer.BadParameter(f"unknown task {task!r}; expected all or one of {', '.join(TASK_NAMES)}", param_hint="--task")
     tasks = list(TASK_NAMES) if task == "all" else [task]
     if policy != "heuristic" and not server and not checkpoint:
         raise typer.BadParameter(f"policy {policy!r} needs --server URL or --checkpoint DIR", param_hint="--policy")
+    for folder in checkpoint or []:
+        missing = [name for name in BUNDLE_FILES if not (folder / name).is_file()]
+        if missing:
+            raise typer.BadParameter(f"{folder} is not a checkpoint folder (missing {', '.join(missing)})", param_hint="--checkpoint")
     serving = local_server(checkpoint, supporting_set) if policy != "heuristic" and not server else nullcontext((server, None))
     summaries = {}
     with serving as (url, _):

@@ -27,3 +27,14 @@ def test_eval_cli_prints_json_last():
     assert result["episodes"] == 3 and result["valid"] <= 3 and 0 <= result["success_rate"] <= 1
     lo, hi = result["ci95"]
     assert 0 <= lo <= result["success_rate"] <= hi <= 1
+
+
+@pytest.mark.parametrize("args, field", [
+    (["--policy", "foo", "--task", "unfolding"], "--policy"),
+    (["--policy", "ours", "--task", "unfolding"], "--policy"),  # neither --server nor --checkpoint
+    (["--policy", "ours", "--task", "unfolding", "--checkpoint", "/nonexistent"], "--checkpoint"),
+    (["--policy", "heuristic", "--task", "bogus"], "--task"),
+])
+def test_eval_cli_refuses_bad_input_naming_the_option(args, field):
+    out = subprocess.run([sys.executable, "-m", "biadapt.cli", "eval", *args], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 2 and field in out.stderr and "Traceback" not in out.stderr
