@@ -40,6 +40,7 @@ def collect_command(
 ) -> None:
     """Offline two-gripper interactions (DualAfford-style random samples mixed with perturbed ground-truth grasps) written as a resumable dataset."""
     from sim_harness.collect import CollectConfig, collect
+    from sim_harness.dataset import DatasetMismatch
 
     config = CollectConfig(task=task.value, split=split.value, n_interactions=n, interactions_per_state=per_state,
                            workers=workers, seed=seed, dual_check=dual_check)
@@ -49,7 +50,10 @@ def collect_command(
             rate = n_valid / max(time.perf_counter() - started, 1e-9)
             update(done, f"{n_done} interactions, {n_valid} valid, {rate:.1f} valid/s")
 
-        counts = collect(config, out, progress=report)
+        try:
+            counts = collect(config, out, progress=report)
+        except DatasetMismatch as err:  # appending to another task's dataset: refuse, lose nothing
+            raise typer.BadParameter(str(err), param_hint="--out") from None
     summary = {"out": str(out), **counts}
     stderr.print(f"wrote {counts['interactions']} interactions ({counts['valid']} valid, {counts['successes']} successes) to {out}")
     if json_out:

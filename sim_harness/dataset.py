@@ -19,6 +19,10 @@ FORMAT = "biadapt-interactions"
 VERSION = 1
 
 
+class DatasetMismatch(ValueError):
+    """The folder already holds a dataset of another task, split or cloud size."""
+
+
 class DatasetWriter:
     def __init__(self, root: str | Path, header: dict):
         self.root = Path(root)
@@ -29,7 +33,7 @@ class DatasetWriter:
             existing = json.loads(header_path.read_text())
             for key in ("task", "split", "n_points"):
                 if existing.get(key) != header.get(key):
-                    raise ValueError(f"{self.root} holds a dataset with {key}={existing.get(key)!r}, not {header.get(key)!r}")
+                    raise DatasetMismatch(f"{self.root} holds a dataset with {key}={existing.get(key)!r}, not {header.get(key)!r}")
         else:
             header_path.write_text(json.dumps(header, indent=2) + "\n")
 

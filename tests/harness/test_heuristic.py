@@ -38,3 +38,14 @@ def test_eval_cli_prints_json_last():
 def test_eval_cli_refuses_bad_input_naming_the_option(args, field):
     out = subprocess.run([sys.executable, "-m", "biadapt.cli", "eval", *args], capture_output=True, text=True, timeout=300)
     assert out.returncode == 2 and field in out.stderr and "Traceback" not in out.stderr
+
+
+def test_collect_refuses_to_append_another_tasks_dataset(tmp_path):
+    from sim_harness.collect import CollectConfig, collect
+
+    collect(CollectConfig(task="uncapping", n_interactions=2, interactions_per_state=2, seed=1), tmp_path)
+    before = (tmp_path / "interactions.jsonl").read_text()
+    out = subprocess.run([sys.executable, "-m", "biadapt.cli", "collect", "--task", "opening", "--out", str(tmp_path), "--n", "2"],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 2 and "--out" in out.stderr and "task='uncapping'" in out.stderr
+    assert (tmp_path / "interactions.jsonl").read_text() == before  # nothing lost or added
