@@ -122,6 +122,8 @@ def collect(config: CollectConfig, out_dir: str | Path, progress: Callable[[int,
     total = len(plan_states(config))
     done = total - len(jobs)
     counts = {"interactions": 0, "valid": 0, "successes": 0, "worker_seconds": 0.0}
+    if progress:  # a resumed collection starts its bar where the last one stopped
+        progress(done, total, 0, 0)
     started = time.perf_counter()
     pool = make_pool(_init_env, run_state, config.workers)
     try:

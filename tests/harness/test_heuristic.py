@@ -49,3 +49,15 @@ def test_collect_refuses_to_append_another_tasks_dataset(tmp_path):
                          capture_output=True, text=True, timeout=300)
     assert out.returncode == 2 and "--out" in out.stderr and "task='uncapping'" in out.stderr
     assert (tmp_path / "interactions.jsonl").read_text() == before  # nothing lost or added
+
+
+def test_resumed_collection_starts_its_progress_where_it_stopped(tmp_path):
+    from sim_harness.collect import CollectConfig, collect
+
+    config = CollectConfig(task="uncapping", n_interactions=2, interactions_per_state=2, seed=1)
+    collect(config, tmp_path)
+    before = (tmp_path / "interactions.jsonl").read_text()
+    calls = []
+    counts = collect(config, tmp_path, progress=lambda *args: calls.append(args))
+    assert calls == [(1, 1, 0, 0)] and counts["interactions"] == 0
+    assert (tmp_path / "interactions.jsonl").read_text() == before
