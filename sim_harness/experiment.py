@@ -178,7 +178,8 @@ def efficiency_cell(method: str, task: str, budget: int) -> Cell:
 
 
 def planned_cells(config: ExperimentConfig) -> dict[Cell, int]:
-    """Every cell the config asks for, with the episodes it needs (shared cells: the most)."""
+    """Every cell the config asks for, with the episodes it needs (shared cells: the most).
+    In evaluation order: the tables' cells of every task first, then the curves' points."""
     cells: dict[Cell, int] = {}
 
     def want(cell: Cell, n: int) -> None:
@@ -191,6 +192,7 @@ def planned_cells(config: ExperimentConfig) -> dict[Cell, int]:
         for variant in config.table2:
             for split in TABLE2_SPLITS:
                 want(table2_cell(variant, task, split, b), n)
+    for task in config.tasks:
         for method in EFFICIENCY_METHODS:
             for budget in config.budgets:
                 want(efficiency_cell(method, task, budget), n_eff)

@@ -3,7 +3,10 @@
 Every rate is a percentage of all episodes of its cell (an invalid trial is a failure),
 with the Wilson 95% interval and n beside it.  ``goals`` compares against the paper: Ours
 above DualAfford with intervals that do not overlap, and the ablation ordering
-Ours > w/o FA > w/o AT on unseen novel instances.
+Ours > w/o FA > w/o AT on unseen novel instances.  Two methods of one task and split run
+the same seeded episodes, so ``paired`` also compares them episode by episode (exact
+McNemar test on the discordant episodes), which separates methods that overlapping
+intervals cannot.
 """
 
 from __future__ import annotations
@@ -50,6 +53,39 @@ def collect_summaries(exp: Experiment) -> dict:
     return out
 
 
+PAIRED = (("table1", "ours", "dualafford", "novel-unseen"), ("table2", "ours", "ours-wo-fa", "novel-seen"),
+          ("table2", "ours", "ours-wo-fa", "novel-unseen"), ("table2", "ours-wo-fa", "ours-wo-at", "novel-seen"),
+          ("table2", "ours-wo-fa", "ours-wo-at", "novel-unseen"))
+
+
+def paired_test(a: list[dict], b: list[dict]) -> dict:
+    """A against B on the same episodes: wins (A succeeds, B fails), losses, and the exact
+    two-sided McNemar p-value (a binomial test on the discordant episodes)."""
+    from scipy.stats import binomtest
+
+    if [r["index"] for r in a] != [r["index"] for r in b]:
+        raise ValueError("paired rows must cover the same episodes in the same order")
+    wins = sum(bool(x["success"]) and not bool(y["success"]) for x, y in zip(a, b))
+    losses = sum(bool(y["success"]) and not bool(x["success"]) for x, y in zip(a, b))
+    p = binomtest(wins, wins + losses, 0.5).pvalue if wins + losses else 1.0
+    return {"n": len(a), "wins": wins, "losses": losses, "difference": 100 * (wins - losses) / len(a), "p": float(p)}
+
+
+def paired_comparisons(exp: Experiment) -> list[dict]:
+    c = exp.config
+    b, n = c.adapt.budget, c.eval.episodes
+    out = []
+    for table, first, second, split in PAIRED:
+        methods = c.table1 if table == "table1" else c.table2
+        if first not in methods or second not in methods:
+            continue
+        for task in c.tasks:
+            cells = [table1_cell(m, task, b) if table == "table1" else table2_cell(m, task, split, b) for m in (first, second)]
+            rows = [exp.cell_results(cell, n) for cell in cells]
+            out.append({"a": first, "b": second, "split": split, "task": task, **paired_test(*rows)})
+    return out
+
+
 def goals(s: dict, tasks: tuple[str, ...]) -> dict:
     t1, t2 = s["table1"], s["table2"]
     out = {}
@@ -61,7 +97,7 @@ def goals(s: dict, tasks: tuple[str, ...]) -> dict:
     return out
 
 
-def markdown(s: dict, exp: Experiment, checks: dict) -> str:
+def markdown(s: dict, exp: Experiment, checks: dict, paired: list[dict]) -> str:
     c = exp.config
     lines = [f"# Experiment `{c.name}`", "",
              "Success rate % of all episodes, [Wilson 95% interval], (n episodes). "
@@ -89,6 +125,14 @@ def markdown(s: dict, exp: Experiment, checks: dict) -> str:
         for m, per_task in s["efficiency"].items():
             for t, points in per_task.items():
                 lines.append(f"| {LABELS[m]} | {t} | " + " | ".join(f"{p['rate']:.1f} (n={p['n']})" for p in points) + " |")
+        lines.append("")
+    if paired:
+        lines += ["## Paired comparisons", "",
+                  "A and B ran the same seeded episodes: wins = A succeeded where B failed, losses = the reverse; "
+                  "p = exact two-sided McNemar test on those discordant episodes.", "",
+                  "| A | B | split | task | A - B (points) | wins / losses | p |", "|---|---|---|---|---|---|---|"]
+        lines += [f"| {LABELS[r['a']]} | {LABELS[r['b']]} | {r['split']} | {r['task']} | {r['difference']:+.1f} | "
+                  f"{r['wins']} / {r['losses']} | {r['p']:.3g} |" for r in paired]
         lines.append("")
     if checks:
         lines += ["## Goals", ""] + [f"- {goal}: " + ", ".join(f"{t} {'yes' if ok else 'no'}" for t, ok in per.items())
@@ -151,6 +195,7 @@ def write_results(exp: Experiment) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     s = collect_summaries(exp)
     checks = goals(s, exp.config.tasks)
+    paired = paired_comparisons(exp)
     table1 = {"table1": {m: {t: v["rate"] for t, v in per.items()} for m, per in s["table1"].items()},
               "n": {m: {t: v["n"] for t, v in per.items()} for m, per in s["table1"].items()}}
     (out / "table1.json").write_text(json.dumps(table1, indent=1))
@@ -158,8 +203,9 @@ def write_results(exp: Experiment) -> dict:
     (out / "efficiency.json").write_text(json.dumps({"budgets": list(exp.config.budgets), "efficiency": s["efficiency"]}, indent=1))
     (out / "cells.json").write_text(json.dumps(s["cells"], indent=1))
     (out / "goals.json").write_text(json.dumps(checks, indent=1))
+    (out / "paired.json").write_text(json.dumps(paired, indent=1))
     (out / "config.json").write_text(json.dumps(exp.config.to_json(), indent=2))
-    (out / "tables.md").write_text(markdown(s, exp, checks))
+    (out / "tables.md").write_text(markdown(s, exp, checks, paired))
     figures = []
     if s["table1"]:
         table1_figure(s, exp, out / "table1.png")

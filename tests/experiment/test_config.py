@@ -13,14 +13,15 @@ from sim_harness.experiment import Cell, ExperimentConfig, adaptations_needed, l
 CONFIGS = Path(__file__).resolve().parents[2] / "configs"
 
 
-@pytest.mark.parametrize("name", ["smoke.json", "paper.json", "demo.json"])
+@pytest.mark.parametrize("name", ["smoke.json", "paper.json", "paper-cpu.json", "demo.json"])
 def test_shipped_configs_load(name):
     config = load_config(CONFIGS / name)
     assert config.adapt.budget >= max(config.budgets, default=0)
 
 
-def test_paper_config_has_at_least_100_episodes_per_cell():
-    config = load_config(CONFIGS / "paper.json")
+@pytest.mark.parametrize("name", ["paper.json", "paper-cpu.json"])
+def test_paper_configs_have_at_least_100_episodes_per_cell(name):
+    config = load_config(CONFIGS / name)
     assert config.eval.episodes >= 100 and config.eval.efficiency_episodes >= 100
     assert config.budgets == (0, 1, 3, 5, 10, 20, 50) and config.adapt.budget == 50
 
@@ -36,6 +37,15 @@ def test_unknown_keys_and_bad_values_are_refused(tmp_path):
     path.write_text(json.dumps({"name": "x", "table1": ["where2act"]}))
     with pytest.raises(ValueError, match="where2act"):
         load_config(path)
+
+
+def test_table_cells_of_every_task_are_evaluated_before_the_curves():
+    config = ExperimentConfig(name="t", tasks=("closing", "capping"))
+    cells = list(planned_cells(config))
+    curve_only = [c.budget in (1, 3, 5, 10, 20) for c in cells]  # b=0 and b=50 are table cells too
+    first = curve_only.index(True)
+    assert all(curve_only[first:])
+    assert {c.task for c in cells[:first]} == {"closing", "capping"}  # a cut-short run leaves whole tables
 
 
 def test_cells_are_shared_and_sized_by_their_largest_use():
