@@ -2,7 +2,13 @@
 service's /adapt calls this). The backbone and affordance heads stay fixed: a few dozen
 trials cannot retrain the point features, but they can re-shape which actions are
 proposed and how they are scored. C1 learns from the pair outcome directly here, since
-online trials were executed by the current M2."""
+online trials were executed by the current M2.
+
+The critics are anchored: on orientations sampled from the base proposals at the same
+contacts, they are held to the base critics' own scores (a distillation term).  Without
+it, a few dozen outcomes of one kind (the first 20 interactions of an easy category are
+often all successes) teach a critic that everything succeeds, and the ranking it was
+trained for is lost; the measured drop was 94 -> 68% on capping after 1-20 successes."""
 
 from __future__ import annotations
 
@@ -17,8 +23,11 @@ from models.losses import critic_loss, proposal_loss
 from models.networks import PerceptionModel
 
 
+ANCHOR_SAMPLES = 16  # base-proposal orientations per trial and gripper that anchor the critics
+
+
 def finetune(model: PerceptionModel, interactions: list[Interaction], steps: int = 50, lr: float = 1e-4, seed: int = 0,
-             progress: Callable[[int, int, float], None] | None = None) -> PerceptionModel:
+             progress: Callable[[int, int, float], None] | None = None, anchor_weight: float = 1.0) -> PerceptionModel:
     """A new model adapted on ``interactions`` (successes and failures); ``model`` is not
     modified. ``progress(step, steps, loss)`` is called after each step."""
     if steps < 0 or lr <= 0:
@@ -35,6 +44,7 @@ def finetune(model: PerceptionModel, interactions: list[Interaction], steps: int
     new.eval()  # batch norm statistics stay those of training
     with torch.no_grad():  # the backbone is fixed: point features once per observation
         base = encode_trials(new, data, torch.arange(len(data)), gen)
+        anchors = _critic_anchors(new, base, gen) if anchor_weight > 0 else None
     weight = _balance_weights(base.success)
     for step in range(steps):
         # The encoders are trainable, so f_in is rebuilt from the fixed features each step.
@@ -42,6 +52,9 @@ def finetune(model: PerceptionModel, interactions: list[Interaction], steps: int
         ctx2 = m2.context(base.f2, base.p2, m2.condition(base.f1, base.p1, base.r1))
         loss = (critic_loss(m1.score_logit(ctx1, base.r1), base.success, weight)
                 + critic_loss(m2.score_logit(ctx2, base.r2), base.success, weight))
+        if anchors is not None:
+            (r1a, t1), (r2a, t2) = anchors
+            loss = loss + anchor_weight * (critic_loss(_scores_at(m1, ctx1, r1a), t1) + critic_loss(_scores_at(m2, ctx2, r2a), t2))
         ok = base.success > 0.5
         if ok.any():
             loss = loss + proposal_loss(m1, ctx1[ok], base.r1[ok], new.cfg.kl_weight, gen)[0]
@@ -54,6 +67,24 @@ def finetune(model: PerceptionModel, interactions: list[Interaction], steps: int
     new.requires_grad_(True)
     new.eval()
     return new
+
+
+def _scores_at(module, ctx: torch.Tensor, rotations: torch.Tensor) -> torch.Tensor:
+    """Critic logits of (B, n) orientations at the B contexts."""
+    return module.score_logit(ctx[:, None].expand(-1, rotations.shape[1], -1), rotations)
+
+
+def _critic_anchors(model: PerceptionModel, base, gen: torch.Generator):
+    """Per gripper: orientations from the base proposal at each trial's contact, and the
+    base critic's probabilities for them (the targets that keep the ranking)."""
+    m1, m2 = model.m1, model.m2
+    ctx1 = m1.context(base.f1, base.p1, None)
+    ctx2 = m2.context(base.f2, base.p2, m2.condition(base.f1, base.p1, base.r1))
+    out = []
+    for module, ctx in ((m1, ctx1), (m2, ctx2)):
+        rotations = module.sample(ctx, ANCHOR_SAMPLES, gen)
+        out.append((rotations, torch.sigmoid(_scores_at(module, ctx, rotations))))
+    return out
 
 
 def _balance_weights(success: torch.Tensor) -> torch.Tensor:

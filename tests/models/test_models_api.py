@@ -122,3 +122,37 @@ def test_finetune_returns_new_model_and_learns(model, cloud):
     assert len(propose(new, cloud, "opening", cands, top_k=2)) == 2
     with pytest.raises(ValueError, match="for task 'capping'"):
         finetune(model, [Interaction(cloud, "capping", cloud[0], np.eye(3), cloud[1], np.eye(3), True)], steps=1, lr=1e-3, seed=0)
+
+
+def test_finetune_on_successes_only_keeps_the_critics_ranking(overfit_model, cloud):
+    """Successes alone say nothing about which other orientations are better.  Unanchored,
+    the critic learns that everything succeeds and its probabilities saturate, so the
+    ranking that inference reads from them is lost; anchored, it is kept."""
+    from scipy.stats import spearmanr
+
+    from biadapt.rotations import random_rotation
+    from models.batch import encode_trials
+    from models.data import interactions_to_set
+
+    trained = overfit_model[0]
+    rng = np.random.default_rng(1)
+    its = [Interaction(cloud, "opening", cloud[i], random_rotation(rng), cloud[j], random_rotation(rng), True)
+           for i, j in rng.integers(0, len(cloud), (8, 2))]
+    d = interactions_to_set(its, "opening")
+
+    def context(m):
+        with torch.no_grad():
+            return encode_trials(m, d, torch.arange(len(d)), torch.Generator().manual_seed(0)).ctx2
+
+    with torch.no_grad():  # what inference ranks: orientations the proposal samples
+        probes = trained.m2.sample(context(trained), 16, torch.Generator().manual_seed(5))
+
+    def c2_at_probes(m):  # probabilities, as propose() ranks them
+        with torch.no_grad():
+            return torch.sigmoid(m.m2.score_logit(context(m)[:, None].expand(-1, probes.shape[1], -1), probes)).flatten().numpy()
+
+    base = c2_at_probes(trained)
+    anchored = spearmanr(base, c2_at_probes(finetune(trained, its, steps=100, lr=1e-3, seed=0))).statistic
+    free = c2_at_probes(finetune(trained, its, steps=100, lr=1e-3, seed=0, anchor_weight=0.0))
+    assert np.ptp(free) < 1e-6  # saturated: every probe scores the same, the ranking is gone
+    assert anchored > 0.2 and np.ptp(c2_at_probes(finetune(trained, its, steps=100, lr=1e-3, seed=0))) > 0.05
