@@ -63,7 +63,7 @@ def finetune(model: PerceptionModel, interactions: list[Interaction], steps: int
         loss.backward()
         opt.step()
         if progress:
-            progress(step + 1, steps, float(loss))
+            progress(step + 1, steps, float(loss.detach()))
     new.requires_grad_(True)
     new.eval()
     return new
