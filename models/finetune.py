@@ -29,7 +29,8 @@ ANCHOR_SAMPLES = 16  # base-proposal orientations per trial and gripper that anc
 def finetune(model: PerceptionModel, interactions: list[Interaction], steps: int = 50, lr: float = 1e-4, seed: int = 0,
              progress: Callable[[int, int, float], None] | None = None, anchor_weight: float = 1.0) -> PerceptionModel:
     """A new model adapted on ``interactions`` (successes and failures); ``model`` is not
-    modified. ``progress(step, steps, loss)`` is called after each step."""
+    modified. ``progress(step, steps, loss)`` is called after each step; ``anchor_weight``
+    scales the critics' anchoring term (0 turns it off)."""
     if steps < 0 or lr <= 0:
         raise ValueError("steps must be >= 0 and lr > 0")
     data = interactions_to_set(interactions, model.task)
@@ -47,9 +48,7 @@ def finetune(model: PerceptionModel, interactions: list[Interaction], steps: int
         anchors = _critic_anchors(new, base, gen) if anchor_weight > 0 else None
     weight = _balance_weights(base.success)
     for step in range(steps):
-        # The encoders are trainable, so f_in is rebuilt from the fixed features each step.
-        ctx1 = m1.context(base.f1, base.p1, None)
-        ctx2 = m2.context(base.f2, base.p2, m2.condition(base.f1, base.p1, base.r1))
+        ctx1, ctx2 = _contexts(new, base)  # the encoders are trainable: f_in rebuilt each step
         loss = (critic_loss(m1.score_logit(ctx1, base.r1), base.success, weight)
                 + critic_loss(m2.score_logit(ctx2, base.r2), base.success, weight))
         if anchors is not None:
@@ -74,14 +73,18 @@ def _scores_at(module, ctx: torch.Tensor, rotations: torch.Tensor) -> torch.Tens
     return module.score_logit(ctx[:, None].expand(-1, rotations.shape[1], -1), rotations)
 
 
+def _contexts(model: PerceptionModel, base) -> tuple[torch.Tensor, torch.Tensor]:
+    """f_in of both grippers at the executed trials (M2 conditioned on the executed u1)."""
+    m1, m2 = model.m1, model.m2
+    return (m1.context(base.f1, base.p1, None),
+            m2.context(base.f2, base.p2, m2.condition(base.f1, base.p1, base.r1)))
+
+
 def _critic_anchors(model: PerceptionModel, base, gen: torch.Generator):
     """Per gripper: orientations from the base proposal at each trial's contact, and the
     base critic's probabilities for them (the targets that keep the ranking)."""
-    m1, m2 = model.m1, model.m2
-    ctx1 = m1.context(base.f1, base.p1, None)
-    ctx2 = m2.context(base.f2, base.p2, m2.condition(base.f1, base.p1, base.r1))
     out = []
-    for module, ctx in ((m1, ctx1), (m2, ctx2)):
+    for module, ctx in zip((model.m1, model.m2), _contexts(model, base)):
         rotations = module.sample(ctx, ANCHOR_SAMPLES, gen)
         out.append((rotations, torch.sigmoid(_scores_at(module, ctx, rotations))))
     return out

@@ -127,7 +127,7 @@ def test_finetune_returns_new_model_and_learns(model, cloud):
 def test_finetune_on_successes_only_keeps_the_critics_ranking(overfit_model, cloud):
     """Successes alone say nothing about which other orientations are better.  Unanchored,
     the critic learns that everything succeeds and its probabilities saturate, so the
-    ranking that inference reads from them is lost; anchored, it is kept."""
+    ranking that inference reads from them is lost; anchored, part of it is kept."""
     from scipy.stats import spearmanr
 
     from biadapt.rotations import random_rotation
@@ -152,7 +152,7 @@ def test_finetune_on_successes_only_keeps_the_critics_ranking(overfit_model, clo
             return torch.sigmoid(m.m2.score_logit(context(m)[:, None].expand(-1, probes.shape[1], -1), probes)).flatten().numpy()
 
     base = c2_at_probes(trained)
-    anchored = spearmanr(base, c2_at_probes(finetune(trained, its, steps=100, lr=1e-3, seed=0))).statistic
+    anchored = c2_at_probes(finetune(trained, its, steps=100, lr=1e-3, seed=0))
     free = c2_at_probes(finetune(trained, its, steps=100, lr=1e-3, seed=0, anchor_weight=0.0))
     assert np.ptp(free) < 1e-6  # saturated: every probe scores the same, the ranking is gone
-    assert anchored > 0.2 and np.ptp(c2_at_probes(finetune(trained, its, steps=100, lr=1e-3, seed=0))) > 0.05
+    assert np.ptp(anchored) > 0.05 and spearmanr(base, anchored).statistic > 0.2
