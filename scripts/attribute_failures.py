@@ -22,6 +22,7 @@ import numpy as np
 import typer
 
 from biadapt.stats import rate_summary
+from sim_harness.experiment import load_run_config
 
 PAIRS = ("ours", "heuristic", "mapped contacts + GT orientations", "GT contacts + network orientations")
 
@@ -29,7 +30,7 @@ PAIRS = ("ours", "heuristic", "mapped contacts + GT orientations", "GT contacts 
 def main(
     run_dir: Path = typer.Option(..., help="A run folder of `biadapt experiment` (its base models and supporting sets)."),
     out: Path = typer.Option(..., help="Folder for attribution.json and attribution.md."),
-    tasks: str = typer.Option("unfolding,opening,uncapping,closing,capping", help="Comma-separated tasks."),
+    tasks: str = typer.Option(None, help="Comma-separated tasks of the run (default: all of them)."),
     split: str = typer.Option("novel-unseen", help="novel-seen | novel-unseen"),
     episodes: int = typer.Option(30, min=1, help="Episodes per (task, novel category)."),
     seed: int = typer.Option(0, help="Episode seed (0: the first episodes of the experiment's own list)."),
@@ -37,21 +38,26 @@ def main(
     from client import BiAdaptClient
     from sim_harness.adaptation import category_episodes
     from sim_harness.env import BimanualEnv
-    from sim_harness.experiment import load_config, novel_categories
+    from sim_harness.experiment import novel_categories
     from sim_harness.heuristic import heuristic_actions
     from sim_harness.primitive import GripperAction
     from sim_harness.progress import progress_bar
     from sim_harness.serving import local_server
 
-    config = load_config(run_dir / "config.json")
-    work = [(t, c) for t in tasks.split(",") for c in novel_categories(t)]
+    try:
+        config, task_list = load_run_config(run_dir, tasks)
+    except ValueError as err:
+        raise typer.BadParameter(str(err), param_hint="--run-dir / --tasks") from None
+    if split not in ("novel-seen", "novel-unseen"):
+        raise typer.BadParameter("expected novel-seen or novel-unseen", param_hint="--split")
+    work = [(t, c) for t in task_list for c in novel_categories(t)]
     env = BimanualEnv()
     rows = []
     with progress_bar("attribution", total=len(work) * episodes) as update:
-        for task, category in work:
+        for task in task_list:  # one server per task: its base model is the active version
             with local_server([run_dir / "models" / f"base-{task}"], run_dir / "support", torch_threads=config.train.threads) as (url, token), \
                     BiAdaptClient(url, token=token, timeout=300.0) as client:
-                for episode in category_episodes(task, split, category, episodes, seed):
+                for category, episode in ((c, e) for c in novel_categories(task) for e in category_episodes(task, split, c, episodes, seed)):
                     options = {"object": episode.instance_id, "task": task}
                     observation, _ = env.reset(seed=episode.seed, options=options)
                     gt1, gt2 = heuristic_actions(env)

@@ -18,12 +18,13 @@ from pathlib import Path
 import typer
 
 from biadapt.stats import rate_summary
+from sim_harness.experiment import load_run_config
 
 
 def main(
     run_dir: Path = typer.Option(..., help="A run folder of `biadapt experiment` whose adapt stage is done."),
     out: Path = typer.Option(..., help="Folder for sweep.json and sweep.md."),
-    tasks: str = typer.Option("unfolding,opening,uncapping,closing,capping", help="Comma-separated tasks."),
+    tasks: str = typer.Option(None, help="Comma-separated tasks of the run (default: all of them)."),
     contacts: str = typer.Option("mapped", help="mapped (Ours) | affordance (Ours w/o AT)."),
     steps: str = typer.Option("100,300,1000", help="Comma-separated fine-tuning step counts."),
     lr: str = typer.Option("1e-4,1e-3", help="Comma-separated learning rates."),
@@ -32,26 +33,30 @@ def main(
     val_seed: int = typer.Option(1, help="Episode seed of validation (the tables use the run's seed, 0)."),
 ) -> None:
     from client import BiAdaptClient
-    from sim_harness.adaptation import InteractionLog, category_episodes, evaluate_version
+    from sim_harness.adaptation import CONTACT_SOURCES, InteractionLog, category_episodes, evaluate_version
     from sim_harness.env import BimanualEnv
-    from sim_harness.experiment import load_config, novel_categories
+    from sim_harness.experiment import novel_categories
     from sim_harness.progress import progress_bar
     from sim_harness.serving import local_server
 
-    config = load_config(run_dir / "config.json")
+    try:
+        config, task_list = load_run_config(run_dir, tasks)
+    except ValueError as err:
+        raise typer.BadParameter(str(err), param_hint="--run-dir / --tasks") from None
+    if contacts not in CONTACT_SOURCES:
+        raise typer.BadParameter(f"expected one of {', '.join(CONTACT_SOURCES)}", param_hint="--contacts")
     policy = "ours" if contacts == "mapped" else "dualafford"
-    recipes = [(int(s), float(r)) for s in steps.split(",") for r in lr.split(",")]
-    pairs = [(t, c) for t in tasks.split(",") for c in novel_categories(t)]
-    bases = [run_dir / "models" / f"base-{t}" for t, _ in pairs]
+    try:
+        recipes = [(int(s), float(r)) for s in steps.split(",") for r in lr.split(",")]
+    except ValueError as err:
+        raise typer.BadParameter(f"comma-separated numbers expected ({err})", param_hint="--steps / --lr") from None
+    pairs = [(t, c) for t in task_list for c in novel_categories(t)]
     rows = []
     env = BimanualEnv()
-    with local_server(sorted(set(bases)), run_dir / "support", torch_threads=config.train.threads) as (url, token), \
-            BiAdaptClient(url, token=token, timeout=300.0) as client:
-        base_names = {}
-        for version in client.checkpoints().versions:
-            base_names[version.task] = version.name
+    with local_server([run_dir / "models" / f"base-{t}" for t in task_list], run_dir / "support",
+                      torch_threads=config.train.threads) as (url, token), BiAdaptClient(url, token=token, timeout=300.0) as client:
+        base_names = client.checkpoints().active  # task -> its imported base version
         with progress_bar("sweep", total=len(pairs) * (len(recipes) + 1)) as update:
-            done = 0
             for task, category in pairs:
                 records = InteractionLog(run_dir / "adapt" / contacts / task / category).records(budget)
                 plan = category_episodes(task, "novel-seen", category, episodes, val_seed)
@@ -69,8 +74,7 @@ def main(
                     rows.append({"task": task, "category": category, "steps": n_steps, "lr": rate,
                                  "rate": 100 * summary["success_rate"], "ci95": [100 * x for x in summary["ci95"]], "n": len(results),
                                  "successes": [bool(r["success"]) for r in results]})
-                    done += 1
-                    update(done, f"{task}/{category} {name}")
+                    update(len(rows), f"{task}/{category} {name}")
     out.mkdir(parents=True, exist_ok=True)
     (out / "sweep.json").write_text(json.dumps({"run_dir": str(run_dir), "contacts": contacts, "budget": budget,
                                                 "episodes": episodes, "val_seed": val_seed, "rows": rows}, indent=1))

@@ -139,6 +139,17 @@ def load_config(path: str | Path) -> ExperimentConfig:
     return _build(ExperimentConfig, data, str(path))
 
 
+def load_run_config(run_dir: str | Path, tasks: str | None = None) -> tuple[ExperimentConfig, tuple[str, ...]]:
+    """The config a run folder was started with, and which of its tasks ``tasks``
+    (comma-separated; None: all) names, for tools that analyse a finished run."""
+    config = load_config(Path(run_dir) / "config.json")
+    chosen = tuple(t.strip() for t in tasks.split(",")) if tasks else config.tasks
+    unknown = [t for t in chosen if t not in config.tasks]
+    if unknown:
+        raise ValueError(f"{run_dir} has no task {unknown}; it ran {', '.join(config.tasks)}")
+    return config, chosen
+
+
 # ------------------------------------------------------------------------------ cells
 @dataclass(frozen=True)
 class Cell:

@@ -83,3 +83,16 @@ def test_harness_side_never_imports_torch():
     code = ("import sys, sim_harness.experiment_cli, sim_harness.experiment, sim_harness.experiment_report, "
             "sim_harness.adaptation; sys.exit('torch' in sys.modules)")
     assert subprocess.run([sys.executable, "-c", code]).returncode == 0
+
+
+def test_a_run_folders_config_and_tasks_are_read_back_and_strangers_refused(tmp_path):
+    from sim_harness.experiment import load_run_config
+
+    config = ExperimentConfig(name="t", tasks=("closing", "capping"))
+    (tmp_path / "config.json").write_text(json.dumps(config.to_json()))
+    assert load_run_config(tmp_path) == (config, ("closing", "capping"))
+    assert load_run_config(tmp_path, "capping")[1] == ("capping",)
+    with pytest.raises(ValueError, match="no task \\['opening'\\]"):
+        load_run_config(tmp_path, "capping,opening")
+    with pytest.raises(ValueError, match="not found"):
+        load_run_config(tmp_path / "missing")
