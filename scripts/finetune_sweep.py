@@ -33,9 +33,8 @@ def main(
     val_seed: int = typer.Option(1, help="Episode seed of validation (the tables use the run's seed, 0)."),
 ) -> None:
     from client import BiAdaptClient
-    from sim_harness.adaptation import CONTACT_SOURCES, InteractionLog, category_episodes, evaluate_version
+    from sim_harness.adaptation import CONTACT_SOURCES, InteractionLog, adapted_on, category_episodes, evaluate_version
     from sim_harness.env import BimanualEnv
-    from sim_harness.experiment import novel_categories
     from sim_harness.progress import progress_bar
     from sim_harness.serving import local_server
 
@@ -50,17 +49,17 @@ def main(
         recipes = [(int(s), float(r)) for s in steps.split(",") for r in lr.split(",")]
     except ValueError as err:
         raise typer.BadParameter(f"comma-separated numbers expected ({err})", param_hint="--steps / --lr") from None
-    pairs = [(t, c) for t in task_list for c in novel_categories(t)]
     rows = []
     env = BimanualEnv()
     with local_server([run_dir / "models" / f"base-{t}" for t in task_list], run_dir / "support",
                       torch_threads=config.train.threads) as (url, token), BiAdaptClient(url, token=token, timeout=300.0) as client:
         base_names = client.checkpoints().active  # task -> its imported base version
-        with progress_bar("sweep", total=len(pairs) * (len(recipes) + 1)) as update:
-            for task, category in pairs:
-                records = InteractionLog(run_dir / "adapt" / contacts / task / category).records(budget)
-                plan = category_episodes(task, "novel-seen", category, episodes, val_seed)
-                candidates = [("base", None, None)] + [(f"sweep-{task}-{category}-s{s}-lr{r:g}", s, r) for s, r in recipes]
+        with progress_bar("sweep", total=len(task_list) * (len(recipes) + 1)) as update:
+            for task in task_list:
+                category = adapted_on(task)
+                records = InteractionLog(run_dir / "adapt" / contacts / task).records(budget)
+                plan = category_episodes(task, "novel-seen", None, episodes, val_seed)
+                candidates = [("base", None, None)] + [(f"sweep-{task}-s{s}-lr{r:g}", s, r) for s, r in recipes]
                 for name, n_steps, rate in candidates:
                     version = base_names[task]
                     if n_steps is not None:
@@ -79,7 +78,7 @@ def main(
     (out / "sweep.json").write_text(json.dumps({"run_dir": str(run_dir), "contacts": contacts, "budget": budget,
                                                 "episodes": episodes, "val_seed": val_seed, "rows": rows}, indent=1))
     lines = [f"# Fine-tuning sweep ({contacts} contacts, budget {budget}, validation: novel-seen, episode seed {val_seed})", "",
-             "| task | category | steps | lr | success % [95% CI] (n) |", "|---|---|---|---|---|"]
+             "| task | novel categories | steps | lr | success % [95% CI] (n) |", "|---|---|---|---|---|"]
     lines += [f"| {r['task']} | {r['category']} | {r['steps'] or 'base'} | {r['lr'] or '-'} | "
               f"{r['rate']:.1f} [{r['ci95'][0]:.1f}, {r['ci95'][1]:.1f}] ({r['n']}) |" for r in rows]
     (out / "sweep.md").write_text("\n".join(lines) + "\n")

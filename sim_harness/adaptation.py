@@ -1,10 +1,12 @@
 """Few-shot adaptation on a novel category, driven through the client only.
 
-The loop, per (task, novel category): for each of ``budget`` interactions, reset on a seen
-instance (a seeded cycle over the category's ``novel-seen`` instances), ask ``/map`` for
+The loop, per task: for each of ``budget`` interactions, reset on a seen instance (a seeded
+cycle over the ``novel-seen`` instances of all the task's novel categories, so the budget is
+the task's total, as in the paper: closing's two novel categories share its 50), ask ``/map`` for
 candidate contact pairs (skipped when contacts come from the affordance heads), ``/propose``
 with them, choose one action by the exploration rule, execute it, record the result.  Then
-``/adapt`` fine-tunes the task's active version on the records.
+``/adapt`` fine-tunes the task's active version on the records into one adapted version per
+task (``biadapt adapt --category`` restricts the loop to one novel category).
 
 Exploration rule: with probability ``epsilon`` (default 0.2) execute a uniformly chosen
 action among the ``top_k`` ranked by ``/propose``, otherwise the best one; the draw is
@@ -12,8 +14,8 @@ seeded per interaction.
 
 Every interaction is executed with the same (base) model, so the first ``b`` records of a
 run are exactly what a run with budget ``b`` would record: one loop serves every budget.
-Interaction ``i`` of a (task, category) resets to the same instance and seed whichever
-contact source is used, so the mapped and affordance loops are paired.
+Interaction ``i`` of a task resets to the same instance and seed whichever contact source is
+used, so the mapped and affordance loops are paired.
 """
 
 from __future__ import annotations
@@ -60,15 +62,17 @@ def _derive_seed(*parts: int | str) -> int:
     return int(np.random.SeedSequence(words).generate_state(1)[0] & 0x7FFFFFFF)
 
 
-def plan_interactions(task: str, category: str, budget: int, seed: int = 0) -> list[Episode]:
-    """The resets of the loop: a seeded cycle over the category's novel-seen instances."""
+def plan_interactions(task: str, budget: int, seed: int = 0, category: str | None = None) -> list[Episode]:
+    """The resets of the loop: a seeded cycle over the novel-seen instances of the task's novel
+    categories (only ``category``'s when given)."""
     from sim_harness.assets.splits import instances_for
 
-    instances = [f"{c}-{i}" for c, i in instances_for(task, "novel-seen") if c == category]
+    instances = [f"{c}-{i}" for c, i in instances_for(task, "novel-seen") if category in (None, c)]
     if not instances:
         raise ValueError(f"{category!r} has no novel-seen instances for task {task!r} (is it one of its novel categories?)")
-    order = np.random.default_rng(_derive_seed(seed, task, category)).permutation(len(instances))
-    return [Episode(i, instances[int(order[i % len(instances)])], task, _derive_seed(seed, task, category, i)) for i in range(budget)]
+    scope = category or "all"
+    order = np.random.default_rng(_derive_seed(seed, task, scope)).permutation(len(instances))
+    return [Episode(i, instances[int(order[i % len(instances)])], task, _derive_seed(seed, task, scope, i)) for i in range(budget)]
 
 
 def choose_action(n_actions: int, epsilon: float, rng: np.random.Generator) -> int:
@@ -112,12 +116,12 @@ class InteractionLog:
         return out
 
 
-def explore(client: BiAdaptClient, env, task: str, category: str, contacts: str, config: AdaptConfig, log: InteractionLog,
-            progress: Callable[[int, int], None] | None = None) -> list[dict]:
+def explore(client: BiAdaptClient, env, task: str, contacts: str, config: AdaptConfig, log: InteractionLog,
+            category: str | None = None, progress: Callable[[int, int], None] | None = None) -> list[dict]:
     """Run (or finish) the loop's interactions with the task's active version; returns the rows."""
     if contacts not in CONTACT_SOURCES:
         raise ValueError(f"contacts must be one of {', '.join(CONTACT_SOURCES)}, got {contacts!r}")
-    plan = plan_interactions(task, category, config.budget, config.seed)
+    plan = plan_interactions(task, config.budget, config.seed, category)
     rows = log.rows()
     for episode in plan:
         if episode.index in rows:
@@ -141,9 +145,17 @@ def explore(client: BiAdaptClient, env, task: str, category: str, contacts: str,
     return [rows[i] for i in range(len(plan))]
 
 
-def adapted_name(contacts: str, task: str, category: str, budget: int) -> str:
-    """Version name of an adapted checkpoint: after the contact source, task, category and budget."""
-    return f"{contacts}-{task}-{category}-b{budget}"
+def adapted_name(contacts: str, task: str, budget: int, category: str | None = None) -> str:
+    """Version name of an adapted checkpoint: after the contact source, task, the category
+    when the loop ran on one alone, and the budget."""
+    return f"{contacts}-{task}-{category}-b{budget}" if category else f"{contacts}-{task}-b{budget}"
+
+
+def adapted_on(task: str, category: str | None = None) -> str:
+    """The label /adapt records for what a version was adapted on: the loop's categories."""
+    from sim_harness.assets.splits import load_splits
+
+    return category or "_".join(load_splits().tasks[task].novel)
 
 
 def adapt_version(client: BiAdaptClient, base: str, task: str, category: str, records: list[InteractionRecord], name: str,
@@ -167,11 +179,14 @@ def adapt_version(client: BiAdaptClient, base: str, task: str, category: str, re
 
 
 
-def category_episodes(task: str, split: str, category: str, n: int, seed: int = 0) -> list[Episode]:
-    """The first ``n`` episodes of the task's fixed list for ``split`` that fall on ``category``."""
+def category_episodes(task: str, split: str, category: str | None, n: int, seed: int = 0) -> list[Episode]:
+    """The first ``n`` episodes of the task's fixed list for ``split`` that fall on ``category``
+    (None: the list itself)."""
     from sim_harness.assets.splits import instances_for
     from sim_harness.evaluate import plan_episodes
 
+    if category is None:
+        return plan_episodes(task, split, n, seed)
     cycle = len(instances_for(task, split))  # every cycle of the list visits each instance once
     mine = [e for e in plan_episodes(task, split, n * cycle, seed) if e.instance_id.rpartition("-")[0] == category]
     if len(mine) < n:

@@ -33,10 +33,12 @@ from pathlib import Path
 
 from biadapt.tasks import TASK_NAMES, get_task
 from sim_harness.jsonl import append_json_lines, read_json_lines
-from sim_harness.adaptation import CONTACT_SOURCES, AdaptConfig, InteractionLog, adapt_version, adapted_name, explore
+from sim_harness.adaptation import CONTACT_SOURCES, AdaptConfig, InteractionLog, adapt_version, adapted_name, adapted_on, explore
 from sim_harness.progress import progress_bar, stderr
 
 TABLE1_METHODS = ("heuristic", "m-where2act", "dualafford", "ours")
+# Rows that read simulator knowledge a robot lacks: reported below a rule, never as a method.
+TABLE1_ORACLES = ("oracle-grasps",)  # each object's annotated grasps (the `oracle` policy)
 TABLE2_VARIANTS = ("ours-wo-at", "ours-wo-fa", "ours")
 TABLE2_SPLITS = ("train-test", "novel-seen", "novel-unseen")
 EFFICIENCY_METHODS = ("ours", "dualafford")
@@ -73,6 +75,7 @@ class ExperimentConfig:
     name: str
     tasks: tuple[str, ...] = TASK_NAMES
     seed: int = 0
+    seeds: tuple[int, ...] | None = None  # replicates: each seed drives its own whole run (see replicates.py)
     collect: CollectSettings = field(default_factory=CollectSettings)
     train: TrainSettings = field(default_factory=TrainSettings)
     max_sources: int | None = 64  # supporting-set sources per task (seeded subsample)
@@ -85,7 +88,10 @@ class ExperimentConfig:
     def __post_init__(self) -> None:
         for task in self.tasks:
             get_task(task)
-        _check_names("table1", self.table1, TABLE1_METHODS)
+        _check_names("table1", self.table1, TABLE1_METHODS + TABLE1_ORACLES)
+        if self.seeds is not None and (not self.seeds or len(set(self.seeds)) != len(self.seeds)
+                                       or not all(isinstance(x, int) for x in self.seeds)):
+            raise ValueError(f"seeds must be a non-empty list of distinct integers, got {list(self.seeds)}")
         _check_names("table2", self.table2, TABLE2_VARIANTS)
         bad = [b for b in self.budgets if not 0 <= b <= self.adapt.budget]
         if bad:
@@ -97,7 +103,7 @@ class ExperimentConfig:
     @property
     def learned(self) -> bool:
         """Whether any cell needs trained models (else only assets and the heuristic run)."""
-        return bool(set(self.table1) - {"heuristic"} or self.table2 or self.budgets)
+        return bool(set(self.table1) - {"heuristic", *TABLE1_ORACLES} or self.table2 or self.budgets)
 
 
 def _check_names(key: str, names: Iterable[str], allowed: tuple[str, ...]) -> None:
@@ -150,6 +156,19 @@ def load_run_config(run_dir: str | Path, tasks: str | None = None) -> tuple[Expe
     return config, chosen
 
 
+def claim_run_dir(run_dir: Path, config: ExperimentConfig) -> None:
+    """A run folder belongs to one config: resuming with another would mix results."""
+    path = run_dir / "config.json"
+    current = config.to_json()
+    if path.exists():
+        saved = json.loads(path.read_text())
+        if saved != json.loads(json.dumps(current)):
+            raise ValueError(f"{run_dir} was started with a different config ({path}); use another --run-dir")
+    else:
+        run_dir.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(current, indent=2))
+
+
 # ------------------------------------------------------------------------------ cells
 @dataclass(frozen=True)
 class Cell:
@@ -170,6 +189,8 @@ class Cell:
 
 
 def table1_cell(method: str, task: str, budget: int) -> Cell:
+    if method == "oracle-grasps":
+        return Cell("oracle", "none", 0, task, "novel-unseen")
     model = {"heuristic": "none", "m-where2act": "m2a", "dualafford": "base", "ours": "mapped"}[method]
     return Cell(method, model, budget if model == "mapped" else 0, task, "novel-unseen")
 
@@ -234,7 +255,7 @@ def version_for(cell: Cell, episode) -> str | None:
     category = episode.instance_id.rpartition("-")[0]
     if category not in novel_categories(cell.task):
         raise ValueError(f"cell {cell.key}: adapted models answer only novel categories, not {episode.instance_id}")
-    return adapted_name(cell.model, cell.task, category, cell.budget)
+    return adapted_name(cell.model, cell.task, cell.budget)
 
 
 # ------------------------------------------------------------------------------ episodes on disk
@@ -305,20 +326,8 @@ class Experiment:
         self._marker(stage).parent.mkdir(parents=True, exist_ok=True)
         self._marker(stage).write_text(json.dumps({"seconds": self.timings[stage], "finished": time.time()}))
 
-    def _check_config(self) -> None:
-        """A run folder belongs to one config: resuming with another would mix results."""
-        path = self.dir / "config.json"
-        current = self.config.to_json()
-        if path.exists():
-            saved = json.loads(path.read_text())
-            if saved != json.loads(json.dumps(current)):
-                raise ValueError(f"{self.dir} was started with a different config ({path}); use another --run-dir")
-        else:
-            self.dir.mkdir(parents=True, exist_ok=True)
-            path.write_text(json.dumps(current, indent=2))
-
     def run(self) -> dict:
-        self._check_config()
+        claim_run_dir(self.dir, self.config)
         self._stage("assets", self.build_assets)
         if self.config.learned:
             self._stage("collect", self.collect)
@@ -431,7 +440,8 @@ class Experiment:
                         client.import_checkpoint(pack_checkpoint_dir(self.checkpoint_dir(model, task)), name)
 
     def adapt_all(self, url: str, token: str) -> None:
-        """The loop per (contact source, task, novel category), then /adapt per budget."""
+        """The loop per (contact source, task) over all the task's novel categories (the
+        budget is the task's total), then /adapt per budget."""
         from client import BiAdaptClient
         from sim_harness.env import BimanualEnv
 
@@ -440,18 +450,16 @@ class Experiment:
         env = BimanualEnv()
         with BiAdaptClient(url, token=token, timeout=300.0) as client:
             for (contacts, task), budgets in sorted(needed.items()):
-                for category in novel_categories(task):
-                    base = f"base-{task}"
-                    client.activate(base)
-                    log = InteractionLog(self.dir / "adapt" / contacts / task / category)
-                    with progress_bar(f"adapt {contacts} {task}/{category}", total=self.config.adapt.budget) as update:
-                        rows = explore(client, env, task, category, contacts, self.config.adapt, log,
-                                       progress=lambda d, t: update(d))
-                    for budget in sorted(b for b in budgets if b > 0):
-                        name = adapted_name(contacts, task, category, budget)
-                        with stderr.status(f"/adapt {name} ({sum(r['success'] for r in rows[:budget])}/{budget} successes)"):
-                            adapt_version(client, base, task, category, log.records(budget), name, self.config.adapt,
-                                          log.dir / "bundles" / f"{name}.tar")
+                base = f"base-{task}"
+                client.activate(base)
+                log = InteractionLog(self.dir / "adapt" / contacts / task)
+                with progress_bar(f"adapt {contacts} {task}", total=self.config.adapt.budget) as update:
+                    rows = explore(client, env, task, contacts, self.config.adapt, log, progress=lambda d, t: update(d))
+                for budget in sorted(b for b in budgets if b > 0):
+                    name = adapted_name(contacts, task, budget)
+                    with stderr.status(f"/adapt {name} ({sum(r['success'] for r in rows[:budget])}/{budget} successes)"):
+                        adapt_version(client, base, task, adapted_on(task), log.records(budget), name, self.config.adapt,
+                                      log.dir / "bundles" / f"{name}.tar")
 
     def evaluate_all(self, url: str | None, token: str | None) -> None:
         from client import BiAdaptClient
@@ -494,7 +502,7 @@ class Experiment:
 
         with BiAdaptClient(url, token=token, timeout=300.0) as client:
             have = {v.name for v in client.checkpoints().versions}
-            for bundle in sorted((self.dir / "adapt").glob("*/*/*/bundles/*.tar")):
+            for bundle in sorted((self.dir / "adapt").glob("*/*/bundles/*.tar")):
                 if bundle.stem not in have:
                     client.import_checkpoint(bundle.read_bytes(), bundle.stem)
 

@@ -23,8 +23,11 @@ def experiment_command(
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object (Table I, n, goals, paths) last."),
 ) -> None:
     """Assets, collection, training, supporting sets, adaptation and evaluation; tables with
-    n and 95% intervals, figures and raw JSON in <run>/results/.  Resumes after an interruption."""
-    from sim_harness.experiment import Experiment, load_config
+    n and 95% intervals, figures and raw JSON in <run>/results/.  With "seeds" in the config,
+    each seed runs it all in <run>/seed-<s>/ and <run>/results/ pools them (per-seed rates
+    beside each cell, paired tests pooled and per seed).  Resumes after an interruption."""
+    from sim_harness.experiment import load_config
+    from sim_harness.replicates import open_experiment
 
     try:
         cfg = load_config(config)
@@ -32,7 +35,7 @@ def experiment_command(
         raise typer.BadParameter(str(err), param_hint="--config") from None
     run_dir = run_dir or Path("runs") / cfg.name
     started = time.perf_counter()
-    summary = Experiment(cfg, run_dir).run()
+    summary = open_experiment(cfg, run_dir).run()
     summary["wall_seconds"] = time.perf_counter() - started
     stderr.print((Path(summary["results"]) / "tables.md").read_text())
     stderr.print(f"results in {summary['results']} ({summary['wall_seconds']:.0f} s this invocation)")
@@ -42,14 +45,14 @@ def experiment_command(
 
 def adapt_command(
     task: str = typer.Option(..., help="Task to adapt."),
-    category: str = typer.Option(..., help="A novel category of the task (its novel-seen instances are used)."),
+    category: str = typer.Option(None, help="Only this novel category of the task (default: all of them share the budget)."),
     out: Path = typer.Option(..., help="Folder for the interaction log and the adapted bundle (resumable)."),
     server: str = typer.Option(None, help="URL of a running server (its active version for TASK is the base)."),
     token: str = typer.Option(None, envvar="BIADAPT_TOKEN", help="Bearer token of --server (needed by /adapt)."),
     checkpoint: Path = typer.Option(None, help="Base checkpoint to serve locally when no --server is given."),
     supporting_set: Path = typer.Option(None, help="Supporting-set folder (<dir>/<task>/) for a local server."),
     contacts: str = typer.Option("mapped", help="mapped (/map candidates: Ours) | affordance (affordance heads: DualAfford)."),
-    budget: int = typer.Option(50, min=1, help="Interactions before /adapt."),
+    budget: int = typer.Option(50, min=1, help="Interactions before /adapt, in all (over the task's novel categories)."),
     epsilon: float = typer.Option(0.2, min=0.0, max=1.0, help="Chance of executing a random one of the top-k instead of the best."),
     top_k: int = typer.Option(5, min=1),
     steps: int = typer.Option(100, min=1, help="Fine-tuning steps."),
@@ -82,7 +85,8 @@ def adapt_command(
 def run_adapt(url: str, token: str | None, task: str, category: str, contacts: str, config, out: Path, episodes: int = 0) -> dict:
     """One (task, category) through the loop and /adapt; optionally evaluated before and after."""
     from client import BiAdaptClient
-    from sim_harness.adaptation import InteractionLog, adapt_version, adapted_name, category_episodes, evaluate_version, explore
+    from sim_harness.adaptation import (InteractionLog, adapt_version, adapted_name, adapted_on, category_episodes,
+                                        evaluate_version, explore)
     from sim_harness.env import BimanualEnv
     from sim_harness.evaluate import summarise
 
@@ -92,11 +96,12 @@ def run_adapt(url: str, token: str | None, task: str, category: str, contacts: s
         base = client.checkpoints().active.get(task)
         if base is None:
             raise typer.BadParameter(f"the server has no active version for {task!r}")
-        with progress_bar(f"adapt {contacts} {task}/{category}", total=config.budget) as update:
-            rows = explore(client, env, task, category, contacts, config, log, progress=lambda d, t: update(d))
-        name = adapted_name(contacts, task, category, config.budget)
+        with progress_bar(f"adapt {contacts} {task}/{category or 'all'}", total=config.budget) as update:
+            rows = explore(client, env, task, contacts, config, log, category, progress=lambda d, t: update(d))
+        name = adapted_name(contacts, task, config.budget, category)
         with stderr.status(f"/adapt {name}"):
-            adapt_version(client, base, task, category, log.records(config.budget), name, config, log.dir / "bundles" / f"{name}.tar")
+            adapt_version(client, base, task, adapted_on(task, category), log.records(config.budget), name, config,
+                          log.dir / "bundles" / f"{name}.tar")
         summary = {"task": task, "category": category, "contacts": contacts, "base": base, "adapted": name,
                    "interactions": len(rows), "successes": sum(r["success"] for r in rows), "valid": sum(r["valid"] for r in rows),
                    "bundle": str(log.dir / "bundles" / f"{name}.tar")}

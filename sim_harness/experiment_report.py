@@ -19,6 +19,7 @@ from sim_harness.experiment import (
     EFFICIENCY_METHODS,
     PAPER_TABLE1,
     PAPER_TASK_ORDER,
+    TABLE1_ORACLES,
     TABLE2_SPLITS,
     Experiment,
     efficiency_cell,
@@ -28,7 +29,7 @@ from sim_harness.experiment import (
 )
 
 LABELS = {"heuristic": "Heuristic", "m-where2act": "M-Where2Act", "dualafford": "DualAfford", "ours": "Ours",
-          "ours-wo-at": "Ours w/o AT", "ours-wo-fa": "Ours w/o FA"}
+          "ours-wo-at": "Ours w/o AT", "ours-wo-fa": "Ours w/o FA", "oracle-grasps": "Oracle: annotated grasps"}
 
 
 def _summary(rows: list[dict]) -> dict:
@@ -38,7 +39,11 @@ def _summary(rows: list[dict]) -> dict:
 
 
 def _fmt(s: dict) -> str:
-    return f"{s['rate']:.1f} [{s['ci95'][0]:.1f}, {s['ci95'][1]:.1f}] (n={s['n']})"
+    """Rate [Wilson 95%] (n), and over replicates the range of the per-seed rates beside it."""
+    text = f"{s['rate']:.1f} [{s['ci95'][0]:.1f}, {s['ci95'][1]:.1f}] (n={s['n']})"
+    if "seed_rates" in s:
+        text += f" seeds {min(s['seed_rates']):.0f}-{max(s['seed_rates']):.0f}"
+    return text
 
 
 def collect_summaries(exp: Experiment) -> dict:
@@ -97,19 +102,26 @@ def goals(s: dict, tasks: tuple[str, ...]) -> dict:
     return out
 
 
-def markdown(s: dict, exp: Experiment, checks: dict, paired: list[dict]) -> str:
+def markdown(s: dict, exp, checks: dict, paired: list[dict], per_seed_paired: dict | None = None) -> str:
     c = exp.config
+    pooled = (f"Pooled over seeds {', '.join(map(str, c.seeds))} (each seed drives collection, training, adaptation and "
+              "the evaluation episodes); 'seeds a-b' is the range of the per-seed rates. ") if c.seeds else ""
     lines = [f"# Experiment `{c.name}`", "",
-             "Success rate % of all episodes, [Wilson 95% interval], (n episodes). "
-             f"Adaptation budget {c.adapt.budget} interactions per novel category, exploration epsilon {c.adapt.epsilon} "
+             pooled + "Success rate % of all episodes, [Wilson 95% interval], (n episodes). "
+             f"Adaptation budget {c.adapt.budget} interactions per task (shared by its novel categories), exploration epsilon {c.adapt.epsilon} "
              f"over the top {c.adapt.top_k}.", ""]
     if s["table1"]:
         lines += ["## Table I: unseen instances of novel categories", "", "| Method | " + " | ".join(c.tasks) + " |",
                   "|---" * (len(c.tasks) + 1) + "|"]
-        lines += [f"| {LABELS[m]} | " + " | ".join(_fmt(s['table1'][m][t]) for t in c.tasks) + " |" for m in s["table1"]]
+        methods = [m for m in s["table1"] if m not in TABLE1_ORACLES]
+        lines += [f"| {LABELS[m]} | " + " | ".join(_fmt(s['table1'][m][t]) for t in c.tasks) + " |" for m in methods]
         for m, rates in PAPER_TABLE1.items():
             paper = dict(zip(PAPER_TASK_ORDER, rates))
             lines.append(f"| {LABELS[m]} (paper) | " + " | ".join(f"{paper[t]:.2f}" for t in c.tasks) + " |")
+        oracles = [m for m in s["table1"] if m in TABLE1_ORACLES]
+        if oracles:
+            lines.append("| *oracles: simulator knowledge a robot lacks* |" + " |" * len(c.tasks))
+            lines += [f"| {LABELS[m]} | " + " | ".join(_fmt(s['table1'][m][t]) for t in c.tasks) + " |" for m in oracles]
         lines.append("")
     if s["table2"]:
         lines += ["## Table II: ablations", "", "Train: the base model, contacts mapped from the supporting set, on held-out instances of training categories "
@@ -127,12 +139,19 @@ def markdown(s: dict, exp: Experiment, checks: dict, paired: list[dict]) -> str:
                 lines.append(f"| {LABELS[m]} | {t} | " + " | ".join(f"{p['rate']:.1f} (n={p['n']})" for p in points) + " |")
         lines.append("")
     if paired:
+        per_seed_paired = per_seed_paired or {}
         lines += ["## Paired comparisons", "",
                   "A and B ran the same seeded episodes: wins = A succeeded where B failed, losses = the reverse; "
-                  "p = exact two-sided McNemar test on those discordant episodes.", "",
-                  "| A | B | split | task | A - B (points) | wins / losses | p |", "|---|---|---|---|---|---|---|"]
-        lines += [f"| {LABELS[r['a']]} | {LABELS[r['b']]} | {r['split']} | {r['task']} | {r['difference']:+.1f} | "
-                  f"{r['wins']} / {r['losses']} | {r['p']:.3g} |" for r in paired]
+                  "p = exact two-sided McNemar test on those discordant episodes"
+                  + (" (pooled: the discordant episodes of every seed together; per seed: A - B and p of each seed)." if per_seed_paired else "."),
+                  "", "| A | B | split | task | A - B (points) | wins / losses | p |" + (" per seed: A - B (p) |" if per_seed_paired else ""),
+                  "|---|---|---|---|---|---|---|" + ("---|" if per_seed_paired else "")]
+        for k, r in enumerate(paired):
+            line = (f"| {LABELS[r['a']]} | {LABELS[r['b']]} | {r['split']} | {r['task']} | {r['difference']:+.1f} | "
+                    f"{r['wins']} / {r['losses']} | {r['p']:.3g} |")
+            if per_seed_paired:
+                line += " " + ", ".join(f"{rows[k]['difference']:+.0f} ({rows[k]['p']:.2g})" for rows in per_seed_paired.values()) + " |"
+            lines.append(line)
         lines.append("")
     if checks:
         lines += ["## Goals", ""] + [f"- {goal}: " + ", ".join(f"{t} {'yes' if ok else 'no'}" for t, ok in per.items())
@@ -189,13 +208,32 @@ def table1_figure(s: dict, exp: Experiment, path: Path) -> None:
     plt.close(fig)
 
 
-def write_results(exp: Experiment) -> dict:
-    """Writes ``<run>/results/`` and returns the summary the CLI prints."""
+def attach_seed_rates(pooled, per_seed: list) -> None:
+    """Beside every pooled summary, the same cell's rate in each replicate (walks the tables)."""
+    if isinstance(pooled, dict) and "rate" in pooled:
+        pooled["seed_rates"] = [p["rate"] for p in per_seed]
+    elif isinstance(pooled, dict):
+        for key in pooled:
+            attach_seed_rates(pooled[key], [p[key] for p in per_seed])
+    elif isinstance(pooled, list):
+        for k, item in enumerate(pooled):
+            attach_seed_rates(item, [p[k] for p in per_seed])
+
+
+def write_results(exp, replicates: list[Experiment] | None = None) -> dict:
+    """Writes ``<run>/results/`` and returns the summary the CLI prints.  With ``replicates``
+    (the per-seed runs that ``exp`` pools), every cell also gets its per-seed rates and the
+    paired tests are given per seed beside the pooled ones."""
     out = exp.results_dir
     out.mkdir(parents=True, exist_ok=True)
     s = collect_summaries(exp)
     checks = goals(s, exp.config.tasks)
     paired = paired_comparisons(exp)
+    per_seed_paired = {}
+    if replicates:
+        attach_seed_rates(s, [collect_summaries(run) for run in replicates])
+        per_seed_paired = {run.config.seed: paired_comparisons(run) for run in replicates}
+        (out / "paired_per_seed.json").write_text(json.dumps(per_seed_paired, indent=1))
     table1 = {"table1": {m: {t: v["rate"] for t, v in per.items()} for m, per in s["table1"].items()},
               "n": {m: {t: v["n"] for t, v in per.items()} for m, per in s["table1"].items()}}
     (out / "table1.json").write_text(json.dumps(table1, indent=1))
@@ -205,7 +243,7 @@ def write_results(exp: Experiment) -> dict:
     (out / "goals.json").write_text(json.dumps(checks, indent=1))
     (out / "paired.json").write_text(json.dumps(paired, indent=1))
     (out / "config.json").write_text(json.dumps(exp.config.to_json(), indent=2))
-    (out / "tables.md").write_text(markdown(s, exp, checks, paired))
+    (out / "tables.md").write_text(markdown(s, exp, checks, paired, per_seed_paired))
     figures = []
     if s["table1"]:
         table1_figure(s, exp, out / "table1.png")

@@ -60,13 +60,23 @@ def test_cells_are_shared_and_sized_by_their_largest_use():
 
 
 def test_interaction_plan_cycles_over_seen_instances_only():
-    plan = plan_interactions("uncapping", "marker", 12, seed=3)
+    plan = plan_interactions("uncapping", 12, seed=3)
     seen = {f"marker-{i}" for c, i in instances_for("uncapping", "novel-seen") if c == "marker"}
     assert {e.instance_id for e in plan} == seen
-    assert [e.seed for e in plan] == [e.seed for e in plan_interactions("uncapping", "marker", 12, seed=3)]
+    assert [e.seed for e in plan] == [e.seed for e in plan_interactions("uncapping", 12, seed=3)]
     assert len({e.seed for e in plan}) == 12
     with pytest.raises(ValueError, match="novel-seen"):
-        plan_interactions("uncapping", "pen", 3)
+        plan_interactions("uncapping", 3, category="pen")
+
+
+def test_the_budget_is_the_tasks_total_shared_by_its_novel_categories():
+    """Closing has two novel categories: 50 interactions in all, as the paper's budget, not 50 each."""
+    plan = plan_interactions("closing", 50, seed=0)
+    seen = {f"{c}-{i}" for c, i in instances_for("closing", "novel-seen")}
+    categories = [e.instance_id.rpartition("-")[0] for e in plan]
+    assert len(plan) == 50 and {e.instance_id for e in plan} == seen
+    assert abs(categories.count("box") - categories.count("pliers")) <= 2  # 3 seen instances each, cycled
+    assert {e.instance_id.rpartition("-")[0] for e in plan_interactions("closing", 6, category="box")} == {"box"}
 
 
 def test_exploration_rule():

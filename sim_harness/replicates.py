@@ -1,0 +1,54 @@
+"""One experiment replicated over several seeds, and the pooled report.
+
+A single seed cannot carry a conclusion: the training seed moves a cell by more than its
+episode interval.  With ``"seeds": [0, 1, 2]`` in a config, each seed runs the whole
+pipeline in ``<run>/seed-<s>/`` (its collection, training, supporting set, adaptation loop
+and evaluation episodes all drawn from that seed) with its own per-seed results, and
+``<run>/results/`` pools them: every cell's episodes of all seeds together (Wilson
+interval over all of them) with the per-seed rates beside it, and the paired tests pooled
+(the discordant episodes of every seed together) and per seed.  Rerunning the command
+resumes whichever seed stopped.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+from sim_harness.experiment import Cell, Experiment, ExperimentConfig, claim_run_dir
+
+
+def seed_config(config: ExperimentConfig, seed: int) -> ExperimentConfig:
+    """The config of one replicate: ``seed`` drives every stage, the adaptation loop too."""
+    return dataclasses.replace(config, seed=seed, seeds=None, adapt=dataclasses.replace(config.adapt, seed=seed))
+
+
+class Replicates:
+    """The per-seed runs of a config with ``seeds``; quacks like ``Experiment`` for the report."""
+
+    def __init__(self, config: ExperimentConfig, run_dir: str | Path):
+        if not config.seeds:
+            raise ValueError("Replicates needs a config with seeds")
+        self.config = config
+        self.dir = Path(run_dir)
+        self.results_dir = self.dir / "results"
+        self.runs = [Experiment(seed_config(config, s), self.dir / f"seed-{s}") for s in config.seeds]
+
+    def run(self) -> dict:
+        from sim_harness.experiment_report import write_results
+        from sim_harness.progress import stderr
+
+        claim_run_dir(self.dir, self.config)
+        for run in self.runs:
+            stderr.rule(f"seed {run.config.seed}")
+            run.run()
+        return write_results(self, self.runs)
+
+    def cell_results(self, cell: Cell, n: int) -> list[dict]:
+        """The cell's first ``n`` episodes of every seed, seed after seed (paired rows of two
+        cells then line up episode by episode)."""
+        return [row | {"replicate": run.config.seed} for run in self.runs for row in run.cell_results(cell, n)]
+
+
+def open_experiment(config: ExperimentConfig, run_dir: str | Path) -> Experiment | Replicates:
+    return Replicates(config, run_dir) if config.seeds else Experiment(config, run_dir)

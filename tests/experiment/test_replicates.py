@@ -1,0 +1,37 @@
+"""Replicates over seeds: each seed its own run folder, pooled cells with per-seed rates."""
+
+import json
+
+from sim_harness.experiment import load_config
+from sim_harness.replicates import Replicates, seed_config
+
+EPISODES = 3
+
+
+def test_seed_config_drives_every_stage_and_the_loop():
+    config = load_config("configs/paper-cpu.json")
+    replicate = seed_config(config, 2)
+    assert (replicate.seed, replicate.adapt.seed, replicate.seeds) == (2, 2, None)
+    assert replicate.collect == config.collect and replicate.train == config.train
+
+
+def test_two_seeds_pool_their_episodes_and_keep_each_seeds_rate(tmp_path):
+    path = tmp_path / "replicated.json"
+    path.write_text(json.dumps({"name": "replicated", "tasks": ["uncapping"], "seeds": [0, 1], "table1": ["heuristic"],
+                                "table2": [], "budgets": [], "eval": {"episodes": EPISODES, "efficiency_episodes": 1}}))
+    run_dir = tmp_path / "run"
+    summary = Replicates(load_config(path), run_dir).run()
+
+    per_seed = [json.loads((run_dir / f"seed-{s}" / "results" / "table1.json").read_text()) for s in (0, 1)]
+    assert [p["n"]["heuristic"]["uncapping"] for p in per_seed] == [EPISODES, EPISODES]
+    logs = [next((run_dir / f"seed-{s}" / "episodes").glob("*.jsonl")) for s in (0, 1)]
+    seeds_of_episodes = [{json.loads(line)["seed"] for line in log.read_text().splitlines()} for log in logs]
+    assert not seeds_of_episodes[0] & seeds_of_episodes[1]  # each seed draws its own episodes
+
+    assert summary["n"] == {"heuristic": {"uncapping": 2 * EPISODES}}
+    rates = [p["table1"]["heuristic"]["uncapping"] for p in per_seed]
+    assert summary["table1"]["heuristic"]["uncapping"] == sum(rates) / 2  # equal n per seed
+    cells = json.loads((run_dir / "results" / "cells.json").read_text())
+    (cell,) = cells.values()
+    assert cell["n"] == 2 * EPISODES and cell["seed_rates"] == rates
+    assert "Pooled over seeds 0, 1" in (run_dir / "results" / "tables.md").read_text()
