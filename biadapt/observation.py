@@ -1,26 +1,48 @@
-"""What the robot sees: one RGB-D frame of an object and its partial point cloud.
+"""What the robot sees: one RGB-D frame of an object and its partial point cloud, plus, when
+it comes from the simulator, the ground truth that training may use.
 
 Produced by the simulation harness (or a real camera), sent by the client, consumed by the
 correspondence mapper and the perception networks.  Stored as a plain ``.npz`` (no pickle).
 
-Conventions:
-- ``intrinsics`` is the 3x3 pinhole matrix K; pixel (u, v) = column, row.
-- ``cam_to_world`` is 4x4 in the OpenCV camera convention (x right, y down, z forward), so
-  a pixel with depth d back-projects to ``cam_to_world @ [d*K^-1 [u, v, 1], 1]``.
-- ``depth`` is metres along the optical axis, 0 where nothing was hit.
-- ``part_mask``: 0 background, 1 the part that stays (base), 2 the part that moves.
-- ``points`` are world-frame, resampled to a fixed N; ``point_parts`` label them likewise.
+What a robot has (always present):
+- ``rgb`` (H, W, 3) uint8; ``depth`` (H, W) float32, metres along the optical axis, 0 where
+  nothing was hit;
+- ``intrinsics``: the 3x3 pinhole matrix K; pixel (u, v) = column, row;
+- ``cam_to_world``: 4x4 in the OpenCV camera convention (x right, y down, z forward), so a
+  pixel with depth d back-projects to ``cam_to_world @ [d*K^-1 [u, v, 1], 1]``;
+- ``mask`` (H, W) bool: the object's pixels, what a class-agnostic segmenter (e.g. SAM)
+  gives; no part structure;
+- ``points`` (N, 3) world frame, resampled to a fixed N; optional ``point_normals`` (N, 3)
+  (from the depth) and ``point_pixels`` (N, 2) (the (u, v) each point came from).
+
+Ground truth (simulator only; ``None`` in a robot's view and at test time):
+- ``part_mask`` (H, W) uint8: 0 background, 1 the part that stays (base), 2 the part that
+  moves; ``point_parts`` (N,) the same labels per point;
+- ``meta``: JSON-able privileged facts (category, instance_id, task, joint_q, seed,
+  keypoints, camera placement).
+
+:meth:`Observation.robot_view` is what may be handed to a policy, the mapper or a network
+during evaluation or adaptation; collection, supporting-set sources, supervision and the
+PCK evaluation may read the ground truth.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass, field
+import json
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 BACKGROUND, BASE_PART, MOVING_PART = 0, 1, 2
+GROUND_TRUTH_FIELDS = ("part_mask", "point_parts", "meta")
+"""The fields a robot does not have; :meth:`Observation.robot_view` drops them."""
+
+
+def object_mask_of(part_mask: np.ndarray) -> np.ndarray:
+    """The object mask a segmenter would give for a part-labelled mask."""
+    return np.asarray(part_mask) != BACKGROUND
 
 
 @dataclass
@@ -29,31 +51,45 @@ class Observation:
     depth: np.ndarray  # (H, W) float32, metres
     intrinsics: np.ndarray  # (3, 3) float32
     cam_to_world: np.ndarray  # (4, 4) float32, OpenCV convention
-    part_mask: np.ndarray  # (H, W) uint8, 0 / 1 / 2
+    mask: np.ndarray  # (H, W) bool, the object's pixels
     points: np.ndarray  # (N, 3) float32, world frame
-    point_parts: np.ndarray  # (N,) uint8
     point_normals: np.ndarray | None = None  # (N, 3) float32, world frame, outward
     point_pixels: np.ndarray | None = None  # (N, 2) int32 (u, v) each point came from
-    meta: dict = field(default_factory=dict)  # JSON-able: category, instance, joint_q, ...
+    part_mask: np.ndarray | None = None  # ground truth: (H, W) uint8, 0 / 1 / 2
+    point_parts: np.ndarray | None = None  # ground truth: (N,) uint8
+    meta: dict | None = None  # ground truth: category, instance_id, joint_q, keypoints, ...
+
+    def __post_init__(self) -> None:
+        self.mask = np.asarray(self.mask).astype(bool, copy=False)
+        if self.mask.shape != np.shape(self.depth):
+            raise ValueError(f"mask has shape {self.mask.shape}; the depth image is {np.shape(self.depth)}")
 
     @property
-    def object_mask(self) -> np.ndarray:
-        return self.part_mask > 0
+    def has_ground_truth(self) -> bool:
+        return any(getattr(self, name) is not None for name in GROUND_TRUTH_FIELDS)
+
+    def robot_view(self) -> "Observation":
+        """The same frame without any ground truth: what a policy may see at test time."""
+        return dataclasses.replace(self, **{name: None for name in GROUND_TRUTH_FIELDS})
 
     def save(self, path: str | Path) -> None:
-        arrays = {k: v for k, v in dataclasses.asdict(self).items() if k != "meta" and v is not None}
-        import json
-
-        arrays["meta_json"] = np.array(json.dumps(self.meta))
+        arrays = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "meta"}
+        arrays = {k: v for k, v in arrays.items() if v is not None}
+        if self.meta is not None:
+            arrays["meta_json"] = np.array(json.dumps(self.meta))
         np.savez_compressed(path, **arrays)
 
     @classmethod
     def load(cls, path: str | Path) -> "Observation":
-        import json
-
+        """Files with or without ground truth; files written before ``mask`` existed get
+        theirs from the part mask."""
         with np.load(path, allow_pickle=False) as z:
             kwargs = {k: z[k] for k in z.files if k != "meta_json"}
-            meta = json.loads(str(z["meta_json"])) if "meta_json" in z.files else {}
+            meta = json.loads(str(z["meta_json"])) if "meta_json" in z.files else None
+        if "mask" not in kwargs:
+            if "part_mask" not in kwargs:
+                raise ValueError(f"{path}: an observation needs 'mask' (or, in older files, 'part_mask')")
+            kwargs["mask"] = object_mask_of(kwargs["part_mask"])
         return cls(meta=meta, **kwargs)
 
 

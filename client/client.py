@@ -94,9 +94,10 @@ class _Api:
         return self._send(_calls.map_contacts(task, rgb, depth, intrinsics, cam_to_world, mask, points, k, sources, seed))
 
     def map_observation(self, observation: Any, task: str, k: int = 5, sources: Sequence[schemas.ExplicitSource] | None = None, seed: int = 0) -> MapResult:
-        """:meth:`map` on a ``biadapt.observation.Observation`` (its part mask and points)."""
+        """:meth:`map` on a ``biadapt.observation.Observation``: its images, object mask and
+        points (never its ground truth: part labels and meta stay on this side)."""
         o = observation
-        return self.map(task, o.rgb, o.depth, o.intrinsics, o.cam_to_world, o.part_mask, o.points, k, sources, seed)
+        return self.map(task, o.rgb, o.depth, o.intrinsics, o.cam_to_world, o.mask, o.points, k, sources, seed)
 
     def propose(
         self,

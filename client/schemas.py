@@ -48,7 +48,7 @@ class ExplicitSource(_Body):
     rgb: WireArray = Field(description="(H, W, 3) uint8")
     depth: WireArray = Field(description="(H, W) float, metres")
     intrinsics: WireArray = Field(description="(3, 3) float")
-    mask: WireArray = Field(description="(H, W) uint8 part mask: 0 background, 1 base, 2 moving")
+    mask: WireArray = Field(description="(H, W) uint8 part mask of the demonstration (0 background, 1 base, 2 moving) or bool object mask")
     uv1: Vec2 = Field(min_length=2, max_length=2, description="first gripper's contact pixel (u, v)")
     uv2: Vec2 = Field(min_length=2, max_length=2, description="second gripper's contact pixel (u, v)")
     source_id: str = Field(default="explicit", max_length=128)
@@ -59,7 +59,11 @@ class MapRequest(_Body):
     depth: WireArray = Field(description="target (H, W) float, metres along the optical axis, 0 = no hit")
     intrinsics: WireArray = Field(description="(3, 3) float pinhole matrix")
     extrinsics: WireArray = Field(description="(4, 4) float camera-to-world, OpenCV convention")
-    mask: WireArray | None = Field(default=None, description="(H, W) uint8 part mask (0 background) or bool")
+    mask: WireArray | None = Field(
+        default=None,
+        description="(H, W) object mask, bool or uint8 0/1 (what a segmenter gives); a part-labelled mask (any value > 1) is "
+        "refused with 422: the mapper infers parts itself. Default: every pixel with depth",
+    )
     points: WireArray | None = Field(default=None, description="(N, 3) float target cloud; default: back-projected from depth inside the mask")
     task: str
     k: int = Field(default=5, ge=1, le=64, description="number of candidate pairs")

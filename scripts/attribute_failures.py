@@ -59,7 +59,7 @@ def main(
                     BiAdaptClient(url, token=token, timeout=300.0) as client:
                 for category, episode in ((c, e) for c in novel_categories(task) for e in category_episodes(task, split, c, episodes, seed)):
                     options = {"object": episode.instance_id, "task": task}
-                    observation, _ = env.reset(seed=episode.seed, options=options)
+                    observation = env.reset(seed=episode.seed, options=options)[0].robot_view()
                     gt1, gt2 = heuristic_actions(env)
                     mapped = client.map_observation(observation, task, k=config.adapt.k_candidates, seed=episode.seed).candidates()
                     best = client.propose(observation.points, task, mapped, n_samples=config.adapt.n_samples, top_k=1, seed=episode.seed).actions[0]

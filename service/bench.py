@@ -71,7 +71,7 @@ def run(url: str, cfg: BenchConfig, model, backbone, log: Callable[[str], None] 
 
     direct = {
         "propose": lambda: propose(model, points, cfg.task, n_samples=cfg.n_samples, top_k=cfg.top_k, seed=cfg.seed),
-        "map": lambda: map_contacts(backbone, target, [source], task=cfg.task, k=1),
+        "map": lambda: map_contacts(backbone, target.robot_view(), [source], task=cfg.task, k=1),
     }
     over_http = {
         "propose": lambda c: (lambda: c.propose(points, cfg.task, n_samples=cfg.n_samples, top_k=cfg.top_k, seed=cfg.seed)),

@@ -59,21 +59,21 @@ def target_observation(req: schemas.MapRequest) -> tuple[Observation, bool]:
     images = validation.image_set(req.rgb, req.depth, req.intrinsics, req.mask, prefix="")
     cam_to_world = validation.extrinsics(req.extrinsics)
     depth = images["depth"]
-    part = images.get("mask", (depth > 0).astype(np.uint8))
-    vv, uu = np.nonzero((part > 0) & (depth > 0))
+    mask = validation.object_mask(images["mask"], "mask") if req.mask is not None else depth > 0
+    vv, uu = np.nonzero(mask & (depth > 0))
     if len(vv) == 0:
         raise bad_input("mask" if req.mask is not None else "depth", "no pixel has both the object mask and a depth")
     if req.points is not None:
         points = validation.cloud(req.points, "points")
-        pixels, parts, built = None, np.ones(len(points), np.uint8), False
+        pixels, built = None, False
     else:
         pick = np.random.default_rng(req.seed).choice(len(vv), req.n_points, replace=len(vv) < req.n_points)
         pixels = np.stack([uu[pick], vv[pick]], 1).astype(np.int32)
         points = backproject(pixels, depth, images["intrinsics"], cam_to_world).astype(np.float32)
-        parts, built = part[pixels[:, 1], pixels[:, 0]], True
+        built = True
     target = Observation(
         rgb=images["rgb"], depth=depth, intrinsics=images["intrinsics"], cam_to_world=cam_to_world,
-        part_mask=part, points=points, point_parts=parts, point_pixels=pixels,
+        mask=mask, points=points, point_pixels=pixels,
     )
     return target, built
 

@@ -61,6 +61,15 @@ def image_set(rgb: WireArray, depth: WireArray | None, intrinsics: WireArray | N
     return out
 
 
+def object_mask(mask: np.ndarray, field: str) -> np.ndarray:
+    """A target's mask must be an object mask (0/1): part labels are simulator ground truth,
+    and accepting them would let a caller hand the mapper what a robot does not have."""
+    if mask.size and int(mask.max()) > 1:
+        raise bad_input(field, f"must be an object mask (bool, or uint8 0/1); it has value {int(mask.max())}: part labels are "
+                               "not accepted at test time (send mask > 0)")
+    return mask.astype(bool)
+
+
 def extrinsics(wire: WireArray, field: str = "extrinsics") -> np.ndarray:
     t = array(wire, field, dtypes=FLOAT_DTYPES, shape=(4, 4)).astype(np.float32)
     if not np.allclose(t[3], [0, 0, 0, 1]):

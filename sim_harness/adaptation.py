@@ -122,7 +122,7 @@ def explore(client: BiAdaptClient, env, task: str, category: str, contacts: str,
     for episode in plan:
         if episode.index in rows:
             continue
-        observation, _ = env.reset(seed=episode.seed, options={"object": episode.instance_id, "task": task})
+        observation = env.reset(seed=episode.seed, options={"object": episode.instance_id, "task": task})[0].robot_view()
         candidates = None
         if contacts == "mapped":
             candidates = client.map_observation(observation, task, k=config.k_candidates, seed=episode.seed).candidates()

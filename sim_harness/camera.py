@@ -115,11 +115,12 @@ class RGBDCamera:
             depth=depth,
             intrinsics=self.camera.get_intrinsic_matrix().astype(np.float32),
             cam_to_world=cam_to_world,
-            part_mask=part_mask,
+            mask=part_mask > 0,
             points=points.astype(np.float32),
-            point_parts=part_mask[v, u],
             point_normals=normals.astype(np.float32),
             point_pixels=np.column_stack([u, v]).astype(np.int32),
+            part_mask=part_mask,
+            point_parts=part_mask[v, u],
             meta={"camera": placement.to_dict()},
         )
 

@@ -58,9 +58,11 @@ class _EvalWorker:
 
 
 def run_episode(env, policy, episode: Episode) -> dict:
-    """One episode: reset from its seed, one action pair from ``policy``, one interaction."""
+    """One episode: reset from its seed, one action pair from ``policy``, one interaction.
+    The policy gets the robot's view of the observation (no ground truth); the heuristic and
+    oracle policies read the simulator through ``env`` instead, as their names say."""
     observation, _ = env.reset(seed=episode.seed, options={"object": episode.instance_id, "task": episode.task})
-    _, _, _, _, info = env.step(policy.act(env, observation, episode))
+    _, _, _, _, info = env.step(policy.act(env, observation.robot_view(), episode))
     return {"index": episode.index, "instance_id": episode.instance_id, "seed": episode.seed, **info}
 
 

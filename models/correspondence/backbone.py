@@ -40,6 +40,10 @@ class Backbone(ABC):
     name: str
     version: str
     config: Any  # a dataclass
+    uses_part_labels: bool = False
+    """An oracle: the target's ground-truth part mask is its input (never a method row).
+    Other backbones get a target's object mask; any part labels they are given (the
+    supporting set's sources) must not change what they compute."""
 
     @abstractmethod
     def features(self, rgb: np.ndarray, depth: np.ndarray, intrinsics: np.ndarray, mask: np.ndarray) -> np.ndarray:
@@ -65,6 +69,7 @@ class Backbone(ABC):
 # Imported lazily so that `geometric` never pulls in transformers or diffusers.
 _REGISTRY = {
     "geometric": ("models.correspondence.geometric", "GeometricBackbone", "GeometricConfig"),
+    "geometric-gtparts": ("models.correspondence.geometric", "GeometricGtPartsBackbone", "GeometricConfig"),
     "dinov2": ("models.correspondence.dinov2", "Dinov2Backbone", "Dinov2Config"),
     "dift": ("models.correspondence.dift", "DiftBackbone", "DiftConfig"),
 }

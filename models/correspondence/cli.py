@@ -77,7 +77,7 @@ def map_command(
         src_list = sources.sources if isinstance(sources, SupportingSet) else sources
         best = next(s for s in src_list if s.source_id == pairs[0].source_id)
         m = match_sources(bb, tgt, compute_source_features(bb, [best]), k=1)[0]
-        correspondence_figure(best.rgb, np.stack([best.uv1, best.uv2]), tgt.rgb, m.uv, m.maps, tgt.object_mask, show,
+        correspondence_figure(best.rgb, np.stack([best.uv1, best.uv2]), tgt.rgb, m.uv, m.maps, tgt.mask, show,
                               title=f"{best.source_id} -> {target.stem} ({bb.label})")
         console.print(f"figure written to {show}")
     if as_json:

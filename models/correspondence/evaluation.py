@@ -22,7 +22,7 @@ import numpy as np
 from biadapt.observation import Observation
 from biadapt.tasks import TASK_NAMES, get_task
 from models.correspondence.backbone import Backbone, Description
-from models.correspondence.mapping import match_sources, target_valid_mask
+from models.correspondence.mapping import describe_target, match_sources, target_valid_mask
 from models.correspondence.matching import sample_features
 from models.correspondence.supporting_set import SourceFeatures
 
@@ -71,6 +71,7 @@ def load_keypoint_observations(dirs: list[str | Path]) -> dict[str, list[Observa
                     index[rec["obs_id"]] = rec
         for path in sorted(d.rglob("*.npz")):
             obs = Observation.load(path)
+            obs.meta = obs.meta or {}
             rec = index.get(path.stem, {})
             obs.meta.setdefault("keypoints_px", rec.get("keypoints_px"))
             obs.meta.setdefault("category", rec.get("category"))
@@ -82,10 +83,10 @@ def load_keypoint_observations(dirs: list[str | Path]) -> dict[str, list[Observa
 
 def _visible(obs: Observation, uv, radius: int = 2) -> bool:
     u, v = int(round(uv[0])), int(round(uv[1]))
-    h, w = obs.part_mask.shape
+    h, w = obs.mask.shape
     if not (0 <= u < w and 0 <= v < h):
         return False
-    return bool(obs.part_mask[max(0, v - radius) : v + radius + 1, max(0, u - radius) : u + radius + 1].any())
+    return bool(obs.mask[max(0, v - radius) : v + radius + 1, max(0, u - radius) : u + radius + 1].any())
 
 
 def _snap_to_mask(valid: np.ndarray, uv: np.ndarray) -> np.ndarray:
@@ -100,30 +101,34 @@ def _bbox(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 class _BackboneMethod:
-    """Retrieval and matching with one backbone; each image is described once."""
+    """Retrieval and matching with one backbone; each image is described once.  Sources are
+    described as the supporting set's are (from their part masks); targets as the mapper
+    describes them (object mask only, unless the backbone is a part-label oracle)."""
 
     def __init__(self, backbone: Backbone):
         self.backbone = backbone
-        self._described: dict[int, Description] = {}
+        self._described: dict[tuple[int, bool], Description] = {}
 
-    def describe(self, obs: Observation) -> Description:
-        if id(obs) not in self._described:
-            self._described[id(obs)] = self.backbone.describe(obs.rgb, obs.depth, obs.intrinsics, obs.part_mask)
-        return self._described[id(obs)]
+    def describe(self, obs: Observation, as_target: bool) -> Description:
+        key = (id(obs), as_target)
+        if key not in self._described:
+            self._described[key] = (describe_target(self.backbone, obs) if as_target
+                                    else self.backbone.describe(obs.rgb, obs.depth, obs.intrinsics, obs.part_mask))
+        return self._described[key]
 
     def retrieve(self, pool: list[Observation], tgt: Observation) -> Observation:
-        t = self.describe(tgt).descriptors
-        return pool[int(np.argmax([(self.describe(o).descriptors[0] @ t.T).max() for o in pool]))]
+        t = self.describe(tgt, True).descriptors
+        return pool[int(np.argmax([(self.describe(o, False).descriptors[0] @ t.T).max() for o in pool]))]
 
     def match(self, src: Observation, src_uv: np.ndarray, tgt: Observation, rng) -> np.ndarray:
-        d = self.describe(src)
+        d = self.describe(src, False)
         sf = SourceFeatures(self.backbone.label, sample_features(d.variants[0], src_uv, src.depth.shape)[None], d.descriptors[:1])
-        return match_sources(self.backbone, tgt, sf, k=1, described=self.describe(tgt))[0].uv
+        return match_sources(self.backbone, tgt, sf, k=1, described=self.describe(tgt, True))[0].uv
 
 
 def _silhouette(obs: Observation, n: int = 32) -> np.ndarray:
     """The object mask cropped to its bounding box, resampled to n x n."""
-    m = obs.part_mask > 0
+    m = obs.mask
     (u0, v0), (u1, v1) = _bbox(m)
     rows = np.linspace(v0, v1, n).round().astype(int)
     cols = np.linspace(u0, u1, n).round().astype(int)
@@ -148,7 +153,7 @@ def _random(src, src_uv, tgt, rng) -> np.ndarray:
 
 
 def _normalized_coords(src, src_uv, tgt, rng) -> np.ndarray:
-    (s0, s1), (t0, t1) = _bbox(src.part_mask > 0), _bbox(target_valid_mask(tgt))
+    (s0, s1), (t0, t1) = _bbox(src.mask), _bbox(target_valid_mask(tgt))
     rel = (np.asarray(src_uv, float) - s0) / np.maximum(s1 - s0, 1)
     return _snap_to_mask(target_valid_mask(tgt), t0 + rel * (t1 - t0))
 
@@ -175,8 +180,8 @@ def evaluate_pck(by_cat: dict[str, list[Observation]], backbones: list[Backbone]
                 names = [n for n in kp_s if n in kp_t and _visible(src, kp_s[n]) and _visible(tgt, kp_t[n])]
                 if not names:
                     continue
-                src_uv = _snap_to_mask(src.part_mask > 0, np.array([kp_s[n] for n in names]))
-                lo, hi = _bbox(tgt.part_mask > 0)
+                src_uv = _snap_to_mask(src.mask, np.array([kp_s[n] for n in names]))
+                lo, hi = _bbox(tgt.mask)
                 err = np.linalg.norm(method.match(src, src_uv, tgt, np.random.default_rng(seed)) - np.array([kp_t[n] for n in names]), axis=1)
                 pair = f"{src.meta['category']}->{tgt.meta['category']}"
                 for n, ok in zip(names, err <= config.threshold * max(hi - lo)):

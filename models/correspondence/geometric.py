@@ -5,8 +5,10 @@ Each object pixel is described, in a canonical object frame, by
   principal in-surface axes scaled to [-1, 1] by the robust extent (so long scissors and
   stubby pliers line up), the third axis scaled like the first;
 - its surface normal in that frame (from depth gradients);
-- its part (base / moving, from the part mask) and its 3D distance to the other part,
-  normalised (small near a pivot or a cap joint);
+- its part (base / moving) and its 3D distance to the other part, normalised (small near
+  a pivot or a cap joint): a robot's target has no part labels, so ``geometric`` takes the
+  parts from what every image has (``_parts``), and only the oracle ``geometric-gtparts``
+  reads the ground-truth labels (of sources and targets alike);
 - optionally its colour.
 These values are embedded with seeded random Fourier features (cos/sin pairs), so the
 cosine similarity the mapper uses equals a Gaussian kernel on the descriptors, with one
@@ -65,7 +67,7 @@ class _Geometry:
 
 class GeometricBackbone(Backbone):
     name = "geometric"
-    version = "3"
+    version = "4"
 
     def __init__(self, config: GeometricConfig | None = None):
         self.config = config or GeometricConfig()
@@ -133,7 +135,7 @@ class GeometricBackbone(Backbone):
         local = (pts - centre) @ axes
         lo, hi = np.percentile(local, [2, 98], axis=0)
         mid, half = (lo + hi) / 2, np.maximum((hi - lo) / 2, 1e-6)
-        parts = grid_mask[vv, uu]
+        parts = self._parts(grid_mask[vv, uu])
         return _Geometry(
             valid=valid,
             coords=(local - mid) / np.array([half[0], half[1], half[0]]),
@@ -144,6 +146,24 @@ class GeometricBackbone(Backbone):
             aspect=half[1:] / half[0],
             axes=axes,
         )
+
+
+    def _parts(self, labels: np.ndarray) -> np.ndarray:
+        """Part label per valid cell.  A robot's target has no part labels, so the same cue
+        must come from what every image has: for now none (one part; the part and
+        distance-to-other-part cues are constant, i.e. off)."""
+        return np.full(len(labels), BASE_PART, dtype=np.uint8)
+
+
+class GeometricGtPartsBackbone(GeometricBackbone):
+    """Oracle: the geometric backbone on the simulator's ground-truth part labels (of the
+    target too).  For the PCK evaluation's oracle row only; a robot has no such labels."""
+
+    name = "geometric-gtparts"
+    uses_part_labels = True
+
+    def _parts(self, labels: np.ndarray) -> np.ndarray:
+        return labels
 
 
 def _principal_frame(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

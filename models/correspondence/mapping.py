@@ -49,7 +49,18 @@ class MatchResult:
 
 
 def target_valid_mask(target: Observation) -> np.ndarray:
-    return target.object_mask & (target.depth > 0)
+    return target.mask & (target.depth > 0)
+
+
+def describe_target(backbone: Backbone, target: Observation) -> Description:
+    """The target's description from its object mask; only an oracle backbone (one that
+    ``uses_part_labels``) gets the ground-truth part mask, and needs it."""
+    if backbone.uses_part_labels:
+        if target.part_mask is None:
+            raise ValueError(f"backbone {backbone.name!r} is an oracle that needs the target's ground-truth part mask; "
+                             "a robot's observation has none (use the default backbone)")
+        return backbone.describe(target.rgb, target.depth, target.intrinsics, target.part_mask)
+    return backbone.describe(target.rgb, target.depth, target.intrinsics, target.mask.astype(np.uint8))
 
 
 def pixel_to_point(target: Observation, uv: np.ndarray) -> tuple[np.ndarray, int]:
@@ -68,7 +79,7 @@ def match_sources(backbone: Backbone, target: Observation, feats: SourceFeatures
     matches it best globally."""
     if feats.backbone != backbone.label:
         raise ValueError(f"source features come from {feats.backbone}, not {backbone.label}")
-    described = described or backbone.describe(target.rgb, target.depth, target.intrinsics, target.part_mask)
+    described = described or describe_target(backbone, target)
     variants = described.variants
     g = feats.descriptors @ described.descriptors.T  # (n, V)
     best_variant, score = g.argmax(axis=1), g.max(axis=1)

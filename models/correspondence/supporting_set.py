@@ -35,7 +35,7 @@ class Source:
     rgb: np.ndarray
     depth: np.ndarray
     intrinsics: np.ndarray
-    mask: np.ndarray  # part mask: 0 background, 1 base, 2 moving
+    mask: np.ndarray  # part mask (0 background, 1 base, 2 moving; training-side ground truth) or object mask
     uv1: np.ndarray
     uv2: np.ndarray
     category: str = ""
@@ -44,8 +44,12 @@ class Source:
 
     @classmethod
     def from_observation(cls, obs: Observation, uv1, uv2, source_id: str, obs_key: str = "") -> "Source":
-        return cls(source_id, obs.rgb, obs.depth, obs.intrinsics, obs.part_mask, np.asarray(uv1, int), np.asarray(uv2, int),
-                   str(obs.meta.get("category", "")), str(obs.meta.get("instance_id", "")), obs_key or source_id)
+        """A source keeps the observation's part mask where it has one (sources are training
+        data); a backbone reads the labels only if it can compute the same cue on a target."""
+        mask = obs.part_mask if obs.part_mask is not None else obs.mask.astype(np.uint8)
+        meta = obs.meta or {}
+        return cls(source_id, obs.rgb, obs.depth, obs.intrinsics, mask, np.asarray(uv1, int), np.asarray(uv2, int),
+                   str(meta.get("category", "")), str(meta.get("instance_id", "")), obs_key or source_id)
 
 
 @dataclass

@@ -100,7 +100,7 @@ def observation_from_images(rgb, depth, k, cam_to_world, part, keypoints_px, cat
     pixels = np.stack([uu[pick], vv[pick]], 1).astype(np.int32)
     points = backproject(pixels, depth, k, cam_to_world).astype(np.float32)
     return Observation(
-        rgb=rgb, depth=depth, intrinsics=k, cam_to_world=cam_to_world, part_mask=part, points=points,
-        point_parts=part[pixels[:, 1], pixels[:, 0]], point_pixels=pixels,
+        rgb=rgb, depth=depth, intrinsics=k, cam_to_world=cam_to_world, mask=part != BACKGROUND, points=points,
+        point_pixels=pixels, part_mask=part, point_parts=part[pixels[:, 1], pixels[:, 0]],
         meta={"category": category, "keypoints_px": {n: [float(x) for x in p] for n, p in keypoints_px.items()}},
     )

@@ -1,9 +1,11 @@
 """The camera's depth, back-projection and point cloud against the simulated geometry."""
 
 import numpy as np
+import pytest
 import trimesh
 
-from biadapt.observation import backproject, project
+from biadapt.observation import GROUND_TRUTH_FIELDS, Observation, backproject, project
+from models.correspondence.synthetic import synthetic_observation
 
 
 def _distance_to_object_surface(sim, points: np.ndarray) -> np.ndarray:
@@ -36,6 +38,7 @@ def test_observation_shapes_labels_and_keypoints(env):
     assert observation.depth.shape == (448, 448) and observation.points.shape == (8192, 3)
     assert set(np.unique(observation.point_parts)) == {1, 2}
     assert np.all(observation.depth[observation.part_mask > 0] > 0)
+    assert observation.mask.dtype == np.bool_ and np.array_equal(observation.mask, observation.part_mask > 0)
     # Normals point towards the camera.
     eye = observation.cam_to_world[:3, 3]
     facing = np.sum(observation.point_normals * (eye - observation.points), axis=1)
@@ -56,3 +59,27 @@ def test_a_missing_renderer_says_how_to_fix_it(monkeypatch):
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
     assert out.returncode != 0
     assert "RenderDeviceError" in out.stderr and "setup_vulkan.sh" in out.stderr
+
+
+def test_robot_view_drops_ground_truth_and_npz_keeps_what_there_is(tmp_path):
+    full = synthetic_observation("syn-scissors", seed=1)
+    view = full.robot_view()
+    assert full.has_ground_truth and not view.has_ground_truth
+    assert all(getattr(view, name) is None for name in GROUND_TRUTH_FIELDS)
+    assert np.array_equal(view.mask, full.mask) and np.array_equal(view.points, full.points)
+    for name, obs in (("full", full), ("view", view)):
+        obs.save(tmp_path / f"{name}.npz")
+        back = Observation.load(tmp_path / f"{name}.npz")
+        assert back.has_ground_truth == obs.has_ground_truth and back.meta == obs.meta
+        assert np.array_equal(back.mask, obs.mask) and back.mask.dtype == np.bool_
+    # A file written before the object mask existed: its mask comes from the part mask.
+    np.savez_compressed(tmp_path / "old.npz", **{k: getattr(full, k) for k in ("rgb", "depth", "intrinsics", "cam_to_world", "part_mask",
+                                                                               "points", "point_parts")})
+    old = Observation.load(tmp_path / "old.npz")
+    assert np.array_equal(old.mask, full.part_mask > 0) and old.meta is None
+
+
+def test_a_mask_that_does_not_fit_the_image_is_refused():
+    full = synthetic_observation("syn-scissors", seed=1)
+    with pytest.raises(ValueError, match="mask has shape"):
+        Observation(full.rgb, full.depth, full.intrinsics, full.cam_to_world, full.mask[:10], full.points)

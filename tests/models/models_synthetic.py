@@ -70,8 +70,8 @@ def write_synthetic_dataset(root: Path, task: str = "opening", n_obs: int = 8, t
         img = np.zeros((16, 16), np.float32)
         Observation(
             rgb=np.zeros((16, 16, 3), np.uint8), depth=img, intrinsics=np.eye(3, dtype=np.float32),
-            cam_to_world=np.eye(4, dtype=np.float32), part_mask=img.astype(np.uint8), points=points,
-            point_parts=parts, meta={"category": "synthetic", "instance_id": f"box-{o:03d}"},
+            cam_to_world=np.eye(4, dtype=np.float32), mask=img > 0, points=points,
+            part_mask=img.astype(np.uint8), point_parts=parts, meta={"category": "synthetic", "instance_id": f"box-{o:03d}"},
         ).save(root / "observations" / f"{obs_id}.npz")
         obs_lines.append({"obs_id": obs_id, "category": "synthetic", "instance_id": f"box-{o:03d}", "joint_q": 0.0,
                           "camera": {"azimuth": 0.0, "elevation": 0.0, "distance": 1.0}, "seed": seed,

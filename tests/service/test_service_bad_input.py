@@ -25,7 +25,7 @@ def propose_body(**changes) -> dict:
 
 def map_body(**changes) -> dict:
     body = {"rgb": wire(OBS.rgb), "depth": wire(OBS.depth), "intrinsics": wire(OBS.intrinsics),
-            "extrinsics": wire(OBS.cam_to_world), "mask": wire(OBS.part_mask), "task": TASK, "k": 1}
+            "extrinsics": wire(OBS.cam_to_world), "mask": wire(OBS.mask), "task": TASK, "k": 1}
     return {**body, **changes}
 
 
@@ -75,7 +75,8 @@ CASES = [
     ("rgb dtype", "POST", "/map", map_body(rgb=wire(OBS.rgb.astype(np.float32))), 422, "rgb"),
     ("intrinsics not pinhole", "POST", "/map", map_body(intrinsics=wire(np.zeros((3, 3), np.float32))), 422, "intrinsics"),
     ("extrinsics not rigid", "POST", "/map", map_body(extrinsics=wire(np.ones((4, 4), np.float32))), 422, "extrinsics"),
-    ("empty mask", "POST", "/map", map_body(mask=wire(np.zeros_like(OBS.part_mask))), 422, "mask"),
+    ("empty mask", "POST", "/map", map_body(mask=wire(np.zeros_like(OBS.mask))), 422, "mask"),
+    ("part-labelled mask", "POST", "/map", map_body(mask=wire(OBS.part_mask)), 422, "mask"),
     ("k zero", "POST", "/map", map_body(k=0), 422, "k"),
     ("source pixel out of range", "POST", "/map", map_body(sources=[source(uv1=[500, 3])]), 422, "sources.0.uv1"),
     ("source pixel negative", "POST", "/map", map_body(sources=[source(uv2=[3, -1])]), 422, "sources.0.uv2"),

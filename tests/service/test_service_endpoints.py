@@ -52,7 +52,7 @@ def test_map_builds_cloud_from_depth_and_takes_explicit_sources(client):
     target, src = observation(), observation("syn-scissors", seed=5, angle=1.0)
     kp = src.meta["keypoints_px"]
     source = explicit_source(src.rgb, src.depth, src.intrinsics, src.part_mask, kp["base_grip"], kp["moving_grip"], "mine")
-    result = client.map(TASK, target.rgb, target.depth, target.intrinsics, target.cam_to_world, mask=target.part_mask, k=1, sources=[source])
+    result = client.map(TASK, target.rgb, target.depth, target.intrinsics, target.cam_to_world, mask=target.mask, k=1, sources=[source])
     assert result.pairs[0].source_id == "mine" and result.points.shape == (4096, 3)
     assert np.allclose(result.pairs[0].p2, result.points[result.pairs[0].point_index2])
 
