@@ -21,7 +21,6 @@ from client.wire import WireArray, decode_array
 from sim_harness.adaptation import AdaptConfig, InteractionLog, explore
 from sim_harness.assets import list_categories
 from sim_harness.evaluate import PolicySpec, evaluate
-from sim_harness.experiment import novel_categories
 
 TASK = "uncapping"
 PRIVILEGED_KEYS = {"part_mask", "point_parts", "parts", "meta", "category", "instance", "instance_id", "joint", "joint_q",
@@ -105,7 +104,7 @@ def recorded(tmp_path_factory, tiny_server, env):
         for policy in ("ours", "dualafford"):
             evaluate(PolicySpec(policy, proxy.url), TASK, "novel-unseen", 2)
         with BiAdaptClient(proxy.url, token=token, timeout=120) as client:
-            explore(client, env, TASK, novel_categories(TASK)[0], "mapped", AdaptConfig(budget=2, k_candidates=2, n_samples=4), InteractionLog(root / "log"))
+            explore(client, env, TASK, "mapped", AdaptConfig(budget=2, k_candidates=2, n_samples=4), InteractionLog(root / "log"))
         yield proxy.requests
 
 
