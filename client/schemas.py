@@ -7,18 +7,49 @@ JSON lists (Python prints floats exactly, so these round-trip too).
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
 
 from client.wire import WireArray
 
-VERSION_NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$"
-"""Checkpoint names: a plain file name (no separators, no leading dot), at most 64 chars."""
+VERSION_NAME_PATTERN = r"^[A-Za-z0-9](\.?[A-Za-z0-9_-])*\.?$"
+VERSION_NAME_MAX = 64
+"""Checkpoint names: a plain file name of [A-Za-z0-9_.-] (no separators, no leading dot, no
+'..'), at most VERSION_NAME_MAX characters."""
+JOB_ID_PATTERN = r"^[0-9a-f]{32}$"
 
-Vec2 = list[float]
-Vec3 = list[float]
-Mat3 = list[list[float]]
+TaskName = Literal["unfolding", "opening", "uncapping", "closing", "capping"]
+"""The five tasks (``biadapt.tasks.TASK_NAMES``; a test keeps the two equal), exactly."""
+
+# Limits on the work one request may ask for (documented in docs/contracts.md; 422 beyond).
+MAX_POINTS = 262_144  # rows of a point cloud
+MAX_CANDIDATES = 256  # K of /propose's candidates
+MAX_N_SAMPLES = 256  # orientations sampled per contact
+MAX_PROPOSE_SAMPLES = 8_192  # K * n_samples
+MAX_TOP_K = 256
+MAX_IMAGE_SIDE = 1024  # pixels, each side of every image
+MAX_SOURCES = 16  # explicit /map sources
+MAX_META_BYTES = 64 * 2**10  # a bundle's meta.json
+MAX_META_DEPTH = 16  # nesting of meta.json
+MAX_INTERACTIONS = 4096
+
+Vec2 = Annotated[list[float], Field(min_length=2, max_length=2)]
+Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
+Mat3 = Annotated[list[Vec3], Field(min_length=3, max_length=3)]
+
+
+def _rows_at_most(wire: WireArray | None, limit: int, what: str) -> WireArray | None:
+    """A wire array's first axis bounded in the schema (the rest is checked on decoding)."""
+    if wire is not None and wire.shape and wire.shape[0] > limit:
+        raise ValueError(f"has {wire.shape[0]} {what}; at most {limit}")
+    return wire
+
+
+def _image_at_most(wire: WireArray | None) -> WireArray | None:
+    if wire is not None and any(n > MAX_IMAGE_SIDE for n in wire.shape[:2]):
+        raise ValueError(f"image of shape {tuple(wire.shape)} is larger than {MAX_IMAGE_SIDE} pixels a side")
+    return wire
 
 
 class _Body(BaseModel):
@@ -36,6 +67,15 @@ class Served(BaseModel):
     backbone: str = Field(description="correspondence backbone as name@version")
 
 
+class Health(Served):
+    status: Literal["ok"]
+
+
+class Readiness(Served):
+    ready: bool
+    problems: list[str] = Field(description="why not ready, and what was skipped at start (e.g. unreadable active.json entries)")
+
+
 class ErrorBody(Served):
     error: str = Field(description="what went wrong, naming the field where there is one")
     field: str | None = Field(default=None, description="dotted path of the offending field")
@@ -49,9 +89,11 @@ class ExplicitSource(_Body):
     depth: WireArray = Field(description="(H, W) float, metres")
     intrinsics: WireArray = Field(description="(3, 3) float")
     mask: WireArray = Field(description="(H, W) uint8 part mask: 0 background, 1 base, 2 moving")
-    uv1: Vec2 = Field(min_length=2, max_length=2, description="first gripper's contact pixel (u, v)")
-    uv2: Vec2 = Field(min_length=2, max_length=2, description="second gripper's contact pixel (u, v)")
+    uv1: Vec2 = Field(description="first gripper's contact pixel (u, v)")
+    uv2: Vec2 = Field(description="second gripper's contact pixel (u, v)")
     source_id: str = Field(default="explicit", max_length=128)
+
+    _bounded_images = field_validator("rgb", "depth", "mask")(_image_at_most)
 
 
 class MapRequest(_Body):
@@ -60,12 +102,19 @@ class MapRequest(_Body):
     intrinsics: WireArray = Field(description="(3, 3) float pinhole matrix")
     extrinsics: WireArray = Field(description="(4, 4) float camera-to-world, OpenCV convention")
     mask: WireArray | None = Field(default=None, description="(H, W) uint8 part mask (0 background) or bool")
-    points: WireArray | None = Field(default=None, description="(N, 3) float target cloud; default: back-projected from depth inside the mask")
-    task: str
+    points: WireArray | None = Field(default=None, description=f"(N, 3) float target cloud, N <= {MAX_POINTS}; default: back-projected from depth inside the mask")
+    task: TaskName
     k: int = Field(default=5, ge=1, le=64, description="number of candidate pairs")
     n_points: int = Field(default=4096, ge=16, le=65536, description="size of the target cloud built from depth")
     seed: int = Field(default=0, ge=0)
-    sources: list[ExplicitSource] | None = Field(default=None, max_length=32, description="explicit sources instead of the supporting set")
+    sources: list[ExplicitSource] | None = Field(default=None, max_length=MAX_SOURCES, description="explicit sources instead of the supporting set")
+
+    _bounded_images = field_validator("rgb", "depth", "mask")(_image_at_most)
+
+    @field_validator("points")
+    @classmethod
+    def _bounded_cloud(cls, points: WireArray | None) -> WireArray | None:
+        return _rows_at_most(points, MAX_POINTS, "points")
 
 
 class CandidatePairOut(BaseModel):
@@ -87,12 +136,31 @@ class MapResponse(Served):
 
 # ---------------------------------------------------------------- /propose
 class ProposeRequest(_Body):
-    points: WireArray = Field(description="(N, 3) float world-frame point cloud")
-    task: str
-    candidates: WireArray | None = Field(default=None, description="(K, 2, 3) float contact pairs, e.g. from /map")
-    n_samples: int = Field(default=32, ge=1, le=1024)
-    top_k: int = Field(default=5, ge=1, le=1024)
+    points: WireArray = Field(description=f"(N, 3) float world-frame point cloud, N <= {MAX_POINTS}")
+    task: TaskName
+    candidates: WireArray | None = Field(default=None, description=f"(K, 2, 3) float contact pairs, e.g. from /map; K <= {MAX_CANDIDATES}")
+    n_samples: int = Field(default=32, ge=1, le=MAX_N_SAMPLES,
+                           description=f"orientations sampled per contact; with candidates, K * n_samples <= {MAX_PROPOSE_SAMPLES}")
+    top_k: int = Field(default=5, ge=1, le=MAX_TOP_K)
     seed: int = Field(default=0, ge=0)
+
+    @field_validator("points")
+    @classmethod
+    def _bounded_cloud(cls, points: WireArray) -> WireArray:
+        return _rows_at_most(points, MAX_POINTS, "points")
+
+    @field_validator("candidates")
+    @classmethod
+    def _bounded_candidates(cls, candidates: WireArray | None) -> WireArray | None:
+        return _rows_at_most(candidates, MAX_CANDIDATES, "candidates")
+
+    @field_validator("n_samples")
+    @classmethod
+    def _bounded_work(cls, n_samples: int, info: ValidationInfo) -> int:
+        candidates = info.data.get("candidates")
+        if candidates is not None and candidates.shape and candidates.shape[0] * n_samples > MAX_PROPOSE_SAMPLES:
+            raise ValueError(f"{candidates.shape[0]} candidates x {n_samples} samples exceeds {MAX_PROPOSE_SAMPLES}; send fewer of either")
+        return n_samples
 
 
 class ActionOut(BaseModel):
@@ -118,26 +186,33 @@ class ProposeResponse(Served):
 class InteractionIn(_Body):
     """One trial, as in the dataset's interactions.jsonl, with its observation's points."""
 
-    points: WireArray = Field(description="(N, 3) float observation cloud")
-    p1: Vec3 = Field(min_length=3, max_length=3)
-    R1: Mat3 = Field(min_length=3, max_length=3)
-    p2: Vec3 = Field(min_length=3, max_length=3)
-    R2: Mat3 = Field(min_length=3, max_length=3)
+    points: WireArray = Field(description=f"(N, 3) float observation cloud, N <= {MAX_POINTS}")
+    p1: Vec3
+    R1: Mat3
+    p2: Vec3
+    R2: Mat3
     success: bool
+
+    @field_validator("points")
+    @classmethod
+    def _bounded_cloud(cls, points: WireArray) -> WireArray:
+        return _rows_at_most(points, MAX_POINTS, "points")
 
 
 class AdaptRequest(_Body):
     category: str = Field(pattern=r"^[A-Za-z0-9_-]{1,64}$")
-    task: str
-    interactions: list[InteractionIn] = Field(min_length=1, max_length=4096)
+    task: TaskName
+    interactions: list[InteractionIn] = Field(min_length=1, max_length=MAX_INTERACTIONS)
     steps: int = Field(default=100, ge=1, le=100_000)
     lr: float = Field(default=1e-4, gt=0, le=1.0)
     seed: int = Field(default=0, ge=0)
-    name: str | None = Field(default=None, pattern=VERSION_NAME_PATTERN, description="version name of the result")
+    name: str | None = Field(default=None, pattern=VERSION_NAME_PATTERN, max_length=VERSION_NAME_MAX, description="version name of the result")
     activate: bool = Field(default=True, description="make the result active when training ends")
 
 
-JobStatus = Literal["queued", "running", "succeeded", "failed"]
+JobStatus = Literal["queued", "running", "succeeded", "failed", "interrupted"]
+"""``interrupted``: the server stopped (or its worker died) before the job ended; see
+``result_version`` for whether it had already stored its version."""
 
 
 class AdaptJobOut(Served):
@@ -155,7 +230,7 @@ class AdaptJobOut(Served):
 # ---------------------------------------------------------------- /checkpoint
 class CheckpointInfo(BaseModel):
     name: str
-    task: str | None = Field(description="the task the checkpoint was trained for (from its meta.json)")
+    task: TaskName | None = Field(description="the task the checkpoint was trained for (from its meta.json; null: unreadable)")
     is_active: bool
     created: float = Field(description="unix time the version was written")
     meta: dict
@@ -170,6 +245,6 @@ class CheckpointOut(Served):
 
 
 class SaveRequest(_Body):
-    name: str = Field(pattern=VERSION_NAME_PATTERN)
-    task: str = Field(description="whose active model to store")
+    name: str = Field(pattern=VERSION_NAME_PATTERN, max_length=VERSION_NAME_MAX)
+    task: TaskName = Field(description="whose active model to store")
     note: str | None = Field(default=None, max_length=1000)

@@ -1,25 +1,17 @@
-"""/adapt: check the trials now, then fine-tune, store and (optionally) activate in the
-background, while /map and /propose keep answering from the active version."""
+"""/adapt: check the trials now, then fine-tune and store in a worker process, and activate
+(optionally) in the server, while /map and /propose keep answering from the active version."""
 
 from __future__ import annotations
 
 import time
-
-import numpy as np
+from dataclasses import dataclass
 
 from client import schemas
 from service import modelapi, validation
-from service.engine import Engine
-from service.errors import ApiError, bad_input
+from service.engine import Engine, load_model
+from service.errors import ApiError
 from service.jobs import JobRunner, JobState, Progress
-from service.store import validate_name
-
-
-def _point(values: list[float], field: str) -> np.ndarray:
-    p = np.asarray(values, dtype=np.float64)
-    if p.shape != (3,):
-        raise bad_input(field, f"a point has 3 coordinates; got {p.shape}")
-    return p
+from service.store import VersionStore, validate_name
 
 
 def _interactions(req: schemas.AdaptRequest, task: str) -> list:
@@ -29,18 +21,41 @@ def _interactions(req: schemas.AdaptRequest, task: str) -> list:
         f = f"interactions.{i}."
         out.append(interaction(
             points=validation.cloud(rec.points, f + "points"), task=task,
-            p1=_point(rec.p1, f + "p1"), R1=validation.rotation(rec.R1, f + "R1"),
-            p2=_point(rec.p2, f + "p2"), R2=validation.rotation(rec.R2, f + "R2"),
+            p1=validation.point(rec.p1, f + "p1"), R1=validation.rotation(rec.R1, f + "R1"),
+            p2=validation.point(rec.p2, f + "p2"), R2=validation.rotation(rec.R2, f + "R2"),
             success=rec.success,
         ))
     return out
+
+
+@dataclass(frozen=True)
+class FinetuneWork:
+    """One fine-tuning job, as the worker process receives it (pickled): it loads the base
+    version from the store, fine-tunes, and commits the result there."""
+
+    store_root: str
+    base_version: str
+    name: str
+    records: list  # models.data.Interaction, checked
+    steps: int
+    lr: float
+    seed: int
+    meta: dict
+
+    def __call__(self, progress: Progress) -> dict:
+        finetune, save, load = modelapi.resolve("finetune"), modelapi.resolve("save_checkpoint"), modelapi.resolve("load_checkpoint")
+        store = VersionStore(self.store_root, sweep=False)
+        base = load_model(store.get(self.base_version).path, f"checkpoint {self.base_version!r}", "task")
+        model = finetune(base, self.records, steps=self.steps, lr=self.lr, seed=self.seed,
+                         progress=lambda step, steps, loss: progress(0.95 * step / max(1, steps)))
+        store.create(self.name, lambda d: save(model, d, self.meta), check=load)
+        return {"version": self.name, "activated": False}
 
 
 def start(engine: Engine, runner: JobRunner, req: schemas.AdaptRequest) -> JobState:
     task = validation.task_name(req.task)
     base = engine.model_for(task)
     records = _interactions(req, task)
-    finetune, save, load = modelapi.resolve("finetune"), modelapi.resolve("save_checkpoint"), modelapi.resolve("load_checkpoint")
     name = validate_name(req.name or f"{req.category}-{task}-{time.strftime('%Y%m%d-%H%M%S')}-{time.time_ns() % 10**6:06d}", "name")
     if (engine.store.versions_dir / name).exists():
         raise ApiError(409, f"checkpoint version {name!r} already exists", "name")
@@ -48,23 +63,24 @@ def start(engine: Engine, runner: JobRunner, req: schemas.AdaptRequest) -> JobSt
         "parent": base.name, "adapted_on": req.category, "n_interactions": len(records),
         "n_successes": int(sum(r.success for r in records)), "steps": req.steps, "lr": req.lr, "seed": req.seed,
     }
+    work = FinetuneWork(str(engine.store.root), base.name, name, records, req.steps, req.lr, req.seed, meta)
 
-    def work(progress: Progress) -> dict:
-        model = finetune(base.model, records, steps=req.steps, lr=req.lr, seed=req.seed,
-                         progress=lambda step, steps, loss: progress(0.95 * step / max(1, steps)))
-        engine.store.create(name, lambda d: save(model, d, meta), check=load)
+    def finish(result: dict) -> dict:
         if req.activate:
-            engine.activate(name)
-        return {"version": name, "activated": req.activate}
+            engine.activate(result["version"])
+        return {**result, "activated": req.activate}
 
-    labels = {"category": req.category, "task": task, "base_version": base.name}
-    return runner.submit(work, labels)
+    labels = {"category": req.category, "task": task, "base_version": base.name, "version": name}
+    return runner.submit(work, labels, finish)
 
 
 def job_out(engine: Engine, job: JobState) -> schemas.AdaptJobOut:
+    result_version = job.result.get("version")
+    if result_version is None and job.status == "interrupted" and (engine.store.versions_dir / job.labels["version"]).is_dir():
+        result_version = job.labels["version"]  # stored just before the interruption
     return schemas.AdaptJobOut(
         job_id=job.job_id, status=job.status, progress=job.progress, error=job.error,
         category=job.labels["category"], task=job.labels["task"], base_version=job.labels["base_version"],
-        result_version=job.result.get("version"), activated=bool(job.result.get("activated", False)),
+        result_version=result_version, activated=bool(job.result.get("activated", False)),
         version=engine.active().get(job.labels["task"]), active=engine.active(), backbone=engine.backbone_label,
     )

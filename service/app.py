@@ -15,7 +15,7 @@ import biadapt
 from client.schemas import ErrorBody
 from service.engine import Engine
 from service.errors import ApiError
-from service.jobs import JobRunner, ThreadJobRunner
+from service.jobs import JobRecords, JobRunner, ProcessJobRunner
 from service.limits import BodySizeLimit
 from service.metrics import Metrics
 from service.routes import adapt, checkpoint, inference, ops
@@ -28,11 +28,12 @@ DESCRIPTION = """Bi-Adapt inference service.
 
 * `/map` maps contact pairs from the supporting set (or explicit sources) onto a target image;
 * `/propose` ranks bimanual actions on a point cloud;
-* `/adapt` fine-tunes the active checkpoint of a task on new interactions, in the background;
+* `/adapt` fine-tunes the active checkpoint of a task on new interactions, in a worker process;
 * `/checkpoint` lists, activates (rolls back), saves, exports, imports and deletes versions.
 
 Arrays travel as `{dtype, shape, data}` with `data` the base64 of little-endian bytes.
-`/adapt` and the checkpoint calls that change state need `Authorization: Bearer <token>`.
+`/adapt`, the checkpoint calls that change state and export need `Authorization: Bearer <token>`.
+Limits on the work of one request are in the schemas (422 beyond).
 Every response names the active versions and the backbone (in the body for JSON results, and
 in the `X-BiAdapt-Active` and `X-BiAdapt-Backbone` headers always).
 """
@@ -47,15 +48,23 @@ def error_response(request: Request, status: int, message: str, field: str | Non
 
 
 def _field_of(loc: tuple) -> str:
-    parts = [str(p) for p in loc if p != "body"]
+    parts = [str(p) for p in loc[1:]] if loc and loc[0] in ("body", "query", "path", "header") else [str(p) for p in loc]
     return ".".join(parts) or "body"
+
+
+def served_headers(engine: Engine) -> dict[str, str]:
+    """Active versions and backbone as headers.  Tasks, names and the backbone are all
+    validated against ASCII patterns; ``ascii`` keeps the header safe whatever happens."""
+    active = ",".join(f"{t}={v}" for t, v in engine.active().items())
+    return {"X-BiAdapt-Active": ascii(active)[1:-1], "X-BiAdapt-Backbone": ascii(engine.backbone_label)[1:-1]}
 
 
 def create_app(settings: ServiceSettings | None = None, runner: JobRunner | None = None) -> FastAPI:
     settings = settings or ServiceSettings()
     store = VersionStore(settings.checkpoint_dir)
     engine = Engine(settings, store)
-    runner = runner or ThreadJobRunner(settings.adapt_workers, settings.jobs_kept)
+    runner = runner or ProcessJobRunner(JobRecords(store.jobs_dir, settings.jobs_kept), settings.adapt_workers,
+                                        settings.adapt_niceness, settings.adapt_threads)
     metrics = Metrics()
 
     @asynccontextmanager
@@ -80,8 +89,7 @@ def create_app(settings: ServiceSettings | None = None, runner: JobRunner | None
         route = getattr(request.scope.get("route"), "path", "unmatched")
         metrics.requests.labels(route, request.method, str(response.status_code)).inc()
         metrics.latency.labels(route).observe(time.perf_counter() - start)
-        response.headers["X-BiAdapt-Active"] = ",".join(f"{t}={v}" for t, v in engine.active().items())
-        response.headers["X-BiAdapt-Backbone"] = engine.backbone_label
+        response.headers.update(served_headers(engine))
         return response
 
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
@@ -98,12 +106,13 @@ def create_app(settings: ServiceSettings | None = None, runner: JobRunner | None
 
     @app.exception_handler(StarletteHTTPException)
     async def http_error(request: Request, err: StarletteHTTPException):
-        return error_response(request, err.status_code, str(err.detail))
+        field = "body" if err.status_code == 400 else None
+        return error_response(request, err.status_code, str(err.detail), field)
 
     @app.exception_handler(Exception)
     async def internal_error(request: Request, err: Exception):
         log.exception("unhandled error on %s %s", request.method, request.url.path)
-        return error_response(request, 500, f"internal error: {type(err).__name__}: {err}")
+        return error_response(request, 500, "internal error (logged by the server)")
 
     for router in (ops.router, inference.router, adapt.router, checkpoint.router):
         app.include_router(router)

@@ -21,6 +21,19 @@ from service.store import VersionStore
 log = logging.getLogger("biadapt.service")
 
 
+def load_model(path, what: str, field: str) -> Any:
+    """``load_checkpoint`` on ``path``; a failure is a 422 saying what is wrong with the
+    checkpoint, without the server's paths (those, and the traceback, go to the log)."""
+    try:
+        return modelapi.resolve("load_checkpoint")(path)
+    except ApiError:
+        raise
+    except Exception as err:  # noqa: BLE001 - a broken checkpoint must not take the server down
+        log.warning("%s at %s cannot be loaded", what, path, exc_info=True)
+        reason = str(err).replace(f"checkpoint {path}", "checkpoint").replace(str(path), "<checkpoint>")
+        raise ApiError(422, f"{what} cannot be loaded: {reason}", field) from None
+
+
 @dataclass(frozen=True)
 class Loaded:
     name: str
@@ -38,6 +51,7 @@ class Engine:
         self.backbone_error: str | None = None
         self._supporting: dict[str, Any] = {}
         self._supporting_lock = threading.Lock()
+        self.start_problems: list[str] = []  # what start() skipped, shown by /readyz
 
     def start(self) -> None:
         """Load the backbone and every task's active version; failures are logged and
@@ -45,13 +59,17 @@ class Engine:
         try:
             self._backbone = modelapi.resolve("get_backbone")(self.settings.backbone)
         except Exception as err:  # noqa: BLE001 - any backbone failure is a readiness problem
-            self.backbone_error = getattr(err, "message", None) or repr(err)
-            log.warning("backbone %s unavailable: %s", self.settings.backbone, self.backbone_error)
-        for task, name in self.store.active().items():
+            log.warning("backbone %s unavailable", self.settings.backbone, exc_info=True)
+            self.backbone_error = getattr(err, "message", None) or "it could not be loaded (see the server log)"
+        usable, skipped = self.store.read_pointer()
+        for task, name in usable.items():
             try:
                 self._loaded[task] = self._load(name)
             except ApiError as err:
-                log.warning("active version %s for %s not loaded: %s", name, task, err.message)
+                skipped.append(f"active version {name} for {task} not loaded: {err.message}")
+        for problem in skipped:
+            log.warning("%s", problem)
+        self.start_problems = skipped
 
     # -- state
     @property
@@ -77,13 +95,10 @@ class Engine:
     def _load(self, name: str) -> Loaded:
         info = self.store.get(name)
         if info.task is None:
-            raise ApiError(422, f"checkpoint {name!r} has no task in its meta.json", "name")
-        try:
-            model = modelapi.resolve("load_checkpoint")(info.path)
-        except ApiError:
-            raise
-        except Exception as err:  # noqa: BLE001 - a broken checkpoint must not take the server down
-            raise ApiError(422, f"checkpoint {name!r} cannot be loaded: {err}", "name") from None
+            raise ApiError(422, f"checkpoint {name!r} names no valid task in its meta.json", "name")
+        model = load_model(info.path, f"checkpoint {name!r}", "name")
+        if model.task != info.task:
+            raise ApiError(422, f"checkpoint {name!r} says task {info.task!r} but its weights are for {model.task!r}", "name")
         return Loaded(name, info.task, model)
 
     def activate(self, name: str) -> Loaded:
@@ -105,6 +120,7 @@ class Engine:
                 cls = modelapi.resolve("SupportingSet")
                 try:
                     self._supporting[task] = cls.load(root / task)
-                except (OSError, ValueError, KeyError) as err:
-                    raise unavailable(f"the supporting set in {root / task} cannot be loaded: {err}") from None
+                except (OSError, ValueError, KeyError):
+                    log.exception("the supporting set in %s cannot be loaded", root / task)
+                    raise unavailable(f"the supporting set for task {task!r} cannot be loaded (see the server log)") from None
             return self._supporting[task]

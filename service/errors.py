@@ -10,6 +10,9 @@ class ApiError(Exception):
         self.message = message
         self.field = field
 
+    def __reduce__(self):  # picklable, to travel back from a worker process
+        return (type(self), (self.status, self.message, self.field))
+
 
 def bad_input(field: str, message: str) -> ApiError:
     return ApiError(422, f"{field}: {message}", field)

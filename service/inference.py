@@ -7,7 +7,7 @@ import numpy as np
 from biadapt.observation import Observation, backproject
 from biadapt.rotations import matrix_to_quat
 from client import schemas
-from client.wire import FLOAT_DTYPES, encode_array
+from client.wire import encode_array
 from service import modelapi, validation
 from service.engine import Engine
 from service.errors import ApiError, bad_input
@@ -26,7 +26,7 @@ def propose(engine: Engine, req: schemas.ProposeRequest) -> schemas.ProposeRespo
     points = validation.cloud(req.points, "points")
     candidates = None
     if req.candidates is not None:
-        candidates = validation.array(req.candidates, "candidates", dtypes=FLOAT_DTYPES, shape=(None, 2, 3), min_rows=1).astype(np.float32)
+        candidates = validation.float_array(req.candidates, "candidates", shape=(None, 2, 3), min_rows=1)
     loaded = engine.model_for(task)
     fn = modelapi.resolve("propose")
     actions = _call_model(fn, loaded.model, points, task, candidates=candidates, n_samples=req.n_samples, top_k=req.top_k, seed=req.seed)

@@ -4,6 +4,7 @@ Layout under ``root``::
 
     versions/<name>/model.safetensors, meta.json   one committed version each
     active.json                                    {task: name}
+    jobs/<job_id>.json                             adaptation job records (service.jobs)
     .tmp-*/                                         writes in progress (or interrupted)
 
 A version is written into a fresh ``.tmp-*`` directory, fsynced, then renamed into
@@ -16,6 +17,7 @@ from __future__ import annotations
 
 import io
 import json
+import logging
 import os
 import re
 import shutil
@@ -26,11 +28,28 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from biadapt.tasks import TASK_NAMES
 from client.bundle import BUNDLE_FILES, META_FILE, MODEL_FILE, pack_bundle
-from client.schemas import VERSION_NAME_PATTERN
+from client.schemas import MAX_META_BYTES, MAX_META_DEPTH, VERSION_NAME_MAX, VERSION_NAME_PATTERN
 from service.errors import ApiError, bad_input
 
-_NAME = re.compile(VERSION_NAME_PATTERN)
+log = logging.getLogger("biadapt.service")
+_PATTERN = re.compile(VERSION_NAME_PATTERN)
+
+
+def is_version_name(name: object) -> bool:
+    return isinstance(name, str) and len(name) <= VERSION_NAME_MAX and _PATTERN.fullmatch(name) is not None
+
+
+def checkpoint_task(meta: dict) -> str:
+    """The task of a checkpoint: the one place it is read.  ``meta["task"]`` must be one of the
+    five, exactly, and agree with the task of the config the weights are loaded with."""
+    task, config = meta.get("task"), meta.get("config")
+    if not isinstance(task, str) or task not in TASK_NAMES:
+        raise ValueError(f"{META_FILE} names no valid task (expected one of {', '.join(TASK_NAMES)})")
+    if not isinstance(config, dict) or config.get("task") != task:
+        raise ValueError(f"{META_FILE} says task {task!r} but its config is for another task")
+    return task
 
 
 @dataclass(frozen=True)
@@ -42,15 +61,56 @@ class VersionInfo:
 
     @property
     def task(self) -> str | None:
-        task = self.meta.get("task")
-        return task if isinstance(task, str) else None
+        """The checkpoint's validated task; None when its meta.json names none it can serve."""
+        try:
+            return checkpoint_task(self.meta)
+        except ValueError:
+            return None
 
 
 def validate_name(name: str, field: str = "name") -> str:
     """A version name is a plain file name; anything path-like is refused."""
-    if not isinstance(name, str) or not _NAME.fullmatch(name) or ".." in name:
+    if not is_version_name(name):
         raise bad_input(field, f"invalid checkpoint name {name!r}: use 1-64 of [A-Za-z0-9_.-], starting with a letter or digit, no '..'")
     return name
+
+
+def json_depth_at_most(text: bytes, limit: int) -> bool:
+    """Whether JSON ``text`` nests at most ``limit`` deep (scanned, so no recursion)."""
+    depth, in_string, escaped = 0, False, False
+    for byte in text:
+        if in_string:
+            if escaped:
+                escaped = False
+            elif byte == 0x5C:  # backslash
+                escaped = True
+            elif byte == 0x22:  # quote
+                in_string = False
+        elif byte == 0x22:
+            in_string = True
+        elif byte in (0x5B, 0x7B):  # [ {
+            depth += 1
+            if depth > limit:
+                return False
+        elif byte in (0x5D, 0x7D):
+            depth -= 1
+    return True
+
+
+def parse_meta(raw: bytes) -> dict:
+    """A bundle's meta.json, bounded in size and depth, with a valid task (ValueError if not)."""
+    if len(raw) > MAX_META_BYTES:
+        raise ValueError(f"{META_FILE} has {len(raw)} bytes; at most {MAX_META_BYTES}")
+    if not json_depth_at_most(raw, MAX_META_DEPTH):
+        raise ValueError(f"{META_FILE} is nested deeper than {MAX_META_DEPTH} levels")
+    try:
+        meta = json.loads(raw)
+    except ValueError as err:
+        raise ValueError(f"{META_FILE} is not JSON: {err}") from None
+    if not isinstance(meta, dict):
+        raise ValueError(f"{META_FILE} must hold a JSON object")
+    checkpoint_task(meta)
+    return meta
 
 
 def _fsync_dir(path: Path) -> None:
@@ -81,14 +141,19 @@ def atomic_write_text(path: Path, text: str) -> None:
 class VersionStore:
     """Thread-safe; every state change is one atomic rename."""
 
-    def __init__(self, root: Path):
+    def __init__(self, root: Path, sweep: bool = True):
+        """``sweep``: remove leftovers of interrupted writes (only the serving process does;
+        a worker opening the same store must not delete writes in progress)."""
         self.root = Path(root)
         self.versions_dir = self.root / "versions"
+        self.jobs_dir = self.root / "jobs"
         self.pointer = self.root / "active.json"
         self._lock = threading.RLock()
         self.versions_dir.mkdir(parents=True, exist_ok=True)
-        for leftover in self.root.glob(".tmp-*"):
-            shutil.rmtree(leftover, ignore_errors=True) if leftover.is_dir() else leftover.unlink(missing_ok=True)
+        self.jobs_dir.mkdir(exist_ok=True)
+        if sweep:
+            for leftover in [*self.root.glob(".tmp-*"), *self.jobs_dir.glob(".tmp-*")]:
+                shutil.rmtree(leftover, ignore_errors=True) if leftover.is_dir() else leftover.unlink(missing_ok=True)
 
     # -- reading
     def get(self, name: str) -> VersionInfo:
@@ -97,26 +162,51 @@ class VersionStore:
             raise ApiError(404, f"unknown checkpoint version {name!r}", "name")
         try:
             meta = json.loads((path / META_FILE).read_text(encoding="utf-8"))
-        except (OSError, ValueError) as err:
-            raise ApiError(500, f"checkpoint {name!r} has an unreadable {META_FILE}: {err}") from None
+        except (OSError, ValueError, RecursionError) as err:
+            log.warning("checkpoint %s: unreadable %s: %s", name, META_FILE, err)
+            meta = {}
         return VersionInfo(name, path, (path / MODEL_FILE).stat().st_mtime, meta if isinstance(meta, dict) else {})
 
     def list(self) -> list[VersionInfo]:
-        names = sorted(p.name for p in self.versions_dir.iterdir() if _NAME.fullmatch(p.name) and (p / MODEL_FILE).is_file())
+        names = sorted(p.name for p in self.versions_dir.iterdir() if is_version_name(p.name) and (p / MODEL_FILE).is_file())
         return sorted((self.get(n) for n in names), key=lambda v: (v.created, v.name))
 
-    def active(self) -> dict[str, str]:
-        """task -> version, leaving out pointers to versions that are gone."""
+    def read_pointer(self) -> tuple[dict[str, str], list[str]]:
+        """The usable entries of ``active.json`` (task -> version) and why others were skipped.
+        An entry is usable when its task is one of the five, its version exists and that
+        version's validated task is the same; nothing in the file can stop the server."""
         try:
             pointer = json.loads(self.pointer.read_text(encoding="utf-8"))
         except FileNotFoundError:
-            return {}
-        return {t: n for t, n in pointer.items() if isinstance(n, str) and _NAME.fullmatch(n) and (self.versions_dir / n / MODEL_FILE).is_file()}
+            return {}, []
+        except (OSError, ValueError, RecursionError):
+            return {}, ["active.json is unreadable (not a JSON object); no version was activated from it"]
+        if not isinstance(pointer, dict):
+            return {}, ["active.json is not a JSON object; no version was activated from it"]
+        usable, skipped = {}, []
+        for task, name in pointer.items():
+            shown = ascii(task)
+            if task not in TASK_NAMES:
+                skipped.append(f"active.json: skipped entry {shown}: not one of the tasks {', '.join(TASK_NAMES)}")
+            elif not is_version_name(name):
+                skipped.append(f"active.json: skipped entry for {task}: {ascii(name)} is not a version name")
+            elif not (self.versions_dir / name / MODEL_FILE).is_file():
+                skipped.append(f"active.json: skipped entry for {task}: version {name} is gone")
+            elif self.get(name).task != task:
+                skipped.append(f"active.json: skipped entry for {task}: version {name} is not a valid {task} checkpoint")
+            else:
+                usable[task] = name
+        return usable, skipped
+
+    def active(self) -> dict[str, str]:
+        """task -> version, leaving out entries that cannot be served (see ``read_pointer``)."""
+        return self.read_pointer()[0]
 
     # -- changing
     def set_active(self, task: str, name: str) -> dict[str, str]:
         with self._lock:
-            self.get(name)
+            if self.get(name).task != task:
+                raise ApiError(422, f"checkpoint {name!r} is not a valid {task} checkpoint", "name")
             pointer = {**self.active(), task: name}
             atomic_write_text(self.pointer, json.dumps(pointer, indent=1, sort_keys=True))
             return pointer
@@ -134,7 +224,8 @@ class VersionStore:
             write(tmp)
             missing = [f for f in BUNDLE_FILES if not (tmp / f).is_file()]
             if missing:
-                raise ApiError(500, f"checkpoint writer left out {missing}")
+                log.error("checkpoint writer for %s left out %s", name, missing)
+                raise ApiError(500, "internal error: the checkpoint could not be written")
             if check is not None:
                 check(tmp)
             _fsync_tree(tmp)
@@ -164,20 +255,31 @@ class VersionStore:
 
     @staticmethod
     def read_bundle(bundle: bytes) -> dict[str, bytes]:
-        """The two files of a bundle, read in memory (nothing is extracted by path)."""
+        """The two files of a bundle, read in memory (nothing is extracted by path).  Members
+        are checked before any is read: plain (not sparse) files, whose sizes add up to no
+        more than the bundle itself, so nothing unpacks to more than was uploaded."""
+        expected = f"a bundle holds exactly the regular files {', '.join(BUNDLE_FILES)}"
         try:
             with tarfile.open(fileobj=io.BytesIO(bundle), mode="r:") as tar:
-                members = tar.getmembers()
+                members = []
+                for member in tar:
+                    members.append(member)
+                    if len(members) > len(BUNDLE_FILES):
+                        raise bad_input("body", f"{expected}; got more members")
                 names = sorted(m.name for m in members)
-                if names != sorted(BUNDLE_FILES) or not all(m.isreg() for m in members):
-                    raise bad_input("body", f"a bundle holds exactly the regular files {', '.join(BUNDLE_FILES)}; got {names}")
+                if names != sorted(BUNDLE_FILES):
+                    raise bad_input("body", f"{expected}; got {ascii(names)}")
+                if any(m.issparse() for m in members):
+                    raise bad_input("body", f"{expected}; a sparse member is refused")
+                if not all(m.isreg() for m in members):
+                    raise bad_input("body", f"{expected}; got a link or special file")
+                if sum(m.size for m in members) > len(bundle):
+                    raise bad_input("body", "the members claim more bytes than the bundle holds")
                 files = {m.name: tar.extractfile(m).read() for m in members}  # type: ignore[union-attr]
-        except tarfile.TarError as err:
-            raise bad_input("body", f"not a checkpoint bundle (uncompressed tar): {err}") from None
+        except tarfile.TarError:
+            raise bad_input("body", "not a checkpoint bundle (an uncompressed tar)") from None
         try:
-            meta = json.loads(files[META_FILE])
+            parse_meta(files[META_FILE])
         except ValueError as err:
-            raise bad_input("body", f"{META_FILE} in the bundle is not JSON: {err}") from None
-        if not isinstance(meta, dict):
-            raise bad_input("body", f"{META_FILE} in the bundle must hold a JSON object")
+            raise bad_input("body", f"the bundle's {err}") from None
         return files

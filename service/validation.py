@@ -23,14 +23,35 @@ def array(wire: WireArray, field: str, **checks) -> np.ndarray:
         raise bad_input(err.field, err.message) from None
 
 
+def float32(values, field: str) -> np.ndarray:
+    """As float32, refusing values that overflow it (finite float64 can become Inf)."""
+    with np.errstate(over="ignore"):
+        out = np.asarray(values, dtype=np.float64).astype(np.float32)
+    if not np.isfinite(out).all():
+        raise bad_input(field, f"values beyond float32 (|x| > {float(np.finfo(np.float32).max):.3g}) or non-finite")
+    return out
+
+
+def float_array(wire: WireArray, field: str, shape: tuple[int | None, ...], min_rows: int = 0) -> np.ndarray:
+    """A float wire array of ``shape``, as finite float32."""
+    return float32(array(wire, field, dtypes=FLOAT_DTYPES, shape=shape, min_rows=min_rows), field)
+
+
 def cloud(wire: WireArray, field: str) -> np.ndarray:
-    """(N, 3) finite float world points, N >= 1."""
+    """(N, 3) finite float32 world points, N >= 1."""
     if wire.shape[:1] == [0]:
         raise bad_input(field, "the point cloud is empty")
-    return array(wire, field, dtypes=FLOAT_DTYPES, shape=(None, 3), min_rows=1).astype(np.float32)
+    return float_array(wire, field, shape=(None, 3), min_rows=1)
+
+
+def point(values: list[float], field: str) -> np.ndarray:
+    """A 3-vector (its length is checked by the schema) that fits float32."""
+    float32(values, field)
+    return np.asarray(values, dtype=np.float64)
 
 
 def rotation(matrix: list[list[float]], field: str, tol: float = 1e-3) -> np.ndarray:
+    """A proper rotation; the schema has already checked it is 3 lists of 3 numbers."""
     r = np.asarray(matrix, dtype=np.float64)
     if r.shape != (3, 3):
         raise bad_input(field, f"a rotation is 3x3; got shape {r.shape}")
@@ -46,12 +67,12 @@ def image_set(rgb: WireArray, depth: WireArray | None, intrinsics: WireArray | N
     if h < 2 or w < 2:
         raise bad_input(f"{prefix}rgb", f"image of {h}x{w} pixels is too small")
     if depth is not None:
-        d = array(depth, f"{prefix}depth", dtypes=FLOAT_DTYPES, shape=(h, w)).astype(np.float32)
+        d = float_array(depth, f"{prefix}depth", shape=(h, w))
         if (d < 0).any():
             raise bad_input(f"{prefix}depth", "negative depth")
         out["depth"] = d
     if intrinsics is not None:
-        k = array(intrinsics, f"{prefix}intrinsics", dtypes=FLOAT_DTYPES, shape=(3, 3)).astype(np.float32)
+        k = float_array(intrinsics, f"{prefix}intrinsics", shape=(3, 3))
         if not (k[0, 0] > 0 and k[1, 1] > 0 and np.allclose(k[2], [0, 0, 1])):
             raise bad_input(f"{prefix}intrinsics", "not a pinhole matrix (fx, fy > 0, last row 0 0 1)")
         out["intrinsics"] = k
@@ -62,7 +83,7 @@ def image_set(rgb: WireArray, depth: WireArray | None, intrinsics: WireArray | N
 
 
 def extrinsics(wire: WireArray, field: str = "extrinsics") -> np.ndarray:
-    t = array(wire, field, dtypes=FLOAT_DTYPES, shape=(4, 4)).astype(np.float32)
+    t = float_array(wire, field, shape=(4, 4))
     if not np.allclose(t[3], [0, 0, 0, 1]):
         raise bad_input(field, "a camera-to-world transform has last row 0 0 0 1")
     rotation(t[:3, :3].tolist(), field, tol=1e-3)

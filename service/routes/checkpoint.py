@@ -1,24 +1,26 @@
 """/checkpoint: list, show, activate (= roll back), save, export, import, delete.
-Everything that changes state needs the token."""
+Everything that changes state, and export (it hands out the weights), needs the token."""
 
 from __future__ import annotations
 
-from fastapi import APIRouter, Depends, Query, Request, Response
+from fastapi import APIRouter, Depends, Path, Query, Request, Response
 from starlette.concurrency import run_in_threadpool
 
 from client import schemas
 from service import modelapi
-from service.auth import require_token
-from service.engine import Engine
-from service.errors import ApiError
-from service.store import META_FILE, MODEL_FILE, VersionInfo, validate_name
+from service.auth import require_export_token, require_token
+from service.engine import Engine, load_model
+from service.routes.responses import AUTH_ERRORS, BODY_ERRORS, errors
+from service.store import META_FILE, MODEL_FILE, VersionInfo
 from service.validation import task_name
 
 router = APIRouter(prefix="/checkpoint", tags=["checkpoints"])
-ERRORS = {401: {"model": schemas.ErrorBody}, 403: {"model": schemas.ErrorBody}, 404: {"model": schemas.ErrorBody},
-          409: {"model": schemas.ErrorBody}, 422: {"model": schemas.ErrorBody}}
 AUTH = [Depends(require_token)]
 BUNDLE_TYPE = "application/x-tar"
+BUNDLE_BODY = {"requestBody": {"required": True, "description": "the bundle: an uncompressed tar of model.safetensors and meta.json",
+                               "content": {BUNDLE_TYPE: {"schema": {"type": "string", "format": "binary"}},
+                                           "application/octet-stream": {"schema": {"type": "string", "format": "binary"}}}}}
+Name = Path(pattern=schemas.VERSION_NAME_PATTERN, max_length=schemas.VERSION_NAME_MAX, description="a version name")
 
 
 def _info(engine: Engine, v: VersionInfo) -> schemas.CheckpointInfo:
@@ -39,8 +41,8 @@ def list_versions(request: Request) -> schemas.CheckpointList:
     return _listing(request.app.state.engine)
 
 
-@router.post("/save", response_model=schemas.CheckpointOut, status_code=201, responses=ERRORS, dependencies=AUTH,
-             summary="Store the active model of a task again under a new name")
+@router.post("/save", response_model=schemas.CheckpointOut, status_code=201, responses=errors(*BODY_ERRORS, *AUTH_ERRORS, 409, 503),
+             dependencies=AUTH, summary="Store the active model of a task again under a new name")
 def save(body: schemas.SaveRequest, request: Request) -> schemas.CheckpointOut:
     engine: Engine = request.app.state.engine
     loaded = engine.model_for(task_name(body.task))
@@ -51,54 +53,49 @@ def save(body: schemas.SaveRequest, request: Request) -> schemas.CheckpointOut:
     return _one(engine, info)
 
 
-@router.post("/import", response_model=schemas.CheckpointOut, status_code=201, responses=ERRORS, dependencies=AUTH,
-             openapi_extra={"requestBody": {"content": {BUNDLE_TYPE: {"schema": {"type": "string", "format": "binary"}}}, "required": True}},
-             summary="Add a version from a bundle (tar of model.safetensors + meta.json)")
-async def import_bundle(request: Request, name: str = Query(description="name of the new version")) -> schemas.CheckpointOut:
+@router.post("/import", response_model=schemas.CheckpointOut, status_code=201, responses=errors(*BODY_ERRORS, *AUTH_ERRORS, 409),
+             dependencies=AUTH, openapi_extra=BUNDLE_BODY, summary="Add a version from a bundle (tar of model.safetensors + meta.json)")
+async def import_bundle(request: Request, name: str = Query(pattern=schemas.VERSION_NAME_PATTERN, max_length=schemas.VERSION_NAME_MAX, description="name of the new version")) -> schemas.CheckpointOut:
+    """The bundle is checked whole (members, sizes, meta.json, loadable weights) before the
+    version is committed; a refused import leaves the store as it was."""
     engine: Engine = request.app.state.engine
-    validate_name(name)
     files = engine.store.read_bundle(await request.body())
 
     def write(d):
         for fname in (MODEL_FILE, META_FILE):
             (d / fname).write_bytes(files[fname])
 
-    def check(d):
-        try:
-            modelapi.resolve("load_checkpoint")(d)
-        except ApiError:
-            raise
-        except Exception as err:  # noqa: BLE001 - anything unloadable is the uploader's error
-            raise ApiError(422, f"body: the bundle is not a loadable checkpoint: {err}", "body") from None
-
-    info = await run_in_threadpool(engine.store.create, name, write, check)
+    info = await run_in_threadpool(engine.store.create, name, write, lambda d: load_model(d, "the bundle", "body"))
     return _one(engine, info)
 
 
-@router.get("/{name}", response_model=schemas.CheckpointOut, responses=ERRORS, summary="One version's metadata")
-def show(name: str, request: Request) -> schemas.CheckpointOut:
+@router.get("/{name}", response_model=schemas.CheckpointOut, responses=errors(404, 422), summary="One version's metadata")
+def show(request: Request, name: str = Name) -> schemas.CheckpointOut:
     engine: Engine = request.app.state.engine
     return _one(engine, engine.store.get(name))
 
 
-@router.post("/{name}/activate", response_model=schemas.CheckpointList, responses=ERRORS, dependencies=AUTH,
+@router.post("/{name}/activate", response_model=schemas.CheckpointList, responses=errors(*AUTH_ERRORS, 404, 422, 413), dependencies=AUTH,
              summary="Make a version active for its task (also how to roll back)")
-def activate(name: str, request: Request) -> schemas.CheckpointList:
+def activate(request: Request, name: str = Name) -> schemas.CheckpointList:
     engine: Engine = request.app.state.engine
     engine.activate(name)
     return _listing(engine)
 
 
-@router.get("/{name}/export", responses={200: {"content": {BUNDLE_TYPE: {}}}, **ERRORS}, summary="Download a version as a bundle")
-def export(name: str, request: Request) -> Response:
+@router.get("/{name}/export", responses={200: {"content": {BUNDLE_TYPE: {"schema": {"type": "string", "format": "binary"}}}},
+                                         **errors(*AUTH_ERRORS, 404, 422)},
+            response_class=Response, dependencies=[Depends(require_export_token)],
+            summary="Download a version as a bundle (needs the token unless BIADAPT_OPEN_EXPORT)")
+def export(request: Request, name: str = Name) -> Response:
     engine: Engine = request.app.state.engine
     data = engine.store.export_bundle(name)
-    return Response(data, media_type=BUNDLE_TYPE, headers={"Content-Disposition": f'attachment; filename="{validate_name(name)}.tar"'})
+    return Response(data, media_type=BUNDLE_TYPE, headers={"Content-Disposition": f'attachment; filename="{name}.tar"'})
 
 
-@router.delete("/{name}", response_model=schemas.CheckpointList, responses=ERRORS, dependencies=AUTH,
+@router.delete("/{name}", response_model=schemas.CheckpointList, responses=errors(*AUTH_ERRORS, 404, 409, 422), dependencies=AUTH,
                summary="Delete a version that is not active")
-def delete(name: str, request: Request) -> schemas.CheckpointList:
+def delete(request: Request, name: str = Name) -> schemas.CheckpointList:
     engine: Engine = request.app.state.engine
     engine.store.delete(name)
     return _listing(engine)

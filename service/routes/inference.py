@@ -6,9 +6,10 @@ from fastapi import APIRouter, Request
 
 from client import schemas
 from service import inference
+from service.routes.responses import BODY_ERRORS, errors
 
 router = APIRouter(tags=["inference"])
-ERRORS = {422: {"model": schemas.ErrorBody}, 413: {"model": schemas.ErrorBody}, 503: {"model": schemas.ErrorBody}}
+ERRORS = errors(*BODY_ERRORS, 503)
 
 
 @router.post("/map", response_model=schemas.MapResponse, responses=ERRORS, summary="Candidate contact pairs on a target image")

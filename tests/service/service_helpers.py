@@ -14,7 +14,7 @@ from models.networks import PerceptionConfig, PerceptionModel
 from models.pointnet2 import PointNet2Config
 from service.store import VersionStore
 
-TOKEN = "test-token-123"
+TOKEN = "test-token-1234567890"
 TASK = "unfolding"
 IMAGE = 96  # side of the synthetic test images
 

@@ -13,6 +13,7 @@ CHANGES = {
     "delete": lambda c: c.delete_checkpoint("v2"),
     "save": lambda c: c.save_checkpoint("snap", TASK),
     "import": lambda c: c.import_checkpoint(b"", "imported"),
+    "export": lambda c: c.export_checkpoint("v2"),
     "adapt": lambda c: c.adapt("syn-pliers", TASK, [InteractionRecord(observation().points, np.zeros(3), np.eye(3), np.zeros(3), np.eye(3), True)], steps=1),
 }
 
@@ -32,7 +33,6 @@ def test_state_changes_need_the_right_token(server, call):
 
 def test_reads_need_no_token(anonymous):
     assert anonymous.checkpoint("v1").checkpoint.is_active
-    assert anonymous.export_checkpoint("v2")[:4]
     assert anonymous.propose(observation().points, TASK, n_samples=2, top_k=1).version == "v1"
 
 

@@ -28,12 +28,16 @@ def wire(a) -> dict:
     return encode_array(np.asarray(a)).model_dump()
 
 
-def bundle_with_meta(tmp_path, change_meta, task: str = TASK) -> bytes:
-    """A real checkpoint's bundle, with its meta.json edited by ``change_meta``."""
+def bundle_with_meta(tmp_path, change_meta=lambda m: None, task: str = TASK, extra_json: str = "") -> bytes:
+    """A real checkpoint's bundle, with its meta.json edited by ``change_meta`` (and
+    ``extra_json``, '"key": value' text added to the object as it is)."""
     folder = save_checkpoint(tiny_model(task=task), tmp_path / "ckpt")
     meta = json.loads((folder / "meta.json").read_text())
     change_meta(meta)
-    return pack_bundle({"model.safetensors": (folder / "model.safetensors").read_bytes(), "meta.json": json.dumps(meta).encode()})
+    text = json.dumps(meta)
+    if extra_json:
+        text = text[:-1] + ", " + extra_json + "}"
+    return pack_bundle({"model.safetensors": (folder / "model.safetensors").read_bytes(), "meta.json": text.encode()})
 
 
 def post_import(server, bundle: bytes, name: str) -> httpx.Response:
@@ -126,7 +130,7 @@ def test_map_limits_are_enforced(server):
               "mask": wire(OBS.part_mask[:8, :8]), "uv1": [1, 1], "uv2": [2, 2]}
     sources = map_body(sources=[source] * (schemas.MAX_SOURCES + 1))
     assert_refused(httpx.post(server.url + "/map", json=sources, timeout=60), 422, "sources")
-    cloud = map_body(points=wire(np.zeros((schemas.MAX_POINTS + 1, 3), np.float32)))
+    cloud = map_body(points={"dtype": "float32", "shape": [schemas.MAX_POINTS + 1, 3], "data": ""})  # the schema refuses it by its shape
     assert_refused(httpx.post(server.url + "/map", json=cloud, timeout=60), 422, "points", str(schemas.MAX_POINTS))
 
 
@@ -140,7 +144,7 @@ def sparse_member(name: str, real_size: int, stored: bytes) -> bytes:
     header[398:410] = tarfile.itn(len(stored), 12, tarfile.GNU_FORMAT)
     header[483:495] = tarfile.itn(real_size, 12, tarfile.GNU_FORMAT)
     header[148:156] = b"        "
-    header[148:155] = b"%06o\0" % sum(header) + b" "
+    header[148:156] = b"%06o\0 " % sum(header)
     return bytes(header) + stored + b"\0" * (-len(stored) % 512)
 
 
@@ -157,16 +161,9 @@ def test_a_sparse_member_is_refused_before_anything_is_written(server, tmp_path)
 
 
 # ------------------------------------------------------------------ 4. meta.json bounds
-def nested(depth: int):
-    value: object = 1
-    for _ in range(depth):
-        value = {"a": value}
-    return value
-
-
 @pytest.mark.parametrize("depth", [300, 2000])
 def test_deeply_nested_meta_is_refused_and_nothing_is_committed(server, tmp_path, depth):
-    bundle = bundle_with_meta(tmp_path, lambda m: m.update(notes=nested(depth)))
+    bundle = bundle_with_meta(tmp_path, extra_json='"notes": ' + '{"a": ' * depth + "1" + "}" * depth)
     assert_refused(post_import(server, bundle, f"deep{depth}"), 422, "body", "nest")
     assert_store_untouched(server, f"deep{depth}")
 
