@@ -22,7 +22,14 @@ from client.errors import BiAdaptError, TransportError, error_for_status
 from client.results import CandidatePair, InteractionRecord, MapResult, ProposeResult
 
 RETRY_STATUSES = frozenset({502, 503, 504})
-FINISHED = ("succeeded", "failed")
+FINISHED = ("succeeded", "failed", "interrupted")
+
+
+def _finished(job: schemas.AdaptJobOut) -> schemas.AdaptJobOut:
+    """A finished job, or the error saying why it produced no usable result."""
+    if job.status != "succeeded":
+        raise BiAdaptError(f"adapt job {job.job_id} {job.status}: {job.error}")
+    return job
 
 
 def _raise_for(response: httpx.Response) -> None:
@@ -179,15 +186,13 @@ class BiAdaptClient(_Api):
         raise AssertionError("unreachable")
 
     def wait_adapt(self, job_id: str, timeout: float = 600.0, poll: float = 0.2) -> schemas.AdaptJobOut:
-        """Poll until the job succeeds or fails (raises on failure or timeout)."""
+        """Poll until the job ends (raises if it failed, was interrupted or timed out)."""
         deadline = time.monotonic() + timeout
         while (job := self.adapt_status(job_id)).status not in FINISHED:
             if time.monotonic() > deadline:
                 raise TimeoutError(f"adapt job {job_id} still {job.status} after {timeout} s")
             time.sleep(poll)
-        if job.status == "failed":
-            raise BiAdaptError(f"adapt job {job_id} failed: {job.error}")
-        return job
+        return _finished(job)
 
     def close(self) -> None:
         self._http.close()
@@ -229,9 +234,7 @@ class AsyncBiAdaptClient(_Api):
             if time.monotonic() > deadline:
                 raise TimeoutError(f"adapt job {job_id} still {job.status} after {timeout} s")
             await asyncio.sleep(poll)
-        if job.status == "failed":
-            raise BiAdaptError(f"adapt job {job_id} failed: {job.error}")
-        return job
+        return _finished(job)
 
     async def aclose(self) -> None:
         await self._http.aclose()

@@ -100,3 +100,40 @@ def run(url: str, cfg: BenchConfig, model, backbone, log: Callable[[str], None] 
                 f"{entry['http_concurrent']['rps']:.1f} req/s at concurrency {cfg.concurrency}")
     report["propose_overhead_within_10pct"] = report["endpoints"]["propose"]["added_fraction"] <= 0.10
     return report
+
+
+def during_adapt(url: str, token: str, cfg: BenchConfig, adapt_steps: int, log: Callable[[str], None] = print) -> dict:
+    """/propose latency with the server idle, then while a fine-tuning job runs (from its
+    first step on), in one run (same client, same request); goal: p99 during adaptation
+    <= 1.5x idle.  The job's version is not activated."""
+    from client import InteractionRecord
+    from models.correspondence.synthetic import synthetic_observation
+
+    points = synthetic_observation("syn-pliers", angle=0.7, size=cfg.image_size, n_points=4096, seed=cfg.seed).points
+    with BiAdaptClient(url, token=token, retries=0, timeout=120) as client:
+        call = lambda: client.propose(points, cfg.task, n_samples=cfg.n_samples, top_k=cfg.top_k, seed=cfg.seed)  # noqa: E731
+        seeds = call().actions
+        idle = timed(call, cfg.requests)
+        trials = [InteractionRecord(points, a.p1, a.R1, a.p2, a.R2, i % 2 == 0) for i, a in enumerate(seeds)]
+        job = client.adapt("bench", cfg.task, trials, steps=adapt_steps, activate=False, name=f"bench-adapt-{time.time_ns()}")
+        deadline = time.monotonic() + 300
+        while (first := client.adapt_status(job.job_id)).status in ("queued", "running") and first.progress == 0:
+            if time.monotonic() > deadline:  # the worker got no CPU to take its first step
+                raise RuntimeError("the fine-tuning job took no step within 300 s")
+            time.sleep(0.2)
+        during, start = [], time.monotonic()
+        while len(during) < cfg.requests and client.adapt_status(job.job_id).status == "running":
+            during += timed(call, 1)
+        window = time.monotonic() - start
+        status = client.adapt_status(job.job_id)
+    if len(during) < max(5, cfg.requests // 2):
+        raise RuntimeError(f"the job ended ({status.status}) after {len(during)} requests; raise --adapt-steps")
+    report = {"idle": {"requests": len(idle), **percentiles(idle)}, "during_adapt": {"requests": len(during), **percentiles(during)},
+              "adapt_job": {"job_id": job.job_id, "steps": adapt_steps, "status_after": status.status,
+                            "steps_during_window": round((status.progress - first.progress) / 0.95 * adapt_steps), "window_s": window}}
+    report["p99_ratio"] = report["during_adapt"]["p99_ms"] / report["idle"]["p99_ms"]
+    report["p99_within_1_5x"] = report["p99_ratio"] <= 1.5
+    log(f"propose idle p50/p95/p99 {report['idle']['p50_ms']:.1f}/{report['idle']['p95_ms']:.1f}/{report['idle']['p99_ms']:.1f} ms; "
+        f"during adapt {report['during_adapt']['p50_ms']:.1f}/{report['during_adapt']['p95_ms']:.1f}/{report['during_adapt']['p99_ms']:.1f} ms "
+        f"(p99 x{report['p99_ratio']:.2f})")
+    return report

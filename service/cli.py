@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import secrets
 import tempfile
 from pathlib import Path
 from typing import Optional
@@ -55,14 +56,14 @@ def _fresh_store(root: Path, task: str, seed: int) -> str:
     return "bench-init"
 
 
-def _server_model(url: str, task: str):
+def _server_model(url: str, task: str, token: str | None):
     """The server's active model for ``task`` (through export) and a same-named backbone."""
     from client import BiAdaptClient
     from models.checkpoint import load_checkpoint
     from models.correspondence import get_backbone
     from service.store import VersionStore
 
-    with BiAdaptClient(url) as client:
+    with BiAdaptClient(url, token=token) as client:
         listing = client.checkpoints()
         if task not in listing.active:
             raise typer.BadParameter(f"the server at {url} has no active checkpoint for {task!r}", param_hint="--task")
@@ -83,10 +84,14 @@ def bench_serve(
     image_size: int = typer.Option(224, min=32, help="side of the synthetic /map images"),
     threads: int = typer.Option(1, min=1, help="torch threads, in-process and in a local server"),
     seed: int = typer.Option(0),
+    during_adapt: bool = typer.Option(False, "--during-adapt", help="instead: /propose p50/p95/p99 idle, then while a fine-tuning job runs (goal: p99 <= 1.5x idle)"),
+    adapt_steps: int = typer.Option(3000, min=10, help="with --during-adapt: steps of the job (enough to outlast --requests calls)"),
+    token: Optional[str] = typer.Option(None, envvar="BIADAPT_TOKEN", help="bearer token of --url (export; /adapt with --during-adapt)"),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object last"),
 ) -> None:
     """Loopback throughput and latency of /propose and /map, and the added cost of HTTP and
-    encoding over the same call in-process (target: at most 10% on /propose)."""
+    encoding over the same call in-process (target: at most 10% on /propose).  With
+    --during-adapt, /propose latency idle and during a fine-tuning job, in one run."""
     import torch
 
     from service import bench
@@ -98,12 +103,18 @@ def bench_serve(
         server = None
         if url is None:  # a separate process: a server thread here would share this GIL
             _fresh_store(Path(tmp), task, seed)
-            server = ServerProcess({"BIADAPT_CHECKPOINT_DIR": tmp, "BIADAPT_TORCH_THREADS": str(threads)}).start()
+            token = secrets.token_hex(16)
+            server = ServerProcess({"BIADAPT_CHECKPOINT_DIR": tmp, "BIADAPT_TORCH_THREADS": str(threads), "BIADAPT_TOKEN": token}).start()
             url = server.url
+        if token is None:
+            raise typer.BadParameter("a token is needed to export the model (and to adapt): set BIADAPT_TOKEN", param_hint="--token")
         try:
-            model, backbone = _server_model(url, task)
             with console.status(f"benchmarking {url} ({requests} requests per endpoint and mode)"):
-                report = bench.run(url, cfg, model, backbone, log=console.print)
+                if during_adapt:
+                    report = bench.during_adapt(url, token, cfg, adapt_steps, log=console.print)
+                else:
+                    model, backbone = _server_model(url, task, token)
+                    report = bench.run(url, cfg, model, backbone, log=console.print)
         finally:
             if server is not None:
                 server.stop()

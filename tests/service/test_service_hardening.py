@@ -4,12 +4,14 @@ work, sparse and deeply nested bundles, token matching, ragged and overflowing a
 import io
 import json
 import tarfile
+from typing import get_args
 
 import httpx
 import numpy as np
 import pytest
 from pydantic import ValidationError
 
+from biadapt.tasks import TASK_NAMES
 from client import BiAdaptClient
 from client import schemas
 from client.bundle import pack_bundle
@@ -241,3 +243,7 @@ def test_error_bodies_name_no_internals(server, tmp_path):
     assert ".tmp-" not in body["error"] and str(server.settings.checkpoint_dir) not in body["error"]
     assert "ValueError" not in body["error"], body
     assert_store_untouched(server, "mismatch")
+
+
+def test_the_schemas_tasks_are_the_five():
+    assert get_args(schemas.TaskName) == TASK_NAMES
