@@ -52,7 +52,8 @@ def alive(pid: int) -> bool:
 def test_job_records_survive_a_crash_and_say_how_each_job_ended(tmp_path):
     store = VersionStore(tmp_path)
     add_version(store, "v1", tiny_model(seed=1), activate=True)
-    env = {"BIADAPT_CHECKPOINT_DIR": str(tmp_path), "BIADAPT_TOKEN": TOKEN, "BIADAPT_TORCH_THREADS": "1"}
+    # Priority is not what this test is about: an un-niced worker keeps it short on a busy machine.
+    env = {"BIADAPT_CHECKPOINT_DIR": str(tmp_path), "BIADAPT_TOKEN": TOKEN, "BIADAPT_TORCH_THREADS": "1", "BIADAPT_ADAPT_NICENESS": "0"}
     cloud = observation().points
     server = ServerProcess(env).start()
     try:

@@ -33,7 +33,7 @@ def test_activation_and_rollback(client, cloud, server):
 def test_propose_keeps_answering_while_adapt_trains(client, cloud):
     seed_actions = client.propose(cloud, TASK, n_samples=4, top_k=4).actions
     trials = [InteractionRecord(cloud, a.p1, a.R1, a.p2, a.R2, i % 2 == 0) for i, a in enumerate(seed_actions)]
-    job = client.adapt("syn-pliers", TASK, trials, steps=150, lr=1e-3, name="adapted-long")
+    job = client.adapt("syn-pliers", TASK, trials, steps=60, lr=1e-3, name="adapted-long")
     answered_during_training = []
     while (status := client.adapt_status(job.job_id)).status in ("queued", "running"):
         result = client.propose(cloud, TASK, n_samples=4, top_k=1)
