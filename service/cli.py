@@ -33,8 +33,15 @@ def serve(
     from service.app import create_app
     from service.settings import ServiceSettings
 
+    from pydantic import ValidationError
+
     given = {"host": host, "port": port, "checkpoint_dir": checkpoint_dir, "backbone": backbone, "supporting_set_dir": supporting_set_dir}
-    settings = ServiceSettings(**{k: v for k, v in given.items() if v is not None})
+    try:
+        settings = ServiceSettings(**{k: v for k, v in given.items() if v is not None})
+    except ValidationError as err:  # e.g. an empty or short BIADAPT_TOKEN: refuse to start
+        for problem in err.errors():
+            console.print(f"[red]invalid setting {'.'.join(map(str, problem['loc']))}: {problem['msg']}[/red]")
+        raise typer.Exit(2) from None
     console.print(f"serving on http://{settings.host}:{settings.port} (store {settings.checkpoint_dir}, backbone {settings.backbone})")
     uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level="info")
 

@@ -11,7 +11,7 @@ MIN_TOKEN_LENGTH = 16
 
 
 class ServiceSettings(BaseSettings):
-    model_config = SettingsConfigDict(env_prefix="BIADAPT_", extra="ignore")
+    model_config = SettingsConfigDict(env_prefix="BIADAPT_", extra="ignore", hide_input_in_errors=True)  # no token in a log
 
     host: str = Field(default="127.0.0.1", description="listen address; loopback unless you mean otherwise")
     port: int = Field(default=8000, ge=0, le=65535)

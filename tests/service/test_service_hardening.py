@@ -3,6 +3,9 @@ work, sparse and deeply nested bundles, token matching, ragged and overflowing a
 
 import io
 import json
+import os
+import subprocess
+import sys
 import tarfile
 from typing import get_args
 
@@ -184,6 +187,12 @@ def test_an_empty_or_short_token_is_refused_at_start(token, monkeypatch):
     monkeypatch.setenv("BIADAPT_TOKEN", token)
     with pytest.raises(ValidationError, match="token"):
         ServiceSettings()
+
+
+def test_the_server_refuses_to_start_with_a_short_token_and_does_not_echo_it():
+    env = {**os.environ, "BIADAPT_TOKEN": "too-short-secre", "BIADAPT_PORT": "0"}
+    run = subprocess.run([sys.executable, "-m", "service"], env=env, capture_output=True, text=True, timeout=120)
+    assert run.returncode == 2 and "BIADAPT_TOKEN" in run.stderr and env["BIADAPT_TOKEN"] not in run.stdout + run.stderr
 
 
 def test_the_header_is_compared_exactly(server):
