@@ -123,7 +123,7 @@ def test_propose_limits_are_in_the_schema_and_enforced(server):
 
 def map_body(**changes) -> dict:
     body = {"rgb": wire(OBS.rgb), "depth": wire(OBS.depth), "intrinsics": wire(OBS.intrinsics),
-            "extrinsics": wire(OBS.cam_to_world), "mask": wire(OBS.part_mask), "task": TASK, "k": 1}
+            "extrinsics": wire(OBS.cam_to_world), "mask": wire((OBS.depth > 0).astype(np.uint8)), "task": TASK, "k": 1}
     return {**body, **changes}
 
 
@@ -132,7 +132,7 @@ def test_map_limits_are_enforced(server):
     tall = map_body(rgb=wire(np.zeros((side, 4, 3), np.uint8)), depth=wire(np.ones((side, 4), np.float32)), mask=wire(np.ones((side, 4), np.uint8)))
     assert_refused(httpx.post(server.url + "/map", json=tall, timeout=60), 422, "rgb", str(schemas.MAX_IMAGE_SIDE))
     source = {"rgb": wire(OBS.rgb[:8, :8]), "depth": wire(OBS.depth[:8, :8]), "intrinsics": wire(OBS.intrinsics),
-              "mask": wire(OBS.part_mask[:8, :8]), "uv1": [1, 1], "uv2": [2, 2]}
+              "mask": wire(np.ones((8, 8), np.uint8)), "uv1": [1, 1], "uv2": [2, 2]}
     sources = map_body(sources=[source] * (schemas.MAX_SOURCES + 1))
     assert_refused(httpx.post(server.url + "/map", json=sources, timeout=60), 422, "sources")
     cloud = map_body(points={"dtype": "float32", "shape": [schemas.MAX_POINTS + 1, 3], "data": ""})  # the schema refuses it by its shape
