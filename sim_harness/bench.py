@@ -6,6 +6,8 @@ interactions; the first is over the whole run, process start-up and SAPIEN's fir
 shader compilation included, the steady-state one from the first finished state on.  DualAfford-like: a fresh
 Python process per trial that imports SAPIEN, builds the scene, renders, and runs the
 interaction with DualAfford's step counts (about 5,500 steps, here at our 240 Hz).
+With ``backend="ray"`` the same collection also runs on Ray actors in the same call, so the
+two engines' rates are measured side by side under the same load.
 """
 
 from __future__ import annotations
@@ -16,26 +18,38 @@ import sys
 import tempfile
 import time
 
+from sim_harness.pool import Backend
+
 DUALAFFORD_STEPS = {"approach_steps": 2000, "close_steps": 500, "pull_steps": 2500, "settle_steps": 500}
 BENCH_TASK = "uncapping"
 
 
-def bench_collect(interactions: int = 1000, baseline_trials: int = 4) -> dict:
+def timed_collection(interactions: int, workers: int, backend: Backend) -> dict:
+    """One benchmark collection: valid interactions, wall time, start-up and both rates."""
     from sim_harness.collect import CollectConfig, collect
 
-    config = CollectConfig(task=BENCH_TASK, split="train", n_interactions=interactions, interactions_per_state=20, workers=1, seed=123)
+    config = CollectConfig(task=BENCH_TASK, split="train", n_interactions=interactions, interactions_per_state=20,
+                           workers=workers, seed=123)
     first_state: dict = {}  # when the first state came back: start-up (imports, shader compilation) is behind us
 
     def note_first(done, total, n, valid):
-        first_state.setdefault("t", time.perf_counter())
-        first_state.setdefault("valid", valid)
+        if n:  # the first call (n = 0) only positions a resumed progress bar
+            first_state.setdefault("t", time.perf_counter())
+            first_state.setdefault("valid", valid)
 
-    collect_started = time.perf_counter()
+    started = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
-        counts = collect(config, tmp, progress=note_first)
+        counts = collect(config, tmp, progress=note_first, backend=backend)
     finished = time.perf_counter()
-    ours = counts["valid"] / counts["wall_seconds"]
-    steady = (counts["valid"] - first_state["valid"]) / (finished - first_state["t"])
+    return {"interactions": counts["interactions"], "valid": counts["valid"], "seconds": finished - started,
+            "per_s": counts["valid"] / (finished - started),
+            "steady_per_s": (counts["valid"] - first_state["valid"]) / max(finished - first_state["t"], 1e-9),
+            "startup_seconds": first_state["t"] - started}
+
+
+def bench_collect(interactions: int = 1000, baseline_trials: int = 4, workers: int = 1, backend: Backend = Backend()) -> dict:
+    process = timed_collection(interactions, workers, Backend())
+    ours = process["per_s"] / workers
 
     started = time.perf_counter()
     valid = 0
@@ -44,14 +58,15 @@ def bench_collect(interactions: int = 1000, baseline_trials: int = 4) -> dict:
         valid += json.loads(out.stdout.strip().splitlines()[-1])["valid"]
     baseline_seconds = time.perf_counter() - started
     theirs = max(valid, 1) / baseline_seconds  # at least one, so the ratio stays finite
-    return {
+    result = {
         "task": BENCH_TASK,
-        "interactions": counts["interactions"],
-        "valid": counts["valid"],
-        "seconds": round(counts["wall_seconds"], 3),
+        "workers": workers,
+        "interactions": process["interactions"],
+        "valid": process["valid"],
+        "seconds": round(process["seconds"], 3),
         "interactions_per_s_per_core": round(ours, 2),  # valid ones, start-up included
-        "steady_state_per_s_per_core": round(steady, 2),  # after the first state (renderer warm)
-        "startup_seconds": round(first_state["t"] - collect_started, 2),
+        "steady_state_per_s_per_core": round(process["steady_per_s"] / workers, 2),  # after the first state (renderer warm)
+        "startup_seconds": round(process["startup_seconds"], 2),
         "dualafford_protocol_trials": baseline_trials,
         "dualafford_protocol_valid": valid,
         "dualafford_protocol_seconds_per_trial": round(baseline_seconds / baseline_trials, 3),
@@ -59,6 +74,16 @@ def bench_collect(interactions: int = 1000, baseline_trials: int = 4) -> dict:
         "dualafford_protocol_per_s": round(theirs, 4),
         "speedup_vs_dualafford_protocol": round(ours / theirs, 1),
     }
+    if backend.name == "ray":  # the same collection on Ray actors, right after the process pool's
+        ray = timed_collection(interactions, workers, backend)
+        if ray["valid"] != process["valid"]:
+            raise RuntimeError(f"Ray collected {ray['valid']} valid interactions, the process pool {process['valid']}")
+        result |= {"ray_seconds": round(ray["seconds"], 3),
+                   "ray_interactions_per_s_per_core": round(ray["per_s"] / workers, 2),
+                   "ray_steady_state_per_s_per_core": round(ray["steady_per_s"] / workers, 2),
+                   "ray_startup_seconds": round(ray["startup_seconds"], 2),
+                   "ray_vs_process_pool": round(ray["per_s"] / process["per_s"], 2)}
+    return result
 
 
 def _one_fresh_trial(trial: int) -> dict:

@@ -10,11 +10,27 @@ from pathlib import Path
 import typer
 
 from biadapt.tasks import TASK_NAMES
+from sim_harness.pool import BACKENDS, Backend
 from sim_harness.progress import progress_bar, stderr
 
 SPLITS = ("train", "train-test", "novel-seen", "novel-unseen")
 Split = Enum("Split", {s.replace("-", "_"): s for s in SPLITS}, type=str)
 TaskName = Enum("TaskName", {t: t for t in TASK_NAMES}, type=str)
+BackendName = Enum("BackendName", {b: b for b in BACKENDS}, type=str)
+
+
+def backend_option() -> BackendName:
+    return typer.Option(BackendName.process, help="Where the workers run: process (local worker processes) or ray "
+                                                  "(one Ray actor per worker, each with its own scene and renderer).")
+
+
+def ray_address_option() -> str:
+    return typer.Option(None, envvar="RAY_ADDRESS", help="Ray cluster to join with --backend ray (e.g. auto, or "
+                                                        "ray://HEAD:10001); none: start a local Ray.")
+
+
+def make_backend(name: BackendName, ray_address: str | None) -> Backend:
+    return Backend(name.value, ray_address if name.value == "ray" else None)
 
 
 def register(app: typer.Typer, bench: typer.Typer) -> None:
@@ -32,7 +48,9 @@ def collect_command(
     out: Path = typer.Option(..., help="Dataset directory (created, or resumed/appended)."),
     split: Split = typer.Option(Split.train, help="Which instances to use."),
     n: int = typer.Option(1000, min=1, help="Total interactions wanted in the dataset."),
-    workers: int = typer.Option(1, min=1, help="Worker processes (each keeps its own scene)."),
+    workers: int = typer.Option(1, min=1, help="Workers (processes or Ray actors; each keeps its own scene)."),
+    backend: BackendName = backend_option(),
+    ray_address: str = ray_address_option(),
     per_state: int = typer.Option(20, min=1, help="Interactions per rendered object state."),
     seed: int = typer.Option(0, help="Seed of the whole collection."),
     dual_check: bool = typer.Option(True, help="Relabel successes that one hand alone achieves."),
@@ -44,6 +62,7 @@ def collect_command(
 
     config = CollectConfig(task=task.value, split=split.value, n_interactions=n, interactions_per_state=per_state,
                            workers=workers, seed=seed, dual_check=dual_check)
+    engine = make_backend(backend, ray_address)
     started = time.perf_counter()
     with progress_bar(f"collect {task.value}", total=-(-n // per_state)) as update:
         def report(done, total, n_done, n_valid):
@@ -51,7 +70,7 @@ def collect_command(
             update(done, f"{n_done} interactions, {n_valid} valid, {rate:.1f} valid/s")
 
         try:
-            counts = collect(config, out, progress=report)
+            counts = collect(config, out, progress=report, backend=engine)
         except DatasetMismatch as err:  # appending to another task's dataset: refuse, lose nothing
             raise typer.BadParameter(str(err), param_hint="--out") from None
     summary = {"out": str(out), **counts}
@@ -65,7 +84,9 @@ def eval_command(
     task: str = typer.Option(..., help=f"One of {', '.join(TASK_NAMES)}, or 'all'."),
     split: Split = typer.Option(Split.train_test, help="train-test is the paper's Table II 'Train' column."),
     episodes: int = typer.Option(100, min=1, help="Episodes per task (a fixed, seeded list)."),
-    workers: int = typer.Option(1, min=1, help="Simulation worker processes."),
+    workers: int = typer.Option(1, min=1, help="Simulation workers (processes or Ray actors)."),
+    backend: BackendName = backend_option(),
+    ray_address: str = ray_address_option(),
     seed: int = typer.Option(0, help="Seed of the episode list."),
     server: str = typer.Option(None, help="URL of a running Bi-Adapt server for learned policies."),
     checkpoint: list[Path] = typer.Option(None, help="Checkpoint folder(s) to serve locally when no --server is given."),
@@ -78,6 +99,7 @@ def eval_command(
     from contextlib import nullcontext
 
     from sim_harness.evaluate import PolicySpec, evaluate
+    from sim_harness.pool import engine_session
     from sim_harness.serving import local_server
 
     from client.bundle import BUNDLE_FILES
@@ -88,6 +110,7 @@ def eval_command(
     if task != "all" and task not in TASK_NAMES:
         raise typer.BadParameter(f"unknown task {task!r}; expected all or one of {', '.join(TASK_NAMES)}", param_hint="--task")
     tasks = list(TASK_NAMES) if task == "all" else [task]
+    engine = make_backend(backend, ray_address)
     if policy != "heuristic" and not server and not checkpoint:
         raise typer.BadParameter(f"policy {policy!r} needs --server URL or --checkpoint DIR", param_hint="--policy")
     for folder in checkpoint or []:
@@ -96,12 +119,12 @@ def eval_command(
             raise typer.BadParameter(f"{folder} is not a checkpoint folder (missing {', '.join(missing)})", param_hint="--checkpoint")
     serving = local_server(checkpoint, supporting_set) if policy != "heuristic" and not server else nullcontext((server, None))
     summaries = {}
-    with serving as (url, _):
+    with serving as (url, _), engine_session(engine):
         spec = PolicySpec(name=policy, server_url=url)
         for name in tasks:
             with progress_bar(f"eval {policy} {name}/{split.value}", total=episodes) as update:
                 result = evaluate(spec, name, split.value, episodes, workers=workers, seed=seed, progress=lambda d, t: update(d),
-                                  dual_check=dual_check)
+                                  dual_check=dual_check, backend=engine)
             lo, hi = result["ci95"]
             stderr.print(f"{policy} {name} {split.value}: {100 * result['success_rate']:.1f}% of {result['episodes']} "
                          f"(95% CI {100 * lo:.1f}-{100 * hi:.1f}), {result['valid']} valid")
@@ -128,12 +151,17 @@ def demo_command(
 def bench_collect_command(
     interactions: int = typer.Option(1000, min=10, help="Interactions for the batched protocol (one process, start-up included)."),
     baseline_trials: int = typer.Option(4, min=1, help="Trials under the DualAfford-like protocol."),
+    workers: int = typer.Option(1, min=1, help="Workers of the collection (rates are divided by it: per core)."),
+    backend: BackendName = typer.Option(BackendName.process, help="ray: also run the same collection on Ray actors and "
+                                                                  "report both engines' rates from this one run."),
+    ray_address: str = ray_address_option(),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object last."),
 ) -> None:
-    """Valid interactions per second per core, against a DualAfford-like one-process-per-trial protocol."""
+    """Valid interactions per second per core, against a DualAfford-like one-process-per-trial protocol (and, with
+    --backend ray, on Ray beside the process pool)."""
     from sim_harness.bench import bench_collect
 
-    result = bench_collect(interactions, baseline_trials)
+    result = bench_collect(interactions, baseline_trials, workers, make_backend(backend, ray_address))
     for key, value in result.items():
         stderr.print(f"{key}: {value}")
     if json_out:

@@ -4,7 +4,7 @@ Work is split into *states*: one object at one sampled joint value and camera, r
 once, then ``interactions_per_state`` random interactions from the same physics snapshot.
 States are numbered; state ``u`` always gets the same instance and seeds, so a resumed or
 appended run continues the same sequence.  Workers are long-lived processes
-(``sim_harness.pool``), each keeping its scene and warmed-up renderer.
+or Ray actors (``sim_harness.pool``), each keeping its scene and warmed-up renderer.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ import numpy as np
 
 from biadapt.tasks import get_task, pull_direction_world
 from sim_harness.dataset import DatasetWriter
-from sim_harness.pool import make_pool
+from sim_harness.pool import Backend, make_pool
 from sim_harness.sampling import SamplingConfig, sample_interaction
 
 
@@ -110,10 +110,12 @@ def interaction_record(obs_id, record_id, job: StateJob, k, observation, a1, a2,
     }
 
 
-def collect(config: CollectConfig, out_dir: str | Path, progress: Callable[[int, int, int, int], None] | None = None) -> dict:
+def collect(config: CollectConfig, out_dir: str | Path, progress: Callable[[int, int, int, int], None] | None = None,
+            backend: Backend = Backend()) -> dict:
     """Run (or resume) a collection into ``out_dir``; returns counts and throughput.
 
     ``progress(done_states, total_states, n_interactions, n_valid)`` is called per state.
+    ``backend`` says where the ``config.workers`` workers run; it does not change the data.
     """
     get_task(config.task)
     writer = DatasetWriter(out_dir, {"task": config.task, "split": config.split, "n_points": 8192,
@@ -125,7 +127,7 @@ def collect(config: CollectConfig, out_dir: str | Path, progress: Callable[[int,
     if progress:  # a resumed collection starts its bar where the last one stopped
         progress(done, total, 0, 0)
     started = time.perf_counter()
-    pool = make_pool(_init_env, run_state, config.workers)
+    pool = make_pool(_init_env, run_state, config.workers, backend)
     try:
         for unit, observation, records, seconds in pool.imap_unordered(jobs):
             writer.write_state(unit, observation, records)

@@ -11,7 +11,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from biadapt.stats import rate_summary
-from sim_harness.pool import make_pool
+from sim_harness.pool import Backend, make_pool
 
 
 @dataclass(frozen=True)
@@ -69,9 +69,10 @@ def _run_in_worker(worker: _EvalWorker, episode: Episode) -> dict:
 
 
 def evaluate(spec: PolicySpec, task: str, split: str, n: int, workers: int = 1, seed: int = 0,
-             progress: Callable[[int, int], None] | None = None, dual_check: bool = True) -> dict:
+             progress: Callable[[int, int], None] | None = None, dual_check: bool = True,
+             backend: Backend = Backend()) -> dict:
     episodes = plan_episodes(task, split, n, seed)
-    pool = make_pool(_WorkerFactory(spec, dual_check), _run_in_worker, workers)
+    pool = make_pool(_WorkerFactory(spec, dual_check), _run_in_worker, workers, backend)
     results = []
     try:
         for result in pool.imap_unordered(episodes):

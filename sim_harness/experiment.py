@@ -34,6 +34,7 @@ from pathlib import Path
 from biadapt.tasks import TASK_NAMES, get_task
 from sim_harness.jsonl import append_json_lines, read_json_lines
 from sim_harness.adaptation import CONTACT_SOURCES, AdaptConfig, InteractionLog, adapt_version, adapted_name, explore
+from sim_harness.pool import Backend, engine_session, make_pool
 from sim_harness.progress import progress_bar, stderr
 
 TABLE1_METHODS = ("heuristic", "m-where2act", "dualafford", "ours")
@@ -285,8 +286,12 @@ def _run_item(worker: _EvalWorker, item) -> tuple[str, dict]:
 
 # ------------------------------------------------------------------------------ the run
 class Experiment:
-    def __init__(self, config: ExperimentConfig, run_dir: str | Path):
+    """``backend`` says where collection and evaluation workers run (not part of the config:
+    it does not change any result, so a run may resume on another engine)."""
+
+    def __init__(self, config: ExperimentConfig, run_dir: str | Path, backend: Backend = Backend()):
         self.config = config
+        self.backend = backend
         self.dir = Path(run_dir)
         self.results_dir = self.dir / "results"
         self.timings: dict[str, float] = {}
@@ -320,6 +325,15 @@ class Experiment:
     def run(self) -> dict:
         self._check_config()
         self._stage("assets", self.build_assets)
+        with engine_session(self.backend):
+            self._run_stages()
+        from sim_harness.experiment_report import write_results
+
+        summary = write_results(self)
+        self._save_timings()
+        return summary
+
+    def _run_stages(self) -> None:
         if self.config.learned:
             self._stage("collect", self.collect)
             self._stage("train", self.train)
@@ -328,11 +342,6 @@ class Experiment:
             if self.config.learned:
                 self._stage("adapt", lambda: self.adapt_all(url, token))
             self._stage("evaluate", lambda: self.evaluate_all(url, token))
-        from sim_harness.experiment_report import write_results
-
-        summary = write_results(self)
-        self._save_timings()
-        return summary
 
     def _save_timings(self) -> None:
         path = self.dir / "stages" / "timings.json"
@@ -364,7 +373,8 @@ class Experiment:
             config = CollectConfig(task=task, n_interactions=c.n_interactions, interactions_per_state=c.interactions_per_state,
                                    workers=c.workers, seed=self.config.seed)
             with progress_bar(f"collect {task}", total=-(-c.n_interactions // c.interactions_per_state)) as update:
-                collect(config, self.dir / "data" / task, progress=lambda done, total, n, valid: update(done, f"{valid} valid"))
+                collect(config, self.dir / "data" / task, progress=lambda done, total, n, valid: update(done, f"{valid} valid"),
+                        backend=self.backend)
 
     def _biadapt(self, *args: str) -> None:
         """A ``biadapt`` subcommand in a child process (the models live there, not here)."""
@@ -456,13 +466,12 @@ class Experiment:
     def evaluate_all(self, url: str | None, token: str | None) -> None:
         from client import BiAdaptClient
         from sim_harness.evaluate import plan_episodes
-        from sim_harness.pool import make_pool
 
         if url:
             self._import_bases(url, token)
             self._import_adapted(url, token)
         cells = planned_cells(self.config)
-        pool = make_pool(_WorkerInit(url), _run_item, self.config.eval.workers)
+        pool = make_pool(_WorkerInit(url), _run_item, self.config.eval.workers, self.backend)
         client = BiAdaptClient(url, token=token, timeout=300.0) if url else None
         try:
             total = sum(cells.values())

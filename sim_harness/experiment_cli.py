@@ -9,6 +9,7 @@ from pathlib import Path
 
 import typer
 
+from sim_harness.cli import BackendName, backend_option, make_backend, ray_address_option
 from sim_harness.progress import progress_bar, stderr
 
 
@@ -20,6 +21,8 @@ def register(app: typer.Typer, bench: typer.Typer) -> None:
 def experiment_command(
     config: Path = typer.Option(..., help="Experiment config (JSON), e.g. configs/smoke.json or configs/paper.json."),
     run_dir: Path = typer.Option(None, help="Run folder (default runs/<config name>); rerun the same command to resume."),
+    backend: BackendName = backend_option(),
+    ray_address: str = ray_address_option(),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object (Table I, n, goals, paths) last."),
 ) -> None:
     """Assets, collection, training, supporting sets, adaptation and evaluation; tables with
@@ -32,7 +35,7 @@ def experiment_command(
         raise typer.BadParameter(str(err), param_hint="--config") from None
     run_dir = run_dir or Path("runs") / cfg.name
     started = time.perf_counter()
-    summary = Experiment(cfg, run_dir).run()
+    summary = Experiment(cfg, run_dir, make_backend(backend, ray_address)).run()
     summary["wall_seconds"] = time.perf_counter() - started
     stderr.print((Path(summary["results"]) / "tables.md").read_text())
     stderr.print(f"results in {summary['results']} ({summary['wall_seconds']:.0f} s this invocation)")

@@ -1,15 +1,33 @@
-"""Where work runs: in this process, or in a pool of long-lived worker processes.
+"""Where work runs: in this process, in a pool of long-lived worker processes, or on Ray.
 
 Collection and evaluation only need ``imap_unordered(items)`` over a worker function whose
-per-process state (a SAPIEN scene, a warmed-up renderer) is built once by ``init``.  A Ray
-actor pool satisfies the same protocol, so scaling out means adding one class here.
+per-worker state (a SAPIEN scene, a warmed-up renderer) is built once by ``init``.  The
+process pool is the default; ``Backend("ray")`` runs the same protocol on Ray actors (one
+actor per worker, each holding its own state), on a local Ray or an existing cluster.
 """
 
 from __future__ import annotations
 
 import multiprocessing as mp
 from collections.abc import Callable, Iterable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
 from typing import Any, Protocol
+
+BACKENDS = ("process", "ray")
+
+
+@dataclass(frozen=True)
+class Backend:
+    """Which engine runs the workers. ``ray_address``: an existing cluster ("auto", or
+    "ray://head:10001"); None starts a local Ray unless ``RAY_ADDRESS`` names one."""
+
+    name: str = "process"
+    ray_address: str | None = None
+
+    def __post_init__(self):
+        if self.name not in BACKENDS:
+            raise ValueError(f"unknown backend {self.name!r}; expected one of {', '.join(BACKENDS)}")
 
 _worker_state: Any = None
 _worker_fn: Callable | None = None
@@ -60,6 +78,72 @@ class ProcessPool:
         self.pool.join()
 
 
-def make_pool(init: Callable[[], Any], fn: Callable[[Any, Any], Any], workers: int) -> WorkerPool:
+class _RayWorker:
+    """The body of one Ray actor: its state is built once, then ``fn`` runs per item."""
+
+    def __init__(self, init: Callable[[], Any], fn: Callable[[Any, Any], Any]):
+        self.state, self.fn = init(), fn
+
+    def call(self, item):
+        return self.fn(self.state, item)
+
+
+def _init_ray(address: str | None) -> bool:
+    """Start (or join) Ray unless this process already did; True if this call did."""
+    try:
+        import ray
+    except ImportError:
+        raise RuntimeError("--backend ray needs Ray: pip install 'bi-adapt[ray]'") from None
+
+    if ray.is_initialized():
+        return False
+    ray.init(address=address, include_dashboard=False, log_to_driver=False)
+    return True
+
+
+@contextmanager
+def engine_session(backend: Backend):
+    """Keeps one Ray session open across several pools (e.g. one evaluation per task)."""
+    started = backend.name == "ray" and _init_ray(backend.ray_address)
+    try:
+        yield
+    finally:
+        if started:
+            import ray
+
+            ray.shutdown()
+
+
+class RayPool:
+    """``workers`` Ray actors (one CPU each), each with its own state from ``init``.
+
+    Connects to ``address`` (or ``RAY_ADDRESS``) when given, else starts a local Ray; a Ray
+    that this process already initialised is reused and left running.
+    """
+
+    def __init__(self, init: Callable[[], Any], fn: Callable[[Any, Any], Any], workers: int, address: str | None = None):
+        self.started_ray = _init_ray(address)
+        import ray
+        from ray.util import ActorPool
+
+        self.ray = ray
+        actor = ray.remote(num_cpus=1)(_RayWorker)
+        self.actors = [actor.remote(init, fn) for _ in range(workers)]
+        self.pool = ActorPool(self.actors)
+
+    def imap_unordered(self, items: Iterable) -> Iterator:
+        return self.pool.map_unordered(lambda worker, item: worker.call.remote(item), list(items))
+
+    def close(self) -> None:
+        for worker in self.actors:
+            self.ray.kill(worker)
+        self.actors = []
+        if self.started_ray:
+            self.ray.shutdown()
+
+
+def make_pool(init: Callable[[], Any], fn: Callable[[Any, Any], Any], workers: int, backend: Backend = Backend()) -> WorkerPool:
     """``init`` and ``fn`` must be module-level (picklable) callables."""
+    if backend.name == "ray":
+        return RayPool(init, fn, workers, backend.ray_address)
     return InlinePool(init, fn) if workers <= 1 else ProcessPool(init, fn, workers)
