@@ -106,7 +106,7 @@ def _robot_observation(observation) -> dict:
     return {
         "rgb": observation.rgb.copy(),
         "depth": observation.depth.astype(np.float32),
-        "mask": observation.object_mask.astype(np.int8),
+        "mask": observation.mask.astype(np.int8),
         "intrinsics": observation.intrinsics.astype(np.float32),
         "cam_to_world": observation.cam_to_world.astype(np.float32),
         "points": observation.points.astype(np.float32),

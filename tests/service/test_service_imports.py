@@ -12,7 +12,7 @@ def _loaded_after(statement: str) -> set[str]:
 
 def test_client_needs_only_httpx_numpy_pydantic():
     loaded = _loaded_after("import client; from client import BiAdaptClient, AsyncBiAdaptClient")
-    assert not loaded & {"torch", "fastapi", "starlette", "sapien", "uvicorn", "models", "service"}
+    assert not loaded & {"torch", "fastapi", "starlette", "sapien", "uvicorn", "models", "service", "open3d"}
 
 
 def test_server_never_imports_sapien():
