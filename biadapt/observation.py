@@ -110,3 +110,27 @@ def project(points_world: np.ndarray, intrinsics: np.ndarray, cam_to_world: np.n
     p = np.column_stack([np.asarray(points_world, float), np.ones(len(points_world))]) @ world_to_cam.T
     uvw = p[:, :3] @ np.asarray(intrinsics, dtype=np.float64).T
     return uvw[:, :2] / uvw[:, 2:3] - 0.5
+
+
+def normals_at_pixels(position: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Normals at pixels (u, v) of a camera-frame position map (H, W, 3) by central
+    differences (clamped at the border), turned to face the camera at the origin."""
+    h, w = position.shape[:2]
+    du = position[v, np.minimum(u + 1, w - 1)] - position[v, np.maximum(u - 1, 0)]
+    dv = position[np.minimum(v + 1, h - 1), u] - position[np.maximum(v - 1, 0), u]
+    normals = np.cross(du, dv)
+    norm = np.linalg.norm(normals, axis=-1, keepdims=True)
+    normals = np.divide(normals, norm, out=np.zeros_like(normals), where=norm > 1e-12)
+    # A visible surface's normal points towards the eye (the origin of the camera frame).
+    view = -position[v, u]
+    flip = np.sum(normals * view, axis=-1, keepdims=True) < 0
+    return np.where(flip, -normals, normals)
+
+
+def nearest_point_index(points: np.ndarray, query: np.ndarray) -> int:
+    """Index of the point of ``points`` (N, 3) nearest to ``query`` (3,): the snapping of a
+    mapped contact onto the observed cloud (brute force beats building a k-d tree for the
+    few queries of one observation; ``biadapt bench cloud`` measures both)."""
+    if len(points) == 0:
+        raise ValueError("the target observation has no points to snap to")
+    return int(np.argmin(np.sum((np.asarray(points) - np.asarray(query)) ** 2, axis=1)))

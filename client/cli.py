@@ -21,6 +21,7 @@ OPTION_OF_ERROR = {"rgb": "--rgb", "mask": "--mask", "intrinsics": "--intrinsics
 def register(app: typer.Typer, bench: typer.Typer) -> None:
     app.command("observe")(observe_command)
     app.command("propose")(propose_command)
+    bench.command("cloud")(bench_cloud_command)
 
 
 def observe_command(
@@ -80,6 +81,22 @@ def propose_command(
     typer.echo(f"p1 {np.round(best.p1, 3).tolist()}  p2 {np.round(best.p2, 3).tolist()}  score {best.score:.3f}", err=True)
     if json_out:
         print(json.dumps(summary))
+
+
+def bench_cloud_command(
+    observation: Path = typer.Option(None, exists=True, dir_okay=False, help="A frame to time on (.npz); default a synthetic 448x448 sphere."),
+    repeats: int = typer.Option(20, min=1, help="Timed repeats per step (medians are printed)."),
+    json_out: bool = typer.Option(False, "--json", help="Print one JSON object last."),
+) -> None:
+    """Back-projection, normals and nearest-point snapping: numpy against Open3D (medians, same run), and the whole real-frame conversion."""
+    from biadapt.observation import Observation
+    from client.bench import bench_cloud
+
+    result = bench_cloud(Observation.load(observation) if observation else None, repeats)
+    for key, value in result.items():
+        typer.echo(f"{key}: {value}", err=True)
+    if json_out:
+        print(json.dumps(result))
 
 
 def _image(path: Path, option: str) -> np.ndarray:

@@ -13,7 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 import sapien
 
-from biadapt.observation import BASE_PART, MOVING_PART, Observation, project
+from biadapt.observation import BASE_PART, MOVING_PART, Observation, normals_at_pixels, project
+from sim_harness.depth_noise import DepthNoise
 
 GL_TO_CV = np.diag([1.0, -1.0, -1.0, 1.0])
 
@@ -84,10 +85,13 @@ class RGBDCamera:
         self.camera.take_picture()
         return (np.clip(self.camera.get_picture("Color")[..., :3], 0, 1) * 255).astype(np.uint8)
 
-    def capture(self, placement: CameraPlacement, part_ids: dict[int, int], rng: np.random.Generator) -> Observation:
+    def capture(self, placement: CameraPlacement, part_ids: dict[int, int], rng: np.random.Generator,
+                depth_noise: DepthNoise | None = None) -> Observation:
         """Render RGB, depth and segmentation; back-project the object's pixels to a cloud.
 
         ``part_ids`` maps SAPIEN per-scene entity ids to part labels (1 base, 2 moving).
+        With ``depth_noise`` the depth is a structured-light sensor's (drawn from ``rng``) and
+        the cloud and normals come from it; pixels without a reading give no points.
         """
         rgb = self.render_rgb(placement)
         position = self.camera.get_picture("Position")  # OpenGL camera frame; w < 1 on hits
@@ -99,17 +103,21 @@ class RGBDCamera:
         hit = position[..., 3] < 1
         part_mask[~hit] = 0
         depth = np.where(hit, -position[..., 2], 0.0).astype(np.float32)
+        if depth_noise is not None:  # every reading moves along its pixel's ray
+            noisy = depth_noise.apply(depth, rng)
+            position = position[..., :3] * np.divide(noisy, depth, out=np.zeros_like(depth), where=depth > 0)[..., None]
+            depth = noisy
 
         model = self.camera.get_model_matrix()
         cam_to_world = (model @ GL_TO_CV).astype(np.float32)
-        v, u = np.nonzero(part_mask)
+        v, u = np.nonzero((part_mask > 0) & (depth > 0))
         if len(u) == 0:
             raise RuntimeError("the object is not visible from this camera placement")
         pick = rng.choice(len(u), size=self.config.n_points, replace=len(u) < self.config.n_points)
         u, v = u[pick], v[pick]
         points_gl = position[v, u, :3]
         points = points_gl @ model[:3, :3].T + model[:3, 3]
-        normals = _normals_at(position[..., :3], u, v) @ model[:3, :3].T
+        normals = normals_at_pixels(position[..., :3], u, v) @ model[:3, :3].T
         return Observation(
             rgb=rgb,
             depth=depth,
@@ -123,21 +131,6 @@ class RGBDCamera:
             point_parts=part_mask[v, u],
             meta={"camera": placement.to_dict()},
         )
-
-
-def _normals_at(position: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Normals at pixels (u, v) from the camera-frame position map (central differences,
-    clamped at the border), facing the camera (+z in GL)."""
-    h, w = position.shape[:2]
-    du = position[v, np.minimum(u + 1, w - 1)] - position[v, np.maximum(u - 1, 0)]
-    dv = position[np.minimum(v + 1, h - 1), u] - position[np.maximum(v - 1, 0), u]
-    normals = np.cross(du, dv)
-    norm = np.linalg.norm(normals, axis=-1, keepdims=True)
-    normals = np.divide(normals, norm, out=np.zeros_like(normals), where=norm > 1e-12)
-    # GL camera looks along -z: a visible surface's normal points towards the eye.
-    view = -position[v, u]
-    flip = np.sum(normals * view, axis=-1, keepdims=True) < 0
-    return np.where(flip, -normals, normals)
 
 
 def keypoint_pixels(keypoints_world: dict[str, np.ndarray], observation: Observation) -> dict[str, list[float]]:

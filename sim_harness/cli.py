@@ -29,6 +29,11 @@ def ray_address_option() -> str:
                                                         "ray://HEAD:10001); none: start a local Ray.")
 
 
+def depth_noise_option() -> bool:
+    return typer.Option(False, "--depth-noise", help="Observe with a structured-light sensor's depth (noise growing with "
+                                                     "distance squared, no reading at depth edges; sim_harness/depth_noise.py).")
+
+
 def make_backend(name: BackendName, ray_address: str | None) -> Backend:
     return Backend(name.value, ray_address if name.value == "ray" else None)
 
@@ -54,6 +59,7 @@ def collect_command(
     per_state: int = typer.Option(20, min=1, help="Interactions per rendered object state."),
     seed: int = typer.Option(0, help="Seed of the whole collection."),
     dual_check: bool = typer.Option(True, help="Relabel successes that one hand alone achieves."),
+    depth_noise: bool = depth_noise_option(),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object last."),
 ) -> None:
     """Offline two-gripper interactions (DualAfford-style random samples mixed with perturbed ground-truth grasps) written as a resumable dataset."""
@@ -61,7 +67,7 @@ def collect_command(
     from sim_harness.dataset import DatasetMismatch
 
     config = CollectConfig(task=task.value, split=split.value, n_interactions=n, interactions_per_state=per_state,
-                           workers=workers, seed=seed, dual_check=dual_check)
+                           workers=workers, seed=seed, dual_check=dual_check, depth_noise=depth_noise)
     engine = make_backend(backend, ray_address)
     started = time.perf_counter()
     with progress_bar(f"collect {task.value}", total=-(-n // per_state)) as update:
@@ -92,6 +98,7 @@ def eval_command(
     checkpoint: list[Path] = typer.Option(None, help="Checkpoint folder(s) to serve locally when no --server is given."),
     supporting_set: Path = typer.Option(None, help="Supporting-set folder (<dir>/<task>/) for --policy ours on a local server."),
     dual_check: bool = typer.Option(True, help="Relabel successes that one hand alone achieves."),
+    depth_noise: bool = depth_noise_option(),
     out: Path = typer.Option(None, help="Write the raw per-episode results here (JSON)."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object last."),
 ) -> None:
@@ -124,7 +131,7 @@ def eval_command(
         for name in tasks:
             with progress_bar(f"eval {policy} {name}/{split.value}", total=episodes) as update:
                 result = evaluate(spec, name, split.value, episodes, workers=workers, seed=seed, progress=lambda d, t: update(d),
-                                  dual_check=dual_check, backend=engine)
+                                  dual_check=dual_check, backend=engine, depth_noise=depth_noise)
             lo, hi = result["ci95"]
             stderr.print(f"{policy} {name} {split.value}: {100 * result['success_rate']:.1f}% of {result['episodes']} "
                          f"(95% CI {100 * lo:.1f}-{100 * hi:.1f}), {result['valid']} valid")

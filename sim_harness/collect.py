@@ -18,6 +18,7 @@ import numpy as np
 
 from biadapt.tasks import get_task, pull_direction_world
 from sim_harness.dataset import DatasetWriter
+from sim_harness.depth_noise import DepthNoise
 from sim_harness.pool import Backend, make_pool
 from sim_harness.sampling import SamplingConfig, sample_interaction
 
@@ -32,6 +33,7 @@ class CollectConfig:
     seed: int = 0
     dual_check: bool = True
     sampling: SamplingConfig = SamplingConfig()
+    depth_noise: bool = False  # a structured-light sensor's depth (sim_harness.depth_noise)
 
 
 @dataclass(frozen=True)
@@ -43,6 +45,7 @@ class StateJob:
     n: int
     dual_check: bool
     sampling: SamplingConfig
+    depth_noise: bool = False
 
 
 def plan_states(config: CollectConfig) -> list[StateJob]:
@@ -57,7 +60,7 @@ def plan_states(config: CollectConfig) -> list[StateJob]:
     order = np.random.default_rng(config.seed).permutation(len(instances))
     return [
         StateJob(u, instances[int(order[u % len(instances)])], config.task, int(config.seed * 1_000_003 + u), config.interactions_per_state,
-                 config.dual_check, config.sampling)
+                 config.dual_check, config.sampling, config.depth_noise)
         for u in range(n_states)
     ]
 
@@ -72,7 +75,7 @@ def run_state(env, job: StateJob):
     """Worker function: reset once, then ``job.n`` random interactions."""
     import dataclasses
 
-    env.config = dataclasses.replace(env.config, dual_check=job.dual_check)
+    env.config = dataclasses.replace(env.config, dual_check=job.dual_check, depth_noise=DepthNoise() if job.depth_noise else None)
     observation, _ = env.reset(seed=job.state_seed, options={"object": job.instance_id, "task": job.task})
     obs_id = f"{job.instance_id}-s{job.state_seed}"
     records = []

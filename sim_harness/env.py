@@ -21,6 +21,7 @@ from biadapt.observation import BASE_PART, MOVING_PART, Observation
 from biadapt.tasks import get_task
 from sim_harness.assets import ObjectAsset, build_instance
 from sim_harness.camera import CameraConfig, CameraPlacement, RGBDCamera, keypoint_pixels
+from sim_harness.depth_noise import DepthNoise
 from sim_harness.primitive import GripperAction, PrimitiveConfig, TrialOutcome, run_primitive
 from sim_harness.scene import SimScene
 from sim_harness.tasks import get_sim_task
@@ -32,6 +33,7 @@ class EnvConfig:
     primitive: PrimitiveConfig = field(default_factory=PrimitiveConfig)
     dual_check: bool = True  # a success one hand alone achieves is relabelled a failure
     settle_steps: int = 240
+    depth_noise: DepthNoise | None = None  # a structured-light sensor's depth instead of the exact one
 
 
 def split_instance_id(instance_id: str) -> tuple[str, int]:
@@ -137,7 +139,7 @@ class BimanualEnv:
         bounds = self.sim.object_bounds()
         size = float(np.max(bounds[1] - bounds[0]))
         placement = CameraPlacement.sample(rng, self.config.camera, bounds.mean(axis=0), size)
-        observation = self.camera.capture(placement, self.part_ids(), rng)
+        observation = self.camera.capture(placement, self.part_ids(), rng, self.config.depth_noise)
         keypoints = self.keypoints_world()
         observation.meta.update(
             {

@@ -50,10 +50,11 @@ def build_policy(spec: PolicySpec):
 
 
 class _EvalWorker:
-    def __init__(self, spec: PolicySpec, dual_check: bool):
+    def __init__(self, spec: PolicySpec, dual_check: bool, depth_noise: bool = False):
+        from sim_harness.depth_noise import DepthNoise
         from sim_harness.env import BimanualEnv, EnvConfig
 
-        self.env = BimanualEnv(EnvConfig(dual_check=dual_check))
+        self.env = BimanualEnv(EnvConfig(dual_check=dual_check, depth_noise=DepthNoise() if depth_noise else None))
         self.policy = build_policy(spec)
 
 
@@ -72,9 +73,9 @@ def _run_in_worker(worker: _EvalWorker, episode: Episode) -> dict:
 
 def evaluate(spec: PolicySpec, task: str, split: str, n: int, workers: int = 1, seed: int = 0,
              progress: Callable[[int, int], None] | None = None, dual_check: bool = True,
-             backend: Backend = Backend()) -> dict:
+             backend: Backend = Backend(), depth_noise: bool = False) -> dict:
     episodes = plan_episodes(task, split, n, seed)
-    pool = make_pool(_WorkerFactory(spec, dual_check), _run_in_worker, workers, backend)
+    pool = make_pool(_WorkerFactory(spec, dual_check, depth_noise), _run_in_worker, workers, backend)
     results = []
     try:
         for result in pool.imap_unordered(episodes):
@@ -85,6 +86,7 @@ def evaluate(spec: PolicySpec, task: str, split: str, n: int, workers: int = 1, 
         pool.close()
     results.sort(key=lambda r: r["index"])
     return summarise(results) | {"policy": spec.name, "task": task, "split": split, "seed": seed, "dual_check": dual_check,
+                                 "depth_noise": depth_noise,
                                  "results": results}
 
 
@@ -101,8 +103,8 @@ def summarise(results: list[dict]) -> dict:
 class _WorkerFactory:
     """Module-level callable (lambdas do not pickle into spawned workers)."""
 
-    def __init__(self, spec: PolicySpec, dual_check: bool):
-        self.spec, self.dual_check = spec, dual_check
+    def __init__(self, spec: PolicySpec, dual_check: bool, depth_noise: bool = False):
+        self.spec, self.dual_check, self.depth_noise = spec, dual_check, depth_noise
 
     def __call__(self) -> _EvalWorker:
-        return _EvalWorker(self.spec, self.dual_check)
+        return _EvalWorker(self.spec, self.dual_check, self.depth_noise)

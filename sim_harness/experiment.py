@@ -85,6 +85,9 @@ class ExperimentConfig:
     table1: tuple[str, ...] = TABLE1_METHODS
     table2: tuple[str, ...] = TABLE2_VARIANTS
     budgets: tuple[int, ...] = (0, 1, 3, 5, 10, 20, 50)  # efficiency curve; () for none
+    # The robot's camera in adaptation and evaluation: a structured-light sensor's depth
+    # (sim_harness/depth_noise.py); collection stays exact, as simulated training data is.
+    depth_noise: bool = False
 
     def __post_init__(self) -> None:
         for task in self.tasks:
@@ -277,10 +280,8 @@ class EpisodeLog:
 class _EvalWorker:
     """Per-process state of evaluation: one environment, a policy per name (lazily)."""
 
-    def __init__(self, server_url: str | None):
-        from sim_harness.env import BimanualEnv
-
-        self.env = BimanualEnv()
+    def __init__(self, server_url: str | None, depth_noise: bool):
+        self.env = robot_env(depth_noise)
         self.server_url = server_url
         self.policies: dict = {}
 
@@ -293,11 +294,19 @@ class _EvalWorker:
 
 
 class _WorkerInit:
-    def __init__(self, server_url: str | None):
-        self.server_url = server_url
+    def __init__(self, server_url: str | None, depth_noise: bool):
+        self.server_url, self.depth_noise = server_url, depth_noise
 
     def __call__(self) -> _EvalWorker:
-        return _EvalWorker(self.server_url)
+        return _EvalWorker(self.server_url, self.depth_noise)
+
+
+def robot_env(depth_noise: bool):
+    """The environment of the stages where the robot observes (adaptation, evaluation)."""
+    from sim_harness.depth_noise import DepthNoise
+    from sim_harness.env import BimanualEnv, EnvConfig
+
+    return BimanualEnv(EnvConfig(depth_noise=DepthNoise() if depth_noise else None))
 
 
 def _run_item(worker: _EvalWorker, item) -> tuple[str, dict]:
@@ -453,11 +462,10 @@ class Experiment:
         """The loop per (contact source, task) over all the task's novel categories (the
         budget is the task's total), then /adapt per budget."""
         from client import BiAdaptClient
-        from sim_harness.env import BimanualEnv
 
         self._import_bases(url, token)
         needed = adaptations_needed(self.config)
-        env = BimanualEnv()
+        env = robot_env(self.config.depth_noise)
         with BiAdaptClient(url, token=token, timeout=300.0) as client:
             for (contacts, task), budgets in sorted(needed.items()):
                 base = f"base-{task}"
@@ -479,7 +487,7 @@ class Experiment:
             self._import_bases(url, token)
             self._import_adapted(url, token)
         cells = planned_cells(self.config)
-        pool = make_pool(_WorkerInit(url), _run_item, self.config.eval.workers, self.backend)
+        pool = make_pool(_WorkerInit(url, self.config.depth_noise), _run_item, self.config.eval.workers, self.backend)
         client = BiAdaptClient(url, token=token, timeout=300.0) if url else None
         try:
             total = sum(cells.values())

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from biadapt.observation import Observation, backproject
+from biadapt.observation import Observation, backproject, nearest_point_index
 from biadapt.tasks import get_task
 from models.correspondence.backbone import Backbone, Description
 from models.correspondence.matching import argmax_in_mask, similarity_maps
@@ -66,9 +66,7 @@ def describe_target(backbone: Backbone, target: Observation) -> Description:
 def pixel_to_point(target: Observation, uv: np.ndarray) -> tuple[np.ndarray, int]:
     """Back-project a target pixel and snap it to the nearest observed point."""
     world = backproject(np.asarray(uv).reshape(1, 2), target.depth, target.intrinsics, target.cam_to_world)[0]
-    if len(target.points) == 0:
-        raise ValueError("the target observation has no points to snap to")
-    idx = int(np.argmin(np.sum((target.points - world) ** 2, axis=1)))
+    idx = nearest_point_index(target.points, world)
     return target.points[idx].astype(np.float64), idx
 
 
