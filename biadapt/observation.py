@@ -127,6 +127,26 @@ def normals_at_pixels(position: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.
     return np.where(flip, -normals, normals)
 
 
+def plane_fit_normals_at_pixels(position: np.ndarray, valid: np.ndarray, u: np.ndarray, v: np.ndarray,
+                                half_window: int = 3, max_gap: float = 0.02) -> np.ndarray:
+    """Normals at pixels (u, v) of a camera-frame position map by a least-squares plane (PCA)
+    through the readable pixels of the (2k+1)^2 window within ``max_gap`` m of the centre,
+    facing the camera: for noisy depth, where the difference of two neighbours is mostly
+    noise (central differences, :func:`normals_at_pixels`, suit exact depth)."""
+    h, w = valid.shape
+    offsets = np.arange(-half_window, half_window + 1)
+    dv, du = (grid.ravel() for grid in np.meshgrid(offsets, offsets, indexing="ij"))
+    vv, uu = np.clip(v[:, None] + dv, 0, h - 1), np.clip(u[:, None] + du, 0, w - 1)
+    centre = position[v, u]
+    window = position[vv, uu]  # (M, K, 3)
+    weight = (valid[vv, uu] & (np.linalg.norm(window - centre[:, None], axis=-1) < max_gap)).astype(np.float64)[..., None]
+    mean = (weight * window).sum(1) / weight.sum(1)
+    spread = (window - mean[:, None]) * np.sqrt(weight)
+    normals = np.linalg.eigh(np.einsum("mki,mkj->mij", spread, spread))[1][..., 0]  # smallest eigenvalue's axis
+    flip = np.sum(normals * -centre, axis=-1, keepdims=True) < 0
+    return np.where(flip, -normals, normals)
+
+
 def nearest_point_index(points: np.ndarray, query: np.ndarray) -> int:
     """Index of the point of ``points`` (N, 3) nearest to ``query`` (3,): the snapping of a
     mapped contact onto the observed cloud (brute force beats building a k-d tree for the

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import sapien
 
-from biadapt.observation import BASE_PART, MOVING_PART, Observation, normals_at_pixels, project
+from biadapt.observation import BASE_PART, MOVING_PART, Observation, normals_at_pixels, plane_fit_normals_at_pixels, project
 from sim_harness.depth_noise import DepthNoise
 
 GL_TO_CV = np.diag([1.0, -1.0, -1.0, 1.0])
@@ -91,7 +91,8 @@ class RGBDCamera:
 
         ``part_ids`` maps SAPIEN per-scene entity ids to part labels (1 base, 2 moving).
         With ``depth_noise`` the depth is a structured-light sensor's (drawn from ``rng``) and
-        the cloud and normals come from it; pixels without a reading give no points.
+        the cloud and normals (plane fits: differences of noisy neighbours are mostly noise)
+        come from it; pixels without a reading give no points.
         """
         rgb = self.render_rgb(placement)
         position = self.camera.get_picture("Position")  # OpenGL camera frame; w < 1 on hits
@@ -117,7 +118,11 @@ class RGBDCamera:
         u, v = u[pick], v[pick]
         points_gl = position[v, u, :3]
         points = points_gl @ model[:3, :3].T + model[:3, 3]
-        normals = normals_at_pixels(position[..., :3], u, v) @ model[:3, :3].T
+        if depth_noise is None:
+            normals = normals_at_pixels(position[..., :3], u, v)
+        else:
+            normals = plane_fit_normals_at_pixels(position[..., :3], depth > 0, u, v)
+        normals = normals @ model[:3, :3].T
         return Observation(
             rgb=rgb,
             depth=depth,
