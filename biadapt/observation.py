@@ -110,3 +110,47 @@ def project(points_world: np.ndarray, intrinsics: np.ndarray, cam_to_world: np.n
     p = np.column_stack([np.asarray(points_world, float), np.ones(len(points_world))]) @ world_to_cam.T
     uvw = p[:, :3] @ np.asarray(intrinsics, dtype=np.float64).T
     return uvw[:, :2] / uvw[:, 2:3] - 0.5
+
+
+def normals_at_pixels(position: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Normals at pixels (u, v) of a camera-frame position map (H, W, 3) by central
+    differences (clamped at the border), turned to face the camera at the origin."""
+    h, w = position.shape[:2]
+    du = position[v, np.minimum(u + 1, w - 1)] - position[v, np.maximum(u - 1, 0)]
+    dv = position[np.minimum(v + 1, h - 1), u] - position[np.maximum(v - 1, 0), u]
+    normals = np.cross(du, dv)
+    norm = np.linalg.norm(normals, axis=-1, keepdims=True)
+    normals = np.divide(normals, norm, out=np.zeros_like(normals), where=norm > 1e-12)
+    # A visible surface's normal points towards the eye (the origin of the camera frame).
+    view = -position[v, u]
+    flip = np.sum(normals * view, axis=-1, keepdims=True) < 0
+    return np.where(flip, -normals, normals)
+
+
+def plane_fit_normals_at_pixels(position: np.ndarray, valid: np.ndarray, u: np.ndarray, v: np.ndarray,
+                                half_window: int = 3, max_gap: float = 0.02) -> np.ndarray:
+    """Normals at pixels (u, v) of a camera-frame position map by a least-squares plane (PCA)
+    through the readable pixels of the (2k+1)^2 window within ``max_gap`` m of the centre,
+    facing the camera: for noisy depth, where the difference of two neighbours is mostly
+    noise (central differences, :func:`normals_at_pixels`, suit exact depth)."""
+    h, w = valid.shape
+    offsets = np.arange(-half_window, half_window + 1)
+    dv, du = (grid.ravel() for grid in np.meshgrid(offsets, offsets, indexing="ij"))
+    vv, uu = np.clip(v[:, None] + dv, 0, h - 1), np.clip(u[:, None] + du, 0, w - 1)
+    centre = position[v, u]
+    window = position[vv, uu]  # (M, K, 3)
+    weight = (valid[vv, uu] & (np.linalg.norm(window - centre[:, None], axis=-1) < max_gap)).astype(np.float64)[..., None]
+    mean = (weight * window).sum(1) / weight.sum(1)
+    spread = (window - mean[:, None]) * np.sqrt(weight)
+    normals = np.linalg.eigh(np.einsum("mki,mkj->mij", spread, spread))[1][..., 0]  # smallest eigenvalue's axis
+    flip = np.sum(normals * -centre, axis=-1, keepdims=True) < 0
+    return np.where(flip, -normals, normals)
+
+
+def nearest_point_index(points: np.ndarray, query: np.ndarray) -> int:
+    """Index of the point of ``points`` (N, 3) nearest to ``query`` (3,): the snapping of a
+    mapped contact onto the observed cloud (brute force beats building a k-d tree for the
+    few queries of one observation; ``biadapt bench cloud`` measures both)."""
+    if len(points) == 0:
+        raise ValueError("the target observation has no points to snap to")
+    return int(np.argmin(np.sum((np.asarray(points) - np.asarray(query)) ** 2, axis=1)))

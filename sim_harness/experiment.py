@@ -34,6 +34,7 @@ from pathlib import Path
 from biadapt.tasks import TASK_NAMES, get_task
 from sim_harness.jsonl import append_json_lines, read_json_lines
 from sim_harness.adaptation import CONTACT_SOURCES, AdaptConfig, InteractionLog, adapt_version, adapted_name, adapted_on, explore
+from sim_harness.pool import Backend, engine_session, make_pool
 from sim_harness.progress import progress_bar, stderr
 
 TABLE1_METHODS = ("heuristic", "m-where2act", "dualafford", "ours")
@@ -84,6 +85,9 @@ class ExperimentConfig:
     table1: tuple[str, ...] = TABLE1_METHODS
     table2: tuple[str, ...] = TABLE2_VARIANTS
     budgets: tuple[int, ...] = (0, 1, 3, 5, 10, 20, 50)  # efficiency curve; () for none
+    # The robot's camera in adaptation and evaluation: a structured-light sensor's depth
+    # (sim_harness/depth_noise.py); collection stays exact, as simulated training data is.
+    depth_noise: bool = False
 
     def __post_init__(self) -> None:
         for task in self.tasks:
@@ -276,10 +280,8 @@ class EpisodeLog:
 class _EvalWorker:
     """Per-process state of evaluation: one environment, a policy per name (lazily)."""
 
-    def __init__(self, server_url: str | None):
-        from sim_harness.env import BimanualEnv
-
-        self.env = BimanualEnv()
+    def __init__(self, server_url: str | None, depth_noise: bool):
+        self.env = robot_env(depth_noise)
         self.server_url = server_url
         self.policies: dict = {}
 
@@ -292,11 +294,19 @@ class _EvalWorker:
 
 
 class _WorkerInit:
-    def __init__(self, server_url: str | None):
-        self.server_url = server_url
+    def __init__(self, server_url: str | None, depth_noise: bool):
+        self.server_url, self.depth_noise = server_url, depth_noise
 
     def __call__(self) -> _EvalWorker:
-        return _EvalWorker(self.server_url)
+        return _EvalWorker(self.server_url, self.depth_noise)
+
+
+def robot_env(depth_noise: bool):
+    """The environment of the stages where the robot observes (adaptation, evaluation)."""
+    from sim_harness.depth_noise import DepthNoise
+    from sim_harness.env import BimanualEnv, EnvConfig
+
+    return BimanualEnv(EnvConfig(depth_noise=DepthNoise() if depth_noise else None))
 
 
 def _run_item(worker: _EvalWorker, item) -> tuple[str, dict]:
@@ -306,8 +316,12 @@ def _run_item(worker: _EvalWorker, item) -> tuple[str, dict]:
 
 # ------------------------------------------------------------------------------ the run
 class Experiment:
-    def __init__(self, config: ExperimentConfig, run_dir: str | Path):
+    """``backend`` says where collection and evaluation workers run (not part of the config:
+    it does not change any result, so a run may resume on another engine)."""
+
+    def __init__(self, config: ExperimentConfig, run_dir: str | Path, backend: Backend = Backend()):
         self.config = config
+        self.backend = backend
         self.dir = Path(run_dir)
         self.results_dir = self.dir / "results"
         self.timings: dict[str, float] = {}
@@ -329,6 +343,15 @@ class Experiment:
     def run(self) -> dict:
         claim_run_dir(self.dir, self.config)
         self._stage("assets", self.build_assets)
+        with engine_session(self.backend):
+            self._run_stages()
+        from sim_harness.experiment_report import write_results
+
+        summary = write_results(self)
+        self._save_timings()
+        return summary
+
+    def _run_stages(self) -> None:
         if self.config.learned:
             self._stage("collect", self.collect)
             self._stage("train", self.train)
@@ -337,11 +360,6 @@ class Experiment:
             if self.config.learned:
                 self._stage("adapt", lambda: self.adapt_all(url, token))
             self._stage("evaluate", lambda: self.evaluate_all(url, token))
-        from sim_harness.experiment_report import write_results
-
-        summary = write_results(self)
-        self._save_timings()
-        return summary
 
     def _save_timings(self) -> None:
         path = self.dir / "stages" / "timings.json"
@@ -373,7 +391,8 @@ class Experiment:
             config = CollectConfig(task=task, n_interactions=c.n_interactions, interactions_per_state=c.interactions_per_state,
                                    workers=c.workers, seed=self.config.seed)
             with progress_bar(f"collect {task}", total=-(-c.n_interactions // c.interactions_per_state)) as update:
-                collect(config, self.dir / "data" / task, progress=lambda done, total, n, valid: update(done, f"{valid} valid"))
+                collect(config, self.dir / "data" / task, progress=lambda done, total, n, valid: update(done, f"{valid} valid"),
+                        backend=self.backend)
 
     def _biadapt(self, *args: str) -> None:
         """A ``biadapt`` subcommand in a child process (the models live there, not here)."""
@@ -443,11 +462,10 @@ class Experiment:
         """The loop per (contact source, task) over all the task's novel categories (the
         budget is the task's total), then /adapt per budget."""
         from client import BiAdaptClient
-        from sim_harness.env import BimanualEnv
 
         self._import_bases(url, token)
         needed = adaptations_needed(self.config)
-        env = BimanualEnv()
+        env = robot_env(self.config.depth_noise)
         with BiAdaptClient(url, token=token, timeout=300.0) as client:
             for (contacts, task), budgets in sorted(needed.items()):
                 base = f"base-{task}"
@@ -464,13 +482,12 @@ class Experiment:
     def evaluate_all(self, url: str | None, token: str | None) -> None:
         from client import BiAdaptClient
         from sim_harness.evaluate import plan_episodes
-        from sim_harness.pool import make_pool
 
         if url:
             self._import_bases(url, token)
             self._import_adapted(url, token)
         cells = planned_cells(self.config)
-        pool = make_pool(_WorkerInit(url), _run_item, self.config.eval.workers)
+        pool = make_pool(_WorkerInit(url, self.config.depth_noise), _run_item, self.config.eval.workers, self.backend)
         client = BiAdaptClient(url, token=token, timeout=300.0) if url else None
         try:
             total = sum(cells.values())

@@ -16,6 +16,7 @@ import dataclasses
 from pathlib import Path
 
 from sim_harness.experiment import Cell, Experiment, ExperimentConfig, claim_run_dir
+from sim_harness.pool import Backend, engine_session
 
 
 def seed_config(config: ExperimentConfig, seed: int) -> ExperimentConfig:
@@ -26,22 +27,24 @@ def seed_config(config: ExperimentConfig, seed: int) -> ExperimentConfig:
 class Replicates:
     """The per-seed runs of a config with ``seeds``; quacks like ``Experiment`` for the report."""
 
-    def __init__(self, config: ExperimentConfig, run_dir: str | Path):
+    def __init__(self, config: ExperimentConfig, run_dir: str | Path, backend: Backend = Backend()):
         if not config.seeds:
             raise ValueError("Replicates needs a config with seeds")
         self.config = config
         self.dir = Path(run_dir)
         self.results_dir = self.dir / "results"
-        self.runs = [Experiment(seed_config(config, s), self.dir / f"seed-{s}") for s in config.seeds]
+        self.backend = backend
+        self.runs = [Experiment(seed_config(config, s), self.dir / f"seed-{s}", backend) for s in config.seeds]
 
     def run(self) -> dict:
         from sim_harness.experiment_report import write_results
         from sim_harness.progress import stderr
 
         claim_run_dir(self.dir, self.config)
-        for run in self.runs:
-            stderr.rule(f"seed {run.config.seed}")
-            run.run()
+        with engine_session(self.backend):  # one Ray session for every seed's stages
+            for run in self.runs:
+                stderr.rule(f"seed {run.config.seed}")
+                run.run()
         return write_results(self, self.runs)
 
     def cell_results(self, cell: Cell, n: int) -> list[dict]:
@@ -50,5 +53,5 @@ class Replicates:
         return [row | {"replicate": run.config.seed} for run in self.runs for row in run.cell_results(cell, n)]
 
 
-def open_experiment(config: ExperimentConfig, run_dir: str | Path) -> Experiment | Replicates:
-    return Replicates(config, run_dir) if config.seeds else Experiment(config, run_dir)
+def open_experiment(config: ExperimentConfig, run_dir: str | Path, backend: Backend = Backend()) -> Experiment | Replicates:
+    return Replicates(config, run_dir, backend) if config.seeds else Experiment(config, run_dir, backend)
