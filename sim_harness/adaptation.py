@@ -62,9 +62,10 @@ def _derive_seed(*parts: int | str) -> int:
 
 def plan_interactions(task: str, category: str, budget: int, seed: int = 0) -> list[Episode]:
     """The resets of the loop: a seeded cycle over the category's novel-seen instances."""
-    from sim_harness.assets.splits import instances_for
+    from sim_harness.assets import category_of
+    from sim_harness.assets.splits import instance_ids_for
 
-    instances = [f"{c}-{i}" for c, i in instances_for(task, "novel-seen") if c == category]
+    instances = [i for i in instance_ids_for(task, "novel-seen") if category_of(i) == category]
     if not instances:
         raise ValueError(f"{category!r} has no novel-seen instances for task {task!r} (is it one of its novel categories?)")
     order = np.random.default_rng(_derive_seed(seed, task, category)).permutation(len(instances))
@@ -143,7 +144,7 @@ def explore(client: BiAdaptClient, env, task: str, category: str, contacts: str,
 
 def adapted_name(contacts: str, task: str, category: str, budget: int) -> str:
     """Version name of an adapted checkpoint: after the contact source, task, category and budget."""
-    return f"{contacts}-{task}-{category}-b{budget}"
+    return f"{contacts}-{task}-{category.replace(':', '_')}-b{budget}"  # partnet:Box -> partnet_Box
 
 
 def adapt_version(client: BiAdaptClient, base: str, task: str, category: str, records: list[InteractionRecord], name: str,
@@ -169,11 +170,12 @@ def adapt_version(client: BiAdaptClient, base: str, task: str, category: str, re
 
 def category_episodes(task: str, split: str, category: str, n: int, seed: int = 0) -> list[Episode]:
     """The first ``n`` episodes of the task's fixed list for ``split`` that fall on ``category``."""
-    from sim_harness.assets.splits import instances_for
+    from sim_harness.assets import category_of
+    from sim_harness.assets.splits import instance_ids_for
     from sim_harness.evaluate import plan_episodes
 
-    cycle = len(instances_for(task, split))  # every cycle of the list visits each instance once
-    mine = [e for e in plan_episodes(task, split, n * cycle, seed) if e.instance_id.rpartition("-")[0] == category]
+    cycle = len(instance_ids_for(task, split))  # every cycle of the list visits each instance once
+    mine = [e for e in plan_episodes(task, split, n * cycle, seed) if category_of(e.instance_id) == category]
     if len(mine) < n:
         raise ValueError(f"{category!r} has no {split} instances for task {task!r}")
     return mine[:n]

@@ -32,6 +32,7 @@ class CollectConfig:
     seed: int = 0
     dual_check: bool = True
     sampling: SamplingConfig = SamplingConfig()
+    instances: tuple[str, ...] = ()  # explicit instance ids instead of the split's
 
 
 @dataclass(frozen=True)
@@ -46,9 +47,9 @@ class StateJob:
 
 
 def plan_states(config: CollectConfig) -> list[StateJob]:
-    from sim_harness.assets.splits import instances_for
+    from sim_harness.assets.splits import instance_ids_for
 
-    instances = [f"{c}-{i}" for c, i in instances_for(config.task, config.split)]
+    instances = list(config.instances) or instance_ids_for(config.task, config.split)
     if not instances:
         raise ValueError(f"no instances for task {config.task!r} split {config.split!r}")
     n_states = -(-config.n_interactions // config.interactions_per_state)

@@ -19,7 +19,7 @@ import numpy as np
 
 from biadapt.observation import BASE_PART, MOVING_PART, Observation
 from biadapt.tasks import get_task
-from sim_harness.assets import ObjectAsset, build_instance
+from sim_harness.assets import ObjectAsset, load_instance, split_instance_id  # noqa: F401  (re-exported)
 from sim_harness.camera import CameraConfig, CameraPlacement, RGBDCamera, keypoint_pixels
 from sim_harness.primitive import GripperAction, PrimitiveConfig, TrialOutcome, run_primitive
 from sim_harness.scene import SimScene
@@ -34,14 +34,6 @@ class EnvConfig:
     settle_steps: int = 240
 
 
-def split_instance_id(instance_id: str) -> tuple[str, int]:
-    """"scissors-7" -> ("scissors", 7)."""
-    category, _, index = str(instance_id).rpartition("-")
-    if not category or not index.isdigit():
-        raise ValueError(f"instance id must look like 'scissors-7', got {instance_id!r}")
-    return category, int(index)
-
-
 class BimanualEnv:
     def __init__(self, config: EnvConfig = EnvConfig()):
         self.config = config
@@ -54,7 +46,8 @@ class BimanualEnv:
 
     # -- gym interface ----------------------------------------------------------------------
     def reset(self, seed: int | None = None, options: dict | None = None) -> tuple[Observation, dict]:
-        """``options``: ``object`` (instance id like "scissors-3" or an ObjectAsset) and ``task``;
+        """``options``: ``object`` (instance id like "scissors-3" or "partnet:Box/100141", or an
+        ObjectAsset) and ``task``;
         optional ``joint_value`` to override the task's sampled start."""
         options = dict(options or {})
         if "object" not in options or "task" not in options:
@@ -116,7 +109,7 @@ class BimanualEnv:
     def _load(self, obj) -> None:
         """A fresh scene on every reset: PhysX keeps contact caches that a state snapshot does
         not restore, so reusing a scene would make an episode depend on the ones before it."""
-        asset = obj if isinstance(obj, ObjectAsset) else build_instance(*split_instance_id(obj))
+        asset = obj if isinstance(obj, ObjectAsset) else load_instance(obj)
         self.sim = SimScene()
         self.sim.load_object(asset)
         self.camera = RGBDCamera(self.sim.scene, self.config.camera)

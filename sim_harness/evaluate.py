@@ -22,10 +22,11 @@ class Episode:
     seed: int
 
 
-def plan_episodes(task: str, split: str, n: int, seed: int = 0) -> list[Episode]:
-    from sim_harness.assets.splits import instances_for
+def plan_episodes(task: str, split: str, n: int, seed: int = 0, instances: list[str] | None = None) -> list[Episode]:
+    """The episode list of ``split``'s instances (or of explicit instance ids)."""
+    from sim_harness.assets.splits import instance_ids_for
 
-    instances = [f"{c}-{i}" for c, i in instances_for(task, split)]
+    instances = list(instances or instance_ids_for(task, split))
     if not instances:
         raise ValueError(f"no instances for task {task!r} split {split!r}")
     return [Episode(i, instances[i % len(instances)], task, 10_000_019 * (seed + 1) + i) for i in range(n)]
@@ -69,8 +70,9 @@ def _run_in_worker(worker: _EvalWorker, episode: Episode) -> dict:
 
 
 def evaluate(spec: PolicySpec, task: str, split: str, n: int, workers: int = 1, seed: int = 0,
-             progress: Callable[[int, int], None] | None = None, dual_check: bool = True) -> dict:
-    episodes = plan_episodes(task, split, n, seed)
+             progress: Callable[[int, int], None] | None = None, dual_check: bool = True,
+             instances: list[str] | None = None) -> dict:
+    episodes = plan_episodes(task, split, n, seed, instances)
     pool = make_pool(_WorkerFactory(spec, dual_check), _run_in_worker, workers)
     results = []
     try:

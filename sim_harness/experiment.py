@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
 import subprocess
 import sys
 import time
@@ -42,6 +43,7 @@ TABLE2_SPLITS = ("train-test", "novel-seen", "novel-unseen")
 EFFICIENCY_METHODS = ("ours", "dualafford")
 PAPER_TABLE1 = {"ours": [70.00, 67.00, 61.62, 61.12, 59.00], "dualafford": [33.50, 21.90, 19.60, 25.50, 35.00]}
 PAPER_TASK_ORDER = ("unfolding", "opening", "uncapping", "closing", "capping")
+REPO_ROOT = Path(__file__).resolve().parents[1]
 
 
 # ------------------------------------------------------------------------------ config
@@ -81,10 +83,15 @@ class ExperimentConfig:
     table1: tuple[str, ...] = TABLE1_METHODS
     table2: tuple[str, ...] = TABLE2_VARIANTS
     budgets: tuple[int, ...] = (0, 1, 3, 5, 10, 20, 50)  # efficiency curve; () for none
+    splits: str | None = None  # a splits file (repo-relative), e.g. one mixing real and procedural instances
+    imports: tuple[dict, ...] = ()  # real folders to import first: {"paths": [...], "category", "task"?, "scale"?}
 
     def __post_init__(self) -> None:
         for task in self.tasks:
             get_task(task)
+        for k, spec in enumerate(self.imports):
+            if not isinstance(spec, dict) or not {"paths", "category"} <= set(spec) or set(spec) - {"paths", "category", "task", "scale"}:
+                raise ValueError(f"imports[{k}]: expected {{\"paths\": [...], \"category\": NAME, \"task\"?, \"scale\"?}}, got {spec!r}")
         _check_names("table1", self.table1, TABLE1_METHODS)
         _check_names("table2", self.table2, TABLE2_VARIANTS)
         bad = [b for b in self.budgets if not 0 <= b <= self.adapt.budget]
@@ -231,7 +238,9 @@ def version_for(cell: Cell, episode) -> str | None:
         return None
     if cell.model in ("base", "m2a"):
         return f"{cell.model}-{cell.task}"
-    category = episode.instance_id.rpartition("-")[0]
+    from sim_harness.assets import category_of
+
+    category = category_of(episode.instance_id)
     if category not in novel_categories(cell.task):
         raise ValueError(f"cell {cell.key}: adapted models answer only novel categories, not {episode.instance_id}")
     return adapted_name(cell.model, cell.task, category, cell.budget)
@@ -284,9 +293,16 @@ def _run_item(worker: _EvalWorker, item) -> tuple[str, dict]:
 
 
 # ------------------------------------------------------------------------------ the run
+def _repo_path(path: str) -> Path:
+    """A config's path: absolute, or relative to the repository root."""
+    return Path(path) if Path(path).is_absolute() else REPO_ROOT / path
+
+
 class Experiment:
     def __init__(self, config: ExperimentConfig, run_dir: str | Path):
         self.config = config
+        if config.splits:  # every stage, worker and child process reads the same splits
+            os.environ["BIADAPT_SPLITS"] = str(_repo_path(config.splits))
         self.dir = Path(run_dir)
         self.results_dir = self.dir / "results"
         self.timings: dict[str, float] = {}
@@ -347,13 +363,18 @@ class Experiment:
         return sorted({c for t in self.config.tasks for c in splits.tasks[t].train + splits.tasks[t].novel})
 
     def build_assets(self) -> None:
-        from sim_harness.assets import build_instance
+        from sim_harness.assets import load_instance
+        from sim_harness.assets.partnet import import_folders
         from sim_harness.assets.splits import load_splits
 
-        instances = [(c, i) for c in self.categories() for split in load_splits().instances[c].values() for i in split]
+        for spec in self.config.imports:  # cached by content: a rerun converts nothing
+            result = import_folders([_repo_path(p) for p in spec["paths"]], spec["category"], spec.get("task"), spec.get("scale", "auto"))
+            for error in result["errors"]:
+                stderr.print(f"[yellow]not imported[/] {error['path']}: {error['error']}")
+        instances = load_splits().all_instance_ids(self.categories())
         with progress_bar("assets", total=len(instances)) as update:
-            for done, (category, index) in enumerate(instances, 1):
-                build_instance(category, index)
+            for done, instance_id in enumerate(instances, 1):
+                load_instance(instance_id)
                 update(done)
 
     def collect(self) -> None:

@@ -13,18 +13,28 @@ def observe_instance(category: str, index: int, joint_q: float | None = None, se
     """Render ``category-index`` at joint value ``joint_q`` (default: the start that ``task``,
     or the first task of the category's joint family, samples).  Pass ``env`` to reuse a
     renderer across calls."""
+    return observe_id(f"{category}-{index}", joint_q, seed, task, env)
+
+
+def observe_id(instance_id: str, joint_q: float | None = None, seed: int = 0, task: str | None = None, env=None) -> Observation:
+    """``observe_instance`` for any instance id (procedural or imported)."""
     from sim_harness.env import BimanualEnv
 
     env = env or BimanualEnv()
-    family_task = task or _default_task(category)
-    options = {"object": f"{category}-{index}", "task": family_task}
+    family_task = task or default_task(instance_id)
+    options = {"object": instance_id, "task": family_task}
     if joint_q is not None:
         options["joint_value"] = joint_q
     observation, _ = env.reset(seed=seed, options=options)
     return observation
 
 
-def _default_task(category: str) -> str:
-    from sim_harness.assets import get_category
+def default_task(instance_id: str) -> str:
+    """The first task an instance fits (procedural: its joint family's first task)."""
+    from sim_harness.assets import get_category, is_imported, split_instance_id
 
-    return "unfolding" if get_category(category).family == "revolute" else "uncapping"
+    if is_imported(instance_id):
+        from sim_harness.assets.partnet import imported_info
+
+        return imported_info(instance_id)["tasks"][0]
+    return "unfolding" if get_category(split_instance_id(instance_id)[0]).family == "revolute" else "uncapping"

@@ -1,4 +1,4 @@
-"""Procedural articulated objects (URDF + convex meshes + meta.json), splits and loaders.
+"""Procedural and imported (PartNet-Mobility) articulated objects (URDF + convex meshes + meta.json), splits and loaders.
 
 See docs/contracts.md ("Assets") for the metadata every consumer relies on.
 """
@@ -14,6 +14,7 @@ from .build import (
     list_categories,
 )
 from .categories import get_category
+from .instances import category_of, is_imported, load_instance, split_instance_id
 
 __all__ = [
     "CATEGORIES",
@@ -26,6 +27,10 @@ __all__ = [
     "SurfaceFriction",
     "all_instances",
     "build_instance",
+    "category_of",
+    "is_imported",
+    "load_instance",
+    "split_instance_id",
     "default_cache_dir",
     "get_category",
     "list_categories",

@@ -1,4 +1,4 @@
-"""``biadapt assets ...``: list, build and look at the procedural objects."""
+"""``biadapt assets ...``: list, build, import (real PartNet-Mobility folders) and look at objects."""
 
 from __future__ import annotations
 
@@ -11,13 +11,18 @@ from rich.console import Console
 from rich.progress import track
 from rich.table import Table
 
+from biadapt.tasks import TASK_NAMES
+
 from .build import CATEGORIES, INSTANCES_PER_CATEGORY, all_instances, build_instance, default_cache_dir
+from .instances import is_imported, load_instance
+from .partnet import import_folders, read_index
 from .splits import SPLIT_NAMES, load_splits
 
 
 def register_assets(app: typer.Typer) -> None:
     """Add the ``assets`` command group to ``app``."""
-    assets = typer.Typer(help="Procedural articulated objects: list, build, render.", no_args_is_help=True)
+    assets = typer.Typer(help="Articulated objects (procedural, or imported PartNet-Mobility folders): list, build, import, render.",
+                         no_args_is_help=True)
     app.add_typer(assets, name="assets")
     console = Console()
 
@@ -31,10 +36,43 @@ def register_assets(app: typer.Typer) -> None:
             summary[task] = {s: len(splits.instances_for(task, s)) for s in SPLIT_NAMES}
             for split, count in summary[task].items():
                 table.add_row(task, split, str(count))
+        imported = sorted(read_index())
         console.print(f"categories: {', '.join(CATEGORIES)} ({INSTANCES_PER_CATEGORY} instances each)")
+        console.print(f"imported: {', '.join(imported) if imported else 'none (biadapt assets import FOLDER --category NAME)'}")
         console.print(table)
         if json_out:
-            print(json.dumps({"categories": list(CATEGORIES), "instances": len(all_instances()), "splits": summary}))
+            print(json.dumps({"categories": list(CATEGORIES), "instances": len(all_instances()), "imported": imported,
+                              "splits": summary}))
+
+    @assets.command("import")
+    def import_(
+        paths: list[Path] = typer.Argument(..., help="PartNet-Mobility object folders (<Category>/<id>/ with mobility.urdf), or category folders holding them."),
+        category: str = typer.Option(..., help="Category name of the objects (e.g. Box): their ids become partnet:Box/<folder>."),
+        task: Optional[str] = typer.Option(None, help=f"Import for this task ({', '.join(TASK_NAMES)}): it picks the joint and is checked; default: every task the chosen joint fits."),
+        scale: str = typer.Option("auto", help="'auto' (largest extent as the harness's objects of the kind, so two Panda hands fit) or a factor."),
+        cache_dir: Optional[Path] = typer.Option(None, help=f"Cache root (default {default_cache_dir()})."),
+        json_out: bool = typer.Option(False, "--json", help="Print one JSON object last."),
+    ) -> None:
+        """Register real object folders in the asset registry (converted once, cached by content); a bad folder is reported and skipped."""
+        if task is not None and task not in TASK_NAMES:
+            raise typer.BadParameter(f"unknown task {task!r}; expected one of {', '.join(TASK_NAMES)}", param_hint="--task")
+        if scale != "auto":
+            try:
+                value = float(scale)
+            except ValueError:
+                value = -1.0
+            if not value > 0:
+                raise typer.BadParameter(f"expected 'auto' or a positive number, got {scale!r}", param_hint="--scale")
+        if "/" in category or ":" in category or not category:
+            raise typer.BadParameter(f"a plain name like Box, got {category!r}", param_hint="--category")
+        result = import_folders(paths, category, task, scale if scale == "auto" else float(scale), cache_dir)
+        for row in result["imported"]:
+            console.print(f"{row['id']}: joint {row['task_joint']}, scale x{row['scale']:g}, tasks {', '.join(row['tasks'])}")
+        for row in result["errors"]:
+            console.print(f"[red]refused[/] {row['path']}: {row['error']}")
+        console.print(f"{len(result['imported'])} imported, {len(result['errors'])} refused")
+        if json_out:
+            print(json.dumps(result))
 
     @assets.command("build")
     def build(
@@ -52,26 +90,33 @@ def register_assets(app: typer.Typer) -> None:
 
     @assets.command("show")
     def show(
-        category: str,
-        index: int,
+        category: str = typer.Argument(..., help="A procedural category (with INDEX), or an imported id like partnet:Box/100141."),
+        index: Optional[int] = typer.Argument(None, help="Instance index of a procedural category."),
         out: Path = typer.Option(Path("out/asset.png"), help="PNG to write."),
-        q: float = typer.Option(0.0, help="Joint value (clipped to the limits)."),
+        q: Optional[float] = typer.Option(None, help="Joint value (clipped to the limits); default 0, or the task's start with --task."),
+        task: Optional[str] = typer.Option(None, help="Place the object as this task starts it."),
         seed: int = typer.Option(0, help="Seed of the camera placement (as in the environment)."),
     ) -> None:
         """Render one instance to a PNG through the environment's own camera."""
         from PIL import Image
 
-        from sim_harness.observe import observe_instance
+        from sim_harness.observe import observe_id
 
+        instance_id = category if is_imported(category) else f"{category}-{index}"
+        if index is None and not is_imported(category):
+            raise typer.BadParameter("a procedural category needs INDEX (or give an imported id like partnet:Box/100141)")
+        if task is not None and task not in TASK_NAMES:
+            raise typer.BadParameter(f"unknown task {task!r}; expected one of {', '.join(TASK_NAMES)}", param_hint="--task")
         try:
-            asset = build_instance(category, index)
+            asset = load_instance(instance_id)
         except ValueError as err:
             raise typer.BadParameter(str(err)) from None
-        q = min(max(q, asset.joint.lower), asset.joint.upper)
-        observation = observe_instance(category, index, joint_q=q, seed=seed)
+        if q is not None or task is None:
+            q = min(max(q or 0.0, asset.joint.lower), asset.joint.upper)
+        observation = observe_id(instance_id, joint_q=q, seed=seed, task=task)
         out.parent.mkdir(parents=True, exist_ok=True)
         Image.fromarray(observation.rgb).save(out)
-        console.print(f"{asset.instance_id} at q={q:g} -> {out}")
+        console.print(f"{asset.instance_id} at q={observation.meta['joint_q']:.3g} -> {out}")
 
 
 def register(app: typer.Typer, bench: typer.Typer) -> None:

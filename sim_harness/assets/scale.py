@@ -80,3 +80,18 @@ def scale_design(design: Design, scale: SizeScale) -> Design:
         keypoints={k: (role, tuple(float(v) for v in s * np.asarray(xyz))) for k, (role, xyz) in design.keypoints.items()},
         grasps={role: _grasp(g, s) for role, g in design.grasps.items()},
     )
+
+
+# Real (PartNet-Mobility) objects come normalised to about unit size; ``--scale auto`` sets
+# their largest extent to the size of the harness's objects of the same kind (procedural
+# laptops and boxes ~0.6 m, tools ~0.45 m, caps ~0.4 m), so two Panda hands fit on them.
+REAL_SIZES: dict[str, float] = {
+    "laptop": 0.6, "box": 0.6, "suitcase": 0.7, "stapler": 0.45, "scissors": 0.45, "pen": 0.45,
+    "bottle": 0.4, "kettle": 0.45, "kitchenpot": 0.5,
+}
+DEFAULT_REAL_SIZE = 0.5
+
+
+def real_size(category: str) -> float:
+    """Largest extent (m) of a real object of ``category`` after ``--scale auto``."""
+    return REAL_SIZES.get(category.lower(), DEFAULT_REAL_SIZE)
