@@ -1,67 +1,164 @@
-"""The PartNet-Mobility loader on a tiny folder in that layout, loaded in SAPIEN too."""
+"""Real PartNet-Mobility structure, end to end: tiny folders written here in the dataset's
+stock layout (empty ``base`` link with the y-up ``rpy``, ``slider+`` chains, several moving
+joints, a malformed limit) are imported, reset in the environment and run through a task
+with the oracle's grasps; the real folders in ../shared/data/partnet-mobility, when present,
+all import or are refused with a reason."""
+
+import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 import trimesh
 
-from sim_harness.assets.partnet import load_partnet
-from sim_harness.assets.sapien_io import load_articulation, physics_scene
+from sim_harness.assets import load_instance
+from sim_harness.assets.partnet import PartnetError, import_folder, import_folders, read_index
+from sim_harness.heuristic import heuristic_actions
 
-MOBILITY = """<?xml version="1.0"?>
-<robot name="partnet_mini">
-  <link name="base"/>
-  <link name="link_1">
-    <visual name="body"><origin xyz="0 0 0"/><geometry><mesh filename="textured_objs/original-1.obj"/></geometry></visual>
-    <collision><origin xyz="0 0 0"/><geometry><mesh filename="textured_objs/original-1.obj"/></geometry></collision>
-  </link>
-  <link name="link_0">
-    <visual name="lid"><origin xyz="0.1 0 0.01"/><geometry><mesh filename="textured_objs/original-2.obj"/></geometry></visual>
-    <collision><origin xyz="0.1 0 0.01"/><geometry><mesh filename="textured_objs/original-2.obj"/></geometry></collision>
-  </link>
-  <joint name="joint_1" type="fixed"><origin xyz="0 0 0" rpy="0 0 0"/><child link="link_1"/><parent link="base"/></joint>
-  <joint name="joint_0" type="revolute">
-    <origin xyz="-0.1 0 0.02" rpy="0 0 0"/><axis xyz="0 -1 0"/><child link="link_0"/><parent link="link_1"/>
-    <limit lower="0" upper="1.8"/>
-  </joint>
-</robot>
-"""
+DATASET = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "partnet-mobility"
+Y_UP = '<origin rpy="1.570796326794897 0 -1.570796326794897" xyz="0 0 0"/>'  # PartNet's base joint
 
 
-@pytest.fixture
-def partnet_folder(tmp_path):
-    folder = tmp_path / "10101"
+def _link(name: str, meshes: list[str]) -> str:
+    elements = "".join(f'<{tag}><origin xyz="0 0 0"/><geometry><mesh filename="textured_objs/{m}.obj"/></geometry></{tag}>'
+                       for m in meshes for tag in ("visual", "collision"))
+    return f'<link name="{name}">{elements}</link>'
+
+
+def _write(folder: Path, meshes: dict[str, trimesh.Trimesh], links: str, joints: str, semantics: str) -> Path:
     (folder / "textured_objs").mkdir(parents=True)
-    trimesh.creation.box([0.2, 0.25, 0.04]).export(folder / "textured_objs" / "original-1.obj")
-    trimesh.creation.box([0.2, 0.25, 0.02]).export(folder / "textured_objs" / "original-2.obj")
-    (folder / "mobility.urdf").write_text(MOBILITY)
-    (folder / "semantics.txt").write_text("link_0 hinge lid\nlink_1 static base_body\n")
+    for name, mesh in meshes.items():
+        mesh.export(folder / "textured_objs" / f"{name}.obj")
+    (folder / "mobility.urdf").write_text(f'<?xml version="1.0"?><robot name="mini"><link name="base"/>{links}{joints}</robot>')
+    (folder / "semantics.txt").write_text(semantics)
     return folder
 
 
-def test_partnet_folder_becomes_an_object_asset(partnet_folder):
-    asset = load_partnet(partnet_folder, "laptop", joint_type="revolute", part_label="lid")
-    assert (asset.base_link, asset.moving_link) == ("link_1", "link_0")
-    assert asset.joint.type == "revolute" and asset.joint.axis == [0.0, -1.0, 0.0]
-    assert asset.joint.origin == [-0.1, 0.0, 0.02] and (asset.joint.lower, asset.joint.upper) == (0.0, 1.8)
-    assert asset.keypoints.keys() == {"pivot", "base_tip", "moving_tip", "base_grip", "moving_grip"}
-    # The lid's tip is its far edge, 0.2 m from the hinge, in the lid's own frame.
-    tip = np.asarray(asset.keypoints["moving_tip"].xyz)
-    assert asset.keypoints["moving_tip"].link == "link_0" and tip[0] == pytest.approx(0.2)
-    assert asset.spawn_height == pytest.approx(0.02)
-    assert asset.extents["object"] == pytest.approx([0.2, 0.25, 0.06])  # base z -0.02..0.02, lid 0.02..0.04
-    assert 0 < asset.grasps["moving"].width <= 0.08
+def _box(extents, center) -> trimesh.Trimesh:
+    mesh = trimesh.creation.box(extents)
+    mesh.apply_translation(center)
+    return mesh
 
 
-def test_partnet_asset_loads_in_sapien(partnet_folder):
-    asset = load_partnet(partnet_folder, "laptop")
-    scene = physics_scene()
-    articulation = load_articulation(scene, asset, q=0.5)
-    assert articulation.get_qpos()[0] == pytest.approx(0.5)
-    np.testing.assert_allclose(articulation.get_qlimit(), [[0.0, 1.8]])
+@pytest.fixture
+def cache(tmp_path, monkeypatch):
+    """A private registry: the environment resolves imported ids through $BIADAPT_CACHE."""
+    monkeypatch.setenv("BIADAPT_CACHE", str(tmp_path / "cache"))
+    return tmp_path / "cache" / "assets"
 
 
-def test_partnet_errors_are_clear(partnet_folder, tmp_path):
-    with pytest.raises(ValueError, match="no movable joint of type prismatic"):
-        load_partnet(partnet_folder, "pen", joint_type="prismatic")
-    with pytest.raises(FileNotFoundError, match="mobility.urdf"):
-        load_partnet(tmp_path, "pen")
+def lid_box(root: Path, name="101", limit='lower="0" upper="1.9"') -> Path:
+    """A box with a hinged lid and a hinged handle on its side (two moving joints), y up:
+    x across, y up, z front-back in the dataset's frame."""
+    meshes = {"body": _box([0.4, 0.2, 0.3], [0, 0.1, 0]), "lid": _box([0.4, 0.02, 0.3], [0, 0.01, 0.15]),
+              "handle": _box([0.02, 0.04, 0.12], [0.01, 0, 0])}
+    links = _link("link_2", ["body"]) + _link("link_0", ["lid"]) + _link("link_1", ["handle"])
+    joints = (f'<joint name="joint_2" type="fixed">{Y_UP}<child link="link_2"/><parent link="base"/></joint>'
+              '<joint name="joint_0" type="revolute"><origin xyz="0 0.2 -0.15"/><axis xyz="-1 0 0"/>'
+              f'<child link="link_0"/><parent link="link_2"/><limit {limit}/></joint>'
+              '<joint name="joint_1" type="revolute"><origin xyz="0.2 0.1 0"/><axis xyz="0 0 1"/>'
+              '<child link="link_1"/><parent link="link_2"/><limit lower="-0.5" upper="1.5"/></joint>')
+    return _write(root / name, meshes, links, joints, "link_0 hinge lid\nlink_1 hinge handle\nlink_2 free box_body\n")
+
+
+def slider_plus_pen(root: Path, name="202") -> Path:
+    """A pen standing y-up whose cap is a slider+ part: prismatic into a geometry-free
+    helper, then a continuous twist into the cap."""
+    meshes = {"body": _box([0.03, 0.3, 0.03], [0, 0.15, 0]), "cap": _box([0.036, 0.1, 0.036], [0, 0, 0])}
+    links = _link("link_1", ["body"]) + '<link name="link_0_helper"/>' + _link("link_0", ["cap"])
+    joints = (f'<joint name="joint_1" type="fixed">{Y_UP}<child link="link_1"/><parent link="base"/></joint>'
+              '<joint name="joint_0" type="prismatic"><origin xyz="0 0.27 0"/><axis xyz="0 1 0"/>'
+              '<child link="link_0_helper"/><parent link="link_1"/><limit lower="0" upper="0.2"/></joint>'
+              '<joint name="joint_0_helper" type="continuous"><origin xyz="0 0 0"/><axis xyz="0 1 0"/>'
+              '<child link="link_0"/><parent link="link_0_helper"/></joint>')
+    return _write(root / name, meshes, links, joints, "link_0 slider+ cap\nlink_1 free pen_body\n")
+
+
+def _lowest_z(env) -> float:
+    return float(env.sim.object_bounds()[0, 2])
+
+
+def test_several_joints_choose_the_lid_and_fix_the_handle(tmp_path, cache, env):
+    row = import_folder(lid_box(tmp_path), "Box", task="opening", scale=1.0)
+    assert row["id"] == "partnet:Box/101" and row["task_joint"] == "joint_0" and row["scale"] == 1.0
+    held = {j["name"]: j["held"] for j in row["joints"]}
+    assert held == {"joint_2": "fixed", "joint_0": "task", "joint_1": "fixed at rest"}
+    asset = load_instance("partnet:Box/101")
+    assert asset.category == "partnet:Box" and (asset.base_link, asset.moving_link) == ("link_2", "link_0")
+    # y-up -> z-up: the hinge axis (dataset -x) is horizontal, the box 0.2 m tall stands on the ground.
+    assert abs(asset.joint.axis[2]) < 1e-6 and asset.extents["object"][2] == pytest.approx(0.22, abs=1e-3)
+    observation, info = env.reset(seed=3, options={"object": "partnet:Box/101", "task": "opening"})
+    assert len(env.sim.object.get_active_joints()) == 1
+    assert abs(_lowest_z(env)) < 0.01  # on the ground, not hanging from an empty base link
+    lo, hi = asset.joint.lower, asset.joint.upper
+    assert lo + 0.3 * (hi - lo) < info["joint_value"] < lo + 0.6 * (hi - lo)  # opening's start, 35-55% open
+    # The lid's grasp approaches its free edge towards the hinge, from the front, not from below.
+    first, _ = heuristic_actions(env)
+    lid_centre = env.sim.moving_link.entity_pose.p
+    assert first.point[2] > 0.15 and np.linalg.norm(first.point[:2]) > np.linalg.norm(np.asarray(lid_centre)[:2]) - 0.05
+    _, _, _, _, step = env.step((first, heuristic_actions(env)[1]))
+    assert step["valid"] in (True, False) and np.isfinite(step["joint_delta"])
+    assert "box_body" not in json.dumps(observation.meta.get("keypoints_px", {}))  # keypoints are named by role
+
+
+def test_slider_plus_uses_the_prismatic_joint_and_fixes_the_twist(tmp_path, cache, env):
+    row = import_folder(slider_plus_pen(tmp_path), "Pen", scale=1.0)
+    assert row["task_joint"] == "joint_0" and row["tasks"] == ["uncapping", "capping"]
+    asset = load_instance("partnet:Pen/202")
+    assert asset.joint.type == "prismatic" and asset.moving_link == "link_0"  # the cap, not the helper
+    assert asset.joint.upper == pytest.approx(0.2)
+    # Standing 0.37 m tall on a 3 cm foot it would fall: laid down, the cap slides horizontally.
+    assert abs(asset.joint.axis[2]) < 1e-6 and asset.extents["object"][2] < 0.05
+    env.reset(seed=0, options={"object": "partnet:Pen/202", "task": "uncapping"})
+    assert [j.name for j in env.sim.object.get_active_joints()] == ["joint_0"]
+    assert abs(_lowest_z(env)) < 0.01
+    actions = heuristic_actions(env)
+    assert all(a.rotation[2, 0] < -0.9 for a in actions)  # both hands come from above
+    _, _, _, _, step = env.step(actions)
+    assert step["valid"] and step["joint_delta"] > 0.02  # the hands pull the cap off, along the axis
+
+
+def test_scaled_range_too_short_is_refused_with_the_reason(tmp_path, cache):
+    folder = slider_plus_pen(tmp_path)
+    with pytest.raises(PartnetError, match=r"prismatic range \(0.040 m\).*more than 0.05 m.*larger --scale"):
+        import_folder(folder, "Pen", task="uncapping", scale=0.2)
+
+
+def test_malformed_limit_names_file_joint_attribute(tmp_path, cache):
+    bad = lid_box(tmp_path, "303", limit='lower="0" upper="-z0.008"')
+    good = lid_box(tmp_path, "304")
+    result = import_folders([bad, good], "Box", scale=1.0)
+    assert [r["id"] for r in result["imported"]] == ["partnet:Box/304"]
+    (error,) = result["errors"]
+    assert error["path"] == str(bad)
+    assert str(bad / "mobility.urdf") in error["error"] and "joint 'joint_0'" in error["error"]
+    assert "<limit upper='-z0.008'" in error["error"] and "fix that attribute" in error["error"]
+
+
+def test_import_is_cached_by_content(tmp_path, cache):
+    folder = lid_box(tmp_path)
+    import_folder(folder, "Box", scale=1.0)
+    urdf = Path(load_instance("partnet:Box/101").urdf_path)
+    stamp = urdf.stat().st_mtime_ns
+    import_folder(folder, "Box", scale=1.0)
+    assert urdf.stat().st_mtime_ns == stamp  # reused, not converted again
+    (folder / "semantics.txt").write_text("link_0 hinge lid\nlink_1 hinge handle\nlink_2 free body\n")
+    import_folder(folder, "Box", scale=1.0)
+    assert Path(load_instance("partnet:Box/101").urdf_path) != urdf and list(read_index()) == ["partnet:Box/101"]
+
+
+@pytest.mark.skipif(not DATASET.is_dir(), reason=f"no PartNet-Mobility copies at {DATASET} (a user brings their own download)")
+def test_every_real_folder_imports_or_is_refused_with_a_reason(cache, env):
+    folders = sorted(p for p in DATASET.glob("*/*") if (p / "mobility.urdf").is_file())
+    rows = {}
+    for category in sorted({p.parent.name for p in folders}):
+        result = import_folders([DATASET / category], category)
+        rows.update({r["id"]: r for r in result["imported"]})
+        for error in result["errors"]:
+            assert "refused" in error["error"] and ("--scale" in error["error"] or "twist cap" in error["error"]), error
+        assert len(result["imported"]) + len(result["errors"]) == len([p for p in folders if p.parent.name == category])
+    assert len(folders) >= 41 and "partnet:Box/100141" in rows and "partnet:Pen/102939" in rows
+    env.reset(seed=0, options={"object": "partnet:Box/100141", "task": "opening"})
+    assert abs(_lowest_z(env)) < 0.01
+    _, _, _, _, step = env.step(heuristic_actions(env))
+    assert np.isfinite(step["joint_delta"])
