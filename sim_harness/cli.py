@@ -36,14 +36,17 @@ def collect_command(
     per_state: int = typer.Option(20, min=1, help="Interactions per rendered object state."),
     seed: int = typer.Option(0, help="Seed of the whole collection."),
     dual_check: bool = typer.Option(True, help="Relabel successes that one hand alone achieves."),
+    instances: str = typer.Option(None, help="Comma-separated instance ids (laptop-3, partnet:Box/100141) instead of the split's."),
+    splits: Path = typer.Option(None, help="Splits file (default: $BIADAPT_SPLITS, else sim_harness/assets/splits.json)."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object last."),
 ) -> None:
     """Offline two-gripper interactions (DualAfford-style random samples mixed with perturbed ground-truth grasps) written as a resumable dataset."""
     from sim_harness.collect import CollectConfig, collect
     from sim_harness.dataset import DatasetMismatch
 
+    ids = _use_instances_and_splits(instances, splits)
     config = CollectConfig(task=task.value, split=split.value, n_interactions=n, interactions_per_state=per_state,
-                           workers=workers, seed=seed, dual_check=dual_check)
+                           workers=workers, seed=seed, dual_check=dual_check, instances=tuple(ids or ()))
     started = time.perf_counter()
     with progress_bar(f"collect {task.value}", total=-(-n // per_state)) as update:
         def report(done, total, n_done, n_valid):
@@ -71,10 +74,13 @@ def eval_command(
     checkpoint: list[Path] = typer.Option(None, help="Checkpoint folder(s) to serve locally when no --server is given."),
     supporting_set: Path = typer.Option(None, help="Supporting-set folder (<dir>/<task>/) for --policy ours on a local server."),
     dual_check: bool = typer.Option(True, help="Relabel successes that one hand alone achieves."),
+    instances: str = typer.Option(None, help="Comma-separated instance ids (laptop-3, partnet:Box/100141) instead of the split's."),
+    splits: Path = typer.Option(None, help="Splits file (default: $BIADAPT_SPLITS, else sim_harness/assets/splits.json)."),
     out: Path = typer.Option(None, help="Write the raw per-episode results here (JSON)."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object last."),
 ) -> None:
     """Success rate of a policy, with the number of trials and a 95% interval."""
+    ids = _use_instances_and_splits(instances, splits)
     from contextlib import nullcontext
 
     from sim_harness.evaluate import PolicySpec, evaluate
@@ -101,7 +107,7 @@ def eval_command(
         for name in tasks:
             with progress_bar(f"eval {policy} {name}/{split.value}", total=episodes) as update:
                 result = evaluate(spec, name, split.value, episodes, workers=workers, seed=seed, progress=lambda d, t: update(d),
-                                  dual_check=dual_check)
+                                  dual_check=dual_check, instances=ids)
             lo, hi = result["ci95"]
             stderr.print(f"{policy} {name} {split.value}: {100 * result['success_rate']:.1f}% of {result['episodes']} "
                          f"(95% CI {100 * lo:.1f}-{100 * hi:.1f}), {result['valid']} valid")
@@ -112,6 +118,30 @@ def eval_command(
     if json_out:
         brief = {name: {k: v for k, v in r.items() if k != "results"} for name, r in summaries.items()}
         print(json.dumps(brief[tasks[0]] if len(tasks) == 1 else {"tasks": brief}))
+
+
+def _use_instances_and_splits(instances: str | None, splits: Path | None) -> list[str] | None:
+    """Check --instances and --splits; the splits file becomes $BIADAPT_SPLITS (workers read it)."""
+    import os
+
+    from sim_harness.assets import load_instance
+    from sim_harness.assets.splits import load_splits
+
+    if splits is not None:
+        try:
+            load_splits(splits)
+        except (ValueError, KeyError) as err:
+            raise typer.BadParameter(str(err), param_hint="--splits") from None
+        os.environ["BIADAPT_SPLITS"] = str(splits.resolve())
+    if not instances:
+        return None
+    ids = [i.strip() for i in instances.split(",") if i.strip()]
+    for instance_id in ids:
+        try:
+            load_instance(instance_id)
+        except ValueError as err:
+            raise typer.BadParameter(str(err), param_hint="--instances") from None
+    return ids
 
 
 def demo_command(

@@ -8,6 +8,7 @@ from typing import Optional
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.progress import track
 from rich.table import Table
 
@@ -69,7 +70,7 @@ def register_assets(app: typer.Typer) -> None:
         for row in result["imported"]:
             console.print(f"{row['id']}: joint {row['task_joint']}, scale x{row['scale']:g}, tasks {', '.join(row['tasks'])}")
         for row in result["errors"]:
-            console.print(f"[red]refused[/] {row['path']}: {row['error']}")
+            console.print(f"[red]refused[/] {escape(row['path'])}: {escape(row['error'])}")
         console.print(f"{len(result['imported'])} imported, {len(result['errors'])} refused")
         if json_out:
             print(json.dumps(result))

@@ -333,6 +333,11 @@ def _geometric(mobility: Mobility, names: list[str]) -> str | None:
 
 
 # ------------------------------------------------------------------------------ grasps from parts
+def _centre(vertices: np.ndarray) -> np.ndarray:
+    """Bounding-box centre (vertex means lean towards densely meshed details like hinges)."""
+    return 0.5 * (vertices.min(axis=0) + vertices.max(axis=0))
+
+
 def _unit(v) -> np.ndarray:
     v = np.asarray(v, dtype=float)
     n = np.linalg.norm(v)
@@ -396,7 +401,7 @@ def part_grasps(kind: str, axis: np.ndarray, origin: np.ndarray, base: np.ndarra
         else:
             grasps = []
             for verts, tip, out, sign in ((moving, moving_tip, out_m, 1.0), (base, base_tip, out_b, -1.0)):
-                point = (tip + verts.mean(axis=0)) / 2
+                point = (tip + _centre(verts)) / 2
                 near = verts[np.linalg.norm((verts - point)[:, :2], axis=1) < 0.03]
                 point[2] = 0.5 * (near[:, 2].min() + near[:, 2].max()) if len(near) else point[2]
                 finger = _horizontal(sign * np.cross(axis, out))
@@ -411,7 +416,7 @@ def part_grasps(kind: str, axis: np.ndarray, origin: np.ndarray, base: np.ndarra
             finger_m = _unit(np.cross(axis, down))
             grasps = []
             for verts, tip, finger in ((moving, moving_tip, finger_m), (base, base_tip, -finger_m)):
-                point = (tip + verts.mean(axis=0)) / 2
+                point = (tip + _centre(verts)) / 2
                 near = verts[np.linalg.norm((verts - point)[:, :2], axis=1) < 0.03]
                 point[2] = 0.5 * (near[:, 2].min() + near[:, 2].max()) if len(near) else point[2]
                 grasps.append(Grasp(point, down, finger, _width(verts, point, finger, 0.03)))
@@ -437,17 +442,20 @@ def part_grasps(kind: str, axis: np.ndarray, origin: np.ndarray, base: np.ndarra
 
 
 def _spins_in_place(moving: np.ndarray, axis: np.ndarray, origin: np.ndarray) -> bool:
-    """Whether the revolute axis runs through the part's middle (its centre lies within a
-    tenth of the part's size from the axis)."""
-    rel = moving.mean(axis=0) - origin
-    off_axis = np.linalg.norm(rel - (rel @ axis) * axis)
-    return bool(off_axis < 0.1 * float(np.ptp(moving, axis=0).max()))
+    """Whether the part is round about the revolute axis and centred on it (a twist cap),
+    unlike a hinged lid (off the axis) or a scissors leg (on it, but long and thin)."""
+    rel = moving - origin
+    flat = rel - np.outer(rel @ axis, axis)  # the part seen along the axis
+    centre = _centre(flat)
+    spread = np.linalg.eigvalsh(np.cov((flat - flat.mean(axis=0)).T))[1:]  # the two in-plane variances
+    round_ = spread[0] > 0 and np.sqrt(spread[1] / spread[0]) < 1.5
+    return bool(round_ and np.linalg.norm(centre) < 0.1 * float(np.ptp(moving, axis=0).max()))
 
 
 def _opens_downwards(moving: np.ndarray, axis: np.ndarray, origin: np.ndarray, lower: float, upper: float) -> bool:
     """Whether the part's centre sits lower at the upper limit than at the lower one (a
     lid's closed end is where it lies lowest)."""
-    centre = moving.mean(axis=0) - origin
+    centre = _centre(moving) - origin
     height = lambda q: (trimesh.transformations.rotation_matrix(q, axis)[:3, :3] @ centre)[2]  # noqa: E731
     return bool(height(upper) < height(lower))
 
@@ -669,6 +677,8 @@ def import_folder(folder: str | Path, category: str, task: str | None = None, sc
     """Convert one folder into the registry (reused when its content and options are cached);
     returns the import summary (id, category, joints, task_joint, scale, tasks)."""
     folder = Path(folder).resolve()
+    if not folder.is_dir():
+        raise PartnetError(f"{folder}: no such folder; give the path of a PartNet-Mobility object folder")
     if not (folder / "mobility.urdf").is_file():
         raise PartnetError(f"{folder}: no mobility.urdf; point at an object folder (<Category>/<id>/) of PartNet-Mobility")
     key = content_key(folder, category, task, scale)

@@ -5,6 +5,7 @@ with the oracle's grasps; the real folders in ../shared/data/partnet-mobility, w
 all import or are refused with a reason."""
 
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +16,8 @@ from sim_harness.assets import load_instance
 from sim_harness.assets.partnet import PartnetError, import_folder, import_folders, read_index
 from sim_harness.heuristic import heuristic_actions
 
-DATASET = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "partnet-mobility"
+# Beside the clone, as in CI; $BIADAPT_PARTNET_DIR points elsewhere (a worktree, a user's download).
+DATASET = Path(os.environ.get("BIADAPT_PARTNET_DIR") or Path(__file__).resolve().parents[2].parent / "shared" / "data" / "partnet-mobility")
 Y_UP = '<origin rpy="1.570796326794897 0 -1.570796326794897" xyz="0 0 0"/>'  # PartNet's base joint
 
 
