@@ -9,15 +9,10 @@ from __future__ import annotations
 from biadapt.observation import Observation
 
 
-def observe_instance(category: str, index: int, joint_q: float | None = None, seed: int = 0, task: str | None = None, env=None) -> Observation:
-    """Render ``category-index`` at joint value ``joint_q`` (default: the start that ``task``,
-    or the first task of the category's joint family, samples).  Pass ``env`` to reuse a
-    renderer across calls."""
-    return observe_id(f"{category}-{index}", joint_q, seed, task, env)
-
-
-def observe_id(instance_id: str, joint_q: float | None = None, seed: int = 0, task: str | None = None, env=None) -> Observation:
-    """``observe_instance`` for any instance id (procedural or imported)."""
+def observe_instance(instance_id: str, joint_q: float | None = None, seed: int = 0, task: str | None = None, env=None) -> Observation:
+    """Render an instance (``pen-3`` or ``partnet:Pen/102939``) at joint value ``joint_q``
+    (default: the start that ``task``, or the instance's first task, samples).  Pass ``env``
+    to reuse a renderer across calls."""
     from sim_harness.env import BimanualEnv
 
     env = env or BimanualEnv()

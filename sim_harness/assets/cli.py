@@ -97,11 +97,12 @@ def register_assets(app: typer.Typer) -> None:
         q: Optional[float] = typer.Option(None, help="Joint value (clipped to the limits); default 0, or the task's start with --task."),
         task: Optional[str] = typer.Option(None, help="Place the object as this task starts it."),
         seed: int = typer.Option(0, help="Seed of the camera placement (as in the environment)."),
+        grasps: bool = typer.Option(False, "--grasps", help="Draw both hands closed at the oracle's grasps (check an import's approach sides)."),
     ) -> None:
         """Render one instance to a PNG through the environment's own camera."""
         from PIL import Image
 
-        from sim_harness.observe import observe_id
+        from sim_harness.observe import observe_instance
 
         instance_id = category if is_imported(category) else f"{category}-{index}"
         if index is None and not is_imported(category):
@@ -114,9 +115,17 @@ def register_assets(app: typer.Typer) -> None:
             raise typer.BadParameter(str(err)) from None
         if q is not None or task is None:
             q = min(max(q or 0.0, asset.joint.lower), asset.joint.upper)
-        observation = observe_id(instance_id, joint_q=q, seed=seed, task=task)
+        from sim_harness.env import BimanualEnv
+
+        env = BimanualEnv()
+        observation = observe_instance(instance_id, joint_q=q, seed=seed, task=task, env=env)
         out.parent.mkdir(parents=True, exist_ok=True)
-        Image.fromarray(observation.rgb).save(out)
+        if grasps:
+            from sim_harness.heuristic import heuristic_actions
+
+            Image.fromarray(env.grasp_picture(heuristic_actions(env))).save(out)
+        else:
+            Image.fromarray(observation.rgb).save(out)
         console.print(f"{asset.instance_id} at q={observation.meta['joint_q']:.3g} -> {out}")
 
 

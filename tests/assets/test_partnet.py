@@ -164,3 +164,41 @@ def test_every_real_folder_imports_or_is_refused_with_a_reason(cache, env):
     assert abs(_lowest_z(env)) < 0.01
     _, _, _, _, step = env.step(heuristic_actions(env))
     assert np.isfinite(step["joint_delta"])
+
+
+def test_cli_imports_with_json_and_shows_the_grasps(tmp_path, cache):
+    from typer.testing import CliRunner
+
+    from biadapt.cli import app
+
+    good, bad = lid_box(tmp_path), lid_box(tmp_path, "305", limit='lower="0" upper="oops"')
+    result = CliRunner().invoke(app, ["assets", "import", str(good), str(bad), "--category", "Box", "--scale", "1", "--json"])
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.output.strip().splitlines()[-1])
+    assert [r["id"] for r in data["imported"]] == ["partnet:Box/101"] and data["imported"][0]["task_joint"] == "joint_0"
+    assert data["errors"][0]["path"] == str(bad) and "upper" in data["errors"][0]["error"]
+    listed = CliRunner().invoke(app, ["assets", "list", "--json"])
+    assert json.loads(listed.output.strip().splitlines()[-1])["imported"] == ["partnet:Box/101"]
+    out = tmp_path / "box.png"
+    shown = CliRunner().invoke(app, ["assets", "show", "partnet:Box/101", "--task", "opening", "--grasps", "--out", str(out)])
+    assert shown.exit_code == 0, shown.output
+    from PIL import Image
+
+    rgb = np.asarray(Image.open(out))
+    assert rgb.shape == (448, 448, 3) and rgb.std() > 5
+
+
+def test_a_split_file_mixes_real_and_procedural_instances(tmp_path, cache, monkeypatch):
+    from sim_harness.collect import CollectConfig, plan_states
+    from sim_harness.evaluate import plan_episodes
+
+    import_folder(lid_box(tmp_path), "Box", scale=1.0)
+    splits = {"version": 1, "tasks": {"opening": {"train": ["laptop"], "novel": ["partnet:Box"]}},
+              "instances": {"laptop": {"train": [0, 1], "train-test": [2]},
+                            "partnet:Box": {"novel-seen": [], "novel-unseen": ["partnet:Box/101"]}}}
+    (tmp_path / "splits.json").write_text(json.dumps(splits))
+    monkeypatch.setenv("BIADAPT_SPLITS", str(tmp_path / "splits.json"))
+    assert {e.instance_id for e in plan_episodes("opening", "novel-unseen", 3)} == {"partnet:Box/101"}
+    assert {j.instance_id for j in plan_states(CollectConfig("opening", n_interactions=40))} == {"laptop-0", "laptop-1"}
+    mixed = plan_episodes("opening", "train-test", 2, instances=["laptop-2", "partnet:Box/101"])
+    assert [e.instance_id for e in mixed] == ["laptop-2", "partnet:Box/101"]
