@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from biadapt.tasks import get_task, pull_direction_world
+from sim_harness.assets.instances import file_safe
 from sim_harness.dataset import DatasetWriter
 from sim_harness.pool import make_pool
 from sim_harness.sampling import SamplingConfig, sample_interaction
@@ -75,7 +76,7 @@ def run_state(env, job: StateJob):
 
     env.config = dataclasses.replace(env.config, dual_check=job.dual_check)
     observation, _ = env.reset(seed=job.state_seed, options={"object": job.instance_id, "task": job.task})
-    obs_id = f"{job.instance_id}-s{job.state_seed}"
+    obs_id = f"{file_safe(job.instance_id)}-s{job.state_seed}"  # names a file: partnet:Box/1 -> partnet_Box_1
     records = []
     started = time.perf_counter()
     for k in range(job.n):

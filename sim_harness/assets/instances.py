@@ -28,6 +28,11 @@ def category_of(instance_id: str) -> str:
     return split_instance_id(instance_id)[0]
 
 
+def file_safe(instance_id: str) -> str:
+    """An id usable as a file name: "partnet:Box/100141" -> "partnet_Box_100141"."""
+    return str(instance_id).replace(":", "_").replace("/", "_")
+
+
 def load_instance(instance_id: str, cache_dir: str | Path | None = None) -> ObjectAsset:
     """The asset of any instance id (procedural ones are built on first use)."""
     if is_imported(instance_id):

@@ -202,3 +202,14 @@ def test_a_split_file_mixes_real_and_procedural_instances(tmp_path, cache, monke
     assert {j.instance_id for j in plan_states(CollectConfig("opening", n_interactions=40))} == {"laptop-0", "laptop-1"}
     mixed = plan_episodes("opening", "train-test", 2, instances=["laptop-2", "partnet:Box/101"])
     assert [e.instance_id for e in mixed] == ["laptop-2", "partnet:Box/101"]
+
+
+def test_collection_on_an_imported_object_writes_its_dataset(tmp_path, cache):
+    from sim_harness.collect import CollectConfig, collect
+
+    import_folder(lid_box(tmp_path), "Box", scale=1.0)
+    counts = collect(CollectConfig("opening", n_interactions=2, interactions_per_state=2, instances=("partnet:Box/101",)), tmp_path / "data")
+    assert counts["interactions"] == 2
+    rows = [json.loads(line) for line in (tmp_path / "data" / "interactions.jsonl").read_text().splitlines()]
+    assert {r["instance_id"] for r in rows} == {"partnet:Box/101"} and rows[0]["category"] == "partnet:Box"
+    assert (tmp_path / "data" / "observations" / f"{rows[0]['obs_id']}.npz").is_file()
