@@ -149,18 +149,24 @@ def test_import_is_cached_by_content(tmp_path, cache):
     assert Path(load_instance("partnet:Box/101").urdf_path) != urdf and list(read_index()) == ["partnet:Box/101"]
 
 
-@pytest.mark.skipif(not DATASET.is_dir(), reason=f"no PartNet-Mobility copies at {DATASET} (a user brings their own download)")
-def test_every_real_folder_imports_or_is_refused_with_a_reason(cache, env):
-    folders = sorted(p for p in DATASET.glob("*/*") if (p / "mobility.urdf").is_file())
-    rows = {}
-    for category in sorted({p.parent.name for p in folders}):
-        result = import_folders([DATASET / category], category)
-        rows.update({r["id"]: r for r in result["imported"]})
-        for error in result["errors"]:
-            assert "refused" in error["error"] and ("--scale" in error["error"] or "twist cap" in error["error"]), error
-        assert len(result["imported"]) + len(result["errors"]) == len([p for p in folders if p.parent.name == category])
-    assert len(folders) >= 41 and "partnet:Box/100141" in rows and "partnet:Pen/102939" in rows
-    env.reset(seed=0, options={"object": "partnet:Box/100141", "task": "opening"})
+# One light folder per category, and the ones refused (all 41: `biadapt assets import` by hand, ~1 min).
+REAL_SAMPLE = ["Laptop/10707", "Box/100189", "Suitcase/103755", "Stapler/103275", "Scissors/10495", "Pen/102939",
+               "Bottle/8848", "Bottle/3558", "KitchenPot/100015", "KitchenPot/100040", "Kettle/101305"]
+REFUSED = {"Bottle/3558": "twist cap", "KitchenPot/100015": "larger --scale", "Kettle/101305": "larger --scale"}
+
+
+@pytest.mark.skipif(not DATASET.is_dir(), reason=f"no PartNet-Mobility copies at {DATASET} (a user brings their own download; "
+                                                  "set BIADAPT_PARTNET_DIR to point elsewhere)")
+def test_real_folders_import_or_are_refused_with_a_reason(cache, env):
+    for name in REAL_SAMPLE:
+        category = name.split("/")[0]
+        result = import_folders([DATASET / name], category)
+        if name in REFUSED:
+            (error,) = result["errors"]
+            assert "refused" in error["error"] and REFUSED[name] in error["error"], error
+        else:
+            assert not result["errors"] and result["imported"][0]["id"] == f"partnet:{name}", result
+    env.reset(seed=0, options={"object": "partnet:Box/100189", "task": "opening"})
     assert abs(_lowest_z(env)) < 0.01
     _, _, _, _, step = env.step(heuristic_actions(env))
     assert np.isfinite(step["joint_delta"])
@@ -169,8 +175,9 @@ def test_every_real_folder_imports_or_is_refused_with_a_reason(cache, env):
 def test_cli_imports_with_json_and_shows_the_grasps(tmp_path, cache):
     from typer.testing import CliRunner
 
-    from biadapt.cli import app
+    from biadapt.cli import build_app
 
+    app = build_app()
     good, bad = lid_box(tmp_path), lid_box(tmp_path, "305", limit='lower="0" upper="oops"')
     result = CliRunner().invoke(app, ["assets", "import", str(good), str(bad), "--category", "Box", "--scale", "1", "--json"])
     assert result.exit_code == 0, result.output
