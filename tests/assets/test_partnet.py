@@ -220,3 +220,22 @@ def test_collection_on_an_imported_object_writes_its_dataset(tmp_path, cache):
     rows = [json.loads(line) for line in (tmp_path / "data" / "interactions.jsonl").read_text().splitlines()]
     assert {r["instance_id"] for r in rows} == {"partnet:Box/101"} and rows[0]["category"] == "partnet:Box"
     assert (tmp_path / "data" / "observations" / f"{rows[0]['obs_id']}.npz").is_file()
+
+
+def test_paper_real_config_parses_and_keeps_the_split_rule():
+    from sim_harness.assets.splits import load_splits
+    from sim_harness.experiment import REPO_ROOT, load_config
+
+    config = load_config(REPO_ROOT / "configs" / "paper-real.json")
+    splits = load_splits(REPO_ROOT / config.splits)
+    imported = {spec["category"] for spec in config.imports}
+    real_cells = 0
+    for task in config.tasks:
+        for category in splits.tasks[task].novel:
+            seen, unseen = (len(splits.instances[category][s]) for s in ("novel-seen", "novel-unseen"))
+            assert 1 <= seen and seen / (seen + unseen) < 0.3, (task, category)
+            real_cells += category.startswith("partnet:")
+        for category in splits.tasks[task].train + splits.tasks[task].novel:
+            if category.startswith("partnet:"):
+                assert category.split(":")[1] in imported  # the assets stage imports what the splits name
+    assert real_cells == 5  # unfolding, opening, closing (box + suitcase), uncapping; capping stays procedural
