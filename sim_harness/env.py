@@ -19,7 +19,7 @@ import numpy as np
 
 from biadapt.observation import BASE_PART, MOVING_PART, Observation
 from biadapt.tasks import get_task
-from sim_harness.assets import ObjectAsset, load_instance, split_instance_id  # noqa: F401  (re-exported)
+from sim_harness.assets import ObjectAsset, load_instance
 from sim_harness.camera import CameraConfig, CameraPlacement, RGBDCamera, keypoint_pixels
 from sim_harness.primitive import GripperAction, PrimitiveConfig, TrialOutcome, run_primitive
 from sim_harness.scene import SimScene

@@ -286,7 +286,8 @@ def _load_mesh(ref: MeshRef) -> trimesh.Trimesh | None:
         raise PartnetError(f"{ref.filename}: cannot read the mesh ({err}); re-export it as .obj") from None
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.vertices) == 0:
         return None
-    mesh.apply_scale(ref.scale) if not np.allclose(ref.scale, 1) else None
+    if not np.allclose(ref.scale, 1):
+        mesh.apply_scale(ref.scale)
     return mesh
 
 
