@@ -52,8 +52,9 @@ def _in_split(obs: Observation, instances: dict | None, split: str) -> bool:
     if not instances:
         return True
     cat, inst = obs.meta["category"], str(obs.meta.get("instance_id", ""))
+    members = instances.get(cat, {}).get(split, [])
     index = inst.rsplit("-", 1)[-1]
-    return index.isdigit() and int(index) in instances.get(cat, {}).get(split, [])
+    return inst in members or (index.isdigit() and int(index) in members)  # imported ids, or procedural indices
 
 
 def load_keypoint_observations(dirs: list[str | Path]) -> dict[str, list[Observation]]:
