@@ -65,9 +65,10 @@ def _derive_seed(*parts: int | str) -> int:
 def plan_interactions(task: str, budget: int, seed: int = 0, category: str | None = None) -> list[Episode]:
     """The resets of the loop: a seeded cycle over the novel-seen instances of the task's novel
     categories (only ``category``'s when given)."""
-    from sim_harness.assets.splits import instances_for
+    from sim_harness.assets import category_of
+    from sim_harness.assets.splits import instance_ids_for
 
-    instances = [f"{c}-{i}" for c, i in instances_for(task, "novel-seen") if category in (None, c)]
+    instances = [i for i in instance_ids_for(task, "novel-seen") if category in (None, category_of(i))]
     if not instances:
         raise ValueError(f"{category!r} has no novel-seen instances for task {task!r} (is it one of its novel categories?)")
     scope = category or "all"
@@ -148,14 +149,16 @@ def explore(client: BiAdaptClient, env, task: str, contacts: str, config: AdaptC
 def adapted_name(contacts: str, task: str, budget: int, category: str | None = None) -> str:
     """Version name of an adapted checkpoint: after the contact source, task, the category
     when the loop ran on one alone, and the budget."""
-    return f"{contacts}-{task}-{category}-b{budget}" if category else f"{contacts}-{task}-b{budget}"
+    if category:
+        return f"{contacts}-{task}-{category.replace(':', '_')}-b{budget}"  # partnet:Box -> partnet_Box
+    return f"{contacts}-{task}-b{budget}"
 
 
 def adapted_on(task: str, category: str | None = None) -> str:
     """The label /adapt records for what a version was adapted on: the loop's categories."""
     from sim_harness.assets.splits import load_splits
 
-    return category or "_".join(load_splits().tasks[task].novel)
+    return (category or "_".join(load_splits().tasks[task].novel)).replace(":", "_")
 
 
 def adapt_version(client: BiAdaptClient, base: str, task: str, category: str, records: list[InteractionRecord], name: str,
@@ -182,13 +185,14 @@ def adapt_version(client: BiAdaptClient, base: str, task: str, category: str, re
 def category_episodes(task: str, split: str, category: str | None, n: int, seed: int = 0) -> list[Episode]:
     """The first ``n`` episodes of the task's fixed list for ``split`` that fall on ``category``
     (None: the list itself)."""
-    from sim_harness.assets.splits import instances_for
+    from sim_harness.assets import category_of
+    from sim_harness.assets.splits import instance_ids_for
     from sim_harness.evaluate import plan_episodes
 
     if category is None:
         return plan_episodes(task, split, n, seed)
-    cycle = len(instances_for(task, split))  # every cycle of the list visits each instance once
-    mine = [e for e in plan_episodes(task, split, n * cycle, seed) if e.instance_id.rpartition("-")[0] == category]
+    cycle = len(instance_ids_for(task, split))  # every cycle of the list visits each instance once
+    mine = [e for e in plan_episodes(task, split, n * cycle, seed) if category_of(e.instance_id) == category]
     if len(mine) < n:
         raise ValueError(f"{category!r} has no {split} instances for task {task!r}")
     return mine[:n]

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from biadapt.tasks import get_task, pull_direction_world
+from sim_harness.assets.instances import file_safe
 from sim_harness.dataset import DatasetWriter
 from sim_harness.depth_noise import DepthNoise
 from sim_harness.pool import Backend, make_pool
@@ -34,6 +35,7 @@ class CollectConfig:
     dual_check: bool = True
     sampling: SamplingConfig = SamplingConfig()
     depth_noise: bool = False  # a structured-light sensor's depth (sim_harness.depth_noise)
+    instances: tuple[str, ...] = ()  # explicit instance ids instead of the split's
 
 
 @dataclass(frozen=True)
@@ -49,9 +51,9 @@ class StateJob:
 
 
 def plan_states(config: CollectConfig) -> list[StateJob]:
-    from sim_harness.assets.splits import instances_for
+    from sim_harness.assets.splits import instance_ids_for
 
-    instances = [f"{c}-{i}" for c, i in instances_for(config.task, config.split)]
+    instances = list(config.instances) or instance_ids_for(config.task, config.split)
     if not instances:
         raise ValueError(f"no instances for task {config.task!r} split {config.split!r}")
     n_states = -(-config.n_interactions // config.interactions_per_state)
@@ -77,7 +79,7 @@ def run_state(env, job: StateJob):
 
     env.config = dataclasses.replace(env.config, dual_check=job.dual_check, depth_noise=DepthNoise() if job.depth_noise else None)
     observation, _ = env.reset(seed=job.state_seed, options={"object": job.instance_id, "task": job.task})
-    obs_id = f"{job.instance_id}-s{job.state_seed}"
+    obs_id = f"{file_safe(job.instance_id)}-s{job.state_seed}"  # names a file: partnet:Box/1 -> partnet_Box_1
     records = []
     started = time.perf_counter()
     for k in range(job.n):
