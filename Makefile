@@ -3,7 +3,7 @@
 VENV := .venv
 PY := $(VENV)/bin/python
 
-.PHONY: demo test setup clean-cache
+.PHONY: demo test setup clean-cache wheelhouse docker-smoke
 
 $(VENV)/.installed: pyproject.toml scripts/setup.sh scripts/setup_vulkan.sh
 	bash scripts/setup.sh
@@ -21,3 +21,13 @@ test: $(VENV)/.installed
 
 clean-cache:
 	rm -rf cache
+
+# Every wheel the Docker image installs, into wheels/, for an offline `docker build
+# --build-arg WHEELHOUSE=wheels` (CPU torch 2.13.0 and the server extras).
+wheelhouse:
+	bash scripts/wheelhouse.sh wheels
+
+# Build the image, run it with a token and a volume, exercise it through the client, stop it
+# (minutes: not part of `make test`). Starts a private Docker engine when none answers.
+docker-smoke: $(VENV)/.installed
+	PYTHON=$(PY) bash scripts/docker_smoke.sh
