@@ -53,16 +53,18 @@ RUN set -eu; \
     /opt/venv/bin/pip install $torch_from "torch==${TORCH_VERSION}"; \
     /opt/venv/bin/pip install $from "/src[${EXTRAS}]"
 
-# The runtime stage takes the installed environment only: no wheelhouse, no sources.
+# The runtime stage takes the installed environment only: no wheelhouse, no sources. Its
+# metadata comes before the large copy, so that each step stays cheap on any storage driver
+# (vfs copies the whole file system per step).
 FROM ${BASE_IMAGE}
 ENV PYTHONDONTWRITEBYTECODE=1 PYTHONUNBUFFERED=1 PATH=/opt/venv/bin:$PATH \
     BIADAPT_HOST=0.0.0.0 BIADAPT_PORT=8000 BIADAPT_CHECKPOINT_DIR=/data/checkpoints
-COPY --from=build /opt/venv /opt/venv
 RUN useradd --create-home --uid 10001 biadapt && mkdir -p /data && chown biadapt /data
-USER biadapt
-WORKDIR /home/biadapt
 VOLUME ["/data"]
 EXPOSE 8000
 HEALTHCHECK --interval=30s --timeout=5s --start-period=30s --retries=3 \
     CMD python -c "import os, urllib.request; urllib.request.urlopen(f'http://127.0.0.1:{os.environ[\"BIADAPT_PORT\"]}/healthz', timeout=4)"
+USER biadapt
+WORKDIR /home/biadapt
 CMD ["python", "-m", "service"]
+COPY --from=build /opt/venv /opt/venv
