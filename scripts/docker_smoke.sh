@@ -47,6 +47,7 @@ cleanup() {
         kill "$ENGINE_PID" 2>/dev/null
         for _ in $(seq 60); do kill -0 "$ENGINE_PID" 2>/dev/null || break; sleep 0.5; done
         kill -0 "$ENGINE_PID" 2>/dev/null && say "the engine did not stop within 30 s (pid $ENGINE_PID)"
+        umount "$SMOKE_DATA/engine/exec/netns/default" 2>/dev/null  # dockerd leaves its network namespace mounted
         if [[ ${CLEAN_ENGINE_DATA:-0} == 1 ]]; then
             rm -rf "$SMOKE_DATA/engine"
         else
