@@ -1,4 +1,4 @@
-"""``biadapt`` commands of the simulation harness: assets, collect, eval, demo, bench collect."""
+"""``biadapt`` commands of the simulation harness: assets, collect, eval, demo, observe, bench collect."""
 
 from __future__ import annotations
 
@@ -24,6 +24,7 @@ def register(app: typer.Typer, bench: typer.Typer) -> None:
     app.command("collect")(collect_command)
     app.command("eval")(eval_command)
     app.command("demo")(demo_command)
+    app.command("observe")(observe_command)
     bench.command("collect")(bench_collect_command)
 
 
@@ -123,6 +124,35 @@ def demo_command(
     from sim_harness.demo import run_demo
 
     run_demo(out, episodes=episodes, workers=workers)
+
+
+def observe_command(
+    out: Path = typer.Option(..., help="Folder for the observations (<category>-<index>-v<view>.npz, with ground truth)."),
+    split: list[Split] = typer.Option(..., help="Instances of these splits, over every task's categories (repeatable)."),
+    views: int = typer.Option(2, min=1, max=10, help="Camera placements per instance."),
+    seed: int = typer.Option(1000, help="View v of instance i is rendered with seed SEED + 10 i + v."),
+) -> None:
+    """Render keypoint-labelled views for the correspondence evaluation (`biadapt eval-correspondence --obs`)."""
+    from sim_harness.assets.splits import load_splits
+    from sim_harness.env import BimanualEnv
+    from sim_harness.observe import observe_instance
+
+    splits = load_splits()
+    todo = sorted({(c, i) for s in split for c, i in _instances_of_split(splits, s.value)})
+    out.mkdir(parents=True, exist_ok=True)
+    env = BimanualEnv()
+    with progress_bar("observe", total=len(todo) * views) as update:
+        for n, (category, index) in enumerate((c, i) for c, i in todo for _ in range(views)):
+            view = n % views
+            path = out / f"{category}-{index}-v{view}.npz"
+            if not path.exists():
+                observe_instance(category, index, seed=seed + 10 * index + view, env=env).save(path)
+            update(n + 1, path.name)
+    stderr.print(f"{len(todo) * views} observations in {out}")
+
+
+def _instances_of_split(splits, split: str) -> list[tuple[str, int]]:
+    return [pair for task in TASK_NAMES for pair in splits.instances_for(task, split)]
 
 
 def bench_collect_command(

@@ -110,6 +110,7 @@ def eval_command(
     synthetic: bool = typer.Option(False, help="use synthetic scissors->pliers observations instead"),
     backbone: list[str] = typer.Option(list(BACKBONE_NAMES), help="backbones to try (those without weights are skipped)"),
     targets: int = typer.Option(12, help="novel-category targets per task"),
+    target_split: str = typer.Option("novel-unseen", help="targets' split: novel-unseen (the test) or novel-seen (validation: tune here)"),
     candidates: int = typer.Option(8, help="training-category sources offered to retrieval per target"),
     seed: int = typer.Option(0),
     as_json: bool = typer.Option(False, "--json"),
@@ -132,7 +133,9 @@ def eval_command(
         transfer, instances = load_splits(splits)
     else:
         raise typer.BadParameter("give --obs DIR... or --synthetic")
-    config = EvalConfig(transfer, instances, targets_per_task=targets, candidates=candidates, seed=seed)
+    if target_split not in ("novel-unseen", "novel-seen"):
+        raise typer.BadParameter(f"expected novel-unseen or novel-seen, got {target_split!r}", param_hint="--target-split")
+    config = EvalConfig(transfer, instances, targets_per_task=targets, candidates=candidates, seed=seed, target_split=target_split)
     console.print("observations: " + ", ".join(f"{c} {len(v)}" for c, v in sorted(by_cat.items())))
     backbones, skipped = _available_backbones(backbone)
     with console.status(f"retrieving and matching for {targets} targets per task"):

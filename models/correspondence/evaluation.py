@@ -1,7 +1,8 @@
 """PCK of semantic keypoints mapped from training-category to novel-category instances.
 
-Per task (categories and instances from the project's splits file), each novel-unseen
-target gets a seeded pool of training-category candidates;
+Per task (categories and instances from the project's splits file), each novel-category
+target (``novel-unseen``: the test; ``novel-seen``, rendered from other seeds: the validation
+set every default is chosen on) gets a seeded pool of training-category candidates;
 each method retrieves one source from the pool and maps the source's visible keypoints.
 A keypoint is correct within 0.1 x max(width, height) of the target object's bounding box
 (PCK@0.1).  Methods: every backbone (retrieval by its global descriptor), a random pixel
@@ -29,7 +30,8 @@ from models.correspondence.supporting_set import SourceFeatures
 @dataclass(frozen=True)
 class EvalConfig:
     transfer: dict  # task -> {"train": [categories], "novel": [categories]}
-    instances: dict | None = None  # category -> {split: [indices]}: sources "train", targets "novel-unseen"
+    instances: dict | None = None  # category -> {split: [indices]}: sources "train", targets ``target_split``
+    target_split: str = "novel-unseen"  # the test targets; "novel-seen" (other views) is the validation set that tunes defaults
     targets_per_task: int = 12
     candidates: int = 8  # training-category sources offered to each method's retrieval
     threshold: float = 0.1
@@ -166,7 +168,7 @@ def evaluate_pck(by_cat: dict[str, list[Observation]], backbones: list[Backbone]
     for task in TASK_NAMES:
         split = config.transfer.get(task, {})
         pool = [o for c in split.get("train", []) for o in by_cat.get(c, []) if _in_split(o, config.instances, "train")]
-        targets = [o for c in split.get("novel", []) for o in by_cat.get(c, []) if _in_split(o, config.instances, "novel-unseen")]
+        targets = [o for c in split.get("novel", []) for o in by_cat.get(c, []) if _in_split(o, config.instances, config.target_split)]
         if not pool or not targets:
             continue
         fam = get_task(task).joint_type
@@ -188,10 +190,10 @@ def evaluate_pck(by_cat: dict[str, list[Observation]], backbones: list[Backbone]
                     hits.setdefault((fam, task, pair, mname, n), []).append(bool(ok))
             if progress:
                 progress()
-    return _summarise(hits, backbones, list(methods))
+    return _summarise(hits, backbones, list(methods), config.target_split)
 
 
-def _summarise(hits, backbones, methods) -> dict:
+def _summarise(hits, backbones, methods, target_split: str) -> dict:
     def pck(field_index: int, value: str) -> dict:
         out = {}
         for m in methods:
@@ -207,6 +209,7 @@ def _summarise(hits, backbones, methods) -> dict:
 
     return {
         "metric": "pck@0.1",
+        "target_split": target_split,
         "backbones": {b.name: b.label for b in backbones},
         "families": {f: pck(0, f) for f in keys(0)},
         "tasks": {t: pck(1, t) for t in keys(1)},

@@ -28,6 +28,7 @@ from biadapt.observation import BACKGROUND, BASE_PART, MOVING_PART, backproject
 from models.correspondence.backbone import Backbone, Description
 
 FLIPS = ((1, 1), (-1, 1), (1, -1), (-1, -1))  # signs of the first two principal axes
+PART_INFERENCE = ("none", "color")
 
 
 @dataclass(frozen=True)
@@ -37,9 +38,14 @@ class GeometricConfig:
     coord_scale: float = 0.2  # kernel length scales (None turns a cue off)
     thickness_scale: float | None = 0.5
     normal_scale: float | None = 1.0
-    part_scale: float | None = 0.3
-    boundary_scale: float | None = 0.5  # 0.2 hurt lid-on-box objects (PCK 0.56 vs 0.79 revolute)
+    # part_scale, boundary_scale, part_inference: chosen on the validation PCK (novel-seen targets,
+    # scripts/correspondence_sweep.py, results/correspondence/validation_sweep.json); the others are
+    # the values the backbone was written with (not re-chosen)
+    part_scale: float | None = None  # the colour segments' one-hot cue hurt revolute transfer (0.49 vs 0.58)
+    boundary_scale: float | None = 0.5  # 0.2 and 1.0 were worse or equal
     color_scale: float | None = None  # colour differs across categories: off by default
+    part_inference: str = "color"  # how the parts are found without labels: "none" | "color" (see _parts)
+    part_position_weight: float = 0.1  # weight of canonical position against colour there (segmentation accuracy on training categories)
     max_other_part_points: int = 1024  # subsample for the distance-to-other-part cue
     descriptor_bins: int = 8  # global shape descriptor: bins per axis
     pose_weight: float = 1.0  # weight of the viewpoint prior in the global descriptor
@@ -67,12 +73,14 @@ class _Geometry:
 
 class GeometricBackbone(Backbone):
     name = "geometric"
-    version = "4"
+    version = "5"
 
     def __init__(self, config: GeometricConfig | None = None):
         self.config = config or GeometricConfig()
         if self.config.stride < 1:
             raise ValueError(f"stride must be >= 1, got {self.config.stride}")
+        if self.config.part_inference not in PART_INFERENCE:
+            raise ValueError(f"part_inference must be one of {', '.join(PART_INFERENCE)}, got {self.config.part_inference!r}")
         rng = np.random.default_rng(self.config.seed)
         self._frequencies = rng.normal(size=(self.config.n_frequencies, 12)).astype(np.float32)
 
@@ -135,24 +143,30 @@ class GeometricBackbone(Backbone):
         local = (pts - centre) @ axes
         lo, hi = np.percentile(local, [2, 98], axis=0)
         mid, half = (lo + hi) / 2, np.maximum((hi - lo) / 2, 1e-6)
-        parts = self._parts(grid_mask[vv, uu])
+        coords = (local - mid) / np.array([half[0], half[1], half[0]])
+        color = rgb[rows[vv], cols[uu]].astype(np.float64) / 255.0
+        parts = self._parts(grid_mask[vv, uu], color, coords)
         return _Geometry(
             valid=valid,
-            coords=(local - mid) / np.array([half[0], half[1], half[0]]),
+            coords=coords,
             normals=_normals(pts, valid, vv, uu) @ axes,
             parts=parts,
             boundary=_distance_to_other_part(pts, parts, cfg.max_other_part_points, cfg.seed) / half[0],
-            color=rgb[rows[vv], cols[uu]].astype(np.float64) / 255.0,
+            color=color,
             aspect=half[1:] / half[0],
             axes=axes,
         )
 
-
-    def _parts(self, labels: np.ndarray) -> np.ndarray:
-        """Part label per valid cell.  A robot's target has no part labels, so the same cue
-        must come from what every image has: for now none (one part; the part and
-        distance-to-other-part cues are constant, i.e. off)."""
-        return np.full(len(labels), BASE_PART, dtype=np.uint8)
+    def _parts(self, labels: np.ndarray, color: np.ndarray, coords: np.ndarray) -> np.ndarray:
+        """Part label per valid cell, from what every image has (a robot's target has no part
+        labels, so sources are treated the same way): ``part_inference`` "none" gives one
+        part (the part cues are then constant, i.e. off); "color" splits the object in two
+        by seeded 2-means on colour and canonical position (``part_position_weight``), the
+        larger segment labelled base.  Which real part is which is unknown, so the cues are
+        "in the larger / smaller segment" and "distance to the other segment"."""
+        if self.config.part_inference == "none":
+            return np.full(len(labels), BASE_PART, dtype=np.uint8)
+        return _two_segments(np.concatenate([color, self.config.part_position_weight * coords[:, :2]], axis=1), self.config.seed)
 
 
 class GeometricGtPartsBackbone(GeometricBackbone):
@@ -162,8 +176,24 @@ class GeometricGtPartsBackbone(GeometricBackbone):
     name = "geometric-gtparts"
     uses_part_labels = True
 
-    def _parts(self, labels: np.ndarray) -> np.ndarray:
+    def _parts(self, labels: np.ndarray, color: np.ndarray, coords: np.ndarray) -> np.ndarray:
         return labels
+
+
+def _two_segments(x: np.ndarray, seed: int, iterations: int = 20) -> np.ndarray:
+    """BASE_PART / MOVING_PART per row of ``x`` by 2-means (farthest-point start from a
+    seeded row); the larger cluster is BASE_PART."""
+    rng = np.random.default_rng(seed)
+    first = x[rng.integers(len(x))]
+    centres = np.stack([x[np.argmax(((x - first) ** 2).sum(1))], first])
+    centres[1] = x[np.argmax(((x - centres[0]) ** 2).sum(1))]
+    for _ in range(iterations):
+        assign = ((x[:, None] - centres[None]) ** 2).sum(-1).argmin(1)
+        if assign.min() == assign.max():
+            break
+        centres = np.stack([x[assign == k].mean(0) for k in (0, 1)])
+    larger = int(np.bincount(assign, minlength=2).argmax())
+    return np.where(assign == larger, BASE_PART, MOVING_PART).astype(np.uint8)
 
 
 def _principal_frame(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -35,7 +35,7 @@ def test_build_map_and_show(tmp_path):
     res = runner.invoke(_app(), ["map", str(tmp_path / "target.npz"), "--set", str(tmp_path / "set"), "--k", "3", "--show", str(png), "--json"])
     assert res.exit_code == 0, res.output
     out = _last_json(res.stdout)
-    assert out["backbone"] == "geometric@4" and len(out["pairs"]) == 3
+    assert out["backbone"] == "geometric@5" and len(out["pairs"]) == 3
     from PIL import Image
 
     img = np.asarray(Image.open(png))

@@ -38,3 +38,14 @@ def test_geometric_beats_the_random_baseline_on_files(tmp_path):
     # only training instances are sources and only novel-unseen ones are targets
     assert result["retrieved_pairs"]["geometric"] == {"syn-scissors->syn-shears": 25}
     assert set(result["keypoints"]) == {"pivot", "base_tip", "moving_tip", "base_grip", "moving_grip"}
+
+
+def test_validation_targets_are_the_novel_seen_instances(tmp_path):
+    """Defaults are tuned on novel-seen targets: none of the test's novel-unseen ones."""
+    _write_observations(tmp_path)
+    by_cat = load_keypoint_observations([tmp_path])
+    transfer, instances = load_splits(tmp_path / "splits.json")
+    result = evaluate_pck(by_cat, [get_backbone("geometric")],
+                          EvalConfig(transfer, instances, targets_per_task=5, candidates=4, target_split="novel-seen"))
+    assert result["target_split"] == "novel-seen"
+    assert result["n_keypoints"]["geometric"]["revolute"] == 5  # the one novel-seen instance, 5 keypoints

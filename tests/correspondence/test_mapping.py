@@ -83,7 +83,7 @@ def test_candidate_pairs_snap_to_the_cloud_and_name_the_backbone():
     sources = [Source.from_observation(src, np.round(kp["base_tip"]), np.round(kp["moving_tip"]), f"s{i}") for i in range(3)]
     bb = get_backbone("geometric")
     pairs = map_contacts(bb, tgt, sources, k=2)
-    assert len(pairs) == 2 and all(p.backbone == "geometric@4" for p in pairs)
+    assert len(pairs) == 2 and all(p.backbone == "geometric@5" for p in pairs)
     for p in pairs:
         np.testing.assert_array_equal(p.p1, tgt.points[p.point_index1])
         assert -1.0 <= p.similarity2 <= 1.0 + 1e-6
