@@ -42,7 +42,7 @@ VARIANTS: dict[str, tuple[str, dict]] = {
 
 
 def main(
-    obs: list[Path] = typer.Option(..., "--obs", help="folders of keypoint observations (`biadapt observe`)"),
+    obs: list[Path] = typer.Option(..., "--obs", help="folders of keypoint observations (`biadapt render-views`)"),
     target_split: str = typer.Option("novel-seen", help="novel-seen (validation: choose here) or novel-unseen (test: report only)"),
     variant: list[str] = typer.Option(None, help="only these variants (default: all)"),
     targets: int = typer.Option(18, help="novel-category targets per task"),

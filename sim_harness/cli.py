@@ -45,7 +45,7 @@ def register(app: typer.Typer, bench: typer.Typer) -> None:
     app.command("collect")(collect_command)
     app.command("eval")(eval_command)
     app.command("demo")(demo_command)
-    app.command("observe")(observe_command)
+    app.command("render-views")(render_views_command)
     bench.command("collect")(bench_collect_command)
 
 
@@ -187,7 +187,7 @@ def demo_command(
     run_demo(out, episodes=episodes, workers=workers)
 
 
-def observe_command(
+def render_views_command(
     out: Path = typer.Option(..., help="Folder for the observations (<category>-<index>-v<view>.npz, with ground truth)."),
     split: list[Split] = typer.Option(..., help="Instances of these splits, over every task's categories (repeatable)."),
     views: int = typer.Option(2, min=1, max=10, help="Camera placements per instance."),
@@ -202,7 +202,7 @@ def observe_command(
     todo = sorted({(c, i) for s in split for c, i in _instances_of_split(splits, s.value)})
     out.mkdir(parents=True, exist_ok=True)
     env = BimanualEnv()
-    with progress_bar("observe", total=len(todo) * views) as update:
+    with progress_bar("render-views", total=len(todo) * views) as update:
         for n, (category, index) in enumerate((c, i) for c, i in todo for _ in range(views)):
             view = n % views
             path = out / f"{category}-{index}-v{view}.npz"
