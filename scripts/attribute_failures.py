@@ -39,7 +39,7 @@ def main(
     from sim_harness.adaptation import category_episodes
     from sim_harness.env import BimanualEnv
     from sim_harness.experiment import novel_categories
-    from sim_harness.heuristic import heuristic_actions
+    from sim_harness.oracle import oracle_actions
     from sim_harness.primitive import GripperAction
     from sim_harness.progress import progress_bar
     from sim_harness.serving import local_server
@@ -60,7 +60,7 @@ def main(
                 for category, episode in ((c, e) for c in novel_categories(task) for e in category_episodes(task, split, c, episodes, seed)):
                     options = {"object": episode.instance_id, "task": task}
                     observation, _ = env.reset(seed=episode.seed, options=options)
-                    gt1, gt2 = heuristic_actions(env)
+                    gt1, gt2 = oracle_actions(env)
                     mapped = client.map_observation(observation, task, k=config.adapt.k_candidates, seed=episode.seed).candidates()
                     best = client.propose(observation.points, task, mapped, n_samples=config.adapt.n_samples, top_k=1, seed=episode.seed).actions[0]
                     on_gt = client.propose(observation.points, task, np.array([[gt1.point, gt2.point]]), n_samples=config.adapt.n_samples,

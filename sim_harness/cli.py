@@ -61,7 +61,7 @@ def collect_command(
 
 
 def eval_command(
-    policy: str = typer.Option("heuristic", help="heuristic | ours | dualafford | m-where2act (learned ones need --server or --checkpoint)."),
+    policy: str = typer.Option("heuristic", help="heuristic (rules on ground-truth part poses) | oracle (each object's annotated grasps) | ours | dualafford | m-where2act (learned ones need --server or --checkpoint)."),
     task: str = typer.Option(..., help=f"One of {', '.join(TASK_NAMES)}, or 'all'."),
     split: Split = typer.Option(Split.train_test, help="train-test is the paper's Table II 'Train' column."),
     episodes: int = typer.Option(100, min=1, help="Episodes per task (a fixed, seeded list)."),
@@ -77,24 +77,26 @@ def eval_command(
     """Success rate of a policy, with the number of trials and a 95% interval."""
     from contextlib import nullcontext
 
-    from sim_harness.evaluate import PolicySpec, evaluate
+    from sim_harness.evaluate import SCRIPTED_POLICIES, PolicySpec, evaluate
     from sim_harness.serving import local_server
 
     from client.bundle import BUNDLE_FILES
     from sim_harness.remote_policy import LEARNED_POLICIES
 
-    if policy not in ("heuristic", *LEARNED_POLICIES):
-        raise typer.BadParameter(f"unknown policy {policy!r}; expected heuristic, {', '.join(LEARNED_POLICIES)}", param_hint="--policy")
+    if policy not in (*SCRIPTED_POLICIES, *LEARNED_POLICIES):
+        raise typer.BadParameter(f"unknown policy {policy!r}; expected {', '.join((*SCRIPTED_POLICIES, *LEARNED_POLICIES))}",
+                                 param_hint="--policy")
     if task != "all" and task not in TASK_NAMES:
         raise typer.BadParameter(f"unknown task {task!r}; expected all or one of {', '.join(TASK_NAMES)}", param_hint="--task")
     tasks = list(TASK_NAMES) if task == "all" else [task]
-    if policy != "heuristic" and not server and not checkpoint:
+    scripted = policy in SCRIPTED_POLICIES
+    if not scripted and not server and not checkpoint:
         raise typer.BadParameter(f"policy {policy!r} needs --server URL or --checkpoint DIR", param_hint="--policy")
     for folder in checkpoint or []:
         missing = [name for name in BUNDLE_FILES if not (folder / name).is_file()]
         if missing:
             raise typer.BadParameter(f"{folder} is not a checkpoint folder (missing {', '.join(missing)})", param_hint="--checkpoint")
-    serving = local_server(checkpoint, supporting_set) if policy != "heuristic" and not server else nullcontext((server, None))
+    serving = local_server(checkpoint, supporting_set) if not scripted and not server else nullcontext((server, None))
     summaries = {}
     with serving as (url, _):
         spec = PolicySpec(name=policy, server_url=url)

@@ -79,14 +79,14 @@ def grasp_pictures(path: Path, seed: int = 0) -> None:
 
     from sim_harness.env import BimanualEnv
     from sim_harness.evaluate import plan_episodes
-    from sim_harness.heuristic import heuristic_actions
+    from sim_harness.oracle import oracle_actions
 
     env = BimanualEnv()
     fig, axes = plt.subplots(1, len(TASK_NAMES), figsize=(3.2 * len(TASK_NAMES), 3.8))
     for ax, task in zip(axes, TASK_NAMES):
         episode = plan_episodes(task, SPLIT, 1, seed)[0]
         env.reset(seed=episode.seed, options={"object": episode.instance_id, "task": task})
-        ax.imshow(env.grasp_picture(heuristic_actions(env)))
+        ax.imshow(env.grasp_picture(oracle_actions(env)))
         ax.set_title(f"{task}\n{episode.instance_id}", fontsize=9)
         ax.axis("off")
     fig.tight_layout(rect=(0, 0, 1, 0.97))

@@ -22,7 +22,7 @@ from biadapt.tasks import get_task
 from sim_harness.assets import ObjectAsset, build_instance
 from sim_harness.camera import CameraConfig, CameraPlacement, RGBDCamera, keypoint_pixels
 from sim_harness.primitive import GripperAction, PrimitiveConfig, TrialOutcome, run_primitive
-from sim_harness.scene import SimScene
+from sim_harness.scene import PhysicsConfig, SimScene
 from sim_harness.tasks import get_sim_task
 
 
@@ -30,8 +30,10 @@ from sim_harness.tasks import get_sim_task
 class EnvConfig:
     camera: CameraConfig = field(default_factory=CameraConfig)
     primitive: PrimitiveConfig = field(default_factory=PrimitiveConfig)
+    physics: PhysicsConfig = field(default_factory=PhysicsConfig)
     dual_check: bool = True  # a success one hand alone achieves is relabelled a failure
     settle_steps: int = 240
+    render: bool = True  # False: no camera, reset returns no observation (scripted policies, physics checks)
 
 
 def split_instance_id(instance_id: str) -> tuple[str, int]:
@@ -68,7 +70,7 @@ class BimanualEnv:
             joint_value = sim_task.initial_joint_value(self.asset.joint, rng)
         self.sim.place_object_on_ground(float(joint_value), self.config.settle_steps)
         self._start_state = self.sim.snapshot()
-        self.observation = self._observe(rng, seed)
+        self.observation = self._observe(rng, seed) if self.config.render else None
         return self.observation, {"joint_value": self.sim.joint_value(), "instance_id": self.asset.instance_id}
 
     def step(self, action_pair: tuple[GripperAction, GripperAction]) -> tuple[Observation, float, bool, bool, dict]:
@@ -117,9 +119,9 @@ class BimanualEnv:
         """A fresh scene on every reset: PhysX keeps contact caches that a state snapshot does
         not restore, so reusing a scene would make an episode depend on the ones before it."""
         asset = obj if isinstance(obj, ObjectAsset) else build_instance(*split_instance_id(obj))
-        self.sim = SimScene()
+        self.sim = SimScene(self.config.physics)
         self.sim.load_object(asset)
-        self.camera = RGBDCamera(self.sim.scene, self.config.camera)
+        self.camera = RGBDCamera(self.sim.scene, self.config.camera) if self.config.render else None
         self.asset = asset
 
     def part_ids(self) -> dict[int, int]:

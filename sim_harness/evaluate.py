@@ -35,8 +35,11 @@ def plan_episodes(task: str, split: str, n: int, seed: int = 0) -> list[Episode]
 class PolicySpec:
     """Picklable description of a policy, built inside each worker."""
 
-    name: str  # "heuristic" | a learned policy served by a server
+    name: str  # a scripted policy (SCRIPTED_POLICIES) | a learned policy served by a server
     server_url: str | None = None
+
+
+SCRIPTED_POLICIES = ("heuristic", "oracle")  # read the simulator: no server, no checkpoint
 
 
 def build_policy(spec: PolicySpec):
@@ -44,6 +47,10 @@ def build_policy(spec: PolicySpec):
         from sim_harness.heuristic import HeuristicPolicy
 
         return HeuristicPolicy()
+    if spec.name == "oracle":
+        from sim_harness.oracle import OraclePolicy
+
+        return OraclePolicy()
     from sim_harness.remote_policy import RemotePolicy
 
     return RemotePolicy(spec)

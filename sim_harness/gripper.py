@@ -38,7 +38,10 @@ class GripperDrive:
     angular_force_limit: float = 8.0
     finger_stiffness: float = 1500.0
     finger_damping: float = 60.0
-    finger_force_limit: float = 30.0
+    # Per finger: a 30 N squeeze in all (the Franka hand's continuous force is 70 N), which
+    # with the pads' friction holds ~35 N of pull, above what the joints resist (about 12-25 N;
+    # assets.physics); 60 N squeezed the light objects into the ground.
+    finger_force_limit: float = 15.0
 
 
 class FlyingGripper:

@@ -98,9 +98,9 @@ def sample_interaction(env, observation: Observation, rng: np.random.Generator, 
     sees both parts), else random.  Returns ((action1, action2), (index1, index2), "guided" | "random")."""
     both_parts_seen = np.isin([MOVING_PART, BASE_PART], observation.point_parts).all()
     if rng.random() < config.guided_fraction and both_parts_seen:
-        from sim_harness.heuristic import heuristic_actions
+        from sim_harness.oracle import oracle_actions
 
-        first, second = heuristic_actions(env)
+        first, second = oracle_actions(env)
         (a1, i1), (a2, i2) = (perturb_action(observation, first, MOVING_PART, rng, config),
                               perturb_action(observation, second, BASE_PART, rng, config))
         return (a1, a2), (i1, i2), "guided"

@@ -24,8 +24,11 @@ PARKED = (np.array([0.0, 3.0, 1.5]), np.array([0.0, -3.0, 1.5]))  # hands out of
 class PhysicsConfig:
     timestep: float = TIMESTEP
     ground_friction: float = 0.6
-    solver_position_iterations: int = 20
-    solver_velocity_iterations: int = 2
+    # Applied to every articulation (SimScene._apply_solver).  PhysX's default 10 / 1 does not
+    # converge here: a pushed cap slid its body away instead of closing the joint.  Chosen by
+    # `biadapt check physics` (outcomes at 4x these iterations agree; results/heuristic/).
+    solver_position_iterations: int = 50
+    solver_velocity_iterations: int = 10
 
 
 class SimScene:
@@ -46,6 +49,8 @@ class SimScene:
                 FlyingGripper(self.scene, "hand1", color=(0.9, 0.35, 0.55)),
                 FlyingGripper(self.scene, "hand2", color=(0.3, 0.7, 0.9)),
             ]
+            for hand in self.hands:
+                self._apply_solver(hand.articulation)
             self.park_hands()
 
     # -- the object -----------------------------------------------------------------------
@@ -54,6 +59,7 @@ class SimScene:
         if self.object is not None:
             raise RuntimeError("SimScene holds one object; build a new scene for another")
         articulation = load_articulation(self.scene, asset)
+        self._apply_solver(articulation)
         for link in articulation.get_links():
             link.set_linear_damping(0.5)
             link.set_angular_damping(0.5)
@@ -65,6 +71,13 @@ class SimScene:
         self.base_link = next(l for l in self.object_links if l.name == asset.base_link)
         self.moving_link = next(l for l in self.object_links if l.name == asset.moving_link)
         return articulation
+
+    def _apply_solver(self, articulation) -> None:
+        """PhysX solves each contact island with the most iterations among its bodies; every
+        dynamic body here belongs to an articulation (hands, object), so setting them on each
+        articulation covers the whole scene (the scene-wide default would be PhysX's 10 / 1)."""
+        articulation.set_solver_position_iterations(self.physics.solver_position_iterations)
+        articulation.set_solver_velocity_iterations(self.physics.solver_velocity_iterations)
 
     def joint_value(self) -> float:
         return float(self.object.get_qpos()[0])

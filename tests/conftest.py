@@ -27,7 +27,7 @@ def tiny_server(env):
     from biadapt.observation import project
     from models import PerceptionConfig, PerceptionModel, PointNet2Config, save_checkpoint
     from models.correspondence import Source, SupportingSet
-    from sim_harness.heuristic import heuristic_actions
+    from sim_harness.oracle import oracle_actions
     from sim_harness.serving import local_server
 
     @contextmanager
@@ -40,7 +40,7 @@ def tiny_server(env):
         save_checkpoint(PerceptionModel(config), root / "ckpt", {"note": "untrained, for plumbing"})
         observation, _ = env.reset(seed=5, options={"object": "pen-1", "task": task})
         uv = [np.round(project(a.point[None], observation.intrinsics, observation.cam_to_world)[0]).astype(int)
-              for a in heuristic_actions(env)]
+              for a in oracle_actions(env)]
         SupportingSet(task, [Source.from_observation(observation, uv[0], uv[1], "pen-1-s5")]).save(root / "support" / task)
         with local_server([root / "ckpt"], root / "support") as served:
             yield served

@@ -18,11 +18,11 @@ import numpy as np
 from .asset import META_NAME, Grasp, JointInfo, Keypoint, ObjectAsset, SurfaceFriction
 from .categories import get_category, registered
 from .design import ROLES, Design
-from .physics import physics_for
+from .physics import PART_DENSITY, physics_for
 from .scale import scale_design, scale_for
 from .urdf import write_urdf
 
-GENERATOR_VERSION = "procgen-v5"
+GENERATOR_VERSION = "procgen-v6"  # v6: masses from part volumes (PART_DENSITY)
 INSTANCES_PER_CATEGORY = 12
 CATEGORIES: tuple[str, ...] = registered()
 REPO_ROOT = Path(__file__).resolve().parents[2]
@@ -71,12 +71,11 @@ def build_instance(category: str, index: int, cache_dir: str | Path | None = Non
         return ObjectAsset.load(target)
     rng = instance_rng(category, index)
     design = scale_design(get_category(category).generate(rng), scale_for(category))
-    mass = float(rng.uniform(*physics_for(category).mass_range))
     # Write beside the target, then rename: concurrent builders never see half a folder.
     tmp = target.with_name(f".{target.name}.tmp-{os.getpid()}")
     shutil.rmtree(tmp, ignore_errors=True)
     tmp.mkdir(parents=True)
-    asset = _write(design, category, index, mass, tmp)
+    asset = _write(design, category, index, tmp)
     if force:
         shutil.rmtree(target, ignore_errors=True)
     try:
@@ -86,11 +85,10 @@ def build_instance(category: str, index: int, cache_dir: str | Path | None = Non
     return ObjectAsset.load(target) if (target / META_NAME).is_file() else asset
 
 
-def _write(design: Design, category: str, index: int, mass: float, directory: Path) -> ObjectAsset:
+def _write(design: Design, category: str, index: int, directory: Path) -> ObjectAsset:
     physics = physics_for(category)
-    volume = sum(p.mesh.volume for p in design.base + design.moving)
-    density = mass / volume
-    urdf = write_urdf(design, directory, instance_id(category, index), density, physics.joint_friction, physics.joint_damping)
+    mass = PART_DENSITY * sum(p.mesh.volume for p in design.base + design.moving)
+    urdf = write_urdf(design, directory, instance_id(category, index), PART_DENSITY, physics.joint_friction, physics.joint_damping)
     links = {"base": design.base_link, "moving": design.moving_link}
     vertices = design.vertices_at_rest()
     asset = ObjectAsset(

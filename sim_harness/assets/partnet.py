@@ -17,10 +17,10 @@ import numpy as np
 import trimesh
 
 from .asset import Grasp, JointInfo, Keypoint, ObjectAsset, SurfaceFriction
-from .physics import CategoryPhysics
+from .physics import PART_DENSITY, CategoryPhysics
 
 JOINT_TYPES = {"revolute": "revolute", "continuous": "revolute", "prismatic": "prismatic"}
-DEFAULT_PHYSICS = CategoryPhysics(joint_friction=0.6, joint_damping=5.0, mass_range=(0.1, 0.4))
+DEFAULT_PHYSICS = CategoryPhysics(joint_friction=0.6, joint_damping=5.0)
 MAX_WIDTH = 0.08  # Panda hand opening
 
 
@@ -138,7 +138,7 @@ def load_partnet(folder: str | Path, category: str, index: int = 0, joint_type: 
         Keypoint(base_name, origin), Keypoint(base_name, base_tip), Keypoint(moving_name, child(moving_tip)),
         Keypoint(base_name, base_grip), Keypoint(moving_name, child(moving_grip)),
     ]))
-    mass = sum(float(l.find("inertial/mass").get("value")) for l in links.values() if l.find("inertial/mass") is not None) or float(np.mean(physics.mass_range))
+    mass = sum(float(l.find("inertial/mass").get("value")) for l in links.values() if l.find("inertial/mass") is not None) or PART_DENSITY * sum(trimesh.convex.convex_hull(v).volume for v in (base_v, moving_v))
     size = lambda v: [round(float(x), 6) for x in np.ptp(v, axis=0)]  # noqa: E731
     return ObjectAsset(
         instance_id=f"{category}-{folder.name}",

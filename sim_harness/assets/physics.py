@@ -1,10 +1,13 @@
 """Per-category physical numbers, in one place so they can be tuned together.
 
-The joint must be stiff enough that one gripper pulling only the moving part drags the
-whole object over the ground (ground friction is about 0.5-1.0 x its weight, i.e. well
-under 3 N here), yet loose enough that two grippers pulling apart (drives of ~10-20 N)
-move it. Friction and damping are written into the URDF ``<dynamics>`` tag and into
-meta.json, because the harness re-applies them after loading.
+Mass follows geometry: every part weighs ``PART_DENSITY`` times its (scaled) volume, so a
+part scaled up 2x weighs 8x, as it would.  The joint must resist enough that a part does
+not swing or slide by itself, yet give way to two hands pulling apart (each hand's drive
+is limited to 60 N, its grip to 2 x 15 N; ``sim_harness.gripper``).  The hands pull at
+0.2 m/s (0.10 m in 0.5 s), so a damping c resists with about c x 0.2 N (prismatic) or
+c x 0.2 / r N at a grip r metres from a hinge.  Friction and damping are written into the
+URDF ``<dynamics>`` tag and into meta.json, because the harness re-applies them after
+loading.
 """
 
 from __future__ import annotations
@@ -12,23 +15,40 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 
+# kg/m^3, every part: the effective density (shell mass over enclosed volume) of hollow
+# plastic tools and devices, e.g. a 13 x 1.6 cm marker of 12 g is ~470, a 120 g pair of
+# 20 x 8 x 1 cm scissors ~750 of its solid hull, a 1.3 kg laptop of 30 x 21 x 2 cm ~1000;
+# the meshes here are solid, so a middle value.
+PART_DENSITY = 400.0
+
+
 @dataclass(frozen=True)
 class CategoryPhysics:
-    joint_friction: float  # PhysX articulation joint friction coefficient
-    joint_damping: float  # N*s/m (prismatic) or N*m*s/rad (revolute)
-    mass_range: tuple[float, float]  # kg, whole object
+    # PhysX's articulation joint friction coefficient: a resisting force proportional to the
+    # force the joint transmits, i.e. parts bind when they are pushed sideways (a cap pressed
+    # against its body, a lid pulled off its hinge), as real press-fits and hinges do; 0.6 is
+    # a plastic-on-plastic sliding coefficient.
+    joint_friction: float
+    joint_damping: float  # N*s/m (prismatic) or N*m*s/rad (revolute): justified per category below
     static_friction: float = 0.9  # surface, against the ground and the fingers
     dynamic_friction: float = 0.7
 
 
 PHYSICS: dict[str, CategoryPhysics] = {
-    "scissors": CategoryPhysics(joint_friction=0.6, joint_damping=0.6, mass_range=(0.06, 0.15)),
-    "pliers": CategoryPhysics(joint_friction=0.6, joint_damping=0.8, mass_range=(0.12, 0.30)),
-    "laptop": CategoryPhysics(joint_friction=0.6, joint_damping=8.0, mass_range=(0.20, 0.40)),
-    "box": CategoryPhysics(joint_friction=0.6, joint_damping=6.0, mass_range=(0.10, 0.35)),
-    "pen": CategoryPhysics(joint_friction=0.6, joint_damping=60.0, mass_range=(0.04, 0.08)),
-    "usb": CategoryPhysics(joint_friction=0.6, joint_damping=60.0, mass_range=(0.04, 0.08)),
-    "marker": CategoryPhysics(joint_friction=0.6, joint_damping=60.0, mass_range=(0.05, 0.12)),
+    # Pivot tools: 0.6-0.8 N*m*s/rad; handles pulled apart at 0.2 m/s ~0.15 m from the pivot
+    # turn at ~1.3 rad/s, so the pivot resists with ~1 N*m (~5 N at a handle): a snug screw pivot.
+    "scissors": CategoryPhysics(joint_friction=0.6, joint_damping=0.6),
+    "pliers": CategoryPhysics(joint_friction=0.6, joint_damping=0.8),
+    # Lids: a grip 0.3-0.4 m from the hinge turns at ~0.6 rad/s, so 6-8 N*m*s/rad resists
+    # with ~4-5 N*m (12-16 N at the edge): a friction hinge that holds a ~3 kg lid (about
+    # 4 N*m of gravity torque at 45 degrees) where it is left, as laptop hinges do.
+    "laptop": CategoryPhysics(joint_friction=0.6, joint_damping=8.0),
+    "box": CategoryPhysics(joint_friction=0.6, joint_damping=6.0),
+    # Caps: 60 N*s/m resists a 0.2 m/s pull with 12 N, the pull-off force of a press-fit cap
+    # (5-15 N); and it keeps a cap from sliding by itself (environment notes).
+    "pen": CategoryPhysics(joint_friction=0.6, joint_damping=60.0),
+    "usb": CategoryPhysics(joint_friction=0.6, joint_damping=60.0),
+    "marker": CategoryPhysics(joint_friction=0.6, joint_damping=60.0),
 }
 
 

@@ -6,6 +6,7 @@ import trimesh
 
 from sim_harness.assets import CATEGORIES, GENERATOR_VERSION, ObjectAsset, all_instances, build_instance, get_category
 from sim_harness.assets.build import instance_dir
+from sim_harness.assets.physics import PART_DENSITY
 
 SHARED_KEYPOINTS = {
     "revolute": {"pivot", "base_tip", "moving_tip", "base_grip", "moving_grip"},
@@ -45,7 +46,8 @@ def test_meta_is_complete_and_plausible(category, cache):
         assert asset.joint.type == family
         assert asset.keypoints.keys() == SHARED_KEYPOINTS[family]
         assert set(asset.grasps) == {"base", "moving"}
-        assert 0.04 <= asset.mass <= 0.40
+        volume = sum(np.prod(asset.extents[part]) for part in ("base", "moving"))  # bounding boxes
+        assert 0.05 * PART_DENSITY * volume <= asset.mass <= PART_DENSITY * volume  # a volume's mass, not a fixed range
         assert asset.spawn_height > 0
         footprint = max(asset.extents["object"][:2])
         assert 0.08 <= footprint <= 0.80, footprint

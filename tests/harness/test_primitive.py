@@ -6,7 +6,7 @@ import numpy as np
 
 from biadapt.rotations import gripper_rotation
 from sim_harness.env import BimanualEnv, EnvConfig
-from sim_harness.heuristic import heuristic_actions
+from sim_harness.oracle import oracle_actions
 from sim_harness.primitive import GripperAction
 
 
@@ -16,7 +16,7 @@ def _reset(env, obj="pen-0", task="uncapping", seed=3):
 
 def test_heuristic_uncapping_needs_both_hands(env):
     _reset(env)
-    _, reward, terminated, truncated, info = env.step(heuristic_actions(env))
+    _, reward, terminated, truncated, info = env.step(oracle_actions(env))
     assert info["valid"] and info["raw_success"] and info["success"] and reward == 1.0
     assert info["solo1_success"] is False and info["solo2_success"] is False
     assert terminated and not truncated
@@ -30,16 +30,16 @@ def test_dual_check_relabels_a_one_hand_success():
     loose = dataclasses.replace(asset, joint=dataclasses.replace(asset.joint, friction=0.0, damping=0.0))
     env = BimanualEnv()
     env.reset(seed=3, options={"object": loose, "task": "uncapping"})
-    _, _, _, _, info = env.step(heuristic_actions(env))
+    _, _, _, _, info = env.step(oracle_actions(env))
     assert info["raw_success"] and info["solo1_success"] and not info["success"]
     unchecked = BimanualEnv(EnvConfig(dual_check=False))
     unchecked.reset(seed=3, options={"object": loose, "task": "uncapping"})
-    assert unchecked.step(heuristic_actions(unchecked))[4]["success"]
+    assert unchecked.step(oracle_actions(unchecked))[4]["success"]
 
 
 def test_start_overlapping_the_object_is_early_contact(env):
     observation, _ = _reset(env)
-    first, _ = heuristic_actions(env)
+    first, _ = oracle_actions(env)
     # A horizontal approach whose standoff pose already has the open fingers in the body.
     centre = observation.points[observation.point_parts == 1].mean(axis=0)
     rotation = gripper_rotation([0, 1, 0], [1, 0, 0])
@@ -55,7 +55,7 @@ def _pushed_in(action: GripperAction, depth: float) -> GripperAction:
 def test_palm_driven_into_the_object_is_invalid():
     env = BimanualEnv(EnvConfig(dual_check=False))
     env.reset(seed=0, options={"object": "marker-2", "task": "uncapping"})
-    for index, action in enumerate(heuristic_actions(env)):
+    for index, action in enumerate(oracle_actions(env)):
         pair = [None, None]
         pair[index] = action
         assert env.step(tuple(pair))[4]["valid"]
@@ -66,14 +66,14 @@ def test_palm_driven_into_the_object_is_invalid():
 def test_fingers_driven_through_the_object_is_penetration():
     env = BimanualEnv(EnvConfig(dual_check=False))
     env.reset(seed=0, options={"object": "scissors-1", "task": "closing"})
-    first, _ = heuristic_actions(env)
+    first, _ = oracle_actions(env)
     assert env.step((first, None))[4]["valid"]
     assert env.step((_pushed_in(first, 0.07), None))[4]["invalid_reason"] == "penetration"
 
 
 def test_hands_colliding_is_invalid(env):
     _reset(env)
-    first, _ = heuristic_actions(env)
+    first, _ = oracle_actions(env)
     same_place = GripperAction(point=first.point + [0, 0, 0.001], rotation=first.rotation)
     info = env.step((first, same_place))[4]
     assert info["invalid_reason"] == "hands_collide"
@@ -81,11 +81,11 @@ def test_hands_colliding_is_invalid(env):
 
 def test_same_seed_same_everything(env):
     obs_a, _ = _reset(env, seed=11)
-    actions = heuristic_actions(env)
+    actions = oracle_actions(env)
     info_a = env.step(actions)[4]
     other = BimanualEnv()
     obs_b, _ = other.reset(seed=11, options={"object": "pen-0", "task": "uncapping"})
-    info_b = other.step(heuristic_actions(other))[4]
+    info_b = other.step(oracle_actions(other))[4]
     assert np.array_equal(obs_a.points, obs_b.points) and np.array_equal(obs_a.rgb, obs_b.rgb)
     assert info_a == info_b
     # A repeated step from the same reset restores the snapshot, but PhysX's contact caches
@@ -98,7 +98,7 @@ def test_same_seed_same_everything(env):
 def test_pull_keeps_orientation():
     env = BimanualEnv(EnvConfig(dual_check=False))  # the last trial run is then the pair's
     _reset(env)
-    actions = heuristic_actions(env)
+    actions = oracle_actions(env)
     env.step(actions)
     for hand, action in zip(env.sim.hands, actions):
         rotation = hand.palm.entity_pose.to_transformation_matrix()[:3, :3]

@@ -1,6 +1,9 @@
-"""The paper's Heuristic baseline: ground-truth part poses plus hand-written rules.
+"""The oracle: each object's annotated grasps, executed with the task's pull rule.
 
-Each object carries one hand-written grasp per part (``ObjectAsset.grasps``).  The rule per
+Each object carries one hand-written grasp per part (``ObjectAsset.grasps``), written for
+its shape by the asset's author: a policy that executes them knows more than any scripted
+rule could (that is ``sim_harness.heuristic``, the paper's baseline), so it is reported in
+its own row as ``oracle``.  Collection perturbs these grasps for training data.  The rule per
 task family: hand 1 grasps the moving part, hand 2 the base part, and each is turned about
 its approach axis so that its pull moves its part the way that changes the joint in the
 task's direction (revolute: along the grasp's finger axis; prismatic: along approach x
@@ -17,7 +20,7 @@ from biadapt.tasks import get_task
 from sim_harness.primitive import GripperAction
 
 
-def heuristic_actions(env) -> tuple[GripperAction, GripperAction]:
+def oracle_actions(env) -> tuple[GripperAction, GripperAction]:
     """Two actions for the object and task of ``env``'s current reset."""
     spec = get_task(env.task)
     links = {link.name: link for link in env.sim.object.get_links()}
@@ -38,8 +41,8 @@ def heuristic_actions(env) -> tuple[GripperAction, GripperAction]:
     return actions[0], actions[1]
 
 
-class HeuristicPolicy:
-    """The policy interface of ``sim_harness.evaluate``: it reads the simulator's ground truth."""
+class OraclePolicy:
+    """The policy interface of ``sim_harness.evaluate``: it reads the assets' annotations."""
 
     def act(self, env, observation, episode) -> tuple[GripperAction, GripperAction]:
-        return heuristic_actions(env)
+        return oracle_actions(env)
