@@ -25,6 +25,9 @@ def register(app: typer.Typer, bench: typer.Typer) -> None:
     app.command("eval")(eval_command)
     app.command("demo")(demo_command)
     bench.command("collect")(bench_collect_command)
+    check = typer.Typer(help="Checks of the simulation itself.", no_args_is_help=True)
+    app.add_typer(check, name="check")
+    check.command("physics")(check_physics_command)
 
 
 def collect_command(
@@ -125,6 +128,40 @@ def demo_command(
     from sim_harness.demo import run_demo
 
     run_demo(out, episodes=episodes, workers=workers)
+
+
+def check_physics_command(
+    episodes: int = typer.Option(40, min=1, help="Seeded episodes per task (cycling train-test, novel-seen, novel-unseen)."),
+    tasks: list[str] = typer.Option(None, "--tasks", help=f"Tasks to check (repeat the option); default all: {', '.join(TASK_NAMES)}."),
+    factor: int = typer.Option(4, min=2, help="The reference runs this many times the chosen solver iterations."),
+    policy: str = typer.Option("heuristic", help="Scripted policy that acts: heuristic | oracle."),
+    workers: int = typer.Option(1, min=1, help="Simulation worker processes."),
+    seed: int = typer.Option(0, help="Seed of the episode lists."),
+    out: Path = typer.Option(None, help="Write the full report, every episode's outcome at both settings, here (JSON)."),
+    json_out: bool = typer.Option(False, "--json", help="Print one JSON object last."),
+) -> None:
+    """Rerun seeded episodes (both hands, and each hand alone) at the chosen solver iterations and at FACTOR x them; report the share whose outcome (success, validity, dual-check relabel) is the same."""
+    from sim_harness.physics_check import CHECK_POLICIES, check_physics
+    from sim_harness.scene import PhysicsConfig
+
+    tasks = list(tasks or TASK_NAMES)
+    unknown = [t for t in tasks if t not in TASK_NAMES]
+    if unknown:
+        raise typer.BadParameter(f"unknown task(s) {', '.join(unknown)}; expected some of {', '.join(TASK_NAMES)}", param_hint="--tasks")
+    if policy not in CHECK_POLICIES:
+        raise typer.BadParameter(f"unknown policy {policy!r}; expected {', '.join(CHECK_POLICIES)}", param_hint="--policy")
+    physics = PhysicsConfig()
+    with progress_bar(f"check physics {physics.solver_position_iterations}/{physics.solver_velocity_iterations} vs x{factor}",
+                      total=2 * episodes * len(tasks)) as update:
+        report = check_physics(tasks, episodes, physics, factor, policy, workers, seed, progress=lambda d, t: update(d))
+    for task, row in report["tasks"].items():
+        stderr.print(f"{task}: agreement {row['agreement']:.3f} over {row['episodes']} episodes, successes {row['successes']}")
+    stderr.print(f"min agreement {report['min_agreement']:.3f}")
+    if out:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps(report, indent=1))
+    if json_out:
+        print(json.dumps({k: report[k] for k in ("tasks", "min_agreement", "policy", "factor", "physics")}))
 
 
 def bench_collect_command(

@@ -5,7 +5,7 @@ part scaled up 2x weighs 8x, as it would.  The joint must resist enough that a p
 not swing or slide by itself, yet give way to two hands pulling apart (each hand's drive
 is limited to 60 N, its grip to 2 x 15 N; ``sim_harness.gripper``).  The hands pull at
 0.2 m/s (0.10 m in 0.5 s), so a damping c resists with about c x 0.2 N (prismatic) or
-c x 0.2 / r N at a grip r metres from a hinge.  Friction and damping are written into the
+c x 0.2 / r^2 N at a grip r metres from a hinge.  Friction and damping are written into the
 URDF ``<dynamics>`` tag and into meta.json, because the harness re-applies them after
 loading.
 """
@@ -35,17 +35,22 @@ class CategoryPhysics:
 
 
 PHYSICS: dict[str, CategoryPhysics] = {
-    # Pivot tools: 0.6-0.8 N*m*s/rad; handles pulled apart at 0.2 m/s ~0.15 m from the pivot
-    # turn at ~1.3 rad/s, so the pivot resists with ~1 N*m (~5 N at a handle): a snug screw pivot.
-    "scissors": CategoryPhysics(joint_friction=0.6, joint_damping=0.6),
-    "pliers": CategoryPhysics(joint_friction=0.6, joint_damping=0.8),
-    # Lids: a grip 0.3-0.4 m from the hinge turns at ~0.6 rad/s, so 6-8 N*m*s/rad resists
-    # with ~4-5 N*m (12-16 N at the edge): a friction hinge that holds a ~3 kg lid (about
-    # 4 N*m of gravity torque at 45 degrees) where it is left, as laptop hinges do.
-    "laptop": CategoryPhysics(joint_friction=0.6, joint_damping=8.0),
-    "box": CategoryPhysics(joint_friction=0.6, joint_damping=6.0),
+    # Hinges and pivots resist so that one hand turning the moving part turns or drags the
+    # whole object instead of the joint (real scissors on a table do not open when one handle
+    # is pushed), now that parts weigh what their volume does.  Measured (400 kg/m^3, 50/10
+    # iterations, 3 episodes per task): at a quarter of these values one hand alone unfolded
+    # or closed nearly every object, so the dual check rejected both hands' successes.
+    # Pivot tools: handles pulled apart at 0.2 m/s ~0.15 m from the pivot turn at ~1.3 rad/s,
+    # so 2.4-3.2 N*m*s/rad resists with 3-4 N*m (~20 N at a handle, under the 30 N grip).
+    "scissors": CategoryPhysics(joint_friction=0.6, joint_damping=2.4),
+    "pliers": CategoryPhysics(joint_friction=0.6, joint_damping=3.2),
+    # Lids: a grip 0.3-0.4 m from the hinge turns at up to ~0.6 rad/s; 24-32 N*m*s/rad is a
+    # friction hinge that holds a 1-2 kg lid where it is left (gravity: 2-4 N*m at 45 deg),
+    # as laptop hinges do; the lid slows as it is pulled, so the hand's 60 N drive moves it.
+    "laptop": CategoryPhysics(joint_friction=0.6, joint_damping=32.0),
+    "box": CategoryPhysics(joint_friction=0.6, joint_damping=24.0),
     # Caps: 60 N*s/m resists a 0.2 m/s pull with 12 N, the pull-off force of a press-fit cap
-    # (5-15 N); and it keeps a cap from sliding by itself (environment notes).
+    # (5-15 N), under the 30 N grip; and it keeps a cap from sliding by itself.
     "pen": CategoryPhysics(joint_friction=0.6, joint_damping=60.0),
     "usb": CategoryPhysics(joint_friction=0.6, joint_damping=60.0),
     "marker": CategoryPhysics(joint_friction=0.6, joint_damping=60.0),

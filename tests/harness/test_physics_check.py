@@ -1,0 +1,42 @@
+"""``biadapt check physics``: its JSON shape, and that its agreement is measured, not assumed."""
+
+import json
+import subprocess
+import sys
+
+from sim_harness.physics_check import check_episodes, outcome
+
+
+def test_check_physics_cli_prints_agreement_per_task_computed_from_the_episodes(tmp_path):
+    out = subprocess.run([sys.executable, "-m", "biadapt.cli", "check", "physics", "--episodes", "2", "--tasks", "uncapping",
+                          "--out", str(tmp_path / "report.json"), "--json"], capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    brief = json.loads(out.stdout.strip().splitlines()[-1])
+    assert set(brief["tasks"]) == {"uncapping"} and brief["tasks"]["uncapping"]["episodes"] == 2
+    assert 0 <= brief["min_agreement"] <= 1
+    assert brief["physics"]["more"]["solver_position_iterations"] == 4 * brief["physics"]["chosen"]["solver_position_iterations"]
+    rows = json.loads((tmp_path / "report.json").read_text())["episodes"]["uncapping"]
+    for row in rows:  # the same flag is the comparison of the two runs' outcomes
+        assert row["same"] == (outcome(row["chosen"]) == outcome(row["more"]))
+    assert brief["tasks"]["uncapping"]["agreement"] == sum(r["same"] for r in rows) / len(rows)
+
+
+def test_outcomes_differ_when_success_validity_or_relabel_differ():
+    success = {"success": True, "valid": True, "raw_success": True}
+    relabelled = {"success": False, "valid": True, "raw_success": True}
+    failure = {"success": False, "valid": True, "raw_success": False}
+    invalid = {"success": False, "valid": False, "raw_success": False}
+    assert len({outcome(o) for o in (success, relabelled, failure, invalid)}) == 4
+
+
+def test_check_episodes_cycle_the_three_evaluation_splits():
+    episodes = check_episodes("uncapping", 6)
+    assert [e.index for e in episodes] == list(range(6))
+    categories = [e.instance_id.split("-")[0] for e in episodes]
+    assert categories[1] == categories[2] == "marker" and categories[0] in ("pen", "usb")  # train-test, then the novel ones
+
+
+def test_check_physics_cli_refuses_an_unknown_task():
+    out = subprocess.run([sys.executable, "-m", "biadapt.cli", "check", "physics", "--tasks", "bogus"], capture_output=True,
+                         text=True, timeout=300)
+    assert out.returncode == 2 and "--tasks" in out.stderr and "Traceback" not in out.stderr
