@@ -123,11 +123,15 @@ def demo_command(
     out: Path = typer.Option(Path("out/demo"), help="Where the table, raw results and pictures go."),
     episodes: int = typer.Option(20, min=1, help="Episodes per task."),
     workers: int = typer.Option(2, min=1),
+    policy: str = typer.Option("heuristic", help="Scripted policy: heuristic (rules on part poses) | oracle (annotated grasps)."),
 ) -> None:
-    """The heuristic on every task's held-out training instances: a table, a chart, and a picture of both hands at their contact points (the second half of make demo)."""
+    """A scripted policy on every task's held-out training instances: a table, a chart, and a picture of both hands at their contact points (the second half of make demo)."""
     from sim_harness.demo import run_demo
+    from sim_harness.evaluate import SCRIPTED_POLICIES
 
-    run_demo(out, episodes=episodes, workers=workers)
+    if policy not in SCRIPTED_POLICIES:
+        raise typer.BadParameter(f"unknown policy {policy!r}; expected {', '.join(SCRIPTED_POLICIES)}", param_hint="--policy")
+    run_demo(out, episodes=episodes, workers=workers, policy=policy)
 
 
 def check_physics_command(

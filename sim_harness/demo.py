@@ -1,4 +1,5 @@
-"""The heuristic on every task, a table, and pictures (the second half of ``make demo``).
+"""A scripted policy (the heuristic, or the oracle) on every task, a table, and pictures
+(the second half of ``make demo``).
 
 Writes ``table.md`` (success rate, trials, 95% interval per task), ``results.json`` (every
 episode), ``config.json``, ``success.png`` (bar chart with intervals) and ``grasps.png``
@@ -18,29 +19,31 @@ from sim_harness.progress import progress_bar, stderr
 SPLIT = "train-test"
 
 
-def run_demo(out: Path, episodes: int = 20, workers: int = 2, seed: int = 0) -> dict:
-    from sim_harness.evaluate import PolicySpec, evaluate
+def run_demo(out: Path, episodes: int = 20, workers: int = 2, seed: int = 0, policy: str = "heuristic") -> dict:
+    from sim_harness.evaluate import SCRIPTED_POLICIES, PolicySpec, evaluate
 
+    if policy not in SCRIPTED_POLICIES:
+        raise ValueError(f"policy must be one of {', '.join(SCRIPTED_POLICIES)}, got {policy!r}")
     out.mkdir(parents=True, exist_ok=True)
-    config = {"policy": "heuristic", "split": SPLIT, "episodes": episodes, "seed": seed, "tasks": list(TASK_NAMES)}
+    config = {"policy": policy, "split": SPLIT, "episodes": episodes, "seed": seed, "tasks": list(TASK_NAMES)}
     (out / "config.json").write_text(json.dumps(config, indent=2))
     results = {}
     for task in TASK_NAMES:
-        with progress_bar(f"heuristic {task}", total=episodes) as update:
-            results[task] = evaluate(PolicySpec("heuristic"), task, SPLIT, episodes, workers=workers, seed=seed,
+        with progress_bar(f"{policy} {task}", total=episodes) as update:
+            results[task] = evaluate(PolicySpec(policy), task, SPLIT, episodes, workers=workers, seed=seed,
                                      progress=lambda d, t: update(d))
     (out / "results.json").write_text(json.dumps(results, indent=1))
-    table = markdown_table(results)
+    table = markdown_table(results, policy)
     (out / "table.md").write_text(table)
-    plot_success(results, out / "success.png")
-    grasp_pictures(out / "grasps.png", seed)
+    plot_success(results, out / "success.png", policy)
+    grasp_pictures(out / "grasps.png", seed, policy)
     stderr.print(table)
     stderr.print(f"wrote {out}/table.md, results.json, success.png, grasps.png")
     return results
 
 
-def markdown_table(results: dict) -> str:
-    lines = [f"Heuristic on held-out instances of training categories ({SPLIT})", "",
+def markdown_table(results: dict, policy: str = "heuristic") -> str:
+    lines = [f"{policy.capitalize()} on held-out instances of training categories ({SPLIT})", "",
              "| task | success % | successes / trials | 95% CI | valid |", "|---|---|---|---|---|"]
     for task, r in results.items():
         lo, hi = r["ci95"]
@@ -49,7 +52,7 @@ def markdown_table(results: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def plot_success(results: dict, path: Path) -> None:
+def plot_success(results: dict, path: Path, policy: str = "heuristic") -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -64,13 +67,13 @@ def plot_success(results: dict, path: Path) -> None:
     ax.bar(tasks, rates, yerr=errors, capsize=4, color="#4c72b0")
     ax.set_ylabel("success rate (%)")
     ax.set_ylim(0, 100)
-    ax.set_title(f"Heuristic, {SPLIT}, n={results[tasks[0]]['episodes']} per task (95% CI)")
+    ax.set_title(f"{policy.capitalize()}, {SPLIT}, n={results[tasks[0]]['episodes']} per task (95% CI)")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
 
 
-def grasp_pictures(path: Path, seed: int = 0) -> None:
+def grasp_pictures(path: Path, seed: int = 0, policy: str = "heuristic") -> None:
     """One panel per task: the first episode's object with both hands closed on it."""
     import matplotlib
 
@@ -78,15 +81,15 @@ def grasp_pictures(path: Path, seed: int = 0) -> None:
     import matplotlib.pyplot as plt
 
     from sim_harness.env import BimanualEnv
-    from sim_harness.evaluate import plan_episodes
-    from sim_harness.oracle import oracle_actions
+    from sim_harness.evaluate import PolicySpec, build_policy, plan_episodes
 
     env = BimanualEnv()
+    actor = build_policy(PolicySpec(policy))
     fig, axes = plt.subplots(1, len(TASK_NAMES), figsize=(3.2 * len(TASK_NAMES), 3.8))
     for ax, task in zip(axes, TASK_NAMES):
         episode = plan_episodes(task, SPLIT, 1, seed)[0]
-        env.reset(seed=episode.seed, options={"object": episode.instance_id, "task": task})
-        ax.imshow(env.grasp_picture(oracle_actions(env)))
+        observation, _ = env.reset(seed=episode.seed, options={"object": episode.instance_id, "task": task})
+        ax.imshow(env.grasp_picture(actor.act(env, observation, episode)))
         ax.set_title(f"{task}\n{episode.instance_id}", fontsize=9)
         ax.axis("off")
     fig.tight_layout(rect=(0, 0, 1, 0.97))

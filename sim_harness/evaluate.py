@@ -60,7 +60,8 @@ class _EvalWorker:
     def __init__(self, spec: PolicySpec, dual_check: bool):
         from sim_harness.env import BimanualEnv, EnvConfig
 
-        self.env = BimanualEnv(EnvConfig(dual_check=dual_check))
+        # Scripted policies read the simulator, not the camera: no picture to render.
+        self.env = BimanualEnv(EnvConfig(dual_check=dual_check, render=spec.name not in SCRIPTED_POLICIES))
         self.policy = build_policy(spec)
 
 

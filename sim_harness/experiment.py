@@ -36,7 +36,7 @@ from sim_harness.jsonl import append_json_lines, read_json_lines
 from sim_harness.adaptation import CONTACT_SOURCES, AdaptConfig, InteractionLog, adapt_version, adapted_name, explore
 from sim_harness.progress import progress_bar, stderr
 
-TABLE1_METHODS = ("heuristic", "m-where2act", "dualafford", "ours")
+TABLE1_METHODS = ("heuristic", "m-where2act", "dualafford", "ours", "oracle")  # oracle: annotated grasps, its own row
 TABLE2_VARIANTS = ("ours-wo-at", "ours-wo-fa", "ours")
 TABLE2_SPLITS = ("train-test", "novel-seen", "novel-unseen")
 EFFICIENCY_METHODS = ("ours", "dualafford")
@@ -97,7 +97,7 @@ class ExperimentConfig:
     @property
     def learned(self) -> bool:
         """Whether any cell needs trained models (else only assets and the heuristic run)."""
-        return bool(set(self.table1) - {"heuristic"} or self.table2 or self.budgets)
+        return bool(set(self.table1) - {"heuristic", "oracle"} or self.table2 or self.budgets)
 
 
 def _check_names(key: str, names: Iterable[str], allowed: tuple[str, ...]) -> None:
@@ -154,7 +154,7 @@ def load_run_config(run_dir: str | Path, tasks: str | None = None) -> tuple[Expe
 @dataclass(frozen=True)
 class Cell:
     """One evaluated combination.  ``policy`` says where contacts come from (``ours``:
-    /map; ``dualafford`` / ``m-where2act``: affordance heads; ``heuristic``: no server);
+    /map; ``dualafford`` / ``m-where2act``: affordance heads; ``heuristic`` / ``oracle``: no server);
     ``model`` which checkpoint answers: ``base`` (collaborative), ``m2a``, or one adapted on
     ``mapped`` / ``affordance`` interactions with ``budget`` of them."""
 
@@ -170,7 +170,7 @@ class Cell:
 
 
 def table1_cell(method: str, task: str, budget: int) -> Cell:
-    model = {"heuristic": "none", "m-where2act": "m2a", "dualafford": "base", "ours": "mapped"}[method]
+    model = {"heuristic": "none", "oracle": "none", "m-where2act": "m2a", "dualafford": "base", "ours": "mapped"}[method]
     return Cell(method, model, budget if model == "mapped" else 0, task, "novel-unseen")
 
 

@@ -27,7 +27,7 @@ from sim_harness.experiment import (
     table2_cell,
 )
 
-LABELS = {"heuristic": "Heuristic", "m-where2act": "M-Where2Act", "dualafford": "DualAfford", "ours": "Ours",
+LABELS = {"heuristic": "Heuristic", "oracle": "Oracle (annotated grasps)", "m-where2act": "M-Where2Act", "dualafford": "DualAfford", "ours": "Ours",
           "ours-wo-at": "Ours w/o AT", "ours-wo-fa": "Ours w/o FA"}
 
 

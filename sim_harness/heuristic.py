@@ -31,8 +31,8 @@ from biadapt.tasks import get_task
 from sim_harness.gripper import FINGER_BASE, FINGER_HALF, FINGER_STROKE, PALM_HALF, TCP_OFFSET
 from sim_harness.primitive import GripperAction
 
-SAMPLES_PER_PART = 400  # surface points per part: candidates and obstacles
-CANDIDATES_PER_PART = 80  # of those, tried as contacts
+SAMPLES_PER_PART = 300  # surface points per part: candidates and obstacles
+CANDIDATES_PER_PART = 60  # of those, tried as contacts
 TILTS_DEG = (0.0, 30.0, 60.0, 90.0)  # approach tilted from -normal towards straight down
 CLEARANCE = 0.004  # metres kept free between open fingers/palm and the object
 GROUND_CLEARANCE = 0.003

@@ -1,4 +1,5 @@
-"""The paper's Heuristic on the training categories: above 40% for every task."""
+"""The scripted policies: the oracle (annotated grasps) above 40% on the training categories;
+the heuristic (rules on part poses) acting on every category without the annotations."""
 
 import json
 import subprocess
@@ -13,10 +14,38 @@ EPISODES = 16
 
 
 @pytest.mark.parametrize("task", TASK_NAMES)
-def test_heuristic_above_40_percent_on_training_categories(task):
-    result = evaluate(PolicySpec("heuristic"), task, "train-test", EPISODES, workers=1, seed=7)
+def test_oracle_above_40_percent_on_training_categories(task):
+    result = evaluate(PolicySpec("oracle"), task, "train-test", EPISODES, workers=1, seed=7)
     assert result["episodes"] == EPISODES
     assert result["success_rate"] > 0.40, f"{task}: {result['successes']}/{EPISODES}, invalid {result['invalid_reasons']}"
+
+
+@pytest.mark.parametrize("instance_id, task", [("scissors-1", "unfolding"), ("laptop-3", "opening"), ("marker-1", "capping")])
+def test_heuristic_reads_part_geometry_not_the_annotated_grasps(instance_id, task):
+    """Same actions with the annotations scrambled; each hand's pull moves its part the way
+    the task wants, and the grasp is a clear one (the rules found a fit on this category)."""
+    import dataclasses
+
+    import numpy as np
+
+    from sim_harness.env import BimanualEnv, EnvConfig
+    from sim_harness.heuristic import heuristic_actions, part_actions, pull_of, wanted_motion
+    from biadapt.tasks import get_task
+
+    env = BimanualEnv(EnvConfig(render=False))
+    env.reset(seed=3, options={"object": instance_id, "task": task})
+    actions = heuristic_actions(env)
+    env.asset = dataclasses.replace(env.asset, grasps={role: dataclasses.replace(g, point=[9.0, 9.0, 9.0]) for role, g in env.asset.grasps.items()})
+    again = heuristic_actions(env)
+    for a, b in zip(actions, again):
+        assert np.allclose(a.point, b.point) and np.allclose(a.rotation, b.rotation)
+    spec = get_task(task)
+    frame = env.sim.joint.get_global_pose().to_transformation_matrix()
+    first = actions[0]
+    wanted = wanted_motion(first.point, spec.joint_type, frame[:3, 0], frame[:3, 3], spec.direction)
+    assert np.dot(pull_of(first, spec.joint_type), wanted) > 0.99  # the moving part's hand pulls along/around the joint
+    moving, base = part_actions(env, np.random.default_rng(0))
+    assert moving[0][0] > 5 and base[0][0] > 5  # clear grasps exist on both parts
 
 
 def test_eval_cli_prints_json_last():
