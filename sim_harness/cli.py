@@ -139,6 +139,8 @@ def check_physics_command(
     tasks: list[str] = typer.Option(None, "--tasks", help=f"Tasks to check (repeat the option); default all: {', '.join(TASK_NAMES)}."),
     factor: int = typer.Option(4, min=2, help="The reference runs this many times the chosen solver iterations."),
     policy: str = typer.Option("heuristic", help="Scripted policy that acts: heuristic | oracle."),
+    position_iterations: int = typer.Option(None, min=1, help="Solver position iterations to check (default: the harness's)."),
+    velocity_iterations: int = typer.Option(None, min=1, help="Solver velocity iterations to check (default: the harness's)."),
     workers: int = typer.Option(1, min=1, help="Simulation worker processes."),
     seed: int = typer.Option(0, help="Seed of the episode lists."),
     out: Path = typer.Option(None, help="Write the full report, every episode's outcome at both settings, here (JSON)."),
@@ -154,7 +156,9 @@ def check_physics_command(
         raise typer.BadParameter(f"unknown task(s) {', '.join(unknown)}; expected some of {', '.join(TASK_NAMES)}", param_hint="--tasks")
     if policy not in CHECK_POLICIES:
         raise typer.BadParameter(f"unknown policy {policy!r}; expected {', '.join(CHECK_POLICIES)}", param_hint="--policy")
-    physics = PhysicsConfig()
+    default = PhysicsConfig()
+    physics = PhysicsConfig(solver_position_iterations=position_iterations or default.solver_position_iterations,
+                            solver_velocity_iterations=velocity_iterations or default.solver_velocity_iterations)
     with progress_bar(f"check physics {physics.solver_position_iterations}/{physics.solver_velocity_iterations} vs x{factor}",
                       total=2 * episodes * len(tasks)) as update:
         report = check_physics(tasks, episodes, physics, factor, policy, workers, seed, progress=lambda d, t: update(d))

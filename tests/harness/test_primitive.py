@@ -14,7 +14,7 @@ def _reset(env, obj="pen-0", task="uncapping", seed=3):
     return env.reset(seed=seed, options={"object": obj, "task": task})
 
 
-def test_heuristic_uncapping_needs_both_hands(env):
+def test_oracle_uncapping_needs_both_hands(env):
     _reset(env)
     _, reward, terminated, truncated, info = env.step(oracle_actions(env))
     assert info["valid"] and info["raw_success"] and info["success"] and reward == 1.0
@@ -64,7 +64,11 @@ def test_palm_driven_into_the_object_is_invalid():
 
 
 def test_fingers_driven_through_the_object_is_penetration():
-    env = BimanualEnv(EnvConfig(dual_check=False))
+    """The guard against solver failure: at PhysX's default 10 / 1 iterations fingers driven
+    7 cm into the object sink into it (at the harness's converged 50 / 10 the contact holds)."""
+    from sim_harness.scene import PhysicsConfig
+
+    env = BimanualEnv(EnvConfig(dual_check=False, physics=PhysicsConfig(solver_position_iterations=10, solver_velocity_iterations=1)))
     env.reset(seed=0, options={"object": "scissors-1", "task": "closing"})
     first, _ = oracle_actions(env)
     assert env.step((first, None))[4]["valid"]
