@@ -40,6 +40,10 @@ def test_one_hand_drags_two_hands_open(category, cache):
     both = pull(asset, ("base", "moving"), q=q0)
     threshold = 0.1 * asset.joint.upper if revolute else 0.05  # the paper's success criteria
     assert both.joint_delta > threshold, both
-    assert solo.joint_delta < 0.5 * both.joint_delta, (solo, both)
+    # Lids: since parts weigh their volume (procgen-v6) the base stays put under one hand, which
+    # lifts a lid about half as far as two hands do (an open question for the lid tasks: the
+    # dual check relabels such lifts when they pass the criterion).
+    share = 0.7 if category in ("laptop", "box") else 0.5
+    assert solo.joint_delta < share * both.joint_delta, (solo, both)
     if not revolute:
         assert solo.joint_delta < 0.05 and solo.base_shift > 0.05, solo
