@@ -47,6 +47,9 @@ def register(app: typer.Typer, bench: typer.Typer) -> None:
     app.command("demo")(demo_command)
     app.command("render-views")(render_views_command)
     bench.command("collect")(bench_collect_command)
+    check = typer.Typer(help="Checks of the simulation itself.", no_args_is_help=True)
+    app.add_typer(check, name="check")
+    check.command("physics")(check_physics_command)
 
 
 def collect_command(
@@ -91,7 +94,7 @@ def collect_command(
 
 
 def eval_command(
-    policy: str = typer.Option("heuristic", help="heuristic | ours | dualafford | m-where2act (learned ones need --server or --checkpoint)."),
+    policy: str = typer.Option("heuristic", help="heuristic (rules on ground-truth part poses) | oracle (each object's annotated grasps) | ours | dualafford | m-where2act (learned ones need --server or --checkpoint)."),
     task: str = typer.Option(..., help=f"One of {', '.join(TASK_NAMES)}, or 'all'."),
     split: Split = typer.Option(Split.train_test, help="train-test is the paper's Table II 'Train' column."),
     episodes: int = typer.Option(100, min=1, help="Episodes per task (a fixed, seeded list)."),
@@ -113,26 +116,28 @@ def eval_command(
     ids = _use_instances_and_splits(instances, splits)
     from contextlib import nullcontext
 
-    from sim_harness.evaluate import PolicySpec, evaluate
+    from sim_harness.evaluate import SCRIPTED_POLICIES, PolicySpec, evaluate
     from sim_harness.pool import engine_session
     from sim_harness.serving import local_server
 
     from client.bundle import BUNDLE_FILES
     from sim_harness.remote_policy import LEARNED_POLICIES
 
-    if policy not in ("heuristic", *LEARNED_POLICIES):
-        raise typer.BadParameter(f"unknown policy {policy!r}; expected heuristic, {', '.join(LEARNED_POLICIES)}", param_hint="--policy")
+    if policy not in (*SCRIPTED_POLICIES, *LEARNED_POLICIES):
+        raise typer.BadParameter(f"unknown policy {policy!r}; expected {', '.join((*SCRIPTED_POLICIES, *LEARNED_POLICIES))}",
+                                 param_hint="--policy")
     if task != "all" and task not in TASK_NAMES:
         raise typer.BadParameter(f"unknown task {task!r}; expected all or one of {', '.join(TASK_NAMES)}", param_hint="--task")
     tasks = list(TASK_NAMES) if task == "all" else [task]
     engine = make_backend(backend, ray_address)
-    if policy != "heuristic" and not server and not checkpoint:
+    scripted = policy in SCRIPTED_POLICIES
+    if not scripted and not server and not checkpoint:
         raise typer.BadParameter(f"policy {policy!r} needs --server URL or --checkpoint DIR", param_hint="--policy")
     for folder in checkpoint or []:
         missing = [name for name in BUNDLE_FILES if not (folder / name).is_file()]
         if missing:
             raise typer.BadParameter(f"{folder} is not a checkpoint folder (missing {', '.join(missing)})", param_hint="--checkpoint")
-    serving = local_server(checkpoint, supporting_set) if policy != "heuristic" and not server else nullcontext((server, None))
+    serving = local_server(checkpoint, supporting_set) if not scripted and not server else nullcontext((server, None))
     summaries = {}
     with serving as (url, _), engine_session(engine):
         spec = PolicySpec(name=policy, server_url=url)
@@ -180,11 +185,53 @@ def demo_command(
     out: Path = typer.Option(Path("out/demo"), help="Where the table, raw results and pictures go."),
     episodes: int = typer.Option(20, min=1, help="Episodes per task."),
     workers: int = typer.Option(2, min=1),
+    policy: str = typer.Option("heuristic", help="Scripted policy: heuristic (rules on part poses) | oracle (annotated grasps)."),
 ) -> None:
-    """The heuristic on every task's held-out training instances: a table, a chart, and a picture of both hands at their contact points (the second half of make demo)."""
+    """A scripted policy on every task's held-out training instances: a table, a chart, and a picture of both hands at their contact points (the second half of make demo)."""
     from sim_harness.demo import run_demo
+    from sim_harness.evaluate import SCRIPTED_POLICIES
 
-    run_demo(out, episodes=episodes, workers=workers)
+    if policy not in SCRIPTED_POLICIES:
+        raise typer.BadParameter(f"unknown policy {policy!r}; expected {', '.join(SCRIPTED_POLICIES)}", param_hint="--policy")
+    run_demo(out, episodes=episodes, workers=workers, policy=policy)
+
+
+def check_physics_command(
+    episodes: int = typer.Option(40, min=1, help="Seeded episodes per task (cycling train-test, novel-seen, novel-unseen)."),
+    tasks: list[str] = typer.Option(None, "--tasks", help=f"Tasks to check (repeat the option); default all: {', '.join(TASK_NAMES)}."),
+    factor: int = typer.Option(4, min=2, help="The reference runs this many times the chosen solver iterations."),
+    policy: str = typer.Option("heuristic", help="Scripted policy that acts: heuristic | oracle."),
+    position_iterations: int = typer.Option(None, min=1, help="Solver position iterations to check (default: the harness's)."),
+    velocity_iterations: int = typer.Option(None, min=1, help="Solver velocity iterations to check (default: the harness's)."),
+    workers: int = typer.Option(1, min=1, help="Simulation worker processes."),
+    seed: int = typer.Option(0, help="Seed of the episode lists."),
+    out: Path = typer.Option(None, help="Write the full report, every episode's outcome at both settings, here (JSON)."),
+    json_out: bool = typer.Option(False, "--json", help="Print one JSON object last."),
+) -> None:
+    """Rerun seeded episodes (both hands, and each hand alone) at the chosen solver iterations and at FACTOR x them; report the share whose outcome (success, validity, dual-check relabel) is the same."""
+    from sim_harness.physics_check import CHECK_POLICIES, check_physics
+    from sim_harness.scene import PhysicsConfig
+
+    tasks = list(tasks or TASK_NAMES)
+    unknown = [t for t in tasks if t not in TASK_NAMES]
+    if unknown:
+        raise typer.BadParameter(f"unknown task(s) {', '.join(unknown)}; expected some of {', '.join(TASK_NAMES)}", param_hint="--tasks")
+    if policy not in CHECK_POLICIES:
+        raise typer.BadParameter(f"unknown policy {policy!r}; expected {', '.join(CHECK_POLICIES)}", param_hint="--policy")
+    default = PhysicsConfig()
+    physics = PhysicsConfig(solver_position_iterations=position_iterations or default.solver_position_iterations,
+                            solver_velocity_iterations=velocity_iterations or default.solver_velocity_iterations)
+    with progress_bar(f"check physics {physics.solver_position_iterations}/{physics.solver_velocity_iterations} vs x{factor}",
+                      total=2 * episodes * len(tasks)) as update:
+        report = check_physics(tasks, episodes, physics, factor, policy, workers, seed, progress=lambda d, t: update(d))
+    for task, row in report["tasks"].items():
+        stderr.print(f"{task}: agreement {row['agreement']:.3f} over {row['episodes']} episodes, successes {row['successes']}")
+    stderr.print(f"min agreement {report['min_agreement']:.3f}")
+    if out:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps(report, indent=1))
+    if json_out:
+        print(json.dumps({k: report[k] for k in ("tasks", "min_agreement", "policy", "factor", "physics")}))
 
 
 def render_views_command(

@@ -36,8 +36,11 @@ def plan_episodes(task: str, split: str, n: int, seed: int = 0, instances: list[
 class PolicySpec:
     """Picklable description of a policy, built inside each worker."""
 
-    name: str  # "heuristic" | a learned policy served by a server
+    name: str  # a scripted policy (SCRIPTED_POLICIES) | a learned policy served by a server
     server_url: str | None = None
+
+
+SCRIPTED_POLICIES = ("heuristic", "oracle")  # read the simulator: no server, no checkpoint
 
 
 def build_policy(spec: PolicySpec):
@@ -45,6 +48,10 @@ def build_policy(spec: PolicySpec):
         from sim_harness.heuristic import HeuristicPolicy
 
         return HeuristicPolicy()
+    if spec.name == "oracle":
+        from sim_harness.oracle import OraclePolicy
+
+        return OraclePolicy()
     from sim_harness.remote_policy import RemotePolicy
 
     return RemotePolicy(spec)
@@ -55,7 +62,9 @@ class _EvalWorker:
         from sim_harness.depth_noise import DepthNoise
         from sim_harness.env import BimanualEnv, EnvConfig
 
-        self.env = BimanualEnv(EnvConfig(dual_check=dual_check, depth_noise=DepthNoise() if depth_noise else None))
+        # Scripted policies read the simulator, not the camera: no picture to render.
+        self.env = BimanualEnv(EnvConfig(dual_check=dual_check, depth_noise=DepthNoise() if depth_noise else None,
+                                         render=spec.name not in SCRIPTED_POLICIES))
         self.policy = build_policy(spec)
 
 

@@ -184,7 +184,7 @@ def claim_run_dir(run_dir: Path, config: ExperimentConfig) -> None:
 @dataclass(frozen=True)
 class Cell:
     """One evaluated combination.  ``policy`` says where contacts come from (``ours``:
-    /map; ``dualafford`` / ``m-where2act``: affordance heads; ``heuristic``: no server);
+    /map; ``dualafford`` / ``m-where2act``: affordance heads; ``heuristic`` / ``oracle``: no server);
     ``model`` which checkpoint answers: ``base`` (collaborative), ``m2a``, or one adapted on
     ``mapped`` / ``affordance`` interactions with ``budget`` of them."""
 
