@@ -71,9 +71,11 @@ class _EvalWorker:
 def run_episode(env, policy, episode: Episode) -> dict:
     """One episode: reset from its seed, one action pair from ``policy``, one interaction.
     The policy gets the robot's view of the observation (no ground truth); the heuristic and
-    oracle policies read the simulator through ``env`` instead, as their names say."""
+    oracle policies read the simulator through ``env`` instead, as their names say (and an
+    environment that does not render gives them no observation at all)."""
     observation, _ = env.reset(seed=episode.seed, options={"object": episode.instance_id, "task": episode.task})
-    _, _, _, _, info = env.step(policy.act(env, observation.robot_view(), episode))
+    view = observation.robot_view() if observation is not None else None
+    _, _, _, _, info = env.step(policy.act(env, view, episode))
     return {"index": episode.index, "instance_id": episode.instance_id, "seed": episode.seed, **info}
 
 
