@@ -59,6 +59,7 @@ def map_contacts(
     k: int,
     sources: Sequence[schemas.ExplicitSource] | None,
     seed: int,
+    perturbations: int = 0,
 ) -> Call[MapResult]:
     body = schemas.MapRequest(
         rgb=encode_array(np.asarray(rgb, dtype=np.uint8)),
@@ -69,6 +70,7 @@ def map_contacts(
         points=None if points is None else encode_array(_f32(points)),
         task=task,
         k=k,
+        perturbations=perturbations,
         seed=seed,
         sources=None if sources is None else list(sources),
     )

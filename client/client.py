@@ -87,16 +87,19 @@ class _Api:
         k: int = 5,
         sources: Sequence[schemas.ExplicitSource] | None = None,
         seed: int = 0,
+        perturbations: int = 0,
     ) -> MapResult:
         """Candidate contact pairs on the target image, from the supporting set (or ``sources``,
-        made with :func:`client.explicit_source`).  Pass ``points`` to have the pairs snapped
-        to your own cloud; otherwise the server back-projects the depth inside the mask."""
-        return self._send(_calls.map_contacts(task, rgb, depth, intrinsics, cam_to_world, mask, points, k, sources, seed))
+        made with :func:`client.explicit_source`): up to ``k`` distinct mapped pairs, each
+        followed by ``perturbations`` local variants.  Pass ``points`` to have the pairs
+        snapped to your own cloud; otherwise the server back-projects the depth inside the mask."""
+        return self._send(_calls.map_contacts(task, rgb, depth, intrinsics, cam_to_world, mask, points, k, sources, seed, perturbations))
 
-    def map_observation(self, observation: Any, task: str, k: int = 5, sources: Sequence[schemas.ExplicitSource] | None = None, seed: int = 0) -> MapResult:
+    def map_observation(self, observation: Any, task: str, k: int = 5, sources: Sequence[schemas.ExplicitSource] | None = None, seed: int = 0,
+                        perturbations: int = 0) -> MapResult:
         """:meth:`map` on a ``biadapt.observation.Observation`` (its part mask and points)."""
         o = observation
-        return self.map(task, o.rgb, o.depth, o.intrinsics, o.cam_to_world, o.part_mask, o.points, k, sources, seed)
+        return self.map(task, o.rgb, o.depth, o.intrinsics, o.cam_to_world, o.part_mask, o.points, k, sources, seed, perturbations)
 
     def propose(
         self,

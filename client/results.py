@@ -28,6 +28,7 @@ class CandidatePair:
     similarity1: float
     similarity2: float
     source_id: str
+    perturbation: int = 0  # 0: the mapped pair; j >= 1: its j-th local perturbation
 
     @classmethod
     def from_wire(cls, out: schemas.CandidatePairOut) -> "CandidatePair":
@@ -40,6 +41,7 @@ class MapResult:
     backbone: str
     pairs: list[CandidatePair]
     points: np.ndarray | None  # (N, 3) cloud built by the server from depth, else None
+    spread: dict | None = None  # n_candidates, n_sources, median_distance_m, min_distance_m
 
     def candidates(self) -> np.ndarray:
         """(K, 2, 3) float32 contact pairs, the form /propose takes."""
@@ -48,7 +50,8 @@ class MapResult:
     @classmethod
     def from_wire(cls, out: schemas.MapResponse) -> "MapResult":
         points = None if out.points is None else decode_array(out.points, "points")
-        return cls(out.version, out.backbone, [CandidatePair.from_wire(p) for p in out.pairs], points)
+        spread = None if out.spread is None else out.spread.model_dump()
+        return cls(out.version, out.backbone, [CandidatePair.from_wire(p) for p in out.pairs], points, spread)
 
 
 @dataclass

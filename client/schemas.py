@@ -62,7 +62,10 @@ class MapRequest(_Body):
     mask: WireArray | None = Field(default=None, description="(H, W) uint8 part mask (0 background) or bool")
     points: WireArray | None = Field(default=None, description="(N, 3) float target cloud; default: back-projected from depth inside the mask")
     task: str
-    k: int = Field(default=5, ge=1, le=64, description="number of candidate pairs")
+    k: int = Field(default=5, ge=1, le=64, description="distinct mapped pairs at most (one per source image, suppressed when both contacts lie within nms_radius of a kept pair's)")
+    perturbations: int = Field(default=0, ge=0, le=8, description="local variants added per mapped pair (on the same surface region); k * (1 + perturbations) <= 64")
+    nms_radius: float = Field(default=0.03, ge=0.0, le=0.5, description="metres; 0 keeps every image's pair")
+    distinct_by: Literal["image", "instance"] = Field(default="image", description="at most one mapped pair per source image or per source instance")
     n_points: int = Field(default=4096, ge=16, le=65536, description="size of the target cloud built from depth")
     seed: int = Field(default=0, ge=0)
     sources: list[ExplicitSource] | None = Field(default=None, max_length=32, description="explicit sources instead of the supporting set")
@@ -78,10 +81,19 @@ class CandidatePairOut(BaseModel):
     similarity1: float
     similarity2: float
     source_id: str
+    perturbation: int = Field(default=0, description="0: the mapped pair; j >= 1: its j-th local perturbation")
+
+
+class CandidateSpread(BaseModel):
+    n_candidates: int
+    n_sources: int = Field(description="distinct sources the candidates come from")
+    median_distance_m: float | None = Field(description="median over candidate pairs of the larger of the two contacts' distances")
+    min_distance_m: float | None
 
 
 class MapResponse(Served):
     pairs: list[CandidatePairOut]
+    spread: CandidateSpread | None = None
     points: WireArray | None = Field(default=None, description="(N, 3) float32 cloud the pairs index into, when the server built it from depth")
 
 

@@ -96,9 +96,12 @@ def _sources(engine: Engine, req: schemas.MapRequest, task: str):
 def map_contacts(engine: Engine, req: schemas.MapRequest) -> schemas.MapResponse:
     task = validation.task_name(req.task)
     target, built = target_observation(req)
+    if req.k * (1 + req.perturbations) > 64:
+        raise bad_input("perturbations", f"k * (1 + perturbations) is at most 64; got {req.k} * {1 + req.perturbations}")
     sources = _sources(engine, req, task)
-    fn = modelapi.resolve("map_contacts")
-    pairs = _call_model(fn, engine.backbone, target, sources, task=task, k=req.k)
+    fn, spread = modelapi.resolve("map_contacts"), modelapi.resolve("candidate_spread")
+    pairs = _call_model(fn, engine.backbone, target, sources, task=task, k=req.k, distinct_by=req.distinct_by,
+                        nms_radius=req.nms_radius, perturbations=req.perturbations, seed=req.seed)
     loaded = engine.active().get(task)
     return schemas.MapResponse(
         version=loaded,
@@ -109,8 +112,10 @@ def map_contacts(engine: Engine, req: schemas.MapRequest) -> schemas.MapResponse
                 uv1=_vec(p.uv1), uv2=_vec(p.uv2), p1=_vec(p.p1), p2=_vec(p.p2),
                 point_index1=int(p.point_index1), point_index2=int(p.point_index2),
                 similarity1=float(p.similarity1), similarity2=float(p.similarity2), source_id=str(p.source_id),
+                perturbation=int(p.perturbation),
             )
             for p in pairs
         ],
+        spread=schemas.CandidateSpread(**spread(pairs)),
         points=encode_array(target.points) if built else None,
     )

@@ -2,12 +2,12 @@
 
 Public API (see docs/contracts.md, "Correspondence API"):
 ``get_backbone``, ``Backbone``, ``SupportingSet``, ``Source``, ``map_contacts``,
-``CandidatePair``.  Heavy dependencies (transformers, diffusers) load only with their
+``CandidatePair``, ``candidate_spread``.  Heavy dependencies (transformers, diffusers) load only with their
 backbones.
 """
 
 from models.correspondence.backbone import BACKBONE_NAMES, Backbone, WeightsNotFoundError, get_backbone
-from models.correspondence.mapping import CandidatePair, map_contacts
+from models.correspondence.mapping import CandidatePair, candidate_spread, map_contacts
 from models.correspondence.supporting_set import Source, SupportingSet
 
-__all__ = ["BACKBONE_NAMES", "Backbone", "CandidatePair", "Source", "SupportingSet", "WeightsNotFoundError", "get_backbone", "map_contacts"]
+__all__ = ["BACKBONE_NAMES", "Backbone", "CandidatePair", "Source", "candidate_spread", "SupportingSet", "WeightsNotFoundError", "get_backbone", "map_contacts"]

@@ -92,8 +92,8 @@ class SupportingSet:
     @classmethod
     def build(cls, dataset_dirs: list[str | Path], task: str, max_sources: int | None = None, seed: int = 0) -> "SupportingSet":
         """Sources from the successful, valid interactions of ``task`` in offline datasets
-        (``interactions.jsonl`` + ``observations/<obs_id>.npz``); a seeded subsample if
-        ``max_sources`` is given."""
+        (``interactions.jsonl`` + ``observations/<obs_id>.npz``); a seeded subsample over
+        as many distinct images as possible if ``max_sources`` is given."""
         task = get_task(task).name
         rows = []
         for d in map(Path, dataset_dirs):
@@ -108,8 +108,7 @@ class SupportingSet:
         if not rows:
             raise ValueError(f"no successful {task} interactions in {[str(d) for d in dataset_dirs]}")
         if max_sources is not None and len(rows) > max_sources:
-            pick = np.random.default_rng(seed).choice(len(rows), max_sources, replace=False)
-            rows = [rows[i] for i in sorted(pick)]
+            rows = [rows[i] for i in _spread_over_images([f"{d.resolve()}::{r['obs_id']}" for d, r in rows], max_sources, seed)]
         cache: dict[str, Observation] = {}
         sources = []
         for d, rec in rows:
@@ -177,6 +176,22 @@ class SupportingSet:
                 _write_cache(path, feats, backbone, self.fingerprint)
         self._features[key] = feats
         return feats
+
+
+def _spread_over_images(image_keys: list[str], n: int, seed: int) -> list[int]:
+    """A seeded subsample of ``n`` rows spanning as many images as possible (one row per
+    image in a random order, then a second, ...): sources of one image map to nearly the
+    same pair, so distinct images are what give the mapper distinct candidates."""
+    rng = np.random.default_rng(seed)
+    by_image: dict[str, list[int]] = {}
+    for i, key in enumerate(image_keys):
+        by_image.setdefault(key, []).append(i)
+    queues = [list(rng.permutation(rows)) for rows in by_image.values()]
+    queues = [queues[j] for j in rng.permutation(len(queues))]
+    picked: list[int] = []
+    while len(picked) < n:
+        picked += [q.pop(0) for q in queues if q][: n - len(picked)]
+    return sorted(int(i) for i in picked)
 
 
 def _write_cache(path: Path, feats: SourceFeatures, backbone: Backbone, fingerprint: str) -> None:

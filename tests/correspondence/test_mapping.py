@@ -82,8 +82,9 @@ def test_candidate_pairs_snap_to_the_cloud_and_name_the_backbone():
     kp = src.meta["keypoints_px"]
     sources = [Source.from_observation(src, np.round(kp["base_tip"]), np.round(kp["moving_tip"]), f"s{i}") for i in range(3)]
     bb = get_backbone("geometric")
-    pairs = map_contacts(bb, tgt, sources, k=2)
+    pairs = map_contacts(bb, tgt, sources, k=2, nms_radius=0.0)  # identical sources: kept apart only without suppression
     assert len(pairs) == 2 and all(p.backbone == "geometric@3" for p in pairs)
+    assert len(map_contacts(bb, tgt, sources, k=2)) == 1
     for p in pairs:
         np.testing.assert_array_equal(p.p1, tgt.points[p.point_index1])
         assert -1.0 <= p.similarity2 <= 1.0 + 1e-6

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from biadapt.observation import Observation
-from models.correspondence import SupportingSet, get_backbone, map_contacts
+from models.correspondence import SupportingSet, candidate_spread, get_backbone, map_contacts
 from models.correspondence.synthetic import synthetic_observation
 from synthetic_dataset import write_dataset
 
@@ -56,8 +56,11 @@ def test_map_from_a_saved_set_retrieves_and_checks_the_task(tmp_path):
     SupportingSet.build([tmp_path / "data"], "unfolding").save(tmp_path / "set")
     ss = SupportingSet.load(tmp_path / "set")
     target = synthetic_observation("syn-scissors", angle=0.9, opening=0.55, seed=9)
-    pairs = map_contacts(get_backbone("geometric"), target, ss, task="unfolding", k=4)
-    assert len(pairs) == 4
+    pairs = map_contacts(get_backbone("geometric"), target, ss, task="unfolding", k=4, nms_radius=0.0)
+    assert len(pairs) == 3 and len({p.source_id.split("-")[0] for p in pairs}) == 3  # one per image: three images
+    suppressed = map_contacts(get_backbone("geometric"), target, ss, task="unfolding", k=4, nms_radius=0.03)
+    assert 1 <= len(suppressed) < 3 and candidate_spread(suppressed)["n_candidates"] == len(suppressed)
+    assert len(suppressed) == 1 or candidate_spread(suppressed)["min_distance_m"] >= 0.03
     assert [p.global_similarity for p in pairs] == sorted((p.global_similarity for p in pairs), reverse=True)
     assert pairs[0].source_id.startswith("o1-")  # opened 0.5 rad at 0.8 rad: closest in shape and pose
     # without the viewpoint prior, the shape alone decides, whatever the in-image rotation

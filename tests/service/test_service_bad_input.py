@@ -77,6 +77,8 @@ CASES = [
     ("extrinsics not rigid", "POST", "/map", map_body(extrinsics=wire(np.ones((4, 4), np.float32))), 422, "extrinsics"),
     ("empty mask", "POST", "/map", map_body(mask=wire(np.zeros_like(OBS.part_mask))), 422, "mask"),
     ("k zero", "POST", "/map", map_body(k=0), 422, "k"),
+    ("too many perturbed candidates", "POST", "/map", map_body(k=40, perturbations=1), 422, "perturbations"),
+    ("unknown distinct_by", "POST", "/map", map_body(distinct_by="category"), 422, "distinct_by"),
     ("source pixel out of range", "POST", "/map", map_body(sources=[source(uv1=[500, 3])]), 422, "sources.0.uv1"),
     ("source pixel negative", "POST", "/map", map_body(sources=[source(uv2=[3, -1])]), 422, "sources.0.uv2"),
     ("source NaN pixel", "POST", "/map", json.dumps(map_body(sources=[source(uv1=[float("nan"), 3])])).encode(), 422, "sources.0.uv1.0"),

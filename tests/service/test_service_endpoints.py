@@ -57,6 +57,16 @@ def test_map_builds_cloud_from_depth_and_takes_explicit_sources(client):
     assert np.allclose(result.pairs[0].p2, result.points[result.pairs[0].point_index2])
 
 
+def test_map_reports_its_candidates_and_their_spread(client):
+    target = observation()
+    mapped = client.map_observation(target, TASK, k=4, perturbations=2, seed=3)
+    assert [p.perturbation for p in mapped.pairs] == [0, 1, 2]  # the set holds one image: one mapped pair
+    assert mapped.spread["n_candidates"] == 3 and mapped.spread["n_sources"] == 1
+    assert 0 < mapped.spread["min_distance_m"] <= mapped.spread["median_distance_m"]
+    assert client.map_observation(target, TASK, k=4).spread == {"n_candidates": 1, "n_sources": 1, "median_distance_m": None,
+                                                                "min_distance_m": None}
+
+
 def test_map_without_supporting_set_is_503(client):
     target = observation()
     with pytest.raises(UnavailableError, match="no supporting set for task 'opening'"):
