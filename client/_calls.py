@@ -107,6 +107,7 @@ def propose(
     n_samples: int,
     top_k: int,
     seed: int,
+    orientations: int = 1,
 ) -> Call[ProposeResult]:
     if candidates is not None and not isinstance(candidates, np.ndarray):
         candidates = np.array([[c.p1, c.p2] for c in candidates], dtype=np.float32).reshape(-1, 2, 3)
@@ -117,6 +118,7 @@ def propose(
         n_samples=n_samples,
         top_k=top_k,
         seed=seed,
+        orientations=orientations,
     )
     parse = lambda r: ProposeResult.from_wire(schemas.ProposeResponse.model_validate_json(r.content))  # noqa: E731
     return Call("POST", "/propose", parse, json=body.model_dump(exclude_none=True), idempotent=True)
@@ -131,20 +133,26 @@ def adapt(
     seed: int,
     name: str | None,
     activate: bool,
+    recipe: dict | None = None,
+    validation: Sequence[InteractionRecord] | None = None,
 ) -> Call[schemas.AdaptJobOut]:
-    records = [
-        schemas.InteractionIn(
-            points=encode_array(_f32(i.points)),
-            p1=np.asarray(i.p1, float).tolist(),
-            R1=np.asarray(i.R1, float).tolist(),
-            p2=np.asarray(i.p2, float).tolist(),
-            R2=np.asarray(i.R2, float).tolist(),
-            success=bool(i.success),
-        )
-        for i in interactions
-    ]
+    def wire(records: Sequence[InteractionRecord]) -> list[schemas.InteractionIn]:
+        return [
+            schemas.InteractionIn(
+                points=encode_array(_f32(i.points)),
+                p1=np.asarray(i.p1, float).tolist(),
+                R1=np.asarray(i.R1, float).tolist(),
+                p2=np.asarray(i.p2, float).tolist(),
+                R2=np.asarray(i.R2, float).tolist(),
+                success=bool(i.success),
+                valid=bool(i.valid),
+            )
+            for i in records
+        ]
+
     body = schemas.AdaptRequest(
-        category=category, task=task, interactions=records, steps=steps, lr=lr, seed=seed, name=name, activate=activate
+        category=category, task=task, interactions=wire(interactions), steps=steps, lr=lr, seed=seed, name=name, activate=activate,
+        validation=None if validation is None else wire(validation), **(recipe or {}),
     )
     return Call("POST", "/adapt", _model(schemas.AdaptJobOut), json=body.model_dump(exclude_none=True))
 

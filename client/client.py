@@ -109,9 +109,11 @@ class _Api:
         n_samples: int = 32,
         top_k: int = 5,
         seed: int = 0,
+        orientations: int = 1,
     ) -> ProposeResult:
-        """Ranked bimanual actions on a world-frame cloud (N, 3), best first."""
-        return self._send(_calls.propose(points, task, candidates, n_samples, top_k, seed))
+        """Ranked bimanual actions on a world-frame cloud (N, 3), best first; ``orientations``
+        best orientations per contact (each its own action) instead of one."""
+        return self._send(_calls.propose(points, task, candidates, n_samples, top_k, seed, orientations))
 
     # -- adaptation
     def adapt(
@@ -124,9 +126,14 @@ class _Api:
         seed: int = 0,
         name: str | None = None,
         activate: bool = True,
+        recipe: dict | None = None,
+        validation: Sequence[InteractionRecord] | None = None,
     ) -> schemas.AdaptJobOut:
-        """Start fine-tuning the active version on these trials; returns the queued job."""
-        return self._send(_calls.adapt(category, task, interactions, steps, lr, seed, name, activate))
+        """Start fine-tuning the active version on these trials; returns the queued job.
+        ``recipe`` sets the other fine-tuning options of /adapt (regulariser, reg_weight,
+        invalid_negatives, push_weight); the critics' AUC on ``validation`` trials, before
+        and after, is written into the result's meta with that on the trials themselves."""
+        return self._send(_calls.adapt(category, task, interactions, steps, lr, seed, name, activate, recipe, validation))
 
     def adapt_status(self, job_id: str) -> schemas.AdaptJobOut:
         return self._send(_calls.adapt_status(job_id))

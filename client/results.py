@@ -97,3 +97,4 @@ class InteractionRecord:
     p2: np.ndarray
     R2: np.ndarray
     success: bool
+    valid: bool = True  # False: an invalid trial (collision before the pull), itself a failure

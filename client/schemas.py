@@ -105,6 +105,7 @@ class ProposeRequest(_Body):
     n_samples: int = Field(default=32, ge=1, le=1024)
     top_k: int = Field(default=5, ge=1, le=1024)
     seed: int = Field(default=0, ge=0)
+    orientations: int = Field(default=1, ge=1, le=16, description="best first-hand orientations kept per contact (each an action)")
 
 
 class ActionOut(BaseModel):
@@ -136,6 +137,7 @@ class InteractionIn(_Body):
     p2: Vec3 = Field(min_length=3, max_length=3)
     R2: Mat3 = Field(min_length=3, max_length=3)
     success: bool
+    valid: bool = Field(default=True, description="false: an invalid trial (collision before the pull); it is a failure")
 
 
 class AdaptRequest(_Body):
@@ -145,6 +147,11 @@ class AdaptRequest(_Body):
     steps: int = Field(default=100, ge=1, le=100_000)
     lr: float = Field(default=1e-4, gt=0, le=1.0)
     seed: int = Field(default=0, ge=0)
+    regulariser: Literal["anchor", "l2", "none"] = Field(default="anchor", description="what holds the weights near the base (models/finetune.py)")
+    reg_weight: float = Field(default=1.0, ge=0.0, le=1e6)
+    invalid_negatives: bool = Field(default=True, description="invalid trials teach the critics as failures (else they are left out)")
+    push_weight: float = Field(default=0.0, ge=0.0, le=1e6, description="how hard the proposals are pushed away from failed orientations")
+    validation: list[InteractionIn] | None = Field(default=None, max_length=4096, description="held-out trials: the critics' AUC on them, before and after, goes into the result's meta")
     name: str | None = Field(default=None, pattern=VERSION_NAME_PATTERN, description="version name of the result")
     activate: bool = Field(default=True, description="make the result active when training ends")
 

@@ -31,6 +31,7 @@ class Interaction:
     p2: np.ndarray
     R2: np.ndarray
     success: bool
+    valid: bool = True  # False: the trial hit something before the pull (a failure the offline data never holds)
 
 
 @dataclass

@@ -4,11 +4,21 @@ trials cannot retrain the point features, but they can re-shape which actions ar
 proposed and how they are scored. C1 learns from the pair outcome directly here, since
 online trials were executed by the current M2.
 
-The critics are anchored: on orientations sampled from the base proposals at the same
-contacts, they are held to the base critics' own scores (a distillation term).  Without
-it, a few dozen outcomes of one kind (the first 20 interactions of an easy category are
-often all successes) teach a critic that everything succeeds, and the ranking it was
-trained for is lost; the measured drop was 94 -> 68% on capping after 1-20 successes."""
+What the recipe does, and why:
+- the critics learn the loop's outcomes (class-balanced BCE); invalid trials (a collision
+  before the pull, which the offline critics never saw: offline data drops them) count as
+  failures unless ``invalid_negatives`` is off;
+- the proposals learn the successes' orientations (the cVAE loss) and are pushed away from
+  the failures' (``push_weight``: a hinge on the geodesic distance of their samples to a
+  failed orientation, below ``push_margin`` radians);
+- the weights are held near the base model, by ``regulariser``: ``anchor`` holds the
+  critics to the base critics' own scores on orientations sampled from the base proposals
+  at the same contacts (a distillation term); ``l2`` pulls every trainable weight towards
+  its base value (sum of squares); ``none``.  Unregularised, a few dozen outcomes of one
+  kind (the first 20 interactions of an easy category are often all successes) teach a
+  critic that everything succeeds, and the ranking it was trained for is lost (measured:
+  94 -> 68% on capping after 1-20 successes).
+"""
 
 from __future__ import annotations
 
@@ -21,43 +31,61 @@ from models.batch import encode_trials
 from models.data import Interaction, interactions_to_set
 from models.losses import critic_loss, proposal_loss
 from models.networks import PerceptionModel
+from models.rotations import geodesic_distance
 
 
 ANCHOR_SAMPLES = 16  # base-proposal orientations per trial and gripper that anchor the critics
+PUSH_SAMPLES = 8  # proposal samples per failed trial and gripper that are pushed away from it
+REGULARISERS = ("anchor", "l2", "none")
 
 
 def finetune(model: PerceptionModel, interactions: list[Interaction], steps: int = 50, lr: float = 1e-4, seed: int = 0,
-             progress: Callable[[int, int, float], None] | None = None, anchor_weight: float = 1.0) -> PerceptionModel:
+             progress: Callable[[int, int, float], None] | None = None, regulariser: str = "anchor", reg_weight: float = 1.0,
+             invalid_negatives: bool = True, push_weight: float = 0.0, push_margin: float = 0.5) -> PerceptionModel:
     """A new model adapted on ``interactions`` (successes and failures); ``model`` is not
-    modified. ``progress(step, steps, loss)`` is called after each step; ``anchor_weight``
-    scales the critics' anchoring term (0 turns it off)."""
+    modified. ``progress(step, steps, loss)`` is called after each step; the other options
+    are the recipe's (see the module docstring)."""
     if steps < 0 or lr <= 0:
         raise ValueError("steps must be >= 0 and lr > 0")
-    data = interactions_to_set(interactions, model.task)
+    if regulariser not in REGULARISERS:
+        raise ValueError(f"regulariser must be one of {', '.join(REGULARISERS)}, got {regulariser!r}")
+    if reg_weight < 0 or push_weight < 0 or push_margin <= 0:
+        raise ValueError("reg_weight and push_weight must be >= 0, push_margin > 0")
+    used = interactions if invalid_negatives else [it for it in interactions if it.valid]
+    if not used:
+        raise ValueError("no interactions left to fine-tune on (all were invalid and invalid_negatives is off)")
+    data = interactions_to_set(used, model.task)
     new = copy.deepcopy(model)
     m1, m2 = new.m1, new.m2
     trainable = [m1.point_enc, m1.rot_enc, m1.proposal, m1.critic, m2.point_enc, m2.rot_enc, m2.proposal, m2.critic]
     new.requires_grad_(False)
     for m in trainable:
         m.requires_grad_(True)
-    opt = torch.optim.Adam([p for m in trainable for p in m.parameters()], lr=lr)
+    params = [p for m in trainable for p in m.parameters()]
+    start = [p.detach().clone() for p in params]
+    opt = torch.optim.Adam(params, lr=lr)
     gen = torch.Generator().manual_seed(int(seed))
     new.eval()  # batch norm statistics stay those of training
     with torch.no_grad():  # the backbone is fixed: point features once per observation
         base = encode_trials(new, data, torch.arange(len(data)), gen)
-        anchors = _critic_anchors(new, base, gen) if anchor_weight > 0 else None
+        anchors = _critic_anchors(new, base, gen) if regulariser == "anchor" and reg_weight > 0 else None
     weight = _balance_weights(base.success)
+    ok = base.success > 0.5
     for step in range(steps):
         ctx1, ctx2 = _contexts(new, base)  # the encoders are trainable: f_in rebuilt each step
         loss = (critic_loss(m1.score_logit(ctx1, base.r1), base.success, weight)
                 + critic_loss(m2.score_logit(ctx2, base.r2), base.success, weight))
         if anchors is not None:
             (r1a, t1), (r2a, t2) = anchors
-            loss = loss + anchor_weight * (critic_loss(_scores_at(m1, ctx1, r1a), t1) + critic_loss(_scores_at(m2, ctx2, r2a), t2))
-        ok = base.success > 0.5
+            loss = loss + reg_weight * (critic_loss(_scores_at(m1, ctx1, r1a), t1) + critic_loss(_scores_at(m2, ctx2, r2a), t2))
+        if regulariser == "l2" and reg_weight > 0:
+            loss = loss + reg_weight * sum((p - p0).square().sum() for p, p0 in zip(params, start))
         if ok.any():
             loss = loss + proposal_loss(m1, ctx1[ok], base.r1[ok], new.cfg.kl_weight, gen)[0]
             loss = loss + proposal_loss(m2, ctx2[ok], base.r2[ok], new.cfg.kl_weight, gen)[0]
+        if push_weight > 0 and (~ok).any():
+            loss = loss + push_weight * (_push_loss(m1, ctx1[~ok], base.r1[~ok], push_margin, gen)
+                                         + _push_loss(m2, ctx2[~ok], base.r2[~ok], push_margin, gen))
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
@@ -66,6 +94,13 @@ def finetune(model: PerceptionModel, interactions: list[Interaction], steps: int
     new.requires_grad_(True)
     new.eval()
     return new
+
+
+def _push_loss(module, ctx: torch.Tensor, failed: torch.Tensor, margin: float, gen: torch.Generator) -> torch.Tensor:
+    """Hinge on how close the proposal's samples at failed contacts come to the failed
+    orientation (0 once they all lie ``margin`` radians or more away)."""
+    samples = module.sample(ctx, PUSH_SAMPLES, gen)
+    return torch.relu(margin - geodesic_distance(samples, failed[:, None].expand_as(samples))).mean()
 
 
 def _scores_at(module, ctx: torch.Tensor, rotations: torch.Tensor) -> torch.Tensor:

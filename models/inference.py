@@ -41,12 +41,13 @@ def _check_candidates(candidates) -> np.ndarray:
     return arr.astype(np.float32)
 
 
-def _best_orientation(module, ctx: torch.Tensor, n: int, gen: torch.Generator) -> tuple[torch.Tensor, torch.Tensor]:
-    """Sample n orientations per row of ctx (K, D), score them, keep the best: (K,3,3), (K,)."""
+def _best_orientations(module, ctx: torch.Tensor, n: int, keep: int, gen: torch.Generator) -> tuple[torch.Tensor, torch.Tensor]:
+    """Sample n orientations per row of ctx (K, D), score them, keep the ``keep`` best:
+    (K, keep, 3, 3), (K, keep), best first."""
     rots = module.sample(ctx, n, gen)
     scores = torch.sigmoid(module.score_logit(ctx[:, None].expand(-1, n, -1), rots))
-    best = scores.argmax(-1)
-    rows = torch.arange(ctx.shape[0])
+    best = scores.topk(min(keep, n), dim=-1).indices
+    rows = torch.arange(ctx.shape[0])[:, None]
     return rots[rows, best], scores[rows, best]
 
 
@@ -57,13 +58,16 @@ MIN_PAIR_DISTANCE = 0.12
 
 @torch.no_grad()
 def propose(model: PerceptionModel, points: np.ndarray, task: str, candidates: np.ndarray | None = None,
-            n_samples: int = 32, top_k: int = 5, seed: int = 0, min_pair_distance: float = MIN_PAIR_DISTANCE) -> list[ProposedAction]:
-    """Up to ``top_k`` action pairs, best first (see the Perception API in docs/contracts.md)."""
+            n_samples: int = 32, top_k: int = 5, seed: int = 0, min_pair_distance: float = MIN_PAIR_DISTANCE,
+            orientations: int = 1) -> list[ProposedAction]:
+    """Up to ``top_k`` action pairs, best first (see the Perception API in docs/contracts.md).
+    Each contact gets its ``orientations`` best-scored first-hand orientations (each with
+    the second hand's best given it), so an exploring caller can also try other directions."""
     task = get_task(task).name
     if task != model.task:
         raise ValueError(f"this model was trained for task {model.task!r}, not {task!r}")
-    if n_samples < 1 or top_k < 1:
-        raise ValueError("n_samples and top_k must be at least 1")
+    if n_samples < 1 or top_k < 1 or orientations < 1:
+        raise ValueError("n_samples, top_k and orientations must be at least 1")
     cloud = torch.from_numpy(check_cloud(points)).float()[None]
     if cloud.shape[1] < model.cfg.n_points:
         raise ValueError(f"points has {cloud.shape[1]} points; the model needs at least {model.cfg.n_points}")
@@ -79,14 +83,18 @@ def propose(model: PerceptionModel, points: np.ndarray, task: str, candidates: n
     else:
         aff1 = m1.affordance(m1.context(feats[0], xyz[0], None))[:, 0]
         p1 = xyz[0, aff1.topk(min(model.cfg.n_affordance_contacts, xyz.shape[1])).indices]
+    rows = torch.zeros(p1.shape[0], dtype=torch.long)
+    f1 = model.features_at(xyz, feats, rows, p1[:, None])[:, 0]
+    r1, s1 = _best_orientations(m1, m1.context(f1, p1, None), n_samples, orientations, gen)
+    per = r1.shape[1]  # orientations kept per contact: the rows below are contact-major
+    contact = torch.arange(p1.shape[0]).repeat_interleave(per)
+    p1, f1, r1, s1 = p1[contact], f1[contact], r1.reshape(-1, 3, 3), s1.reshape(-1)
     k = p1.shape[0]
     rows = torch.zeros(k, dtype=torch.long)
-    f1 = model.features_at(xyz, feats, rows, p1[:, None])[:, 0]
-    r1, s1 = _best_orientation(m1, m1.context(f1, p1, None), n_samples, gen)
     cond = m2.condition(f1, p1, r1)
 
     if candidates is not None:
-        p2 = pairs[:, 1]
+        p2 = pairs[contact, 1]
         f2 = model.features_at(xyz, feats, rows, p2[:, None])[:, 0]
     else:  # the best second contact given each u1, over all network points
         ctx_all = m2.context(feats[0][None].expand(k, -1, -1), xyz[0][None].expand(k, -1, -1), None if cond is None else cond[:, None])
@@ -94,14 +102,14 @@ def propose(model: PerceptionModel, points: np.ndarray, task: str, candidates: n
         too_close = torch.cdist(p1, xyz[0]) * scale[0] < min_pair_distance  # (k, N), in metres
         best = torch.where(too_close.all(-1), affordance.argmax(-1), affordance.masked_fill(too_close, float("-inf")).argmax(-1))
         p2, f2 = xyz[0, best], feats[0, best]
-    r2, s2 = _best_orientation(m2, m2.context(f2, p2, cond), n_samples, gen)
+    r2, s2 = (x[:, 0] for x in _best_orientations(m2, m2.context(f2, p2, cond), n_samples, 1, gen))
 
     score = s1 * s2
     order = score.argsort(descending=True)[:top_k].tolist()
     world1 = (p1 * scale[0] + centre[0]).double().numpy()
     world2 = (p2 * scale[0] + centre[0]).double().numpy()
     if candidates is not None:  # return the caller's points exactly, not a float round trip
-        world1, world2 = np.asarray(candidates, float)[:, 0], np.asarray(candidates, float)[:, 1]
+        world1, world2 = (np.asarray(candidates, float)[contact.numpy(), j] for j in range(2))
     out = []
     for i in order:
         rot1, rot2 = r1[i].double().numpy(), r2[i].double().numpy()
@@ -109,6 +117,6 @@ def propose(model: PerceptionModel, points: np.ndarray, task: str, candidates: n
             p1=world1[i], R1=rot1, p2=world2[i], R2=rot2,
             pull1=pull_direction_world(task, rot1), pull2=pull_direction_world(task, rot2),
             score1=float(s1[i]), score2=float(s2[i]), score=float(score[i]),
-            candidate_index=i if candidates is not None else None,
+            candidate_index=int(contact[i]) if candidates is not None else None,
         ))
     return out

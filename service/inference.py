@@ -29,7 +29,8 @@ def propose(engine: Engine, req: schemas.ProposeRequest) -> schemas.ProposeRespo
         candidates = validation.array(req.candidates, "candidates", dtypes=FLOAT_DTYPES, shape=(None, 2, 3), min_rows=1).astype(np.float32)
     loaded = engine.model_for(task)
     fn = modelapi.resolve("propose")
-    actions = _call_model(fn, loaded.model, points, task, candidates=candidates, n_samples=req.n_samples, top_k=req.top_k, seed=req.seed)
+    actions = _call_model(fn, loaded.model, points, task, candidates=candidates, n_samples=req.n_samples, top_k=req.top_k, seed=req.seed,
+                          orientations=req.orientations)
     return schemas.ProposeResponse(
         version=loaded.name,
         active=engine.active(),

@@ -14,6 +14,7 @@ LOCATIONS = {
     "save_checkpoint": "models.checkpoint",
     "propose": "models.inference",
     "finetune": "models.finetune",
+    "critic_metrics": "models.ranking",
     "Interaction": "models.data",
     "get_backbone": "models.correspondence",
     "map_contacts": "models.correspondence",

@@ -6,9 +6,14 @@ candidate contact pairs (skipped when contacts come from the affordance heads), 
 with them, choose one action by the exploration rule, execute it, record the result.  Then
 ``/adapt`` fine-tunes the task's active version on the records.
 
-Exploration rule: with probability ``epsilon`` (default 0.2) execute a uniformly chosen
-action among the ``top_k`` ranked by ``/propose``, otherwise the best one; the draw is
-seeded per interaction.
+Exploration is over distinct actions: ``/map`` gives up to ``k_candidates`` distinct pairs
+plus ``perturbations`` local variants of each, ``/propose`` the ``orientations`` best
+orientations of each, ranked, and the rule picks one of the ``top_k`` best: ``softmax``
+(default) draws it with probability proportional to score ** (1 / temperature)
+(temperature 1 matches the critics' success probabilities; towards 0 it is greedy);
+``epsilon`` executes a uniformly chosen one with probability ``epsilon``, else the best.
+The draw is seeded per interaction; a trial is *explored* when it is not the best-ranked
+action, and each loop writes how many were to ``summary.json``.
 
 Every interaction is executed with the same (base) model, so the first ``b`` records of a
 run are exactly what a run with budget ``b`` would record: one loop serves every budget.
@@ -18,6 +23,7 @@ contact source is used, so the mapped and affordance loops are paired.
 
 from __future__ import annotations
 
+import json
 import zlib
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -31,27 +37,53 @@ from sim_harness.evaluate import Episode
 from sim_harness.primitive import GripperAction
 
 CONTACT_SOURCES = ("mapped", "affordance")
+EXPLORATION_RULES = ("softmax", "epsilon")
+REGULARISERS = ("anchor", "l2", "none")  # as models/finetune.py (the harness does not import it)
 
 
 @dataclass(frozen=True)
 class AdaptConfig:
     budget: int = 50  # interactions on the seen instances of each novel category
-    epsilon: float = 0.2  # chance of executing a random one of the top_k instead of the best
-    top_k: int = 5
-    k_candidates: int = 8  # contact pairs asked of /map
+    exploration: str = "softmax"  # softmax | epsilon (see the module docstring)
+    temperature: float = 1.0  # softmax: P(action) proportional to score ** (1 / temperature)
+    epsilon: float = 0.2  # epsilon: chance of executing a random one of the top_k instead of the best
+    top_k: int = 16  # actions the rule chooses among
+    k_candidates: int = 8  # distinct contact pairs asked of /map
+    perturbations: int = 1  # local variants of each mapped pair asked of /map
+    orientations: int = 2  # first-hand orientations per contact asked of /propose
     n_samples: int = 32  # orientations sampled per contact by /propose
     steps: int = 100  # fine-tuning steps of /adapt
     lr: float = 1e-4
+    regulariser: str = "anchor"  # the fine-tuning recipe's other options (models/finetune.py)
+    reg_weight: float = 1.0
+    invalid_negatives: bool = True
+    push_weight: float = 0.0
     seed: int = 0
     timeout_s: float = 1800.0  # longest wait for one /adapt job
 
     def __post_init__(self) -> None:
         if self.budget < 1:
             raise ValueError(f"adapt.budget must be at least 1, got {self.budget}")
+        if self.exploration not in EXPLORATION_RULES:
+            raise ValueError(f"adapt.exploration must be one of {', '.join(EXPLORATION_RULES)}, got {self.exploration!r}")
         if not 0.0 <= self.epsilon <= 1.0:
             raise ValueError(f"adapt.epsilon must be in [0, 1], got {self.epsilon}")
-        if self.top_k < 1 or self.k_candidates < 1 or self.n_samples < 1 or self.steps < 1:
-            raise ValueError("adapt.top_k, k_candidates, n_samples and steps must be at least 1")
+        if self.temperature <= 0:
+            raise ValueError(f"adapt.temperature must be > 0, got {self.temperature}")
+        if min(self.top_k, self.k_candidates, self.orientations, self.n_samples, self.steps) < 1:
+            raise ValueError("adapt.top_k, k_candidates, orientations, n_samples and steps must be at least 1")
+        if self.perturbations < 0:
+            raise ValueError(f"adapt.perturbations must be >= 0, got {self.perturbations}")
+        if self.regulariser not in REGULARISERS:
+            raise ValueError(f"adapt.regulariser must be one of {', '.join(REGULARISERS)}, got {self.regulariser!r}")
+        if self.reg_weight < 0 or self.push_weight < 0:
+            raise ValueError("adapt.reg_weight and adapt.push_weight must be >= 0")
+
+    @property
+    def recipe(self) -> dict:
+        """The fine-tuning options /adapt takes besides steps, lr and seed."""
+        return {"regulariser": self.regulariser, "reg_weight": self.reg_weight, "invalid_negatives": self.invalid_negatives,
+                "push_weight": self.push_weight}
 
 
 def _derive_seed(*parts: int | str) -> int:
@@ -71,11 +103,25 @@ def plan_interactions(task: str, category: str, budget: int, seed: int = 0) -> l
     return [Episode(i, instances[int(order[i % len(instances)])], task, _derive_seed(seed, task, category, i)) for i in range(budget)]
 
 
-def choose_action(n_actions: int, epsilon: float, rng: np.random.Generator) -> int:
-    """The exploration rule: the rank of the action to execute (0 = the best)."""
-    if n_actions < 1:
+def choose_action(scores: list[float], config: AdaptConfig, rng: np.random.Generator) -> int:
+    """The exploration rule: the rank of the action to execute (0 = the best) among actions
+    ranked by ``scores`` (best first)."""
+    if not scores:
         raise ValueError("/propose returned no action")
-    return int(rng.integers(n_actions)) if rng.random() < epsilon else 0
+    if config.exploration == "epsilon":
+        return int(rng.integers(len(scores))) if rng.random() < config.epsilon else 0
+    logits = np.log(np.clip(np.asarray(scores, float), 1e-12, None)) / config.temperature
+    weights = np.exp(logits - logits.max())
+    return int(rng.choice(len(scores), p=weights / weights.sum()))
+
+
+def exploration_summary(rows: list[dict]) -> dict:
+    """What a loop tried: how many trials were explored (not the best-ranked action), how
+    many distinct contact sources and candidates it executed, and the outcomes."""
+    return {"n": len(rows), "explored": sum(r["rank"] > 0 for r in rows),
+            "distinct_sources": len({r.get("source_id") for r in rows if r.get("source_id") is not None}),
+            "perturbed": sum(bool(r.get("perturbation")) for r in rows),
+            "successes": sum(bool(r["success"]) for r in rows), "invalid": sum(not r["valid"] for r in rows)}
 
 
 class InteractionLog:
@@ -108,7 +154,8 @@ class InteractionLog:
             r = rows[i]
             with np.load(self.dir / "points" / f"{i}.npz", allow_pickle=False) as z:
                 points = z["points"]
-            out.append(InteractionRecord(points, np.array(r["p1"]), np.array(r["R1"]), np.array(r["p2"]), np.array(r["R2"]), bool(r["success"])))
+            out.append(InteractionRecord(points, np.array(r["p1"]), np.array(r["R1"]), np.array(r["p2"]), np.array(r["R2"]), bool(r["success"]),
+                                         bool(r.get("valid", True))))
         return out
 
 
@@ -123,22 +170,27 @@ def explore(client: BiAdaptClient, env, task: str, category: str, contacts: str,
         if episode.index in rows:
             continue
         observation, _ = env.reset(seed=episode.seed, options={"object": episode.instance_id, "task": task})
-        candidates = None
+        mapped = None
         if contacts == "mapped":
-            candidates = client.map_observation(observation, task, k=config.k_candidates, seed=episode.seed).candidates()
-        ranked = client.propose(observation.points, task, candidates, n_samples=config.n_samples, top_k=config.top_k, seed=episode.seed)
-        rank = choose_action(len(ranked.actions), config.epsilon, np.random.default_rng([episode.seed, 1]))
+            mapped = client.map_observation(observation, task, k=config.k_candidates, seed=episode.seed, perturbations=config.perturbations)
+        ranked = client.propose(observation.points, task, None if mapped is None else mapped.candidates(), n_samples=config.n_samples,
+                                top_k=config.top_k, seed=episode.seed, orientations=config.orientations)
+        rank = choose_action([a.score for a in ranked.actions], config, np.random.default_rng([episode.seed, 1]))
         chosen = ranked.actions[rank]
+        pair = None if mapped is None else mapped.pairs[chosen.candidate_index]
         _, _, _, _, info = env.step((GripperAction(chosen.p1, chosen.R1), GripperAction(chosen.p2, chosen.R2)))
         row = {"index": episode.index, "instance_id": episode.instance_id, "seed": episode.seed, "contacts": contacts,
-               "version": ranked.version, "rank": rank, "score": chosen.score,
+               "version": ranked.version, "rank": rank, "score": chosen.score, "n_actions": len(ranked.actions),
+               "source_id": None if pair is None else pair.source_id, "perturbation": None if pair is None else pair.perturbation,
                "p1": chosen.p1.tolist(), "R1": chosen.R1.tolist(), "p2": chosen.p2.tolist(), "R2": chosen.R2.tolist(),
                **{k: info[k] for k in ("success", "valid", "invalid_reason", "joint_delta", "object_shift")}}
         log.append(row, observation.points)
         rows[episode.index] = row
         if progress:
             progress(len(rows), len(plan))
-    return [rows[i] for i in range(len(plan))]
+    done = [rows[i] for i in range(len(plan))]
+    (log.dir / "summary.json").write_text(json.dumps(exploration_summary(done), indent=1))
+    return done
 
 
 def adapted_name(contacts: str, task: str, category: str, budget: int) -> str:
@@ -147,9 +199,11 @@ def adapted_name(contacts: str, task: str, category: str, budget: int) -> str:
 
 
 def adapt_version(client: BiAdaptClient, base: str, task: str, category: str, records: list[InteractionRecord], name: str,
-                  config: AdaptConfig, bundle_path: str | Path) -> str:
-    """Fine-tune ``base`` on ``records`` via /adapt, keep the result as a bundle on disk, and
-    return its version name.  A bundle already on disk is imported instead (resume)."""
+                  config: AdaptConfig, bundle_path: str | Path, validation: list[InteractionRecord] | None = None) -> str:
+    """Fine-tune ``base`` on ``records`` via /adapt with the config's recipe, keep the result
+    as a bundle on disk, and return its version name.  A bundle already on disk is imported
+    instead (resume).  The critics' AUC on the records (and on ``validation`` trials), before
+    and after, is in the version's meta under ``critics``."""
     bundle_path = Path(bundle_path)
     if name in {v.name for v in client.checkpoints().versions}:
         return name
@@ -157,7 +211,8 @@ def adapt_version(client: BiAdaptClient, base: str, task: str, category: str, re
         client.import_checkpoint(bundle_path.read_bytes(), name)
         return name
     client.activate(base)  # /adapt fine-tunes the task's active version
-    job = client.adapt(category, task, records, steps=config.steps, lr=config.lr, seed=config.seed, name=name, activate=False)
+    job = client.adapt(category, task, records, steps=config.steps, lr=config.lr, seed=config.seed, name=name, activate=False,
+                       recipe=config.recipe, validation=validation)
     client.wait_adapt(job.job_id, timeout=config.timeout_s)
     bundle_path.parent.mkdir(parents=True, exist_ok=True)
     partial = bundle_path.with_suffix(".partial")

@@ -50,10 +50,18 @@ def adapt_command(
     supporting_set: Path = typer.Option(None, help="Supporting-set folder (<dir>/<task>/) for a local server."),
     contacts: str = typer.Option("mapped", help="mapped (/map candidates: Ours) | affordance (affordance heads: DualAfford)."),
     budget: int = typer.Option(50, min=1, help="Interactions before /adapt."),
-    epsilon: float = typer.Option(0.2, min=0.0, max=1.0, help="Chance of executing a random one of the top-k instead of the best."),
-    top_k: int = typer.Option(5, min=1),
+    exploration: str = typer.Option("softmax", help="softmax (P proportional to score ** (1/temperature)) | epsilon (a random one of the top-k with chance epsilon)."),
+    temperature: float = typer.Option(1.0, min=1e-6, help="softmax: 1 matches the critics' probabilities, towards 0 greedy."),
+    epsilon: float = typer.Option(0.2, min=0.0, max=1.0, help="epsilon: chance of executing a random one of the top-k instead of the best."),
+    top_k: int = typer.Option(16, min=1, help="Ranked actions the exploration rule chooses among."),
+    perturbations: int = typer.Option(1, min=0, help="Local variants of each mapped pair asked of /map."),
+    orientations: int = typer.Option(2, min=1, help="Orientations per contact asked of /propose."),
     steps: int = typer.Option(100, min=1, help="Fine-tuning steps."),
     lr: float = typer.Option(1e-4),
+    regulariser: str = typer.Option("anchor", help="What holds the fine-tuned weights near the base: anchor | l2 | none."),
+    reg_weight: float = typer.Option(1.0, min=0.0, help="Weight of the regulariser."),
+    invalid_negatives: bool = typer.Option(True, help="Invalid trials teach the critics as failures (--no-invalid-negatives: left out)."),
+    push_weight: float = typer.Option(0.0, min=0.0, help="How hard the proposals are pushed away from failed orientations."),
     seed: int = typer.Option(0),
     episodes: int = typer.Option(0, min=0, help="Then evaluate base and adapted versions on this many novel-unseen episodes."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object last."),
@@ -67,7 +75,12 @@ def adapt_command(
 
     if not server and not checkpoint:
         raise typer.BadParameter("give --server URL (with --token) or --checkpoint DIR", param_hint="--server")
-    config = AdaptConfig(budget=budget, epsilon=epsilon, top_k=top_k, steps=steps, lr=lr, seed=seed)
+    try:
+        config = AdaptConfig(budget=budget, exploration=exploration, temperature=temperature, epsilon=epsilon, top_k=top_k,
+                             perturbations=perturbations, orientations=orientations, steps=steps, lr=lr, regulariser=regulariser,
+                             reg_weight=reg_weight, invalid_negatives=invalid_negatives, push_weight=push_weight, seed=seed)
+    except ValueError as err:
+        raise typer.BadParameter(str(err), param_hint="--exploration / --regulariser") from None
     serving = nullcontext((server, token)) if server else local_server([checkpoint], supporting_set)
     with serving as (url, tok):
         summary = run_adapt(url, tok, task, category, contacts, config, out, episodes)
@@ -82,7 +95,8 @@ def adapt_command(
 def run_adapt(url: str, token: str | None, task: str, category: str, contacts: str, config, out: Path, episodes: int = 0) -> dict:
     """One (task, category) through the loop and /adapt; optionally evaluated before and after."""
     from client import BiAdaptClient
-    from sim_harness.adaptation import InteractionLog, adapt_version, adapted_name, category_episodes, evaluate_version, explore
+    from sim_harness.adaptation import (InteractionLog, adapt_version, adapted_name, category_episodes, evaluate_version, explore,
+                                        exploration_summary)
     from sim_harness.env import BimanualEnv
     from sim_harness.evaluate import summarise
 
@@ -99,6 +113,7 @@ def run_adapt(url: str, token: str | None, task: str, category: str, contacts: s
             adapt_version(client, base, task, category, log.records(config.budget), name, config, log.dir / "bundles" / f"{name}.tar")
         summary = {"task": task, "category": category, "contacts": contacts, "base": base, "adapted": name,
                    "interactions": len(rows), "successes": sum(r["success"] for r in rows), "valid": sum(r["valid"] for r in rows),
+                   "exploration": exploration_summary(rows),
                    "bundle": str(log.dir / "bundles" / f"{name}.tar")}
         if episodes:
             policy = "ours" if contacts == "mapped" else "dualafford"

@@ -97,12 +97,17 @@ def goals(s: dict, tasks: tuple[str, ...]) -> dict:
     return out
 
 
+def _exploration(adapt) -> str:
+    return f"softmax, temperature {adapt.temperature}" if adapt.exploration == "softmax" else f"epsilon {adapt.epsilon}"
+
+
 def markdown(s: dict, exp: Experiment, checks: dict, paired: list[dict]) -> str:
     c = exp.config
     lines = [f"# Experiment `{c.name}`", "",
              "Success rate % of all episodes, [Wilson 95% interval], (n episodes). "
-             f"Adaptation budget {c.adapt.budget} interactions per novel category, exploration epsilon {c.adapt.epsilon} "
-             f"over the top {c.adapt.top_k}.", ""]
+             f"Adaptation budget {c.adapt.budget} interactions per novel category, exploration {_exploration(c.adapt)} "
+             f"over the top {c.adapt.top_k} of {c.adapt.k_candidates} distinct mapped pairs x {1 + c.adapt.perturbations} "
+             f"x {c.adapt.orientations} orientations.", ""]
     if s["table1"]:
         lines += ["## Table I: unseen instances of novel categories", "", "| Method | " + " | ".join(c.tasks) + " |",
                   "|---" * (len(c.tasks) + 1) + "|"]

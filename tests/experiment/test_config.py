@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sim_harness.adaptation import choose_action, plan_interactions
+from sim_harness.adaptation import AdaptConfig, choose_action, plan_interactions
 from sim_harness.assets.splits import instances_for
 from sim_harness.experiment import Cell, ExperimentConfig, adaptations_needed, load_config, planned_cells
 
@@ -70,10 +70,23 @@ def test_interaction_plan_cycles_over_seen_instances_only():
 
 
 def test_exploration_rule():
-    assert {choose_action(5, 0.0, np.random.default_rng(i)) for i in range(50)} == {0}
-    assert {choose_action(5, 1.0, np.random.default_rng(i)) for i in range(200)} == set(range(5))
-    picks = [choose_action(5, 0.2, np.random.default_rng(i)) for i in range(2000)]
-    assert 0.75 < np.mean(np.array(picks) == 0) < 0.9  # 0.8 + 0.2/5 = 0.84
+    scores = [0.5, 0.4, 0.3, 0.2, 0.1]
+
+    def picks(n: int, **rule) -> np.ndarray:
+        config = AdaptConfig(**rule)
+        return np.array([choose_action(scores, config, np.random.default_rng(i)) for i in range(n)])
+
+    assert set(picks(50, exploration="epsilon", epsilon=0.0)) == {0}
+    assert set(picks(200, exploration="epsilon", epsilon=1.0)) == set(range(5))
+    assert 0.75 < np.mean(picks(2000, exploration="epsilon", epsilon=0.2) == 0) < 0.9  # 0.8 + 0.2/5 = 0.84
+    matched = np.bincount(picks(3000, exploration="softmax", temperature=1.0), minlength=5) / 3000
+    np.testing.assert_allclose(matched, np.array(scores) / sum(scores), atol=0.03)  # probability matching
+    assert set(picks(100, exploration="softmax", temperature=0.01)) == {0}  # cold: greedy
+    assert np.array_equal(picks(20, exploration="softmax"), picks(20, exploration="softmax")), "seeded"
+    with pytest.raises(ValueError, match="adapt.exploration"):
+        AdaptConfig(exploration="greedy")
+    with pytest.raises(ValueError, match="adapt.temperature"):
+        AdaptConfig(temperature=0.0)
 
 
 def test_harness_side_never_imports_torch():

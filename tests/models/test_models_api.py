@@ -153,6 +153,9 @@ def test_finetune_on_successes_only_keeps_the_critics_ranking(overfit_model, clo
 
     base = c2_at_probes(trained)
     anchored = c2_at_probes(finetune(trained, its, steps=100, lr=1e-3, seed=0))
-    free = c2_at_probes(finetune(trained, its, steps=100, lr=1e-3, seed=0, anchor_weight=0.0))
+    pulled = c2_at_probes(finetune(trained, its, steps=100, lr=1e-3, seed=0, regulariser="l2", reg_weight=1.0))
+    free = c2_at_probes(finetune(trained, its, steps=100, lr=1e-3, seed=0, regulariser="none"))
+    print("PTP", np.ptp(base), np.ptp(anchored), np.ptp(pulled), np.ptp(free), spearmanr(base, anchored).statistic, spearmanr(base, pulled).statistic)
     assert np.ptp(free) < 1e-6  # saturated: every probe scores the same, the ranking is gone
     assert np.ptp(anchored) > 0.05 and spearmanr(base, anchored).statistic > 0.2
+    assert np.ptp(pulled) > 0.05 and spearmanr(base, pulled).statistic > 0.2

@@ -117,5 +117,21 @@ def test_adapt_job_produces_and_activates_a_version(client, cloud):
     assert client.checkpoints().active[TASK] == "adapted-small"
     meta = client.checkpoint("adapted-small").checkpoint.meta
     assert meta["parent"] == "v1" and meta["n_interactions"] == 4 and meta["adapted_on"] == "syn-pliers"
+    assert meta["regulariser"] == "anchor" and set(meta["critics"]) == {"interactions_before", "interactions_after"}
+    assert meta["critics"]["interactions_before"]["n"] == 4 and 0 <= meta["critics"]["interactions_after"]["c1_auc"] <= 1
     client.activate("v1")
     client.delete_checkpoint("adapted-small")
+
+
+def test_adapt_takes_the_recipe_invalid_trials_and_validation(client, cloud):
+    base = client.propose(cloud, TASK, n_samples=4, top_k=4, orientations=2)
+    assert len({a.candidate_index for a in base.actions}) < len(base.actions)  # two orientations of one contact
+    trials = [InteractionRecord(cloud, a.p1, a.R1, a.p2, a.R2, success=i == 0, valid=i != 1) for i, a in enumerate(base.actions)]
+    job = client.adapt("syn-pliers", TASK, trials, steps=3, lr=1e-3, name="adapted-l2", activate=False,
+                       recipe={"regulariser": "l2", "reg_weight": 0.5, "invalid_negatives": False, "push_weight": 0.1},
+                       validation=trials[:3])
+    client.wait_adapt(job.job_id, timeout=120)
+    meta = client.checkpoint("adapted-l2").checkpoint.meta
+    assert (meta["regulariser"], meta["reg_weight"], meta["invalid_negatives"], meta["push_weight"], meta["n_invalid"]) == ("l2", 0.5, False, 0.1, 1)
+    assert meta["critics"]["validation_before"]["n"] == 3 and meta["critics"]["validation_after"]["n_successes"] == 1
+    client.delete_checkpoint("adapted-l2")
