@@ -73,6 +73,14 @@ def main(
     pairs = [(t, c) for t in task_list for c in novel_categories(t)]
     rows, loops = [], {}
     env = BimanualEnv()
+
+    def write() -> None:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "sweep.json").write_text(json.dumps({"run_dir": str(run_dir), "config": str(config or run_dir / "config.json"),
+                                                    "adapt": dataclasses.asdict(adapt), "episodes": episodes, "val_seed": val_seed,
+                                                    "loops": loops, "rows": rows}, indent=1))
+        (out / "sweep.md").write_text(markdown(rows, loops, adapt, episodes, val_seed))
+
     with local_server([run_dir / "models" / f"base-{t}" for t in task_list], run_dir / "support",
                       torch_threads=run_config.train.threads) as (url, token), BiAdaptClient(url, token=token, timeout=600.0) as client:
         base_names = client.checkpoints().active  # task -> its imported base version
@@ -102,11 +110,7 @@ def main(
                                  "rate": 100 * summary["success_rate"], "ci95": [100 * x for x in summary["ci95"]], "n": len(results),
                                  "successes": [bool(x["success"]) for x in results]})
                     update(len(rows) + 2, f"{task}/{category} {'base' if r is None else recipe_label(r)}")
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "sweep.json").write_text(json.dumps({"run_dir": str(run_dir), "config": str(config or run_dir / "config.json"),
-                                                "adapt": dataclasses.asdict(adapt), "episodes": episodes, "val_seed": val_seed,
-                                                "loops": loops, "rows": rows}, indent=1))
-    (out / "sweep.md").write_text(markdown(rows, loops, adapt, episodes, val_seed))
+                    write()  # after every row, so an interrupted sweep keeps what it measured
     print((out / "sweep.md").read_text())
 
 
