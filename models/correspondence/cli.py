@@ -46,7 +46,9 @@ def map_command(
     uv2: str = typer.Option(None, help="source contact 2 as U,V (with --source)"),
     task: str = typer.Option(None, help="task (checked against the set's)"),
     backbone: str = typer.Option("geometric", help=f"one of {', '.join(BACKBONE_NAMES)}"),
-    k: int = typer.Option(8, help="sources to retrieve"),
+    k: int = typer.Option(8, min=1, help="distinct mapped pairs at most (one per source image)"),
+    nms_radius: float = typer.Option(0.03, min=0.0, help="metres: a pair whose two contacts lie this near a kept pair's is dropped"),
+    perturbations: int = typer.Option(0, min=0, help="local variants added per mapped pair"),
     show: Path = typer.Option(None, help="write the correspondence figure (PNG) here"),
     as_json: bool = typer.Option(False, "--json"),
 ):
@@ -65,7 +67,7 @@ def map_command(
     else:
         sources = SupportingSet.load(supporting_set)
     bb = get_backbone(backbone)
-    pairs = map_contacts(bb, tgt, sources, task=task, k=k)
+    pairs = map_contacts(bb, tgt, sources, task=task, k=k, nms_radius=nms_radius, perturbations=perturbations)
     table = Table("source", "global", "uv1", "sim1", "uv2", "sim2", title=f"{len(pairs)} candidate pairs ({bb.label})")
     for p in pairs:
         table.add_row(p.source_id, f"{p.global_similarity:.3f}", str(p.uv1.tolist()), f"{p.similarity1:.3f}", str(p.uv2.tolist()), f"{p.similarity2:.3f}")

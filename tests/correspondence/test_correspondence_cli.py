@@ -32,7 +32,8 @@ def test_build_map_and_show(tmp_path):
     assert list((tmp_path / "set" / "features").glob("geometric-*.safetensors"))
     synthetic_observation("syn-scissors", angle=0.7, seed=5).save(tmp_path / "target.npz")
     png = tmp_path / "fig.png"
-    res = runner.invoke(_app(), ["map", str(tmp_path / "target.npz"), "--set", str(tmp_path / "set"), "--k", "3", "--show", str(png), "--json"])
+    res = runner.invoke(_app(), ["map", str(tmp_path / "target.npz"), "--set", str(tmp_path / "set"), "--k", "3", "--nms-radius", "0",
+                                 "--show", str(png), "--json"])
     assert res.exit_code == 0, res.output
     out = _last_json(res.stdout)
     assert out["backbone"] == "geometric@3" and len(out["pairs"]) == 3
