@@ -94,17 +94,20 @@ class _Api:
         k: int = 5,
         sources: Sequence[schemas.ExplicitSource] | None = None,
         seed: int = 0,
+        perturbations: int = 0,
     ) -> MapResult:
         """Candidate contact pairs on the target image, from the supporting set (or ``sources``,
-        made with :func:`client.explicit_source`).  Pass ``points`` to have the pairs snapped
-        to your own cloud; otherwise the server back-projects the depth inside the mask."""
-        return self._send(_calls.map_contacts(task, rgb, depth, intrinsics, cam_to_world, mask, points, k, sources, seed))
+        made with :func:`client.explicit_source`): up to ``k`` distinct mapped pairs, each
+        followed by ``perturbations`` local variants.  Pass ``points`` to have the pairs
+        snapped to your own cloud; otherwise the server back-projects the depth inside the mask."""
+        return self._send(_calls.map_contacts(task, rgb, depth, intrinsics, cam_to_world, mask, points, k, sources, seed, perturbations))
 
-    def map_observation(self, observation: Any, task: str, k: int = 5, sources: Sequence[schemas.ExplicitSource] | None = None, seed: int = 0) -> MapResult:
+    def map_observation(self, observation: Any, task: str, k: int = 5, sources: Sequence[schemas.ExplicitSource] | None = None, seed: int = 0,
+                        perturbations: int = 0) -> MapResult:
         """:meth:`map` on a ``biadapt.observation.Observation``: its images, object mask and
         points (never its ground truth: part labels and meta stay on this side)."""
         o = observation
-        return self.map(task, o.rgb, o.depth, o.intrinsics, o.cam_to_world, o.mask, o.points, k, sources, seed)
+        return self.map(task, o.rgb, o.depth, o.intrinsics, o.cam_to_world, o.mask, o.points, k, sources, seed, perturbations)
 
     def propose(
         self,
@@ -114,9 +117,11 @@ class _Api:
         n_samples: int = 32,
         top_k: int = 5,
         seed: int = 0,
+        orientations: int = 1,
     ) -> ProposeResult:
-        """Ranked bimanual actions on a world-frame cloud (N, 3), best first."""
-        return self._send(_calls.propose(points, task, candidates, n_samples, top_k, seed))
+        """Ranked bimanual actions on a world-frame cloud (N, 3), best first; ``orientations``
+        best orientations per contact (each its own action) instead of one."""
+        return self._send(_calls.propose(points, task, candidates, n_samples, top_k, seed, orientations))
 
     # -- adaptation
     def adapt(
@@ -129,9 +134,14 @@ class _Api:
         seed: int = 0,
         name: str | None = None,
         activate: bool = True,
+        recipe: dict | None = None,
+        validation: Sequence[InteractionRecord] | None = None,
     ) -> schemas.AdaptJobOut:
-        """Start fine-tuning the active version on these trials; returns the queued job."""
-        return self._send(_calls.adapt(category, task, interactions, steps, lr, seed, name, activate))
+        """Start fine-tuning the active version on these trials; returns the queued job.
+        ``recipe`` sets the other fine-tuning options of /adapt (regulariser, reg_weight,
+        invalid_negatives, push_weight); the critics' AUC on ``validation`` trials, before
+        and after, is written into the result's meta with that on the trials themselves."""
+        return self._send(_calls.adapt(category, task, interactions, steps, lr, seed, name, activate, recipe, validation))
 
     def adapt_status(self, job_id: str) -> schemas.AdaptJobOut:
         return self._send(_calls.adapt_status(job_id))

@@ -108,7 +108,10 @@ class MapRequest(_Body):
     )
     points: WireArray | None = Field(default=None, description=f"(N, 3) float target cloud, N <= {MAX_POINTS}; default: back-projected from depth inside the mask")
     task: TaskName
-    k: int = Field(default=5, ge=1, le=64, description="number of candidate pairs")
+    k: int = Field(default=5, ge=1, le=64, description="distinct mapped pairs at most (one per source image, suppressed when both contacts lie within nms_radius of a kept pair's)")
+    perturbations: int = Field(default=0, ge=0, le=8, description="local variants added per mapped pair (on the same surface region); k * (1 + perturbations) <= 64")
+    nms_radius: float = Field(default=0.03, ge=0.0, le=0.5, description="metres; 0 keeps every image's pair")
+    distinct_by: Literal["image", "instance"] = Field(default="image", description="at most one mapped pair per source image or per source instance")
     n_points: int = Field(default=4096, ge=16, le=65536, description="size of the target cloud built from depth")
     seed: int = Field(default=0, ge=0)
     sources: list[ExplicitSource] | None = Field(default=None, max_length=MAX_SOURCES, description="explicit sources instead of the supporting set")
@@ -131,10 +134,19 @@ class CandidatePairOut(BaseModel):
     similarity1: float
     similarity2: float
     source_id: str
+    perturbation: int = Field(default=0, description="0: the mapped pair; j >= 1: its j-th local perturbation")
+
+
+class CandidateSpread(BaseModel):
+    n_candidates: int
+    n_sources: int = Field(description="distinct sources the candidates come from")
+    median_distance_m: float | None = Field(description="median over candidate pairs of the larger of the two contacts' distances")
+    min_distance_m: float | None
 
 
 class MapResponse(Served):
     pairs: list[CandidatePairOut]
+    spread: CandidateSpread | None = None
     points: WireArray | None = Field(default=None, description="(N, 3) float32 cloud the pairs index into, when the server built it from depth")
 
 
@@ -147,6 +159,7 @@ class ProposeRequest(_Body):
                            description=f"orientations sampled per contact; with candidates, K * n_samples <= {MAX_PROPOSE_SAMPLES}")
     top_k: int = Field(default=5, ge=1, le=MAX_TOP_K)
     seed: int = Field(default=0, ge=0)
+    orientations: int = Field(default=1, ge=1, le=16, description="best first-hand orientations kept per contact (each an action)")
 
     @field_validator("points")
     @classmethod
@@ -196,6 +209,7 @@ class InteractionIn(_Body):
     p2: Vec3
     R2: Mat3
     success: bool
+    valid: bool = Field(default=True, description="false: an invalid trial (collision before the pull); it is a failure")
 
     @field_validator("points")
     @classmethod
@@ -210,6 +224,11 @@ class AdaptRequest(_Body):
     steps: int = Field(default=100, ge=1, le=100_000)
     lr: float = Field(default=1e-4, gt=0, le=1.0)
     seed: int = Field(default=0, ge=0)
+    regulariser: Literal["anchor", "l2", "none"] = Field(default="anchor", description="what holds the weights near the base (models/finetune.py)")
+    reg_weight: float = Field(default=1.0, ge=0.0, le=1e6)
+    invalid_negatives: bool = Field(default=True, description="invalid trials teach the critics as failures (else they are left out)")
+    push_weight: float = Field(default=0.0, ge=0.0, le=1e6, description="how hard the proposals are pushed away from failed orientations")
+    validation: list[InteractionIn] | None = Field(default=None, max_length=4096, description="held-out trials: the critics' AUC on them, before and after, goes into the result's meta")
     name: str | None = Field(default=None, pattern=VERSION_NAME_PATTERN, max_length=VERSION_NAME_MAX, description="version name of the result")
     activate: bool = Field(default=True, description="make the result active when training ends")
 

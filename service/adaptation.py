@@ -14,16 +14,16 @@ from service.jobs import JobRunner, JobState, Progress
 from service.store import VersionStore, validate_name
 
 
-def _interactions(req: schemas.AdaptRequest, task: str) -> list:
+def _interactions(trials: list[schemas.InteractionIn], task: str, field: str = "interactions") -> list:
     interaction = modelapi.resolve("Interaction")
     out = []
-    for i, rec in enumerate(req.interactions):
-        f = f"interactions.{i}."
+    for i, rec in enumerate(trials):
+        f = f"{field}.{i}."
         out.append(interaction(
             points=validation.cloud(rec.points, f + "points"), task=task,
             p1=validation.point(rec.p1, f + "p1"), R1=validation.rotation(rec.R1, f + "R1"),
             p2=validation.point(rec.p2, f + "p2"), R2=validation.rotation(rec.R2, f + "R2"),
-            success=rec.success,
+            success=rec.success, valid=rec.valid,
         ))
     return out
 
@@ -41,29 +41,39 @@ class FinetuneWork:
     lr: float
     seed: int
     meta: dict
+    recipe: dict  # models.finetune's regulariser, reg_weight, invalid_negatives, push_weight
+    validation: list | None = None  # held-out trials: the critics' AUC on them goes into meta
 
     def __call__(self, progress: Progress) -> dict:
         finetune, save, load = modelapi.resolve("finetune"), modelapi.resolve("save_checkpoint"), modelapi.resolve("load_checkpoint")
+        critic_metrics = modelapi.resolve("critic_metrics")
         store = VersionStore(self.store_root, sweep=False)
         base = load_model(store.get(self.base_version).path, f"checkpoint {self.base_version!r}", "task")
         model = finetune(base, self.records, steps=self.steps, lr=self.lr, seed=self.seed,
-                         progress=lambda step, steps, loss: progress(0.95 * step / max(1, steps)))
-        store.create(self.name, lambda d: save(model, d, self.meta), check=load)
+                         progress=lambda step, steps, loss: progress(0.95 * step / max(1, steps)), **self.recipe)
+        trials = {"interactions": self.records} | ({"validation": self.validation} if self.validation else {})
+        meta = self.meta | {"critics": {f"{key}_{when}": critic_metrics(m, its, self.seed)  # AUC before / after, per set
+                                        for key, its in trials.items() for when, m in (("before", base), ("after", model))}}
+        store.create(self.name, lambda d: save(model, d, meta), check=load)
         return {"version": self.name, "activated": False}
 
 
 def start(engine: Engine, runner: JobRunner, req: schemas.AdaptRequest) -> JobState:
     task = validation.task_name(req.task)
     base = engine.model_for(task)
-    records = _interactions(req, task)
+    records = _interactions(req.interactions, task)
+    held_out = _interactions(req.validation, task, "validation") if req.validation else None
+    recipe = {"regulariser": req.regulariser, "reg_weight": req.reg_weight, "invalid_negatives": req.invalid_negatives,
+              "push_weight": req.push_weight}
     name = validate_name(req.name or f"{req.category}-{task}-{time.strftime('%Y%m%d-%H%M%S')}-{time.time_ns() % 10**6:06d}", "name")
     if (engine.store.versions_dir / name).exists():
         raise ApiError(409, f"checkpoint version {name!r} already exists", "name")
     meta = {
         "parent": base.name, "adapted_on": req.category, "n_interactions": len(records),
-        "n_successes": int(sum(r.success for r in records)), "steps": req.steps, "lr": req.lr, "seed": req.seed,
+        "n_successes": int(sum(r.success for r in records)), "n_invalid": int(sum(not r.valid for r in records)),
+        "steps": req.steps, "lr": req.lr, "seed": req.seed, **recipe,
     }
-    work = FinetuneWork(str(engine.store.root), base.name, name, records, req.steps, req.lr, req.seed, meta)
+    work = FinetuneWork(str(engine.store.root), base.name, name, records, req.steps, req.lr, req.seed, meta, recipe, held_out)
 
     def finish(result: dict) -> dict:
         if req.activate:

@@ -14,9 +14,11 @@ LOCATIONS = {
     "save_checkpoint": "models.checkpoint",
     "propose": "models.inference",
     "finetune": "models.finetune",
+    "critic_metrics": "models.ranking",
     "Interaction": "models.data",
     "get_backbone": "models.correspondence",
     "map_contacts": "models.correspondence",
+    "candidate_spread": "models.correspondence",
     "Source": "models.correspondence",
     "SupportingSet": "models.correspondence",
 }

@@ -102,14 +102,19 @@ def goals(s: dict, tasks: tuple[str, ...]) -> dict:
     return out
 
 
+def _exploration(adapt) -> str:
+    return f"softmax, temperature {adapt.temperature}" if adapt.exploration == "softmax" else f"epsilon {adapt.epsilon}"
+
+
 def markdown(s: dict, exp, checks: dict, paired: list[dict], per_seed_paired: dict | None = None) -> str:
     c = exp.config
     pooled = (f"Pooled over seeds {', '.join(map(str, c.seeds))} (each seed drives collection, training, adaptation and "
               "the evaluation episodes); 'seeds a-b' is the range of the per-seed rates. ") if c.seeds else ""
     lines = [f"# Experiment `{c.name}`", "",
              pooled + "Success rate % of all episodes, [Wilson 95% interval], (n episodes). "
-             f"Adaptation budget {c.adapt.budget} interactions per task (shared by its novel categories), exploration epsilon {c.adapt.epsilon} "
-             f"over the top {c.adapt.top_k}.", ""]
+             f"Adaptation budget {c.adapt.budget} interactions per task (shared by its novel categories), exploration {_exploration(c.adapt)} "
+             f"over the top {c.adapt.top_k} of {c.adapt.k_candidates} distinct mapped pairs x {1 + c.adapt.perturbations} "
+             f"x {c.adapt.orientations} orientations.", ""]
     if s["table1"]:
         lines += ["## Table I: unseen instances of novel categories", "", "| Method | " + " | ".join(c.tasks) + " |",
                   "|---" * (len(c.tasks) + 1) + "|"]
