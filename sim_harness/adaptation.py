@@ -45,7 +45,7 @@ REGULARISERS = ("anchor", "l2", "none")  # as models/finetune.py (the harness do
 
 @dataclass(frozen=True)
 class AdaptConfig:
-    budget: int = 50  # interactions on the seen instances of each novel category
+    budget: int = 50  # interactions in all, on the seen instances of the novel categories
     exploration: str = "softmax"  # softmax | epsilon (see the module docstring)
     temperature: float = 1.0  # softmax: P(action) proportional to score ** (1 / temperature)
     epsilon: float = 0.2  # epsilon: chance of executing a random one of the top_k instead of the best
