@@ -43,12 +43,38 @@ def normalise_clouds(model: PerceptionModel, clouds: torch.Tensor, generator: to
     return subsample((clouds - centre) / scale, model.cfg.n_points, generator), centre, scale
 
 
-def encode_trials(model: PerceptionModel, data: InteractionSet, trials: torch.Tensor, generator: torch.Generator | None) -> Encoded:
-    """Run the backbone once per distinct observation of ``trials`` and build f_in of both
-    grippers for each trial (gradients flow wherever the model's parameters allow)."""
+@dataclass
+class FeatureCache:
+    """Backbone outputs for every cloud of a dataset, for phases that keep the backbone
+    frozen (in eval mode): one subsample per cloud, computed once instead of every step."""
+
+    xyz: torch.Tensor  # (n_obs, n, 3)
+    feats: torch.Tensor  # (n_obs, n, C)
+    centre: torch.Tensor  # (n_obs, 1, 3)
+    scale: torch.Tensor  # (n_obs, 1, 1)
+
+    @classmethod
+    @torch.no_grad()
+    def build(cls, model: PerceptionModel, clouds: torch.Tensor, generator: torch.Generator | None, chunk: int = 16) -> "FeatureCache":
+        model.eval()
+        parts = []
+        for start in range(0, clouds.shape[0], chunk):
+            xyz, centre, scale = normalise_clouds(model, clouds[start : start + chunk], generator)
+            parts.append((xyz, model.point_features(xyz), centre, scale))
+        return cls(*(torch.cat(p) for p in zip(*parts)))
+
+
+def encode_trials(model: PerceptionModel, data: InteractionSet, trials: torch.Tensor, generator: torch.Generator | None,
+                  cache: FeatureCache | None = None) -> Encoded:
+    """Run the backbone once per distinct observation of ``trials`` (or read its outputs
+    from ``cache``, built on ``data.clouds``) and build f_in of both grippers for each trial
+    (gradients flow wherever the model's parameters allow)."""
     obs, rows = torch.unique(data.obs_index[trials], return_inverse=True)
-    xyz, centre, scale = normalise_clouds(model, data.clouds[obs], generator)
-    feats = model.point_features(xyz)
+    if cache is None:
+        xyz, centre, scale = normalise_clouds(model, data.clouds[obs], generator)
+        feats = model.point_features(xyz)
+    else:
+        xyz, feats, centre, scale = cache.xyz[obs], cache.feats[obs], cache.centre[obs], cache.scale[obs]
     p1 = (data.p1[trials] - centre[rows, 0]) / scale[rows, 0]
     p2 = (data.p2[trials] - centre[rows, 0]) / scale[rows, 0]
     f1 = model.features_at(xyz, feats, rows, p1[:, None])[:, 0]

@@ -13,6 +13,9 @@ import biadapt
 from models.networks import PerceptionConfig, PerceptionModel
 
 CHECKPOINT_FORMAT = "biadapt-perception"
+# Ranking quality on held-out training instances (models.ranking), in every meta.json's
+# "metrics"; null where the checkpoint was not measured (untrained, or adapted online).
+RANKING_METRICS = ("c1_auc", "c2_auc", "affordance1_auc", "affordance2_auc")
 
 
 def code_version() -> str:
@@ -25,12 +28,14 @@ def code_version() -> str:
 
 
 def save_checkpoint(model: PerceptionModel, path: str | Path, meta: dict | None = None) -> Path:
-    """Write the folder ``path``; ``meta`` adds fields such as data_fingerprint and metrics."""
+    """Write the folder ``path``; ``meta`` adds fields such as data_fingerprint and metrics
+    (the ranking metrics default to null)."""
     path = Path(path)
     path.mkdir(parents=True, exist_ok=True)
     tensors = {k: v.detach().contiguous().clone() for k, v in model.state_dict().items()}
     save_file(tensors, str(path / "model.safetensors"))
     record = {"data_fingerprint": None, "metrics": {}, **(meta or {})}
+    record["metrics"] = {**dict.fromkeys(RANKING_METRICS), **record["metrics"]}
     record.update(format=CHECKPOINT_FORMAT, task=model.task, config=model.cfg.to_dict(), code_version=code_version())
     (path / "meta.json").write_text(json.dumps(record, indent=2, sort_keys=True))
     return path

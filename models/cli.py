@@ -24,40 +24,54 @@ def train_cmd(
     data: list[Path] = typer.Option(..., help="offline dataset folder(s) written by `biadapt collect`"),
     out: Path = typer.Option(..., help="checkpoint folder to write"),
     variant: str = typer.Option("ours", help="ours | dualafford | m-where2act"),
-    epochs: int = typer.Option(40, help="phase-1 epochs before early stopping"),
-    head_epochs: int = typer.Option(8, help="epochs of the C1 and affordance phases"),
+    epochs: int = typer.Option(40, min=1, help="phase-1 epochs (backbone, M2, A1) before early stopping"),
+    c1_steps: int = typer.Option(1500, min=1, help="optimizer steps of the C1 phase (frozen backbone)"),
+    affordance_steps: int = typer.Option(1500, min=1, help="optimizer steps of the affordance-head phase"),
+    eval_every: int = typer.Option(100, min=1, help="steps between validations in the C1 and affordance phases"),
     n_points: int = typer.Option(1024, help="points per cloud the network sees"),
-    patience: int = typer.Option(6),
+    patience: int = typer.Option(6, min=1, help="validations without a better held-out AUC before a phase stops"),
+    val_fraction: float = typer.Option(0.15, min=0.0, max=0.9, help="share of the training instances held out for checkpoint selection"),
     seed: int = typer.Option(0),
     threads: int = typer.Option(2, help="torch CPU threads"),
     json_out: bool = typer.Option(False, "--json", help="print one JSON object (the metrics) last"),
 ) -> None:
-    """Train the Perception Module for one task (reversed dataflow), with a validation
-    split by instance, early stopping, curves.png and a safetensors checkpoint."""
+    """Train the Perception Module for one task (reversed dataflow). A share of the data's
+    instances is held out; each phase keeps the state that ranks their outcomes best (AUC),
+    and meta.json records c1_auc, c2_auc, affordance1_auc and affordance2_auc on them.
+    Writes a safetensors checkpoint, history.json and curves.png."""
     import torch
 
     from models.checkpoint import save_checkpoint
     from models.data import load_dataset
     from models.networks import PerceptionConfig
-    from models.training import TrainConfig, plot_curves, summarise, train
+    from models.ranking import ranking_metrics
+    from models.training import TrainConfig, held_out_split, plot_curves, summarise, train
 
     torch.set_num_threads(threads)
     dataset = load_dataset(list(data), task)
     cfg = PerceptionConfig(task=task, variant=variant, n_points=n_points)
-    tcfg = TrainConfig(epochs=epochs, head_epochs=head_epochs, patience=patience, seed=seed)
+    tcfg = TrainConfig(epochs=epochs, c1_steps=c1_steps, affordance_steps=affordance_steps, eval_every=eval_every,
+                       patience=patience, val_fraction=val_fraction, seed=seed)
     n_ok = int(dataset.success.sum())
     console.print(f"{task}: {len(dataset)} valid trials ({n_ok} successes) on {dataset.clouds.shape[0]} observations")
     start = time.perf_counter()
     with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), console=console) as bar:
         job = bar.add_task("training", total=None)
 
-        def progress(phase: str, epoch: int, batch: int, n_batches: int) -> None:
-            bar.update(job, description=f"{phase} epoch {epoch + 1}", completed=batch, total=n_batches)
+        def progress(phase: str, step: int, steps: int) -> None:
+            bar.update(job, description=f"{phase} steps", completed=step, total=steps)
 
         model, history = train(dataset, cfg, tcfg, progress)
-    metrics = summarise(history) | {"train_seconds": time.perf_counter() - start, "n_trials": len(dataset), "n_successes": n_ok}
-    save_checkpoint(model, out, {"data_fingerprint": dataset.fingerprint, "metrics": metrics, "train_config": tcfg.__dict__,
-                                 "data": [str(d) for d in data]})
+    train_seconds = time.perf_counter() - start
+    _, held_out = held_out_split(dataset, tcfg)
+    if not len(held_out):  # nothing held out (one instance, or --val-fraction 0): the figures are on training data
+        held_out = dataset
+    metrics = ranking_metrics(model, held_out, seed) | summarise(history) | {
+        "train_seconds": train_seconds, "n_trials": len(dataset), "n_successes": n_ok}
+    validation = {"data": "held-out training instances" if held_out is not dataset else "the training data (nothing held out)",
+                  "instances": sorted(set(held_out.group)), "n_trials": len(held_out), "n_successes": int(held_out.success.sum())}
+    save_checkpoint(model, out, {"data_fingerprint": dataset.fingerprint, "metrics": metrics, "validation": validation,
+                                 "train_config": tcfg.__dict__, "data": [str(d) for d in data]})
     (out / "history.json").write_text(json.dumps(history, indent=1))
     plot_curves(history, out / "curves.png")
     for k, v in metrics.items():

@@ -56,6 +56,12 @@ class InteractionSet:
             self.success[idx], [self.group[i] for i in idx.tolist()], self.fingerprint,
         )
 
+    def compact(self) -> "InteractionSet":
+        """The same trials with only the clouds they use (a subset shares all of them)."""
+        used, index = torch.unique(self.obs_index, return_inverse=True)
+        return InteractionSet(self.task, self.clouds[used], index, self.p1, self.r1, self.p2, self.r2, self.success,
+                              self.group, self.fingerprint)
+
     def split(self, val_fraction: float, seed: int) -> tuple["InteractionSet", "InteractionSet"]:
         """Train / validation split by group (unseen instances in validation)."""
         groups = sorted(set(self.group))

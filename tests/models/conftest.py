@@ -17,6 +17,7 @@ def overfit_model(synthetic_dir):
     """A small model trained to overfit the synthetic set (about half a minute)."""
     torch.set_num_threads(1)
     data = load_dataset(synthetic_dir, "opening")
-    cfg = TrainConfig(epochs=200, head_epochs=3, val_fraction=0.0, lr=2e-3, patience=1000, batch_obs=6, seed=0)
+    cfg = TrainConfig(epochs=200, c1_steps=100, affordance_steps=50, eval_every=50, val_fraction=0.0, lr=2e-3, patience=1000,
+                      batch_obs=6, seed=0)
     model, history = train(data, small_config(), cfg)
     return model, history, data

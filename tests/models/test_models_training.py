@@ -50,12 +50,15 @@ def test_train_command_writes_checkpoint_and_curves(synthetic_dir, tmp_path, var
     register(app, bench)
     out = tmp_path / "ckpt"
     res = CliRunner().invoke(app, ["train", "--task", "opening", "--data", str(synthetic_dir), "--out", str(out), "--variant", variant,
-                                   "--epochs", "2", "--head-epochs", "1", "--n-points", "512", "--threads", "1", "--json"])
+                                   "--epochs", "2", "--c1-steps", "3", "--affordance-steps", "2", "--eval-every", "2", "--n-points", "512", "--threads", "1", "--json"])
     assert res.exit_code == 0, res.output
     summary = json.loads(res.stdout.strip().splitlines()[-1])
     assert (out / "curves.png").stat().st_size > 1000 and (out / "model.safetensors").is_file()
     meta = json.loads((out / "meta.json").read_text())
     assert meta["task"] == "opening" and meta["data_fingerprint"] and meta["metrics"]["m2/epochs"] == 2
+    assert meta["metrics"]["affordance/steps"] == 2 and meta["validation"]["n_trials"] > 0
+    for key in ("c1_auc", "c2_auc", "affordance1_auc", "affordance2_auc"):  # on the held-out instances
+        assert 0.0 <= meta["metrics"][key] <= 1.0, (key, meta["metrics"])
     assert summary["checkpoint"] == str(out)
     model = load_checkpoint(out)
     assert len(propose(model, load_dataset(synthetic_dir, "opening").clouds[0].numpy(), "opening", top_k=2)) == 2

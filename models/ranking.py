@@ -1,0 +1,64 @@
+"""How well the critics and affordance heads rank actions, against ground-truth outcomes.
+
+Inference ranks candidate pairs by C1 * C2 and picks contacts by the affordance heads, so
+what matters is ordering, not calibration: C1 and the heads are trained on soft targets
+(expected C2 scores), for which accuracy at a 0.5 threshold says nothing.  Each score is
+therefore judged by its ROC AUC against the executed pairs' outcomes on held-out instances:
+0.5 is chance (or a constant output), 1.0 a perfect ranking of successes above failures.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+
+import numpy as np
+import torch
+from scipy.stats import rankdata
+
+from models.batch import FeatureCache, encode_trials
+from models.data import InteractionSet
+from models.networks import PerceptionModel
+
+SCORES = ("c1", "c2", "affordance1", "affordance2")
+
+
+def roc_auc(scores: np.ndarray, labels: np.ndarray) -> float | None:
+    """Probability that a random success scores above a random failure (ties count half);
+    None when one outcome is missing."""
+    labels = np.asarray(labels) > 0.5
+    n_pos, n_neg = int(labels.sum()), int((~labels).sum())
+    if n_pos == 0 or n_neg == 0:
+        return None
+    ranks = rankdata(np.asarray(scores, dtype=np.float64))
+    return float((ranks[labels].sum() - n_pos * (n_pos + 1) / 2) / (n_pos * n_neg))
+
+
+@torch.no_grad()
+def trial_scores(model: PerceptionModel, data: InteractionSet, seed: int = 0, batch_obs: int = 16,
+                 cache: FeatureCache | None = None) -> dict[str, np.ndarray]:
+    """Per trial of ``data`` (every trial, in order): C1 of u1, C2 of the pair, affordance 1 at
+    p1 and affordance 2 at p2 (given u1 where M2 is conditioned), as probabilities."""
+    model.eval()
+    gen = torch.Generator().manual_seed(seed)
+    by_obs: dict[int, list[int]] = defaultdict(list)
+    for i, o in enumerate(data.obs_index.tolist()):
+        by_obs[o].append(i)
+    observations = sorted(by_obs)
+    out = {k: np.zeros(len(data), np.float32) for k in SCORES}
+    for start in range(0, len(observations), batch_obs):
+        trials = torch.tensor([t for o in observations[start : start + batch_obs] for t in by_obs[o]], dtype=torch.long)
+        e = encode_trials(model, data, trials, gen, cache)
+        m1, m2 = model.m1, model.m2
+        logits = {"c1": m1.score_logit(e.ctx1, e.r1), "c2": m2.score_logit(e.ctx2, e.r2),
+                  "affordance1": m1.affordance(e.ctx1)[:, 0], "affordance2": m2.affordance(e.ctx2)[:, 0]}
+        for k, v in logits.items():
+            out[k][trials.numpy()] = torch.sigmoid(v).numpy()
+    return out
+
+
+def ranking_metrics(model: PerceptionModel, data: InteractionSet, seed: int = 0, cache: FeatureCache | None = None) -> dict[str, float | None]:
+    """``{"c1_auc", "c2_auc", "affordance1_auc", "affordance2_auc"}`` on ``data`` (None where
+    it holds only one outcome)."""
+    scores = trial_scores(model, data, seed, cache=cache)
+    labels = data.success.numpy()
+    return {f"{k}_auc": roc_auc(v, labels) for k, v in scores.items()}
