@@ -54,10 +54,12 @@ class CollectSettings:
 
 @dataclass(frozen=True)
 class TrainSettings:
-    epochs: int = 40
-    head_epochs: int = 8
+    epochs: int = 40  # phase 1 (backbone, M2, A1)
+    c1_steps: int = 1500  # optimizer steps of the C1 phase
+    affordance_steps: int = 1500  # optimizer steps of the affordance-head phase
+    eval_every: int = 100  # steps between held-out validations of those two phases
     n_points: int = 1024
-    patience: int = 6
+    patience: int = 6  # validations without a better held-out AUC before a phase stops
     threads: int = 1
 
 
@@ -392,7 +394,8 @@ class Experiment:
                 if not (out / "model.safetensors").exists():
                     variant = "m-where2act" if model == "m2a" else "dualafford"
                     self._biadapt("train", "--task", task, "--data", str(self.dir / "data" / task), "--out", str(out),
-                                  "--variant", variant, "--epochs", str(t.epochs), "--head-epochs", str(t.head_epochs),
+                                  "--variant", variant, "--epochs", str(t.epochs), "--c1-steps", str(t.c1_steps),
+                                  "--affordance-steps", str(t.affordance_steps), "--eval-every", str(t.eval_every),
                                   "--n-points", str(t.n_points), "--patience", str(t.patience), "--seed", str(self.config.seed),
                                   "--threads", str(t.threads))
                 update(done, f"{model}-{task}")
