@@ -38,8 +38,8 @@ StepFn = Callable[..., tuple[torch.Tensor, dict[str, float]]]  # (model, data, t
 @dataclass(frozen=True)
 class TrainConfig:
     epochs: int = 40  # phase 1, before early stopping
-    c1_steps: int = 1500  # phase 2 optimizer steps (C1 on a frozen backbone)
-    affordance_steps: int = 1500  # phase 3 optimizer steps (affordance heads)
+    c1_steps: int = 2000  # phase 2 optimizer steps (C1 on a frozen backbone)
+    affordance_steps: int = 2000  # phase 3 optimizer steps (affordance heads)
     eval_every: int = 100  # steps between validations in phases 2 and 3
     batch_obs: int = 8  # observations per batch (one backbone pass each)
     max_trials_per_obs: int = 16
@@ -50,7 +50,7 @@ class TrainConfig:
     seed: int = 0
     completion_points: int = 8  # candidate p2 when scoring how well M2 completes a u1
     completion_samples: int = 8  # A2 samples per candidate p2
-    affordance_points: int = 32  # points per trial whose actionability is regressed
+    affordance_points: int = 8  # points per trial whose actionability is regressed (each costs 2 x affordance_samples decodes)
     affordance_samples: int = 8
 
     def __post_init__(self) -> None:

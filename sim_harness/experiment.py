@@ -55,8 +55,8 @@ class CollectSettings:
 @dataclass(frozen=True)
 class TrainSettings:
     epochs: int = 40  # phase 1 (backbone, M2, A1)
-    c1_steps: int = 1500  # optimizer steps of the C1 phase
-    affordance_steps: int = 1500  # optimizer steps of the affordance-head phase
+    c1_steps: int = 2000  # optimizer steps of the C1 phase
+    affordance_steps: int = 2000  # optimizer steps of the affordance-head phase
     eval_every: int = 100  # steps between held-out validations of those two phases
     n_points: int = 1024
     patience: int = 6  # validations without a better held-out AUC before a phase stops
