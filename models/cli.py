@@ -29,7 +29,7 @@ def train_cmd(
     affordance_steps: int = typer.Option(2000, min=1, help="optimizer steps of the affordance-head phase"),
     eval_every: int = typer.Option(100, min=1, help="steps between validations in the C1 and affordance phases"),
     n_points: int = typer.Option(1024, help="points per cloud the network sees"),
-    patience: int = typer.Option(6, min=1, help="validations without a better held-out AUC before a phase stops"),
+    patience: int = typer.Option(6, min=1, help="validations without a better held-out score (loss in phase 1, AUC after) before a phase stops"),
     val_fraction: float = typer.Option(0.15, min=0.0, max=0.9, help="share of the training instances held out for checkpoint selection"),
     seed: int = typer.Option(0),
     threads: int = typer.Option(2, help="torch CPU threads"),

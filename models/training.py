@@ -10,9 +10,9 @@ actions (Where2Act's actionability), for contacts without mapped candidates.
 
 Phase 1 runs ``epochs`` epochs; phases 2 and 3 train small heads on the frozen backbone
 and are budgeted in optimizer steps (an epoch of a few thousand trials is only a few dozen
-steps, too few for a head to leave its initial 0.5).  Every phase keeps the state that
+steps, too few for a head to leave its initial 0.5).  Phases 2 and 3 keep the state that
 ranks the held-out instances best: the AUC, against ground-truth outcomes, of the scores
-it trains (``models.ranking``).
+they train (``models.ranking``); phase 1 keeps its lowest validation loss (see SELECTION).
 """
 
 from __future__ import annotations
@@ -171,16 +171,18 @@ def set_trainable(model: PerceptionModel, modules: list[torch.nn.Module]) -> lis
     return [p for m in modules for p in m.parameters()]
 
 
-# The AUCs each phase is selected on: the scores it trains.
-SELECTION = {"m2": ("c2_auc",), "m2-independent": ("c1_auc", "c2_auc"), "c1": ("c1_auc",),
-             "affordance": ("affordance1_auc", "affordance2_auc")}
+# The held-out AUCs each head phase is selected on: the scores it trains.  Phase 1 keeps
+# its lowest validation loss instead (BCE of C2 plus the proposals' losses): selected by C2's
+# AUC on 68 held-out trials it stopped at epoch 3 of 12 with C2 ranking well but nearly flat
+# (accuracy 0.52), which made C1's targets, hence C1, constant again.
+SELECTION = {"m2": (), "c1": ("c1_auc",), "affordance": ("affordance1_auc", "affordance2_auc")}
 
 
 def selection_score(row: dict, keys: tuple[str, ...]) -> float:
-    """Mean held-out AUC of ``keys``; minus the validation loss where an AUC is undefined
-    (validation with one outcome only)."""
+    """Mean held-out AUC of ``keys``; minus the validation loss without keys or where an AUC
+    is undefined (validation with one outcome only)."""
     aucs = [row[f"val_{k}"] for k in keys]
-    return float(np.mean(aucs)) if all(a is not None for a in aucs) else -row["val_loss"]
+    return float(np.mean(aucs)) if aucs and all(a is not None for a in aucs) else -row["val_loss"]
 
 
 def better(row: dict, best: dict | None, tol: float = 1e-4) -> bool:
@@ -297,8 +299,7 @@ def train(data: InteractionSet, model_cfg: PerceptionConfig, cfg: TrainConfig, p
     phase1 = [model.backbone, m2.point_enc, m2.rot_enc, m2.proposal, m2.critic, m1.point_enc, m1.rot_enc, m1.proposal]
     if not model_cfg.conditioned:
         phase1.append(m1.critic)
-    select1 = SELECTION["m2" if model_cfg.conditioned else "m2-independent"]
-    history = run_phase("m2", model, phase1, m2_step, train_set, val_set, cfg, True, select1, progress, epochs=cfg.epochs)
+    history = run_phase("m2", model, phase1, m2_step, train_set, val_set, cfg, True, SELECTION["m2"], progress, epochs=cfg.epochs)
     gen = torch.Generator().manual_seed(cfg.seed + 2)  # the backbone is frozen from here on: features once
     caches = (FeatureCache.build(model, train_set.clouds, gen), FeatureCache.build(model, val_set.clouds, gen) if len(val_set) else None)
     if model_cfg.conditioned:
