@@ -11,7 +11,7 @@ import importlib
 import sys
 
 # Packages that contribute commands, each through ``register(app, bench)``.
-COMMAND_MODULES = ("sim_harness.cli", "sim_harness.experiment_cli", "models.cli", "models.correspondence.cli", "service.cli",
+COMMAND_MODULES = ("sim_harness.cli", "experiments.cli", "models.cli", "models.correspondence.cli", "service.cli",
                    "client.cli")
 
 

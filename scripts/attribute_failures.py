@@ -22,7 +22,7 @@ import numpy as np
 import typer
 
 from biadapt.stats import rate_summary
-from sim_harness.experiment import load_run_config
+from experiments.config import load_run_config
 
 PAIRS = ("ours", "heuristic", "mapped contacts + GT orientations", "GT contacts + network orientations")
 
@@ -36,9 +36,9 @@ def main(
     seed: int = typer.Option(0, help="Episode seed (0: the first episodes of the experiment's own list)."),
 ) -> None:
     from client import BiAdaptClient
-    from sim_harness.adaptation import category_episodes
+    from experiments.adaptation import category_episodes
     from sim_harness.env import BimanualEnv
-    from sim_harness.experiment import novel_categories
+    from experiments.cells import novel_categories
     from sim_harness.oracle import oracle_actions
     from sim_harness.primitive import GripperAction
     from sim_harness.progress import progress_bar

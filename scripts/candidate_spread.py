@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import typer
 
-from sim_harness.experiment import load_run_config
+from experiments.config import load_run_config
 
 
 def main(
@@ -33,9 +33,9 @@ def main(
 ) -> None:
     from models.correspondence import SupportingSet, candidate_spread, get_backbone, map_contacts
     from models.correspondence.mapping import CandidatePair, match_sources, pixel_to_point
-    from sim_harness.adaptation import plan_interactions
+    from experiments.adaptation import plan_interactions
     from sim_harness.env import BimanualEnv
-    from sim_harness.experiment import novel_categories
+    from experiments.cells import novel_categories
 
     try:
         _, task_list = load_run_config(run_dir, tasks)

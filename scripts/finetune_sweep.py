@@ -23,7 +23,7 @@ from pathlib import Path
 import typer
 
 from biadapt.stats import rate_summary
-from sim_harness.experiment import load_config, load_run_config
+from experiments.config import load_config, load_run_config
 
 RECIPE_KEYS = ("steps", "lr", "regulariser", "reg_weight", "invalid_negatives", "push_weight")
 
@@ -58,7 +58,8 @@ def main(
     val_seed: int = typer.Option(1, help="Seed of the validation loop and episodes (the tables use the run's seed)."),
 ) -> None:
     from client import BiAdaptClient
-    from sim_harness.adaptation import InteractionLog, adapted_on, category_episodes, evaluate_version, explore, exploration_summary
+    from experiments.adaptation import InteractionLog, adapted_on, category_episodes, evaluate_version, explore, exploration_summary
+    from experiments.cells import novel_categories
     from sim_harness.env import BimanualEnv
     from sim_harness.progress import progress_bar
     from sim_harness.serving import local_server

@@ -224,7 +224,8 @@ def test_collection_on_an_imported_object_writes_its_dataset(tmp_path, cache):
 
 def test_paper_real_config_parses_and_keeps_the_split_rule():
     from sim_harness.assets.splits import load_splits
-    from sim_harness.experiment import REPO_ROOT, load_config
+    from experiments.config import load_config
+    from experiments.pipeline import REPO_ROOT
 
     config = load_config(REPO_ROOT / "configs" / "paper-real.json")
     splits = load_splits(REPO_ROOT / config.splits)

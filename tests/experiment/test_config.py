@@ -6,9 +6,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sim_harness.adaptation import AdaptConfig, choose_action, plan_interactions
+from experiments.adaptation import AdaptConfig, choose_action, plan_interactions
 from sim_harness.assets.splits import instances_for
-from sim_harness.experiment import Cell, ExperimentConfig, adaptations_needed, load_config, planned_cells
+from experiments.cells import Cell, adaptations_needed, planned_cells
+from experiments.config import ExperimentConfig, load_config
 
 CONFIGS = Path(__file__).resolve().parents[2] / "configs"
 
@@ -103,13 +104,13 @@ def test_harness_side_never_imports_torch():
     import subprocess
     import sys
 
-    code = ("import sys, sim_harness.experiment_cli, sim_harness.experiment, sim_harness.experiment_report, "
-            "sim_harness.adaptation; sys.exit('torch' in sys.modules)")
+    code = ("import sys, experiments.cli, experiments.pipeline, experiments.replicates, experiments.report, "
+            "experiments.adaptation, sim_harness.cli, sim_harness.env; sys.exit('torch' in sys.modules)")
     assert subprocess.run([sys.executable, "-c", code]).returncode == 0
 
 
 def test_a_run_folders_config_and_tasks_are_read_back_and_strangers_refused(tmp_path):
-    from sim_harness.experiment import load_run_config
+    from experiments.config import load_run_config
 
     config = ExperimentConfig(name="t", tasks=("closing", "capping"))
     (tmp_path / "config.json").write_text(json.dumps(config.to_json()))

@@ -5,8 +5,8 @@ import json
 import pytest
 
 from client import BiAdaptClient
-from sim_harness.adaptation import AdaptConfig
-from sim_harness.experiment_cli import run_adapt
+from experiments.adaptation import AdaptConfig
+from experiments.cli import run_adapt
 
 TASK, CATEGORY = "uncapping", "marker"
 

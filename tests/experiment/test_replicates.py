@@ -2,8 +2,8 @@
 
 import json
 
-from sim_harness.experiment import load_config
-from sim_harness.replicates import Replicates, seed_config
+from experiments.config import load_config
+from experiments.replicates import Replicates, seed_config
 
 EPISODES = 3
 

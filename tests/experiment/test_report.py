@@ -2,7 +2,7 @@
 
 import pytest
 
-from sim_harness.experiment_report import paired_test
+from experiments.report import paired_test
 
 
 def _rows(successes):

@@ -9,7 +9,7 @@ import time
 
 RUN = """
 import sys, typer
-from sim_harness.experiment_cli import register
+from experiments.cli import register
 app = typer.Typer(); bench = typer.Typer(); app.add_typer(bench, name="bench"); register(app, bench)
 app(sys.argv[1:])
 """

@@ -18,7 +18,7 @@ import pytest
 
 from client import BiAdaptClient
 from client.wire import WireArray, decode_array
-from sim_harness.adaptation import AdaptConfig, InteractionLog, explore
+from experiments.adaptation import AdaptConfig, InteractionLog, explore
 from sim_harness.assets import list_categories
 from sim_harness.evaluate import PolicySpec, evaluate
 

@@ -15,7 +15,9 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
-from sim_harness.experiment import Cell, Experiment, ExperimentConfig, claim_run_dir
+from experiments.cells import Cell
+from experiments.config import ExperimentConfig, claim_run_dir
+from experiments.pipeline import Experiment
 from sim_harness.pool import Backend, engine_session
 
 
@@ -37,7 +39,7 @@ class Replicates:
         self.runs = [Experiment(seed_config(config, s), self.dir / f"seed-{s}", backend) for s in config.seeds]
 
     def run(self) -> dict:
-        from sim_harness.experiment_report import write_results
+        from experiments.report import write_results
         from sim_harness.progress import stderr
 
         claim_run_dir(self.dir, self.config)

@@ -15,13 +15,12 @@ import json
 from pathlib import Path
 
 from biadapt.stats import rate_summary
-from sim_harness.experiment import (
+from experiments.cells import (
     EFFICIENCY_METHODS,
     PAPER_TABLE1,
     PAPER_TASK_ORDER,
     TABLE1_ORACLES,
     TABLE2_SPLITS,
-    Experiment,
     efficiency_cell,
     planned_cells,
     table1_cell,
@@ -46,7 +45,7 @@ def _fmt(s: dict) -> str:
     return text
 
 
-def collect_summaries(exp: Experiment) -> dict:
+def collect_summaries(exp) -> dict:
     c = exp.config
     b, n, n_eff = c.adapt.budget, c.eval.episodes, c.eval.efficiency_episodes
     out = {"table1": {m: {t: _summary(exp.cell_results(table1_cell(m, t, b), n)) for t in c.tasks} for m in c.table1},
@@ -76,7 +75,7 @@ def paired_test(a: list[dict], b: list[dict]) -> dict:
     return {"n": len(a), "wins": wins, "losses": losses, "difference": 100 * (wins - losses) / len(a), "p": float(p)}
 
 
-def paired_comparisons(exp: Experiment) -> list[dict]:
+def paired_comparisons(exp) -> list[dict]:
     c = exp.config
     b, n = c.adapt.budget, c.eval.episodes
     out = []
@@ -164,7 +163,7 @@ def markdown(s: dict, exp, checks: dict, paired: list[dict], per_seed_paired: di
     return "\n".join(lines)
 
 
-def efficiency_figure(s: dict, exp: Experiment, path: Path) -> None:
+def efficiency_figure(s: dict, exp, path: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -188,7 +187,7 @@ def efficiency_figure(s: dict, exp: Experiment, path: Path) -> None:
     plt.close(fig)
 
 
-def table1_figure(s: dict, exp: Experiment, path: Path) -> None:
+def table1_figure(s: dict, exp, path: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -225,7 +224,7 @@ def attach_seed_rates(pooled, per_seed: list) -> None:
             attach_seed_rates(item, [p[k] for p in per_seed])
 
 
-def write_results(exp, replicates: list[Experiment] | None = None) -> dict:
+def write_results(exp, replicates: list | None = None) -> dict:
     """Writes ``<run>/results/`` and returns the summary the CLI prints.  With ``replicates``
     (the per-seed runs that ``exp`` pools), every cell also gets its per-seed rates and the
     paired tests are given per seed beside the pooled ones."""

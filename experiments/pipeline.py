@@ -5,272 +5,26 @@ Each stage leaves its outputs and a done-marker (``<run>/stages/<stage>.done``),
 skips finished stages; evaluation episodes are appended to one JSONL per cell as they end,
 so a killed run loses no finished episode.  Training and supporting sets run as ``biadapt``
 subprocesses: this process never imports torch, and reaches the models through one local
-server and the client.
-
-What is evaluated (every cell is a method x task x split, on a fixed seeded episode list):
-
-* Table I, on ``novel-unseen``: heuristic; m-where2act and dualafford (their base checkpoints,
-  contacts from the affordance heads, no adaptation); ours (mapped contacts, adapted).
-* Table II, on ``novel-seen`` / ``novel-unseen``: ours w/o AT (affordance contacts,
-  fine-tuned on the same budget: DualAfford fine-tuned, since the Perception Module is
-  DualAfford's collaborative network), ours w/o FA (mapped contacts, base), ours.  Its
-  "Train" column is one number shared by the three rows, as in the paper: the base model
-  on ``train-test`` with contacts mapped from the supporting set, the method's own
-  inference path (adaptation is per novel category, so it does not apply there).
-* Efficiency: ours and DualAfford fine-tuned on the first b interactions, b in ``budgets``.
+server and the client.  What the cells are: ``experiments.cells``.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import os
 import subprocess
 import sys
 import time
-from collections.abc import Iterable
-from dataclasses import dataclass, field
 from pathlib import Path
 
-from biadapt.tasks import TASK_NAMES, get_task
+from experiments.adaptation import InteractionLog, adapt_version, adapted_name, adapted_on, explore
+from experiments.cells import Cell, adaptations_needed, planned_cells, version_for
+from experiments.config import ExperimentConfig, claim_run_dir
 from sim_harness.jsonl import append_json_lines, read_json_lines
-from sim_harness.adaptation import CONTACT_SOURCES, AdaptConfig, InteractionLog, adapt_version, adapted_name, adapted_on, explore
 from sim_harness.pool import Backend, engine_session, make_pool
 from sim_harness.progress import progress_bar, stderr
 
-TABLE1_METHODS = ("heuristic", "m-where2act", "dualafford", "ours")
-# Rows that read simulator knowledge a robot lacks: reported below a rule, never as a method.
-TABLE1_ORACLES = ("oracle-grasps",)  # each object's annotated grasps (the `oracle` policy)
-TABLE2_VARIANTS = ("ours-wo-at", "ours-wo-fa", "ours")
-TABLE2_SPLITS = ("train-test", "novel-seen", "novel-unseen")
-EFFICIENCY_METHODS = ("ours", "dualafford")
-PAPER_TABLE1 = {"ours": [70.00, 67.00, 61.62, 61.12, 59.00], "dualafford": [33.50, 21.90, 19.60, 25.50, 35.00]}
-PAPER_TASK_ORDER = ("unfolding", "opening", "uncapping", "closing", "capping")
 REPO_ROOT = Path(__file__).resolve().parents[1]
-
-
-# ------------------------------------------------------------------------------ config
-@dataclass(frozen=True)
-class CollectSettings:
-    n_interactions: int = 2000  # random interactions per task on training instances
-    interactions_per_state: int = 20
-    workers: int = 1
-
-
-@dataclass(frozen=True)
-class TrainSettings:
-    epochs: int = 40  # phase 1 (backbone, M2, A1)
-    c1_steps: int = 2000  # optimizer steps of the C1 phase
-    affordance_steps: int = 2000  # optimizer steps of the affordance-head phase
-    eval_every: int = 100  # steps between held-out validations of those two phases
-    n_points: int = 1024
-    patience: int = 6  # validations without a better held-out AUC before a phase stops
-    threads: int = 1
-
-
-@dataclass(frozen=True)
-class EvalSettings:
-    episodes: int = 100  # per cell of Tables I and II
-    efficiency_episodes: int = 100  # per point of the efficiency curves
-    workers: int = 1
-
-
-@dataclass(frozen=True)
-class ExperimentConfig:
-    name: str
-    tasks: tuple[str, ...] = TASK_NAMES
-    seed: int = 0
-    seeds: tuple[int, ...] | None = None  # replicates: each seed drives its own whole run (see replicates.py)
-    collect: CollectSettings = field(default_factory=CollectSettings)
-    train: TrainSettings = field(default_factory=TrainSettings)
-    max_sources: int | None = 64  # supporting-set sources per task (seeded subsample)
-    adapt: AdaptConfig = field(default_factory=AdaptConfig)
-    eval: EvalSettings = field(default_factory=EvalSettings)
-    table1: tuple[str, ...] = TABLE1_METHODS
-    table2: tuple[str, ...] = TABLE2_VARIANTS
-    budgets: tuple[int, ...] = (0, 1, 3, 5, 10, 20, 50)  # efficiency curve; () for none
-    # The robot's camera in adaptation and evaluation: a structured-light sensor's depth
-    # (sim_harness/depth_noise.py); collection stays exact, as simulated training data is.
-    depth_noise: bool = False
-    splits: str | None = None  # a splits file (repo-relative), e.g. one mixing real and procedural instances
-    imports: tuple[dict, ...] = ()  # real folders to import first: {"paths": [...], "category", "task"?, "scale"?}
-
-    def __post_init__(self) -> None:
-        for task in self.tasks:
-            get_task(task)
-        for k, spec in enumerate(self.imports):
-            if not isinstance(spec, dict) or not {"paths", "category"} <= set(spec) or set(spec) - {"paths", "category", "task", "scale"}:
-                raise ValueError(f"imports[{k}]: expected {{\"paths\": [...], \"category\": NAME, \"task\"?, \"scale\"?}}, got {spec!r}")
-        _check_names("table1", self.table1, TABLE1_METHODS + TABLE1_ORACLES)
-        if self.seeds is not None and (not self.seeds or len(set(self.seeds)) != len(self.seeds)
-                                       or not all(isinstance(x, int) for x in self.seeds)):
-            raise ValueError(f"seeds must be a non-empty list of distinct integers, got {list(self.seeds)}")
-        _check_names("table2", self.table2, TABLE2_VARIANTS)
-        bad = [b for b in self.budgets if not 0 <= b <= self.adapt.budget]
-        if bad:
-            raise ValueError(f"budgets {bad} must lie in [0, adapt.budget={self.adapt.budget}]")
-
-    def to_json(self) -> dict:
-        return dataclasses.asdict(self)
-
-    @property
-    def learned(self) -> bool:
-        """Whether any cell needs trained models (else only assets and the heuristic run)."""
-        return bool(set(self.table1) - {"heuristic", *TABLE1_ORACLES} or self.table2 or self.budgets)
-
-
-def _check_names(key: str, names: Iterable[str], allowed: tuple[str, ...]) -> None:
-    unknown = [n for n in names if n not in allowed]
-    if unknown:
-        raise ValueError(f"{key}: unknown {unknown}; expected some of {', '.join(allowed)}")
-
-
-def _build(cls, data: dict, where: str):
-    """A dataclass from JSON, refusing unknown keys (a typo should not silently use a default)."""
-    if not isinstance(data, dict):
-        raise ValueError(f"{where}: expected an object, got {type(data).__name__}")
-    fields = {f.name: f for f in dataclasses.fields(cls)}
-    unknown = set(data) - set(fields)
-    if unknown:
-        raise ValueError(f"{where}: unknown keys {sorted(unknown)}; known: {', '.join(fields)}")
-    nested = {"collect": CollectSettings, "train": TrainSettings, "adapt": AdaptConfig, "eval": EvalSettings}
-    kwargs = {}
-    for key, value in data.items():
-        if cls is ExperimentConfig and key in nested:
-            value = _build(nested[key], value, f"{where}.{key}")
-        elif isinstance(value, list):
-            value = tuple(value)
-        kwargs[key] = value
-    try:
-        return cls(**kwargs)
-    except TypeError as err:
-        raise ValueError(f"{where}: {err}") from None
-
-
-def load_config(path: str | Path) -> ExperimentConfig:
-    path = Path(path)
-    try:
-        data = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise ValueError(f"config {path} not found") from None
-    except json.JSONDecodeError as err:
-        raise ValueError(f"config {path} is not valid JSON: {err}") from None
-    return _build(ExperimentConfig, data, str(path))
-
-
-def load_run_config(run_dir: str | Path, tasks: str | None = None) -> tuple[ExperimentConfig, tuple[str, ...]]:
-    """The config a run folder was started with, and which of its tasks ``tasks``
-    (comma-separated; None: all) names, for tools that analyse a finished run."""
-    config = load_config(Path(run_dir) / "config.json")
-    chosen = tuple(t.strip() for t in tasks.split(",")) if tasks else config.tasks
-    unknown = [t for t in chosen if t not in config.tasks]
-    if unknown:
-        raise ValueError(f"{run_dir} has no task {unknown}; it ran {', '.join(config.tasks)}")
-    return config, chosen
-
-
-def claim_run_dir(run_dir: Path, config: ExperimentConfig) -> None:
-    """A run folder belongs to one config: resuming with another would mix results."""
-    path = run_dir / "config.json"
-    current = config.to_json()
-    if path.exists():
-        saved = json.loads(path.read_text())
-        if saved != json.loads(json.dumps(current)):
-            raise ValueError(f"{run_dir} was started with a different config ({path}); use another --run-dir")
-    else:
-        run_dir.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(current, indent=2))
-
-
-# ------------------------------------------------------------------------------ cells
-@dataclass(frozen=True)
-class Cell:
-    """One evaluated combination.  ``policy`` says where contacts come from (``ours``:
-    /map; ``dualafford`` / ``m-where2act``: affordance heads; ``heuristic`` / ``oracle``: no server);
-    ``model`` which checkpoint answers: ``base`` (collaborative), ``m2a``, or one adapted on
-    ``mapped`` / ``affordance`` interactions with ``budget`` of them."""
-
-    policy: str
-    model: str
-    budget: int
-    task: str
-    split: str
-
-    @property
-    def key(self) -> str:
-        return f"{self.policy}.{self.model}-b{self.budget}.{self.task}.{self.split}"
-
-
-def table1_cell(method: str, task: str, budget: int) -> Cell:
-    if method == "oracle-grasps":
-        return Cell("oracle", "none", 0, task, "novel-unseen")
-    model = {"heuristic": "none", "m-where2act": "m2a", "dualafford": "base", "ours": "mapped"}[method]
-    return Cell(method, model, budget if model == "mapped" else 0, task, "novel-unseen")
-
-
-def table2_cell(variant: str, task: str, split: str, budget: int) -> Cell:
-    if split == "train-test":  # before any adaptation: one cell shared by the rows
-        return Cell("ours", "base", 0, task, split)
-    return {"ours-wo-at": Cell("dualafford", "affordance", budget, task, split),
-            "ours-wo-fa": Cell("ours", "base", 0, task, split),
-            "ours": Cell("ours", "mapped", budget, task, split)}[variant]
-
-
-def efficiency_cell(method: str, task: str, budget: int) -> Cell:
-    if budget == 0:
-        return Cell(method, "base", 0, task, "novel-unseen")
-    return Cell(method, "mapped" if method == "ours" else "affordance", budget, task, "novel-unseen")
-
-
-def planned_cells(config: ExperimentConfig) -> dict[Cell, int]:
-    """Every cell the config asks for, with the episodes it needs (shared cells: the most).
-    In evaluation order: the tables' cells of every task first, then the curves' points."""
-    cells: dict[Cell, int] = {}
-
-    def want(cell: Cell, n: int) -> None:
-        cells[cell] = max(n, cells.get(cell, 0))
-
-    b, n, n_eff = config.adapt.budget, config.eval.episodes, config.eval.efficiency_episodes
-    for task in config.tasks:
-        for method in config.table1:
-            want(table1_cell(method, task, b), n)
-        for variant in config.table2:
-            for split in TABLE2_SPLITS:
-                want(table2_cell(variant, task, split, b), n)
-    for task in config.tasks:
-        for method in EFFICIENCY_METHODS:
-            for budget in config.budgets:
-                want(efficiency_cell(method, task, budget), n_eff)
-    return cells
-
-
-def adaptations_needed(config: ExperimentConfig) -> dict[tuple[str, str], set[int]]:
-    """(contact source, task) -> budgets to fine-tune on."""
-    out: dict[tuple[str, str], set[int]] = {}
-    for cell in planned_cells(config):
-        if cell.model in CONTACT_SOURCES:
-            out.setdefault((cell.model, cell.task), set()).add(cell.budget)
-    return out
-
-
-def novel_categories(task: str) -> tuple[str, ...]:
-    from sim_harness.assets.splits import load_splits
-
-    return load_splits().tasks[get_task(task).name].novel
-
-
-def version_for(cell: Cell, episode) -> str | None:
-    """The checkpoint that answers ``episode`` of ``cell`` (None: no server involved)."""
-    if cell.model == "none":
-        return None
-    if cell.model in ("base", "m2a"):
-        return f"{cell.model}-{cell.task}"
-    from sim_harness.assets import category_of
-
-    category = category_of(episode.instance_id)
-    if category not in novel_categories(cell.task):
-        raise ValueError(f"cell {cell.key}: adapted models answer only novel categories, not {episode.instance_id}")
-    return adapted_name(cell.model, cell.task, cell.budget)
 
 
 # ------------------------------------------------------------------------------ episodes on disk
@@ -363,7 +117,7 @@ class Experiment:
         self._stage("assets", self.build_assets)
         with engine_session(self.backend):
             self._run_stages()
-        from sim_harness.experiment_report import write_results
+        from experiments.report import write_results
 
         summary = write_results(self)
         self._save_timings()

@@ -29,8 +29,8 @@ def experiment_command(
     n and 95% intervals, figures and raw JSON in <run>/results/.  With "seeds" in the config,
     each seed runs it all in <run>/seed-<s>/ and <run>/results/ pools them (per-seed rates
     beside each cell, paired tests pooled and per seed).  Resumes after an interruption."""
-    from sim_harness.experiment import load_config
-    from sim_harness.replicates import open_experiment
+    from experiments.config import load_config
+    from experiments.replicates import open_experiment
 
     try:
         cfg = load_config(config)
@@ -76,7 +76,7 @@ def adapt_command(
     /adapt; the adapted checkpoint is kept as a bundle in OUT/bundles/."""
     from contextlib import nullcontext
 
-    from sim_harness.adaptation import AdaptConfig
+    from experiments.adaptation import AdaptConfig
     from sim_harness.serving import local_server
 
     if not server and not checkpoint:
@@ -101,7 +101,7 @@ def adapt_command(
 def run_adapt(url: str, token: str | None, task: str, category: str, contacts: str, config, out: Path, episodes: int = 0) -> dict:
     """One (task, category) through the loop and /adapt; optionally evaluated before and after."""
     from client import BiAdaptClient
-    from sim_harness.adaptation import (InteractionLog, adapt_version, adapted_name, adapted_on, category_episodes,
+    from experiments.adaptation import (InteractionLog, adapt_version, adapted_name, adapted_on, category_episodes,
                                         evaluate_version, explore, exploration_summary)
     from sim_harness.env import BimanualEnv
     from sim_harness.evaluate import summarise

@@ -1,0 +1,124 @@
+"""The cells an experiment evaluates.
+
+What is evaluated (every cell is a method x task x split, on a fixed seeded episode list):
+
+* Table I, on ``novel-unseen``: heuristic; m-where2act and dualafford (their base checkpoints,
+  contacts from the affordance heads, no adaptation); ours (mapped contacts, adapted).
+* Table II, on ``novel-seen`` / ``novel-unseen``: ours w/o AT (affordance contacts,
+  fine-tuned on the same budget: DualAfford fine-tuned, since the Perception Module is
+  DualAfford's collaborative network), ours w/o FA (mapped contacts, base), ours.  Its
+  "Train" column is one number shared by the three rows, as in the paper: the base model
+  on ``train-test`` with contacts mapped from the supporting set, the method's own
+  inference path (adaptation is per novel category, so it does not apply there).
+* Efficiency: ours and DualAfford fine-tuned on the first b interactions, b in ``budgets``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+from biadapt.tasks import get_task
+from experiments.adaptation import CONTACT_SOURCES, adapted_name
+
+if TYPE_CHECKING:
+    from experiments.config import ExperimentConfig
+
+TABLE1_METHODS = ("heuristic", "m-where2act", "dualafford", "ours")
+# Rows that read simulator knowledge a robot lacks: reported below a rule, never as a method.
+TABLE1_ORACLES = ("oracle-grasps",)  # each object's annotated grasps (the `oracle` policy)
+TABLE2_VARIANTS = ("ours-wo-at", "ours-wo-fa", "ours")
+TABLE2_SPLITS = ("train-test", "novel-seen", "novel-unseen")
+EFFICIENCY_METHODS = ("ours", "dualafford")
+PAPER_TABLE1 = {"ours": [70.00, 67.00, 61.62, 61.12, 59.00], "dualafford": [33.50, 21.90, 19.60, 25.50, 35.00]}
+PAPER_TASK_ORDER = ("unfolding", "opening", "uncapping", "closing", "capping")
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One evaluated combination.  ``policy`` says where contacts come from (``ours``:
+    /map; ``dualafford`` / ``m-where2act``: affordance heads; ``heuristic`` / ``oracle``: no server);
+    ``model`` which checkpoint answers: ``base`` (collaborative), ``m2a``, or one adapted on
+    ``mapped`` / ``affordance`` interactions with ``budget`` of them."""
+
+    policy: str
+    model: str
+    budget: int
+    task: str
+    split: str
+
+    @property
+    def key(self) -> str:
+        return f"{self.policy}.{self.model}-b{self.budget}.{self.task}.{self.split}"
+
+
+def table1_cell(method: str, task: str, budget: int) -> Cell:
+    if method == "oracle-grasps":
+        return Cell("oracle", "none", 0, task, "novel-unseen")
+    model = {"heuristic": "none", "m-where2act": "m2a", "dualafford": "base", "ours": "mapped"}[method]
+    return Cell(method, model, budget if model == "mapped" else 0, task, "novel-unseen")
+
+
+def table2_cell(variant: str, task: str, split: str, budget: int) -> Cell:
+    if split == "train-test":  # before any adaptation: one cell shared by the rows
+        return Cell("ours", "base", 0, task, split)
+    return {"ours-wo-at": Cell("dualafford", "affordance", budget, task, split),
+            "ours-wo-fa": Cell("ours", "base", 0, task, split),
+            "ours": Cell("ours", "mapped", budget, task, split)}[variant]
+
+
+def efficiency_cell(method: str, task: str, budget: int) -> Cell:
+    if budget == 0:
+        return Cell(method, "base", 0, task, "novel-unseen")
+    return Cell(method, "mapped" if method == "ours" else "affordance", budget, task, "novel-unseen")
+
+
+def planned_cells(config: ExperimentConfig) -> dict[Cell, int]:
+    """Every cell the config asks for, with the episodes it needs (shared cells: the most).
+    In evaluation order: the tables' cells of every task first, then the curves' points."""
+    cells: dict[Cell, int] = {}
+
+    def want(cell: Cell, n: int) -> None:
+        cells[cell] = max(n, cells.get(cell, 0))
+
+    b, n, n_eff = config.adapt.budget, config.eval.episodes, config.eval.efficiency_episodes
+    for task in config.tasks:
+        for method in config.table1:
+            want(table1_cell(method, task, b), n)
+        for variant in config.table2:
+            for split in TABLE2_SPLITS:
+                want(table2_cell(variant, task, split, b), n)
+    for task in config.tasks:
+        for method in EFFICIENCY_METHODS:
+            for budget in config.budgets:
+                want(efficiency_cell(method, task, budget), n_eff)
+    return cells
+
+
+def adaptations_needed(config: ExperimentConfig) -> dict[tuple[str, str], set[int]]:
+    """(contact source, task) -> budgets to fine-tune on."""
+    out: dict[tuple[str, str], set[int]] = {}
+    for cell in planned_cells(config):
+        if cell.model in CONTACT_SOURCES:
+            out.setdefault((cell.model, cell.task), set()).add(cell.budget)
+    return out
+
+
+def novel_categories(task: str) -> tuple[str, ...]:
+    from sim_harness.assets.splits import load_splits
+
+    return load_splits().tasks[get_task(task).name].novel
+
+
+def version_for(cell: Cell, episode) -> str | None:
+    """The checkpoint that answers ``episode`` of ``cell`` (None: no server involved)."""
+    if cell.model == "none":
+        return None
+    if cell.model in ("base", "m2a"):
+        return f"{cell.model}-{cell.task}"
+    from sim_harness.assets import category_of
+
+    category = category_of(episode.instance_id)
+    if category not in novel_categories(cell.task):
+        raise ValueError(f"cell {cell.key}: adapted models answer only novel categories, not {episode.instance_id}")
+    return adapted_name(cell.model, cell.task, cell.budget)

@@ -1,0 +1,146 @@
+"""An experiment's config: typed settings, loaded from JSON with unknown keys refused, and
+the run folder it claims (a run folder belongs to one config)."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from biadapt.tasks import TASK_NAMES, get_task
+from experiments.adaptation import AdaptConfig
+from experiments.cells import TABLE1_METHODS, TABLE1_ORACLES, TABLE2_VARIANTS
+
+
+@dataclass(frozen=True)
+class CollectSettings:
+    n_interactions: int = 2000  # random interactions per task on training instances
+    interactions_per_state: int = 20
+    workers: int = 1
+
+
+@dataclass(frozen=True)
+class TrainSettings:
+    epochs: int = 40  # phase 1 (backbone, M2, A1)
+    c1_steps: int = 2000  # optimizer steps of the C1 phase
+    affordance_steps: int = 2000  # optimizer steps of the affordance-head phase
+    eval_every: int = 100  # steps between held-out validations of those two phases
+    n_points: int = 1024
+    patience: int = 6  # validations without a better held-out AUC before a phase stops
+    threads: int = 1
+
+
+@dataclass(frozen=True)
+class EvalSettings:
+    episodes: int = 100  # per cell of Tables I and II
+    efficiency_episodes: int = 100  # per point of the efficiency curves
+    workers: int = 1
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    name: str
+    tasks: tuple[str, ...] = TASK_NAMES
+    seed: int = 0
+    seeds: tuple[int, ...] | None = None  # replicates: each seed drives its own whole run (see replicates.py)
+    collect: CollectSettings = field(default_factory=CollectSettings)
+    train: TrainSettings = field(default_factory=TrainSettings)
+    max_sources: int | None = 64  # supporting-set sources per task (seeded subsample)
+    adapt: AdaptConfig = field(default_factory=AdaptConfig)
+    eval: EvalSettings = field(default_factory=EvalSettings)
+    table1: tuple[str, ...] = TABLE1_METHODS
+    table2: tuple[str, ...] = TABLE2_VARIANTS
+    budgets: tuple[int, ...] = (0, 1, 3, 5, 10, 20, 50)  # efficiency curve; () for none
+    # The robot's camera in adaptation and evaluation: a structured-light sensor's depth
+    # (sim_harness/depth_noise.py); collection stays exact, as simulated training data is.
+    depth_noise: bool = False
+    splits: str | None = None  # a splits file (repo-relative), e.g. one mixing real and procedural instances
+    imports: tuple[dict, ...] = ()  # real folders to import first: {"paths": [...], "category", "task"?, "scale"?}
+
+    def __post_init__(self) -> None:
+        for task in self.tasks:
+            get_task(task)
+        for k, spec in enumerate(self.imports):
+            if not isinstance(spec, dict) or not {"paths", "category"} <= set(spec) or set(spec) - {"paths", "category", "task", "scale"}:
+                raise ValueError(f"imports[{k}]: expected {{\"paths\": [...], \"category\": NAME, \"task\"?, \"scale\"?}}, got {spec!r}")
+        _check_names("table1", self.table1, TABLE1_METHODS + TABLE1_ORACLES)
+        if self.seeds is not None and (not self.seeds or len(set(self.seeds)) != len(self.seeds)
+                                       or not all(isinstance(x, int) for x in self.seeds)):
+            raise ValueError(f"seeds must be a non-empty list of distinct integers, got {list(self.seeds)}")
+        _check_names("table2", self.table2, TABLE2_VARIANTS)
+        bad = [b for b in self.budgets if not 0 <= b <= self.adapt.budget]
+        if bad:
+            raise ValueError(f"budgets {bad} must lie in [0, adapt.budget={self.adapt.budget}]")
+
+    def to_json(self) -> dict:
+        return dataclasses.asdict(self)
+
+    @property
+    def learned(self) -> bool:
+        """Whether any cell needs trained models (else only assets and the heuristic run)."""
+        return bool(set(self.table1) - {"heuristic", *TABLE1_ORACLES} or self.table2 or self.budgets)
+
+
+def _check_names(key: str, names: Iterable[str], allowed: tuple[str, ...]) -> None:
+    unknown = [n for n in names if n not in allowed]
+    if unknown:
+        raise ValueError(f"{key}: unknown {unknown}; expected some of {', '.join(allowed)}")
+
+
+def _build(cls, data: dict, where: str):
+    """A dataclass from JSON, refusing unknown keys (a typo should not silently use a default)."""
+    if not isinstance(data, dict):
+        raise ValueError(f"{where}: expected an object, got {type(data).__name__}")
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = set(data) - set(fields)
+    if unknown:
+        raise ValueError(f"{where}: unknown keys {sorted(unknown)}; known: {', '.join(fields)}")
+    nested = {"collect": CollectSettings, "train": TrainSettings, "adapt": AdaptConfig, "eval": EvalSettings}
+    kwargs = {}
+    for key, value in data.items():
+        if cls is ExperimentConfig and key in nested:
+            value = _build(nested[key], value, f"{where}.{key}")
+        elif isinstance(value, list):
+            value = tuple(value)
+        kwargs[key] = value
+    try:
+        return cls(**kwargs)
+    except TypeError as err:
+        raise ValueError(f"{where}: {err}") from None
+
+
+def load_config(path: str | Path) -> ExperimentConfig:
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise ValueError(f"config {path} not found") from None
+    except json.JSONDecodeError as err:
+        raise ValueError(f"config {path} is not valid JSON: {err}") from None
+    return _build(ExperimentConfig, data, str(path))
+
+
+def load_run_config(run_dir: str | Path, tasks: str | None = None) -> tuple[ExperimentConfig, tuple[str, ...]]:
+    """The config a run folder was started with, and which of its tasks ``tasks``
+    (comma-separated; None: all) names, for tools that analyse a finished run."""
+    config = load_config(Path(run_dir) / "config.json")
+    chosen = tuple(t.strip() for t in tasks.split(",")) if tasks else config.tasks
+    unknown = [t for t in chosen if t not in config.tasks]
+    if unknown:
+        raise ValueError(f"{run_dir} has no task {unknown}; it ran {', '.join(config.tasks)}")
+    return config, chosen
+
+
+def claim_run_dir(run_dir: Path, config: ExperimentConfig) -> None:
+    """A run folder belongs to one config: resuming with another would mix results."""
+    path = run_dir / "config.json"
+    current = config.to_json()
+    if path.exists():
+        saved = json.loads(path.read_text())
+        if saved != json.loads(json.dumps(current)):
+            raise ValueError(f"{run_dir} was started with a different config ({path}); use another --run-dir")
+    else:
+        run_dir.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(current, indent=2))
