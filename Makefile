@@ -10,7 +10,7 @@ $(VENV)/.installed: pyproject.toml scripts/setup.sh scripts/setup_vulkan.sh
 
 setup: $(VENV)/.installed
 
-# The small pipeline (collect, train, supporting set, adapt, evaluate: ~3.5 min on 2 cores),
+# The small pipeline (collect, train, supporting set, adapt, evaluate: ~6 min on 2 cores),
 # then the heuristic's table and pictures of both hands at their contact points.
 demo: $(VENV)/.installed
 	$(VENV)/bin/biadapt experiment --config configs/demo.json --run-dir runs/demo
