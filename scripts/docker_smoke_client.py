@@ -70,7 +70,7 @@ def main() -> None:
         kp = src.meta["keypoints_px"]
         source = explicit_source(src.rgb, src.depth, src.intrinsics, src.part_mask, kp["base_grip"], kp["moving_grip"], "smoke-source")
         mapped = client.map(TASK, target.rgb, target.depth, target.intrinsics, target.cam_to_world,
-                            mask=target.part_mask, points=target.points, k=1, sources=[source], seed=args.seed)
+                            mask=target.mask, points=target.points, k=1, sources=[source], seed=args.seed)  # an object mask, as a robot has
         pair = mapped.pairs[0]
         check(mapped.version == VERSION and len(mapped.pairs) == 1 and pair.source_id == "smoke-source"
               and np.allclose(pair.p1, target.points[pair.point_index1]),
