@@ -38,6 +38,10 @@ def test_unknown_keys_and_bad_values_are_refused(tmp_path):
     path.write_text(json.dumps({"name": "x", "table1": ["where2act"]}))
     with pytest.raises(ValueError, match="where2act"):
         load_config(path)
+    for seeds in ([], [0, 0], [0, 1.5]):
+        path.write_text(json.dumps({"name": "x", "seeds": seeds}))
+        with pytest.raises(ValueError, match="seeds"):
+            load_config(path)
 
 
 def test_table_cells_of_every_task_are_evaluated_before_the_curves():
