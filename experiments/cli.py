@@ -23,6 +23,8 @@ def experiment_command(
     run_dir: Path = typer.Option(None, help="Run folder (default runs/<config name>); rerun the same command to resume."),
     backend: BackendName = backend_option(),
     ray_address: str = ray_address_option(),
+    stop_after: str = typer.Option(None, help="Run the stages up to this one and stop, without a report: assets | collect | "
+                                   "train | supporting-set | adapt | evaluate (rerun without it to go on)."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object (Table I, n, goals, paths) last."),
 ) -> None:
     """Assets, collection, training, supporting sets, adaptation and evaluation; tables with
@@ -30,15 +32,21 @@ def experiment_command(
     each seed runs it all in <run>/seed-<s>/ and <run>/results/ pools them (per-seed rates
     beside each cell, paired tests pooled and per seed).  Resumes after an interruption."""
     from experiments.config import load_config
+    from experiments.pipeline import STAGES
     from experiments.replicates import open_experiment
 
     try:
         cfg = load_config(config)
     except ValueError as err:
         raise typer.BadParameter(str(err), param_hint="--config") from None
+    if stop_after is not None and stop_after not in STAGES:
+        raise typer.BadParameter(f"one of {', '.join(STAGES)}", param_hint="--stop-after")
     run_dir = run_dir or Path("runs") / cfg.name
     started = time.perf_counter()
-    summary = open_experiment(cfg, run_dir, make_backend(backend, ray_address)).run()
+    summary = open_experiment(cfg, run_dir, make_backend(backend, ray_address)).run(stop_after)
+    if summary is None:
+        stderr.print(f"stopped after {stop_after} in {run_dir} ({time.perf_counter() - started:.0f} s); rerun without --stop-after to go on")
+        return
     summary["wall_seconds"] = time.perf_counter() - started
     stderr.print((Path(summary["results"]) / "tables.md").read_text())
     stderr.print(f"results in {summary['results']} ({summary['wall_seconds']:.0f} s this invocation)")

@@ -25,6 +25,8 @@ from sim_harness.pool import Backend, engine_session, make_pool
 from sim_harness.progress import progress_bar, stderr
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
+STAGES = ("assets", "collect", "train", "supporting-set", "adapt", "evaluate")
+"""In the order they run (the learned methods' stages are skipped by a rule-only config)."""
 
 
 # ------------------------------------------------------------------------------ episodes on disk
@@ -97,6 +99,7 @@ class Experiment:
         self.dir = Path(run_dir)
         self.results_dir = self.dir / "results"
         self.timings: dict[str, float] = {}
+        self._stop_after: str | None = None
 
     # -- stage bookkeeping
     def _marker(self, stage: str) -> Path:
@@ -112,11 +115,21 @@ class Experiment:
         self._marker(stage).parent.mkdir(parents=True, exist_ok=True)
         self._marker(stage).write_text(json.dumps({"seconds": self.timings[stage], "finished": time.time()}))
 
-    def run(self) -> dict:
+    def run(self, stop_after: str | None = None) -> dict | None:
+        """All stages and the report; with ``stop_after`` (one of ``STAGES``), only the stages
+        up to it, and no report (``None``): e.g. models trained on a big machine today,
+        adaptation and evaluation tomorrow."""
+        if stop_after is not None and stop_after not in STAGES:
+            raise ValueError(f"stop_after must be one of {', '.join(STAGES)}, not {stop_after!r}")
         claim_run_dir(self.dir, self.config)
+        self._stop_after = stop_after
         self._stage("assets", self.build_assets)
+        if stop_after == "assets":
+            return None
         with engine_session(self.backend):
             self._run_stages()
+        if stop_after is not None and stop_after != "evaluate":
+            return None
         from experiments.report import write_results
 
         summary = write_results(self)
@@ -124,13 +137,18 @@ class Experiment:
         return summary
 
     def _run_stages(self) -> None:
+        if not self.config.learned and self._stop_after in ("collect", "train", "supporting-set", "adapt"):
+            return  # a rule-only run has none of these
         if self.config.learned:
-            self._stage("collect", self.collect)
-            self._stage("train", self.train)
-            self._stage("supporting-set", self.supporting_sets)
+            for stage, fn in (("collect", self.collect), ("train", self.train), ("supporting-set", self.supporting_sets)):
+                self._stage(stage, fn)
+                if stage == self._stop_after:
+                    return
         with self._server() as (url, token):
             if self.config.learned:
                 self._stage("adapt", lambda: self.adapt_all(url, token))
+                if self._stop_after == "adapt":
+                    return
             self._stage("evaluate", lambda: self.evaluate_all(url, token))
 
     def _save_timings(self) -> None:

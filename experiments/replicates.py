@@ -38,7 +38,8 @@ class Replicates:
         self.backend = backend
         self.runs = [Experiment(seed_config(config, s), self.dir / f"seed-{s}", backend) for s in config.seeds]
 
-    def run(self) -> dict:
+    def run(self, stop_after: str | None = None) -> dict | None:
+        """Every seed in turn (up to ``stop_after``, see ``Experiment.run``), then the pooled report."""
         from experiments.report import write_results
         from sim_harness.progress import stderr
 
@@ -46,8 +47,8 @@ class Replicates:
         with engine_session(self.backend):  # one Ray session for every seed's stages
             for run in self.runs:
                 stderr.rule(f"seed {run.config.seed}")
-                run.run()
-        return write_results(self, self.runs)
+                run.run(stop_after)
+        return write_results(self, self.runs) if stop_after in (None, "evaluate") else None
 
     def cell_results(self, cell: Cell, n: int) -> list[dict]:
         """The cell's first ``n`` episodes of every seed, seed after seed (paired rows of two

@@ -52,3 +52,16 @@ def test_killed_run_resumes_without_losing_or_repeating_episodes(tmp_path):
     rate = table1["table1"]["heuristic"]["uncapping"]
     assert rate == 100 * sum(r["success"] for r in rows) / EPISODES and 0 <= rate <= 100
     assert (run_dir / "results" / "tables.md").read_text().count("n=8") == 1
+
+
+def test_stop_after_runs_the_stages_up_to_it_and_writes_no_report(tmp_path):
+    config = tmp_path / "heuristic.json"
+    config.write_text(json.dumps({"name": "partial", "tasks": ["uncapping"], "table1": ["heuristic"], "table2": [], "budgets": [],
+                                  "eval": {"episodes": 2, "efficiency_episodes": 1}}))
+    run_dir = tmp_path / "run"
+    wrong = subprocess.run([*_experiment(config, run_dir), "--stop-after", "training"], capture_output=True, text=True, timeout=120)
+    assert wrong.returncode == 2 and "supporting-set" in wrong.stderr and not run_dir.exists()
+    done = subprocess.run([*_experiment(config, run_dir), "--stop-after", "assets"], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert sorted(p.name for p in (run_dir / "stages").iterdir()) == ["assets.done"]
+    assert not (run_dir / "episodes").exists() and not (run_dir / "results").exists()
