@@ -1,5 +1,6 @@
 """Activation and rollback, /propose answering while /adapt trains, and interrupted writes."""
 
+import contextlib
 import json
 import os
 import signal
@@ -31,21 +32,31 @@ def test_activation_and_rollback(client, cloud, server):
 
 
 def test_propose_keeps_answering_while_adapt_trains(client, cloud):
+    """The job is sized to outlast a few proposals on any machine (steps=300: about 12 s of
+    training here); once proposals have been answered across advancing progress, the test
+    only waits for the job to end."""
     seed_actions = client.propose(cloud, TASK, n_samples=4, top_k=4).actions
     trials = [InteractionRecord(cloud, a.p1, a.R1, a.p2, a.R2, i % 2 == 0) for i, a in enumerate(seed_actions)]
-    job = client.adapt("syn-pliers", TASK, trials, steps=60, lr=1e-3, name="adapted-long")
-    answered_during_training = []
-    while (status := client.adapt_status(job.job_id)).status in ("queued", "running"):
-        result = client.propose(cloud, TASK, n_samples=4, top_k=1)
-        if client.adapt_status(job.job_id).status == "running":
-            assert result.version == "v1"
-            answered_during_training.append(status.progress)
-    assert status.status == "succeeded", status.error
-    assert len(answered_during_training) >= 3, "propose must answer while training runs"
-    assert answered_during_training[-1] > answered_during_training[0], "progress advances"
-    assert client.propose(cloud, TASK, n_samples=4, top_k=1).version == "adapted-long"
-    client.activate("v1")
-    client.delete_checkpoint("adapted-long")
+    job = client.adapt("syn-pliers", TASK, trials, steps=300, lr=1e-3, name="adapted-long")
+    try:
+        answered_during_training = []
+        while (status := client.adapt_status(job.job_id)).status in ("queued", "running"):
+            if len(set(answered_during_training)) >= 3:
+                break
+            result = client.propose(cloud, TASK, n_samples=4, top_k=1)
+            if client.adapt_status(job.job_id).status == "running":
+                assert result.version == "v1"
+                answered_during_training.append(status.progress)
+        client.wait_adapt(job.job_id, timeout=600)  # raises if the job failed
+        assert len(answered_during_training) >= 3, "propose must answer while training runs"
+        assert answered_during_training[-1] > answered_during_training[0], "progress advances"
+        assert client.propose(cloud, TASK, n_samples=4, top_k=1).version == "adapted-long"
+    finally:  # the next tests expect v1 active, whatever happened here
+        with contextlib.suppress(Exception):
+            client.wait_adapt(job.job_id, timeout=600)
+        client.activate("v1")
+        with contextlib.suppress(Exception):
+            client.delete_checkpoint("adapted-long")
 
 
 def test_adapt_without_activation_leaves_the_active_version(client, cloud):
