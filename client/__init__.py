@@ -1,6 +1,6 @@
 """Thin client of the Bi-Adapt inference service: httpx, numpy and pydantic only."""
 
-from client._calls import explicit_source
+from client._calls import explicit_source, observed_source
 from client.client import AsyncBiAdaptClient, BiAdaptClient
 from client.errors import (
     AuthError,
@@ -31,4 +31,5 @@ __all__ = [
     "TransportError",
     "UnavailableError",
     "explicit_source",
+    "observed_source",
 ]

@@ -100,6 +100,34 @@ def explicit_source(
     )
 
 
+def observed_source(observation: Any, p1: Sequence[float], p2: Sequence[float], margin: int = 16, align: int = 16) -> dict[str, np.ndarray]:
+    """A source from what the robot saw at a successful trial (an ``Observation``: rgb, depth,
+    intrinsics, cam_to_world, object mask) and its two contact points (world frame): the
+    points projected into the image (each snapped to the nearest object pixel) and the image
+    cropped to the object (plus ``margin`` pixels, the corner on a multiple of ``align`` so
+    grid-based backbones see the same cells) with the intrinsics shifted to the crop, so
+    that 50 of them fit one /adapt request.  Arrays for ``explicit_source(**it)``."""
+    from biadapt.observation import project
+
+    mask = np.asarray(observation.mask).astype(bool)
+    vv, uu = np.nonzero(mask)
+    if len(vv) == 0:
+        raise ValueError("the observation's object mask is empty")
+    uv = project(np.stack([np.asarray(p1, float), np.asarray(p2, float)]), observation.intrinsics, observation.cam_to_world)
+    on_object = np.stack([uu, vv], 1)
+    uv = on_object[[int(np.argmin(((on_object - q) ** 2).sum(1))) for q in uv]]  # (2, 2) int
+    h, w = mask.shape
+    top, left = max(0, (vv.min() - margin) // align * align), max(0, (uu.min() - margin) // align * align)
+    bottom, right = min(h, vv.max() + margin + 1), min(w, uu.max() + margin + 1)
+    intrinsics = np.asarray(observation.intrinsics, np.float32).copy()
+    intrinsics[0, 2] -= left
+    intrinsics[1, 2] -= top
+    crop = (slice(top, bottom), slice(left, right))
+    return {"rgb": np.asarray(observation.rgb)[crop], "depth": np.where(mask, observation.depth, 0)[crop].astype(np.float32),
+            "intrinsics": intrinsics, "mask": mask[crop].astype(np.uint8),
+            "uv1": (uv[0] - [left, top]).astype(np.int64), "uv2": (uv[1] - [left, top]).astype(np.int64)}
+
+
 def propose(
     points: np.ndarray,
     task: str,
@@ -135,6 +163,7 @@ def adapt(
     activate: bool,
     recipe: dict | None = None,
     validation: Sequence[InteractionRecord] | None = None,
+    sources: Sequence[schemas.ExplicitSource] | None = None,
 ) -> Call[schemas.AdaptJobOut]:
     def wire(records: Sequence[InteractionRecord]) -> list[schemas.InteractionIn]:
         return [
@@ -152,7 +181,7 @@ def adapt(
 
     body = schemas.AdaptRequest(
         category=category, task=task, interactions=wire(interactions), steps=steps, lr=lr, seed=seed, name=name, activate=activate,
-        validation=None if validation is None else wire(validation), **(recipe or {}),
+        validation=None if validation is None else wire(validation), sources=None if not sources else list(sources), **(recipe or {}),
     )
     return Call("POST", "/adapt", _model(schemas.AdaptJobOut), json=body.model_dump(exclude_none=True))
 

@@ -136,12 +136,15 @@ class _Api:
         activate: bool = True,
         recipe: dict | None = None,
         validation: Sequence[InteractionRecord] | None = None,
+        sources: Sequence[schemas.ExplicitSource] | None = None,
     ) -> schemas.AdaptJobOut:
         """Start fine-tuning the active version on these trials; returns the queued job.
         ``recipe`` sets the other fine-tuning options of /adapt (regulariser, reg_weight,
         invalid_negatives, push_weight); the critics' AUC on ``validation`` trials, before
-        and after, is written into the result's meta with that on the trials themselves."""
-        return self._send(_calls.adapt(category, task, interactions, steps, lr, seed, name, activate, recipe, validation))
+        and after, is written into the result's meta with that on the trials themselves.
+        ``sources`` (``explicit_source(**observed_source(obs, p1, p2))`` of successful
+        trials) join the task's supporting set in the new version, for as long as it is active."""
+        return self._send(_calls.adapt(category, task, interactions, steps, lr, seed, name, activate, recipe, validation, sources))
 
     def adapt_status(self, job_id: str) -> schemas.AdaptJobOut:
         return self._send(_calls.adapt_status(job_id))

@@ -30,6 +30,7 @@ MAX_PROPOSE_SAMPLES = 8_192  # K * n_samples
 MAX_TOP_K = 256
 MAX_IMAGE_SIDE = 1024  # pixels, each side of every image
 MAX_SOURCES = 16  # explicit /map sources
+MAX_ADAPT_SOURCES = 64  # sources one /adapt adds to its task's supporting set
 MAX_META_BYTES = 64 * 2**10  # a bundle's meta.json
 MAX_META_DEPTH = 16  # nesting of meta.json
 MAX_INTERACTIONS = 4096
@@ -221,9 +222,14 @@ class AdaptRequest(_Body):
     category: str = Field(pattern=r"^[A-Za-z0-9_-]{1,64}$")
     task: TaskName
     interactions: list[InteractionIn] = Field(min_length=1, max_length=MAX_INTERACTIONS)
-    steps: int = Field(default=100, ge=1, le=100_000)
+    steps: int = Field(default=100, ge=0, le=100_000, description="0 keeps the base weights (e.g. to add sources alone)")
     lr: float = Field(default=1e-4, gt=0, le=1.0)
     seed: int = Field(default=0, ge=0)
+    sources: list[ExplicitSource] | None = Field(
+        default=None, max_length=MAX_ADAPT_SOURCES,
+        description="successful contacts on the novel category (object masks only): the new version adds them, after those "
+        "its base added, to the task's supporting set, so /map also maps from them while it is active",
+    )
     regulariser: Literal["anchor", "l2", "none"] = Field(default="anchor", description="what holds the weights near the base (models/finetune.py)")
     reg_weight: float = Field(default=1.0, ge=0.0, le=1e6)
     invalid_negatives: bool = Field(default=True, description="invalid trials teach the critics as failures (else they are left out)")

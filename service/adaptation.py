@@ -8,7 +8,8 @@ from dataclasses import dataclass
 
 from client import schemas
 from service import modelapi, validation
-from service.engine import Engine, load_model
+from service.engine import Engine, load_model, load_version_dir
+from service.inference import explicit_sources
 from service.errors import ApiError
 from service.jobs import JobRunner, JobState, Progress
 from service.store import VersionStore, validate_name
@@ -43,9 +44,10 @@ class FinetuneWork:
     meta: dict
     recipe: dict  # models.finetune's regulariser, reg_weight, invalid_negatives, push_weight
     validation: list | None = None  # held-out trials: the critics' AUC on them goes into meta
+    sources: list | None = None  # models.correspondence.Source: the base's added sources, then the request's
 
     def __call__(self, progress: Progress) -> dict:
-        finetune, save, load = modelapi.resolve("finetune"), modelapi.resolve("save_checkpoint"), modelapi.resolve("load_checkpoint")
+        finetune = modelapi.resolve("finetune")
         critic_metrics = modelapi.resolve("critic_metrics")
         store = VersionStore(self.store_root, sweep=False)
         base = load_model(store.get(self.base_version).path, f"checkpoint {self.base_version!r}", "task")
@@ -54,8 +56,26 @@ class FinetuneWork:
         trials = {"interactions": self.records} | ({"validation": self.validation} if self.validation else {})
         meta = self.meta | {"critics": {f"{key}_{when}": critic_metrics(m, its, self.seed)  # AUC before / after, per set
                                         for key, its in trials.items() for when, m in (("before", base), ("after", model))}}
-        store.create(self.name, lambda d: save(model, d, meta), check=load)
+        store.create(self.name, lambda d: self._write(model, d, meta), check=lambda d: load_version_dir(d, "the result", "task"))
         return {"version": self.name, "activated": False}
+
+    def _write(self, model, directory, meta: dict) -> None:
+        modelapi.resolve("save_checkpoint")(model, directory, meta)
+        if self.sources:
+            modelapi.resolve("SupportingSet")(model.task, self.sources).save(directory / "support")
+
+
+def _added_sources(base, req: schemas.AdaptRequest) -> list:
+    """The result's added sources: those its base added, then the request's (checked now),
+    named after the category so /map's answers say where a contact came from."""
+    inherited = list(base.added_sources.sources) if base.added_sources is not None else []
+    new = explicit_sources(req.sources, "sources", object_masks_only=True) if req.sources else []
+    for i, src in enumerate(new):
+        src.source_id = src.obs_key = f"{req.category}:{len(inherited) + i}:{src.source_id}"
+        src.category = req.category
+    if len(inherited) + len(new) > schemas.MAX_ADAPT_SOURCES * 16:
+        raise ApiError(422, f"a version adds at most {schemas.MAX_ADAPT_SOURCES * 16} sources; its base already added {len(inherited)}", "sources")
+    return inherited + new
 
 
 def start(engine: Engine, runner: JobRunner, req: schemas.AdaptRequest) -> JobState:
@@ -63,6 +83,7 @@ def start(engine: Engine, runner: JobRunner, req: schemas.AdaptRequest) -> JobSt
     base = engine.model_for(task)
     records = _interactions(req.interactions, task)
     held_out = _interactions(req.validation, task, "validation") if req.validation else None
+    sources = _added_sources(base, req)
     recipe = {"regulariser": req.regulariser, "reg_weight": req.reg_weight, "invalid_negatives": req.invalid_negatives,
               "push_weight": req.push_weight}
     name = validate_name(req.name or f"{req.category}-{task}-{time.strftime('%Y%m%d-%H%M%S')}-{time.time_ns() % 10**6:06d}", "name")
@@ -72,8 +93,9 @@ def start(engine: Engine, runner: JobRunner, req: schemas.AdaptRequest) -> JobSt
         "parent": base.name, "adapted_on": req.category, "n_interactions": len(records),
         "n_successes": int(sum(r.success for r in records)), "n_invalid": int(sum(not r.valid for r in records)),
         "steps": req.steps, "lr": req.lr, "seed": req.seed, **recipe,
+        "added_sources": len(sources), "sources_from_request": len(req.sources or []),
     }
-    work = FinetuneWork(str(engine.store.root), base.name, name, records, req.steps, req.lr, req.seed, meta, recipe, held_out)
+    work = FinetuneWork(str(engine.store.root), base.name, name, records, req.steps, req.lr, req.seed, meta, recipe, held_out, sources)
 
     def finish(result: dict) -> dict:
         if req.activate:

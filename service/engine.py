@@ -1,5 +1,6 @@
-"""What the server holds in memory: one loaded model per task (its active version), the
-correspondence backbone and the supporting sets.
+"""What the server holds in memory: one loaded model per task (its active version, with the
+supporting-set sources that version added, if any), the correspondence backbone and the
+supporting sets.
 
 Requests take a reference to a task's ``Loaded`` once and use it to the end, so swapping in
 a new version (a single dict assignment, after the new model is fully loaded) never mixes
@@ -11,6 +12,7 @@ from __future__ import annotations
 import logging
 import threading
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from service import modelapi
@@ -34,11 +36,31 @@ def load_model(path, what: str, field: str) -> Any:
         raise ApiError(422, f"{what} cannot be loaded: {reason}", field) from None
 
 
+def load_version_dir(path: Path, what: str, field: str) -> tuple[Any, Any]:
+    """A version's model and the supporting-set sources it added (``support/``; None when
+    it added none), each checked as ``load_model`` checks the weights."""
+    model = load_model(path, what, field)
+    if not (path / "support").is_dir():
+        return model, None
+    try:
+        added = modelapi.resolve("SupportingSet").load(path / "support")
+    except ApiError:
+        raise
+    except Exception as err:  # noqa: BLE001 - a broken supporting set must not take the server down
+        log.warning("%s: its support/ cannot be loaded", what, exc_info=True)
+        raise ApiError(422, f"{what}: its added supporting-set sources cannot be loaded ({type(err).__name__})", field) from None
+    if added.task != model.task:
+        raise ApiError(422, f"{what}: its added sources are for {added.task!r}, its weights for {model.task!r}", field)
+    added.root = None  # a committed version is not written to: their features stay in memory
+    return model, added
+
+
 @dataclass(frozen=True)
 class Loaded:
     name: str
     task: str
     model: Any  # models.PerceptionModel
+    added_sources: Any = None  # models.correspondence.SupportingSet the version adds to its task's, or None
 
 
 class Engine:
@@ -51,6 +73,7 @@ class Engine:
         self.backbone_error: str | None = None
         self._supporting: dict[str, Any] = {}
         self._supporting_lock = threading.Lock()
+        self._extended: dict[tuple[str, str], Any] = {}  # (task, version) -> supporting set + the version's sources
         self.start_problems: list[str] = []  # what start() skipped, shown by /readyz
 
     def start(self) -> None:
@@ -96,10 +119,10 @@ class Engine:
         info = self.store.get(name)
         if info.task is None:
             raise ApiError(422, f"checkpoint {name!r} names no valid task in its meta.json", "name")
-        model = load_model(info.path, f"checkpoint {name!r}", "name")
+        model, added = load_version_dir(info.path, f"checkpoint {name!r}", "name")
         if model.task != info.task:
             raise ApiError(422, f"checkpoint {name!r} says task {info.task!r} but its weights are for {model.task!r}", "name")
-        return Loaded(name, info.task, model)
+        return Loaded(name, info.task, model, added)
 
     def activate(self, name: str) -> Loaded:
         """Load fully, then write the pointer, then swap: a failure at any step leaves the
@@ -111,6 +134,27 @@ class Engine:
             return loaded
 
     # -- supporting sets, one per task, loaded on first use
+    def sources_for(self, task: str) -> tuple[Any, str | None]:
+        """What /map maps from for ``task``: the task's supporting set plus the sources its
+        active version added (so activating or rolling back a version switches its contacts
+        with its weights), and that version's name."""
+        loaded = self._loaded.get(task)
+        added = loaded.added_sources if loaded is not None else None
+        if added is None:
+            return self.supporting_set(task), None if loaded is None else loaded.name
+        try:
+            base = self.supporting_set(task)
+        except ApiError:
+            return added, loaded.name  # no supporting set configured: the version's own sources alone
+        with self._supporting_lock:
+            key = (task, loaded.name)
+            if key not in self._extended:
+                stale = [k for k in self._extended if k[0] == task]  # one per task: the active version's
+                for k in stale:
+                    del self._extended[k]
+                self._extended[key] = base.extended(added)
+            return self._extended[key], loaded.name
+
     def supporting_set(self, task: str) -> Any:
         with self._supporting_lock:
             if task not in self._supporting:

@@ -79,18 +79,20 @@ def target_observation(req: schemas.MapRequest) -> tuple[Observation, bool]:
     return target, built
 
 
-def _sources(engine: Engine, req: schemas.MapRequest, task: str):
-    """The explicit sources of the request, else the supporting set for the task."""
-    if req.sources is None:
-        return engine.supporting_set(task)
+def explicit_sources(sources: list[schemas.ExplicitSource], field: str, object_masks_only: bool = False) -> list:
+    """Checked ``models.correspondence.Source`` objects from a request's sources
+    (``object_masks_only``: refuse part labels, as for what a robot observed)."""
     source_cls = modelapi.resolve("Source")
     out = []
-    for i, s in enumerate(req.sources):
-        prefix = f"sources.{i}."
+    for i, s in enumerate(sources):
+        prefix = f"{field}.{i}."
         images = validation.image_set(s.rgb, s.depth, s.intrinsics, s.mask, prefix=prefix)
         hw = images["rgb"].shape[:2]
         uv1, uv2 = validation.pixel(s.uv1, hw, prefix + "uv1"), validation.pixel(s.uv2, hw, prefix + "uv2")
-        out.append(source_cls(s.source_id, images["rgb"], images["depth"], images["intrinsics"], images["mask"], uv1.astype(int), uv2.astype(int)))
+        if object_masks_only:
+            validation.object_mask(images["mask"], prefix + "mask")
+        out.append(source_cls(s.source_id, images["rgb"], images["depth"], images["intrinsics"], images["mask"], uv1.astype(int), uv2.astype(int),
+                              obs_key=f"{field}.{i}"))  # each its own image (features are computed once per key)
     return out
 
 
@@ -99,7 +101,8 @@ def map_contacts(engine: Engine, req: schemas.MapRequest) -> schemas.MapResponse
     target, built = target_observation(req)
     if req.k * (1 + req.perturbations) > 64:
         raise bad_input("perturbations", f"k * (1 + perturbations) is at most 64; got {req.k} * {1 + req.perturbations}")
-    sources = _sources(engine, req, task)
+    # the request's sources, else the supporting set with what the active version added
+    sources = explicit_sources(req.sources, "sources") if req.sources is not None else engine.sources_for(task)[0]
     fn, spread = modelapi.resolve("map_contacts"), modelapi.resolve("candidate_spread")
     pairs = _call_model(fn, engine.backbone, target, sources, task=task, k=req.k, distinct_by=req.distinct_by,
                         nms_radius=req.nms_radius, perturbations=req.perturbations, seed=req.seed)

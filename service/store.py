@@ -3,6 +3,7 @@
 Layout under ``root``::
 
     versions/<name>/model.safetensors, meta.json   one committed version each
+    versions/<name>/support/                       sources the version added to its task's supporting set (optional)
     active.json                                    {task: name}
     jobs/<job_id>.json                             adaptation job records (service.jobs)
     .tmp-*/                                         writes in progress (or interrupted)
@@ -29,7 +30,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from biadapt.tasks import TASK_NAMES
-from client.bundle import BUNDLE_FILES, META_FILE, MODEL_FILE, pack_bundle
+from client.bundle import BUNDLE_FILES, META_FILE, MODEL_FILE, SUPPORT_FILES, bundle_members, pack_checkpoint_dir
 from client.schemas import MAX_META_BYTES, MAX_META_DEPTH, VERSION_NAME_MAX, VERSION_NAME_PATTERN
 from service.errors import ApiError, bad_input
 
@@ -123,6 +124,9 @@ def _fsync_dir(path: Path) -> None:
 
 def _fsync_tree(path: Path) -> None:
     for f in path.iterdir():
+        if f.is_dir():
+            _fsync_tree(f)
+            continue
         with open(f, "rb") as fh:
             os.fsync(fh.fileno())
     _fsync_dir(path)
@@ -248,31 +252,35 @@ class VersionStore:
             os.replace(info.path, trash)
             shutil.rmtree(trash, ignore_errors=True)
 
-    # -- bundles: an uncompressed tar holding exactly model.safetensors and meta.json
+    # -- bundles: an uncompressed tar of model.safetensors, meta.json and optionally support/ (client.bundle)
     def export_bundle(self, name: str) -> bytes:
         info = self.get(name)
-        return pack_bundle({fname: (info.path / fname).read_bytes() for fname in BUNDLE_FILES}, mtime=info.created)
+        return pack_checkpoint_dir(info.path, mtime=info.created)
 
     @staticmethod
     def read_bundle(bundle: bytes) -> dict[str, bytes]:
-        """The two files of a bundle, read in memory (nothing is extracted by path).  Members
-        are checked before any is read: plain (not sparse) files, whose sizes add up to no
-        more than the bundle itself, so nothing unpacks to more than was uploaded."""
-        expected = f"a bundle holds exactly the regular files {', '.join(BUNDLE_FILES)}"
+        """The files of a bundle, read in memory (nothing is extracted by path).  Members
+        are checked before any is read: the known names only, plain (not sparse) files,
+        whose sizes add up to no more than the bundle itself, so nothing unpacks to more
+        than was uploaded."""
+        limit = len(BUNDLE_FILES) + len(SUPPORT_FILES)
         try:
             with tarfile.open(fileobj=io.BytesIO(bundle), mode="r:") as tar:
                 members = []
                 for member in tar:
                     members.append(member)
-                    if len(members) > len(BUNDLE_FILES):
-                        raise bad_input("body", f"{expected}; got more members")
-                names = sorted(m.name for m in members)
-                if names != sorted(BUNDLE_FILES):
-                    raise bad_input("body", f"{expected}; got {ascii(names)}")
+                    if len(members) > limit:
+                        raise bad_input("body", f"a bundle holds at most {limit} files; got more members")
+                try:
+                    bundle_members([m.name for m in members])
+                except ValueError as err:
+                    raise bad_input("body", str(err)) from None
+                if len({m.name for m in members}) != len(members):
+                    raise bad_input("body", "a bundle member appears twice")
                 if any(m.issparse() for m in members):
-                    raise bad_input("body", f"{expected}; a sparse member is refused")
+                    raise bad_input("body", "a sparse member is refused")
                 if not all(m.isreg() for m in members):
-                    raise bad_input("body", f"{expected}; got a link or special file")
+                    raise bad_input("body", "a bundle holds regular files only; got a link or special file")
                 if sum(m.size for m in members) > len(bundle):
                     raise bad_input("body", "the members claim more bytes than the bundle holds")
                 files = {m.name: tar.extractfile(m).read() for m in members}  # type: ignore[union-attr]
@@ -283,3 +291,10 @@ class VersionStore:
         except ValueError as err:
             raise bad_input("body", f"the bundle's {err}") from None
         return files
+
+    @staticmethod
+    def write_bundle_files(directory: Path, files: dict[str, bytes]) -> None:
+        """A bundle's files (as ``read_bundle`` checked them) into a version directory."""
+        for name, data in files.items():
+            (directory / name).parent.mkdir(parents=True, exist_ok=True)
+            (directory / name).write_bytes(data)

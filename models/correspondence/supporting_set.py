@@ -131,12 +131,13 @@ class SupportingSet:
         root.mkdir(parents=True, exist_ok=True)
         keys = list(dict.fromkeys(s.obs_key for s in self.sources))
         first = {k: next(s for s in self.sources if s.obs_key == k) for k in keys}
+        size = tuple(max(first[k].rgb.shape[i] for k in keys) for i in (0, 1))  # crops differ: pad to one size
         np.savez_compressed(
             root / "images.npz",
-            rgb=np.stack([first[k].rgb for k in keys]),
-            depth=np.stack([np.where(first[k].mask > 0, first[k].depth, 0).astype(np.float32) for k in keys]),
+            rgb=np.stack([_pad(first[k].rgb, size) for k in keys]),
+            depth=np.stack([_pad(np.where(first[k].mask > 0, first[k].depth, 0).astype(np.float32), size) for k in keys]),
             intrinsics=np.stack([first[k].intrinsics for k in keys]).astype(np.float32),
-            mask=np.stack([first[k].mask for k in keys]).astype(np.uint8),
+            mask=np.stack([_pad(first[k].mask, size) for k in keys]).astype(np.uint8),
         )
         records = [
             {"source_id": s.source_id, "image": keys.index(s.obs_key), "obs_key": s.obs_key, "uv1": s.uv1.tolist(),
@@ -166,6 +167,13 @@ class SupportingSet:
         ]
         return cls(meta["task"], sources, root)
 
+    def extended(self, added: "SupportingSet") -> "SupportingSet":
+        """This set followed by ``added``'s sources (an adapted version's): each part's
+        features come from its own cache, so the base set's are never recomputed."""
+        if added.task != self.task:
+            raise ValueError(f"cannot extend the {self.task!r} supporting set with {added.task!r} sources")
+        return _ExtendedSet(self, added)
+
     def features(self, backbone: Backbone, progress=None) -> SourceFeatures:
         """Source features for ``backbone``: from memory, else the on-disk cache (valid only
         for the same backbone config and the same sources), else computed and cached."""
@@ -180,6 +188,27 @@ class SupportingSet:
                 _write_cache(path, feats, backbone, self.fingerprint)
         self._features[key] = feats
         return feats
+
+
+class _ExtendedSet(SupportingSet):
+    def __init__(self, base: SupportingSet, added: SupportingSet):
+        super().__init__(base.task, base.sources + added.sources)
+        self._parts = (base, added)
+
+    def features(self, backbone: Backbone, progress=None) -> SourceFeatures:
+        key = backbone.cache_key
+        if key not in self._features:
+            a, b = (part.features(backbone, progress) for part in self._parts)
+            self._features[key] = SourceFeatures(a.backbone, np.concatenate([a.contacts, b.contacts]),
+                                                 np.concatenate([a.descriptors, b.descriptors]))
+        return self._features[key]
+
+
+def _pad(image: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """Zeros (no depth, off the object) below and right of ``image``: pixel coordinates and
+    intrinsics stay as they were."""
+    pad = [(0, size[0] - image.shape[0]), (0, size[1] - image.shape[1])] + [(0, 0)] * (image.ndim - 2)
+    return np.pad(image, pad)
 
 
 def _spread_over_images(image_keys: list[str], n: int, seed: int) -> list[int]:

@@ -9,15 +9,15 @@ from starlette.concurrency import run_in_threadpool
 from client import schemas
 from service import modelapi
 from service.auth import require_export_token, require_token
-from service.engine import Engine, load_model
+from service.engine import Engine, load_version_dir
 from service.routes.responses import AUTH_ERRORS, BODY_ERRORS, errors
-from service.store import META_FILE, MODEL_FILE, VersionInfo
+from service.store import VersionInfo
 from service.validation import task_name
 
 router = APIRouter(prefix="/checkpoint", tags=["checkpoints"])
 AUTH = [Depends(require_token)]
 BUNDLE_TYPE = "application/x-tar"
-BUNDLE_BODY = {"requestBody": {"required": True, "description": "the bundle: an uncompressed tar of model.safetensors and meta.json",
+BUNDLE_BODY = {"requestBody": {"required": True, "description": "the bundle: an uncompressed tar of model.safetensors and meta.json (and, for a version that added supporting-set sources, support/supporting_set.json and support/images.npz)",
                                "content": {BUNDLE_TYPE: {"schema": {"type": "string", "format": "binary"}},
                                            "application/octet-stream": {"schema": {"type": "string", "format": "binary"}}}}}
 Name = Path(pattern=schemas.VERSION_NAME_PATTERN, max_length=schemas.VERSION_NAME_MAX, description="a version name")
@@ -54,18 +54,15 @@ def save(body: schemas.SaveRequest, request: Request) -> schemas.CheckpointOut:
 
 
 @router.post("/import", response_model=schemas.CheckpointOut, status_code=201, responses=errors(*BODY_ERRORS, *AUTH_ERRORS, 409),
-             dependencies=AUTH, openapi_extra=BUNDLE_BODY, summary="Add a version from a bundle (tar of model.safetensors + meta.json)")
+             dependencies=AUTH, openapi_extra=BUNDLE_BODY, summary="Add a version from a bundle (tar of model.safetensors + meta.json, and support/ if it added sources)")
 async def import_bundle(request: Request, name: str = Query(pattern=schemas.VERSION_NAME_PATTERN, max_length=schemas.VERSION_NAME_MAX, description="name of the new version")) -> schemas.CheckpointOut:
     """The bundle is checked whole (members, sizes, meta.json, loadable weights) before the
     version is committed; a refused import leaves the store as it was."""
     engine: Engine = request.app.state.engine
     files = engine.store.read_bundle(await request.body())
 
-    def write(d):
-        for fname in (MODEL_FILE, META_FILE):
-            (d / fname).write_bytes(files[fname])
-
-    info = await run_in_threadpool(engine.store.create, name, write, lambda d: load_model(d, "the bundle", "body"))
+    info = await run_in_threadpool(engine.store.create, name, lambda d: engine.store.write_bundle_files(d, files),
+                                   lambda d: load_version_dir(d, "the bundle", "body"))
     return _one(engine, info)
 
 
