@@ -33,12 +33,17 @@ from pathlib import Path
 
 import numpy as np
 
-from client import BiAdaptClient, InteractionRecord
+from client import BiAdaptClient, InteractionRecord, explicit_source, observed_source
 from sim_harness.jsonl import append_json_lines, read_json_lines
 from sim_harness.evaluate import Episode
 from sim_harness.primitive import GripperAction
 
 CONTACT_SOURCES = ("mapped", "affordance")
+# What an adapted version changes (the Table II rows that take each away): ``all`` (the
+# fine-tuned networks and, for mapped contacts with add_sources, the added sources),
+# ``weights`` (the fine-tuned networks alone), ``sources`` (the added sources on the base
+# networks: /adapt with 0 steps).
+ADAPTED_PARTS = ("all", "weights", "sources")
 EXPLORATION_RULES = ("softmax", "epsilon")
 REGULARISERS = ("anchor", "l2", "none")  # as models/finetune.py (the harness does not import it)
 
@@ -60,6 +65,9 @@ class AdaptConfig:
     reg_weight: float = 1.0
     invalid_negatives: bool = True
     push_weight: float = 0.0
+    # contacts that adapt: the loop's successful mapped contacts join the task's supporting set
+    # in the adapted version (so novel-unseen instances map from same-category sources too)
+    add_sources: bool = True
     seed: int = 0
     timeout_s: float = 1800.0  # longest wait for one /adapt job
 
@@ -133,7 +141,9 @@ class InteractionLog:
     """The loop's records on disk, appended one by one so an interrupted loop resumes.
 
     ``interactions.jsonl`` holds one line per interaction (actions, outcome, chosen rank);
-    ``points/<index>.npz`` the observed cloud it was proposed on, written before its line.
+    ``points/<index>.npz`` the observed cloud it was proposed on, and for a success
+    ``sources/<index>.npz`` the robot's view cropped to the object with its two contact
+    pixels (``client.observed_source``), both written before its line.
     """
 
     def __init__(self, directory: str | Path):
@@ -144,9 +154,23 @@ class InteractionLog:
     def rows(self) -> dict[int, dict]:
         return {int(row["index"]): row for row in read_json_lines(self.path)}
 
-    def append(self, row: dict, points: np.ndarray) -> None:
+    def append(self, row: dict, points: np.ndarray, source: dict[str, np.ndarray] | None = None) -> None:
         np.savez(self.dir / "points" / f"{row['index']}.npz", points=np.asarray(points, np.float32))
+        if source is not None:
+            (self.dir / "sources").mkdir(exist_ok=True)
+            np.savez_compressed(self.dir / "sources" / f"{row['index']}.npz", **source)
         append_json_lines(self.path, [row])
+
+    def sources(self, n: int) -> list:
+        """The observed sources of the successes among the first ``n`` interactions, as
+        /adapt takes them (``schemas.ExplicitSource``)."""
+        out = []
+        for i, row in sorted(self.rows().items()):
+            path = self.dir / "sources" / f"{i}.npz"
+            if i < n and row["success"] and path.exists():
+                with np.load(path, allow_pickle=False) as z:
+                    out.append(explicit_source(**{k: z[k] for k in z.files}, source_id=f"{row['instance_id']}.{i}"))
+        return out
 
     def records(self, n: int) -> list[InteractionRecord]:
         """The first ``n`` interactions, in order, as /adapt takes them."""
@@ -189,7 +213,8 @@ def explore(client: BiAdaptClient, env, task: str, contacts: str, config: AdaptC
                "source_id": None if pair is None else pair.source_id, "perturbation": None if pair is None else pair.perturbation,
                "p1": chosen.p1.tolist(), "R1": chosen.R1.tolist(), "p2": chosen.p2.tolist(), "R2": chosen.R2.tolist(),
                **{k: info[k] for k in ("success", "valid", "invalid_reason", "joint_delta", "object_shift")}}
-        log.append(row, observation.points)
+        source = observed_source(observation, chosen.p1, chosen.p2) if info["success"] and contacts == "mapped" else None
+        log.append(row, observation.points, source)
         rows[episode.index] = row
         if progress:
             progress(len(rows), len(plan))
@@ -198,12 +223,13 @@ def explore(client: BiAdaptClient, env, task: str, contacts: str, config: AdaptC
     return done
 
 
-def adapted_name(contacts: str, task: str, budget: int, category: str | None = None) -> str:
+def adapted_name(contacts: str, task: str, budget: int, category: str | None = None, part: str = "all") -> str:
     """Version name of an adapted checkpoint: after the contact source, task, the category
-    when the loop ran on one alone, and the budget."""
-    if category:
-        return f"{contacts}-{task}-{category.replace(':', '_')}-b{budget}"  # partnet:Box -> partnet_Box
-    return f"{contacts}-{task}-b{budget}"
+    when the loop ran on one alone, the budget, and the part it adapts when not all."""
+    if part not in ADAPTED_PARTS:
+        raise ValueError(f"part must be one of {', '.join(ADAPTED_PARTS)}, got {part!r}")
+    scope = f"{task}-{category.replace(':', '_')}" if category else task  # partnet:Box -> partnet_Box
+    return f"{contacts}-{scope}-b{budget}" + ("" if part == "all" else f"-{part}")
 
 
 def adapted_on(task: str, category: str | None = None) -> str:
@@ -213,28 +239,34 @@ def adapted_on(task: str, category: str | None = None) -> str:
     return (category or "_".join(load_splits().tasks[task].novel)).replace(":", "_")
 
 
-def adapt_version(client: BiAdaptClient, base: str, task: str, category: str, records: list[InteractionRecord], name: str,
-                  config: AdaptConfig, bundle_path: str | Path, validation: list[InteractionRecord] | None = None) -> str:
-    """Fine-tune ``base`` on ``records`` via /adapt with the config's recipe, keep the result
-    as a bundle on disk, and return its version name.  A bundle already on disk is imported
-    instead (resume).  The critics' AUC on the records (and on ``validation`` trials), before
-    and after, is in the version's meta under ``critics``."""
-    bundle_path = Path(bundle_path)
+def adapt_version(client: BiAdaptClient, base: str, task: str, category: str, log: InteractionLog, budget: int, name: str,
+                  config: AdaptConfig, contacts: str, part: str = "all", validation: list[InteractionRecord] | None = None) -> str:
+    """/adapt ``base`` on the log's first ``budget`` interactions with the config's recipe,
+    keep the result as a bundle in the log's ``bundles/``, and return its version name.
+    With mapped contacts and ``add_sources``, the successes' observed contacts join the
+    supporting set in the new version; ``part`` ``weights`` leaves them out, ``sources``
+    trains 0 steps (the base networks with the sources).  A bundle already on disk is
+    imported instead (resume).  The critics' AUC on the records (and on ``validation``
+    trials), before and after, is in the version's meta under ``critics``."""
+    bundle_path = log.dir / "bundles" / f"{name}.tar"
     if name in {v.name for v in client.checkpoints().versions}:
         return name
     if bundle_path.exists():
         client.import_checkpoint(bundle_path.read_bytes(), name)
         return name
+    adds_sources = contacts == "mapped" and config.add_sources and part != "weights"
+    if part == "sources" and not adds_sources:
+        raise ValueError(f"{name}: a sources-only version needs mapped contacts and adapt.add_sources")
     client.activate(base)  # /adapt fine-tunes the task's active version
-    job = client.adapt(category, task, records, steps=config.steps, lr=config.lr, seed=config.seed, name=name, activate=False,
-                       recipe=config.recipe, validation=validation)
+    job = client.adapt(category, task, log.records(budget), steps=0 if part == "sources" else config.steps, lr=config.lr, seed=config.seed,
+                       name=name, activate=False, recipe=config.recipe, validation=validation,
+                       sources=log.sources(budget) if adds_sources else None)
     client.wait_adapt(job.job_id, timeout=config.timeout_s)
     bundle_path.parent.mkdir(parents=True, exist_ok=True)
     partial = bundle_path.with_suffix(".partial")
     partial.write_bytes(client.export_checkpoint(name))
     partial.replace(bundle_path)
     return name
-
 
 
 def category_episodes(task: str, split: str, category: str | None, n: int, seed: int = 0) -> list[Episode]:

@@ -6,7 +6,10 @@ What is evaluated (every cell is a method x task x split, on a fixed seeded epis
   contacts from the affordance heads, no adaptation); ours (mapped contacts, adapted).
 * Table II, on ``novel-seen`` / ``novel-unseen``: ours w/o AT (affordance contacts,
   fine-tuned on the same budget: DualAfford fine-tuned, since the Perception Module is
-  DualAfford's collaborative network), ours w/o FA (mapped contacts, base), ours.  Its
+  DualAfford's collaborative network), ours w/o FA (mapped contacts, base), ours; and,
+  to attribute the adaptation's gain, ours with only its fine-tuned networks (``ours-wo-as``:
+  without the added sources) and ours with only its added sources (``ours-wo-ft``: the
+  base networks mapping from the supporting set plus the loop's successes).  Its
   "Train" column is one number shared by the three rows, as in the paper: the base model
   on ``train-test`` with contacts mapped from the supporting set, the method's own
   inference path (adaptation is per novel category, so it does not apply there).
@@ -19,7 +22,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from biadapt.tasks import get_task
-from experiments.adaptation import CONTACT_SOURCES, adapted_name
+from experiments.adaptation import ADAPTED_PARTS, CONTACT_SOURCES, adapted_name
 
 if TYPE_CHECKING:
     from experiments.config import ExperimentConfig
@@ -27,7 +30,7 @@ if TYPE_CHECKING:
 TABLE1_METHODS = ("heuristic", "m-where2act", "dualafford", "ours")
 # Rows that read simulator knowledge a robot lacks: reported below a rule, never as a method.
 TABLE1_ORACLES = ("oracle-grasps",)  # each object's annotated grasps (the `oracle` policy)
-TABLE2_VARIANTS = ("ours-wo-at", "ours-wo-fa", "ours")
+TABLE2_VARIANTS = ("ours-wo-at", "ours-wo-fa", "ours", "ours-wo-as", "ours-wo-ft")
 TABLE2_SPLITS = ("train-test", "novel-seen", "novel-unseen")
 EFFICIENCY_METHODS = ("ours", "dualafford")
 PAPER_TABLE1 = {"ours": [70.00, 67.00, 61.62, 61.12, 59.00], "dualafford": [33.50, 21.90, 19.60, 25.50, 35.00]}
@@ -39,7 +42,8 @@ class Cell:
     """One evaluated combination.  ``policy`` says where contacts come from (``ours``:
     /map; ``dualafford`` / ``m-where2act``: affordance heads; ``heuristic`` / ``oracle``: no server);
     ``model`` which checkpoint answers: ``base`` (collaborative), ``m2a``, or one adapted on
-    ``mapped`` / ``affordance`` interactions with ``budget`` of them."""
+    ``mapped`` / ``affordance`` interactions with ``budget`` of them (``mapped-weights`` /
+    ``mapped-sources``: only that part of the adaptation, see ``ADAPTED_PARTS``)."""
 
     policy: str
     model: str
@@ -64,7 +68,9 @@ def table2_cell(variant: str, task: str, split: str, budget: int) -> Cell:
         return Cell("ours", "base", 0, task, split)
     return {"ours-wo-at": Cell("dualafford", "affordance", budget, task, split),
             "ours-wo-fa": Cell("ours", "base", 0, task, split),
-            "ours": Cell("ours", "mapped", budget, task, split)}[variant]
+            "ours": Cell("ours", "mapped", budget, task, split),
+            "ours-wo-as": Cell("ours", "mapped-weights", budget, task, split),
+            "ours-wo-ft": Cell("ours", "mapped-sources", budget, task, split)}[variant]
 
 
 def efficiency_cell(method: str, task: str, budget: int) -> Cell:
@@ -95,12 +101,18 @@ def planned_cells(config: ExperimentConfig) -> dict[Cell, int]:
     return cells
 
 
-def adaptations_needed(config: ExperimentConfig) -> dict[tuple[str, str], set[int]]:
-    """(contact source, task) -> budgets to fine-tune on."""
-    out: dict[tuple[str, str], set[int]] = {}
+def adapted_model(model: str) -> tuple[str, str] | None:
+    """A cell's model as (contact source, adapted part), or None when it is not adapted."""
+    contacts, _, part = model.partition("-")
+    return (contacts, part or "all") if contacts in CONTACT_SOURCES and (part or "all") in ADAPTED_PARTS else None
+
+
+def adaptations_needed(config: ExperimentConfig) -> dict[tuple[str, str], set[tuple[int, str]]]:
+    """(contact source, task) -> the (budget, part) versions to adapt."""
+    out: dict[tuple[str, str], set[tuple[int, str]]] = {}
     for cell in planned_cells(config):
-        if cell.model in CONTACT_SOURCES:
-            out.setdefault((cell.model, cell.task), set()).add(cell.budget)
+        if (adapted := adapted_model(cell.model)) is not None:
+            out.setdefault((adapted[0], cell.task), set()).add((cell.budget, adapted[1]))
     return out
 
 
@@ -121,4 +133,5 @@ def version_for(cell: Cell, episode) -> str | None:
     category = category_of(episode.instance_id)
     if category not in novel_categories(cell.task):
         raise ValueError(f"cell {cell.key}: adapted models answer only novel categories, not {episode.instance_id}")
-    return adapted_name(cell.model, cell.task, cell.budget)
+    contacts, part = adapted_model(cell.model)
+    return adapted_name(contacts, cell.task, cell.budget, part=part)

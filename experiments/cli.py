@@ -76,6 +76,8 @@ def adapt_command(
     reg_weight: float = typer.Option(1.0, min=0.0, help="Weight of the regulariser."),
     invalid_negatives: bool = typer.Option(True, help="Invalid trials teach the critics as failures (--no-invalid-negatives: left out)."),
     push_weight: float = typer.Option(0.0, min=0.0, help="How hard the proposals are pushed away from failed orientations."),
+    add_sources: bool = typer.Option(True, help="With mapped contacts, the successes' observed contacts join the supporting set in the "
+                                     "adapted version (--no-add-sources: only the networks adapt)."),
     seed: int = typer.Option(0),
     episodes: int = typer.Option(0, min=0, help="Then evaluate base and adapted versions on this many novel-unseen episodes."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object last."),
@@ -92,7 +94,7 @@ def adapt_command(
     try:
         config = AdaptConfig(budget=budget, exploration=exploration, temperature=temperature, epsilon=epsilon, top_k=top_k,
                              perturbations=perturbations, orientations=orientations, steps=steps, lr=lr, regulariser=regulariser,
-                             reg_weight=reg_weight, invalid_negatives=invalid_negatives, push_weight=push_weight, seed=seed)
+                             reg_weight=reg_weight, invalid_negatives=invalid_negatives, push_weight=push_weight, add_sources=add_sources, seed=seed)
     except ValueError as err:
         raise typer.BadParameter(str(err), param_hint="--exploration / --regulariser") from None
     serving = nullcontext((server, token)) if server else local_server([checkpoint], supporting_set)
@@ -124,8 +126,7 @@ def run_adapt(url: str, token: str | None, task: str, category: str, contacts: s
             rows = explore(client, env, task, contacts, config, log, category, progress=lambda d, t: update(d))
         name = adapted_name(contacts, task, config.budget, category)
         with stderr.status(f"/adapt {name}"):
-            adapt_version(client, base, task, adapted_on(task, category), log.records(config.budget), name, config,
-                          log.dir / "bundles" / f"{name}.tar")
+            adapt_version(client, base, task, adapted_on(task, category), log, config.budget, name, config, contacts)
         summary = {"task": task, "category": category, "contacts": contacts, "base": base, "adapted": name,
                    "interactions": len(rows), "successes": sum(r["success"] for r in rows), "valid": sum(r["valid"] for r in rows),
                    "exploration": exploration_summary(rows),

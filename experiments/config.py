@@ -70,6 +70,10 @@ class ExperimentConfig:
                                        or not all(isinstance(x, int) for x in self.seeds)):
             raise ValueError(f"seeds must be a non-empty list of distinct integers, got {list(self.seeds)}")
         _check_names("table2", self.table2, TABLE2_VARIANTS)
+        parts = [v for v in ("ours-wo-as", "ours-wo-ft") if v in self.table2]
+        if parts and not self.adapt.add_sources:
+            raise ValueError(f"table2: {', '.join(parts)} take a part away from adaptation with added sources; "
+                             "with adapt.add_sources false there is none (ours is already ours-wo-as)")
         bad = [b for b in self.budgets if not 0 <= b <= self.adapt.budget]
         if bad:
             raise ValueError(f"budgets {bad} must lie in [0, adapt.budget={self.adapt.budget}]")

@@ -256,24 +256,24 @@ class Experiment:
 
     def adapt_all(self, url: str, token: str) -> None:
         """The loop per (contact source, task) over all the task's novel categories (the
-        budget is the task's total), then /adapt per budget."""
+        budget is the task's total), then /adapt per budget (and per part, for the
+        ablation rows)."""
         from client import BiAdaptClient
 
         self._import_bases(url, token)
         needed = adaptations_needed(self.config)
         env = robot_env(self.config.depth_noise)
         with BiAdaptClient(url, token=token, timeout=300.0) as client:
-            for (contacts, task), budgets in sorted(needed.items()):
+            for (contacts, task), versions in sorted(needed.items()):
                 base = f"base-{task}"
                 client.activate(base)
                 log = InteractionLog(self.dir / "adapt" / contacts / task)
                 with progress_bar(f"adapt {contacts} {task}", total=self.config.adapt.budget) as update:
                     rows = explore(client, env, task, contacts, self.config.adapt, log, progress=lambda d, t: update(d))
-                for budget in sorted(b for b in budgets if b > 0):
-                    name = adapted_name(contacts, task, budget)
+                for budget, part in sorted((b, p) for b, p in versions if b > 0):
+                    name = adapted_name(contacts, task, budget, part=part)
                     with stderr.status(f"/adapt {name} ({sum(r['success'] for r in rows[:budget])}/{budget} successes)"):
-                        adapt_version(client, base, task, adapted_on(task), log.records(budget), name, self.config.adapt,
-                                      log.dir / "bundles" / f"{name}.tar")
+                        adapt_version(client, base, task, adapted_on(task), log, budget, name, self.config.adapt, contacts, part)
 
     def evaluate_all(self, url: str | None, token: str | None) -> None:
         from client import BiAdaptClient

@@ -28,7 +28,8 @@ from experiments.cells import (
 )
 
 LABELS = {"heuristic": "Heuristic", "m-where2act": "M-Where2Act", "dualafford": "DualAfford", "ours": "Ours",
-          "ours-wo-at": "Ours w/o AT", "ours-wo-fa": "Ours w/o FA", "oracle-grasps": "Oracle: annotated grasps"}
+          "ours-wo-at": "Ours w/o AT", "ours-wo-fa": "Ours w/o FA", "ours-wo-as": "Ours w/o added sources",
+          "ours-wo-ft": "Ours w/o fine-tuning", "oracle-grasps": "Oracle: annotated grasps"}
 
 
 def _summary(rows: list[dict]) -> dict:
@@ -59,7 +60,8 @@ def collect_summaries(exp) -> dict:
 
 PAIRED = (("table1", "ours", "dualafford", "novel-unseen"), ("table2", "ours", "ours-wo-fa", "novel-seen"),
           ("table2", "ours", "ours-wo-fa", "novel-unseen"), ("table2", "ours-wo-fa", "ours-wo-at", "novel-seen"),
-          ("table2", "ours-wo-fa", "ours-wo-at", "novel-unseen"))
+          ("table2", "ours-wo-fa", "ours-wo-at", "novel-unseen"), ("table2", "ours-wo-as", "ours-wo-fa", "novel-unseen"),
+          ("table2", "ours-wo-ft", "ours-wo-fa", "novel-unseen"))
 
 
 def paired_test(a: list[dict], b: list[dict]) -> dict:

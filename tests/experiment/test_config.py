@@ -8,7 +8,8 @@ import pytest
 
 from experiments.adaptation import AdaptConfig, choose_action, plan_interactions
 from sim_harness.assets.splits import instances_for
-from experiments.cells import Cell, adaptations_needed, planned_cells
+from experiments.cells import Cell, adaptations_needed, planned_cells, version_for
+from sim_harness.evaluate import Episode
 from experiments.config import ExperimentConfig, load_config
 
 CONFIGS = Path(__file__).resolve().parents[2] / "configs"
@@ -53,6 +54,10 @@ def test_table_cells_of_every_task_are_evaluated_before_the_curves():
     assert {c.task for c in cells[:first]} == {"closing", "capping"}  # a cut-short run leaves whole tables
 
 
+def planned_keys(config) -> str:
+    return " ".join(c.key for c in planned_cells(config))
+
+
 def test_cells_are_shared_and_sized_by_their_largest_use():
     config = ExperimentConfig(name="t", tasks=("closing",))
     cells = planned_cells(config)
@@ -60,8 +65,15 @@ def test_cells_are_shared_and_sized_by_their_largest_use():
     assert cells[Cell("ours", "mapped", 50, "closing", "novel-unseen")] == 100
     # DualAfford at b=0 is Table I's DualAfford; w/o AT is DualAfford fine-tuned on 50.
     assert Cell("dualafford", "base", 0, "closing", "novel-unseen") in cells
-    assert adaptations_needed(config) == {("mapped", "closing"): {1, 3, 5, 10, 20, 50},
-                                          ("affordance", "closing"): {1, 3, 5, 10, 20, 50}}
+    curve = {(b, "all") for b in (1, 3, 5, 10, 20, 50)}
+    # the ablation rows adapt only the weights, or only the sources, at the table's budget
+    assert adaptations_needed(config) == {("mapped", "closing"): curve | {(50, "weights"), (50, "sources")},
+                                          ("affordance", "closing"): curve}
+    assert version_for(Cell("ours", "mapped-sources", 50, "closing", "novel-unseen"), Episode(0, "box-0", "closing", 0)) == \
+        "mapped-closing-b50-sources"
+    with pytest.raises(ValueError, match="add_sources"):
+        ExperimentConfig(name="t", adapt=AdaptConfig(add_sources=False))
+    assert "ours-wo-ft" not in planned_keys(ExperimentConfig(name="t", table2=("ours", "ours-wo-fa"), adapt=AdaptConfig(add_sources=False)))
 
 
 def test_interaction_plan_cycles_over_seen_instances_only():

@@ -37,6 +37,10 @@ def test_loop_adapts_and_evaluates(served, tmp_path):
     with BiAdaptClient(url) as client:
         meta = client.checkpoint(summary["adapted"]).checkpoint.meta
     assert meta["adapted_on"] == CATEGORY and meta["n_interactions"] == 3 and meta["parent"] == "local-0"
+    # contacts that adapt: each success's observed contacts, and only those, join the version's sources
+    successes = sorted(r["index"] for r in rows if r["success"])
+    assert sorted(int(p.stem) for p in (tmp_path / "loop" / "sources").glob("*.npz")) == successes
+    assert meta["added_sources"] == len(successes) == summary["successes"]
 
 
 def test_loop_resumes_without_repeating_interactions(served, tmp_path):
