@@ -199,7 +199,8 @@ def demo_command(
 def check_physics_command(
     episodes: int = typer.Option(40, min=1, help="Seeded episodes per task (cycling train-test, novel-seen, novel-unseen)."),
     tasks: list[str] = typer.Option(None, "--tasks", help=f"Tasks to check (repeat the option); default all: {', '.join(TASK_NAMES)}."),
-    factor: int = typer.Option(4, min=2, help="The reference runs this many times the chosen solver iterations."),
+    factor: int = typer.Option(4, min=2, help="The reference runs this many times the chosen solver iterations (or a time step this many times shorter)."),
+    refine: str = typer.Option("iterations", help="What the reference refines: iterations (x FACTOR) | timestep (/ FACTOR, the same motion in time)."),
     policy: str = typer.Option("heuristic", help="Scripted policy that acts: heuristic | oracle."),
     position_iterations: int = typer.Option(None, min=1, help="Solver position iterations to check (default: the harness's)."),
     velocity_iterations: int = typer.Option(None, min=1, help="Solver velocity iterations to check (default: the harness's)."),
@@ -208,8 +209,8 @@ def check_physics_command(
     out: Path = typer.Option(None, help="Write the full report, every episode's outcome at both settings, here (JSON)."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object last."),
 ) -> None:
-    """Rerun seeded episodes (both hands, and each hand alone) at the chosen solver iterations and at FACTOR x them; report the share whose outcome (success, validity, dual-check relabel) is the same."""
-    from sim_harness.physics_check import CHECK_POLICIES, check_physics
+    """Rerun seeded episodes (both hands, and each hand alone) at the chosen solver settings and at FACTOR x the iterations (or the time step / FACTOR); report the share whose outcome (success, validity, dual-check relabel) is the same."""
+    from sim_harness.physics_check import CHECK_POLICIES, REFINEMENTS, check_physics
     from sim_harness.scene import PhysicsConfig
 
     tasks = list(tasks or TASK_NAMES)
@@ -218,12 +219,14 @@ def check_physics_command(
         raise typer.BadParameter(f"unknown task(s) {', '.join(unknown)}; expected some of {', '.join(TASK_NAMES)}", param_hint="--tasks")
     if policy not in CHECK_POLICIES:
         raise typer.BadParameter(f"unknown policy {policy!r}; expected {', '.join(CHECK_POLICIES)}", param_hint="--policy")
+    if refine not in REFINEMENTS:
+        raise typer.BadParameter(f"unknown refinement {refine!r}; expected {', '.join(REFINEMENTS)}", param_hint="--refine")
     default = PhysicsConfig()
     physics = PhysicsConfig(solver_position_iterations=position_iterations or default.solver_position_iterations,
                             solver_velocity_iterations=velocity_iterations or default.solver_velocity_iterations)
-    with progress_bar(f"check physics {physics.solver_position_iterations}/{physics.solver_velocity_iterations} vs x{factor}",
+    with progress_bar(f"check physics {physics.solver_position_iterations}/{physics.solver_velocity_iterations} vs {refine} x{factor}",
                       total=2 * episodes * len(tasks)) as update:
-        report = check_physics(tasks, episodes, physics, factor, policy, workers, seed, progress=lambda d, t: update(d))
+        report = check_physics(tasks, episodes, physics, factor, policy, workers, seed, progress=lambda d, t: update(d), refine=refine)
     for task, row in report["tasks"].items():
         stderr.print(f"{task}: agreement {row['agreement']:.3f} over {row['episodes']} episodes, successes {row['successes']}")
     stderr.print(f"min agreement {report['min_agreement']:.3f}")
@@ -231,7 +234,7 @@ def check_physics_command(
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(json.dumps(report, indent=1))
     if json_out:
-        print(json.dumps({k: report[k] for k in ("tasks", "min_agreement", "policy", "factor", "physics")}))
+        print(json.dumps({k: report[k] for k in ("tasks", "min_agreement", "policy", "factor", "refine", "physics")}))
 
 
 def render_views_command(

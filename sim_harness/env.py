@@ -22,7 +22,7 @@ from biadapt.tasks import get_task
 from sim_harness.assets import ObjectAsset, load_instance
 from sim_harness.camera import CameraConfig, CameraPlacement, RGBDCamera, keypoint_pixels
 from sim_harness.depth_noise import DepthNoise
-from sim_harness.primitive import GripperAction, PrimitiveConfig, TrialOutcome, run_primitive
+from sim_harness.primitive import GripperAction, PrimitiveConfig, TrialOutcome, run_primitive, steps_per_240hz_step
 from sim_harness.scene import PhysicsConfig, SimScene
 from sim_harness.tasks import get_sim_task
 
@@ -33,7 +33,7 @@ class EnvConfig:
     primitive: PrimitiveConfig = field(default_factory=PrimitiveConfig)
     physics: PhysicsConfig = field(default_factory=PhysicsConfig)
     dual_check: bool = True  # a success one hand alone achieves is relabelled a failure
-    settle_steps: int = 240
+    settle_steps: int = 240  # at 240 Hz, like the primitive's budgets (scaled for a finer time step)
     depth_noise: DepthNoise | None = None  # a structured-light sensor's depth instead of the exact one
     render: bool = True  # False: no camera, reset returns no observation (scripted policies, physics checks)
 
@@ -41,6 +41,7 @@ class EnvConfig:
 class BimanualEnv:
     def __init__(self, config: EnvConfig = EnvConfig()):
         self.config = config
+        self._primitive = config.primitive.for_timestep(config.physics.timestep)  # the same motion at any time step
         self.sim: SimScene | None = None
         self.camera: RGBDCamera | None = None
         self.asset: ObjectAsset | None = None
@@ -63,7 +64,7 @@ class BimanualEnv:
         joint_value = options.get("joint_value")
         if joint_value is None:
             joint_value = sim_task.initial_joint_value(self.asset.joint, rng)
-        self.sim.place_object_on_ground(float(joint_value), self.config.settle_steps)
+        self.sim.place_object_on_ground(float(joint_value), self.config.settle_steps * steps_per_240hz_step(self.config.physics.timestep))
         self._start_state = self.sim.snapshot()
         self.observation = self._observe(rng, seed) if self.config.render else None
         return self.observation, {"joint_value": self.sim.joint_value(), "instance_id": self.asset.instance_id}
@@ -98,7 +99,7 @@ class BimanualEnv:
     def grasp_picture(self, action_pair: tuple[GripperAction, GripperAction]) -> "np.ndarray":
         """RGB (H, W, 3) of both hands closed at their contact points, from the reset camera."""
         self.sim.restore(self._start_state)
-        run_primitive(self.sim, self.task, list(action_pair), self.config.primitive, stop_after_grasp=True)
+        run_primitive(self.sim, self.task, list(action_pair), self._primitive, stop_after_grasp=True)
         placement = CameraPlacement(**self.observation.meta["camera"])
         return self.camera.render_rgb(placement)
 
@@ -108,7 +109,7 @@ class BimanualEnv:
     # -- helpers ------------------------------------------------------------------------------
     def _trial(self, actions: list[GripperAction | None]) -> TrialOutcome:
         self.sim.restore(self._start_state)
-        return run_primitive(self.sim, self.task, actions, self.config.primitive)
+        return run_primitive(self.sim, self.task, actions, self._primitive)
 
     def _load(self, obj) -> None:
         """A fresh scene on every reset: PhysX keeps contact caches that a state snapshot does

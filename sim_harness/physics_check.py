@@ -1,11 +1,12 @@
-"""``biadapt check physics``: do outcomes survive more solver iterations?
+"""``biadapt check physics``: do outcomes survive more solver iterations, or a finer time step?
 
 A result measured in simulation is only as good as the solver's convergence: if an episode
 succeeds at the chosen iterations and fails at four times as many, the table measures the
 solver, not the policy.  So this reruns a fixed, seeded list of episodes per task with a
 scripted policy (both hands, and each hand alone: the dual check) at the chosen settings
-and at ``factor`` times their position and velocity iterations, and reports the share of
-episodes whose outcome is the same.  The outcome of an episode is (success after the dual
+and at a refined reference: ``factor`` times their position and velocity iterations
+(``refine="iterations"``), or the time step divided by ``factor`` with the same motion in
+time (``refine="timestep"``); and reports the share of episodes whose outcome is the same.  The outcome of an episode is (success after the dual
 check, validity, whether the dual check relabelled it).
 
 Episodes cycle over the task's three evaluation splits (train-test, novel-seen,
@@ -34,9 +35,17 @@ def check_episodes(task: str, n: int, seed: int = 0) -> list[Episode]:
     return [dataclasses.replace(episode, index=i) for i, episode in enumerate(picked)]
 
 
-def scaled(physics: PhysicsConfig, factor: int) -> PhysicsConfig:
-    return dataclasses.replace(physics, solver_position_iterations=physics.solver_position_iterations * factor,
-                               solver_velocity_iterations=physics.solver_velocity_iterations * factor)
+REFINEMENTS = ("iterations", "timestep")
+
+
+def refined(physics: PhysicsConfig, factor: int, refine: str = "iterations") -> PhysicsConfig:
+    """The reference settings: ``factor`` x the solver iterations, or the time step / ``factor``."""
+    if refine == "timestep":
+        return dataclasses.replace(physics, timestep=physics.timestep / factor)
+    if refine == "iterations":
+        return dataclasses.replace(physics, solver_position_iterations=physics.solver_position_iterations * factor,
+                                   solver_velocity_iterations=physics.solver_velocity_iterations * factor)
+    raise ValueError(f"refine must be one of {', '.join(REFINEMENTS)}, got {refine!r}")
 
 
 def outcome(info: dict) -> tuple[bool, bool, bool]:
@@ -84,13 +93,13 @@ def _run_job(worker: _CheckWorker, job: _Job) -> tuple[_Job, dict]:
 
 def check_physics(tasks: list[str], episodes: int, physics: PhysicsConfig = PhysicsConfig(), factor: int = 4,
                   policy: str = "heuristic", workers: int = 1, seed: int = 0,
-                  progress: Callable[[int, int], None] | None = None) -> dict:
-    """Agreement per task between ``physics`` and ``factor`` x its iterations."""
+                  progress: Callable[[int, int], None] | None = None, refine: str = "iterations") -> dict:
+    """Agreement per task between ``physics`` and its refinement (see ``refined``)."""
     if policy not in CHECK_POLICIES:
         raise ValueError(f"policy must be one of {', '.join(CHECK_POLICIES)}, got {policy!r}")
     if factor < 2:
         raise ValueError(f"factor must be at least 2, got {factor}")
-    settings = {"chosen": physics, "more": scaled(physics, factor)}
+    settings = {"chosen": physics, "more": refined(physics, factor, refine)}
     plans = {task: check_episodes(task, episodes, seed) for task in tasks}
     jobs = [_Job(e, p) for task in tasks for e in plans[task] for p in settings.values()]
     results: dict = {}
@@ -102,7 +111,7 @@ def check_physics(tasks: list[str], episodes: int, physics: PhysicsConfig = Phys
                 progress(len(results), len(jobs))
     finally:
         pool.close()
-    report: dict = {"tasks": {}, "policy": policy, "factor": factor, "seed": seed,
+    report: dict = {"tasks": {}, "policy": policy, "factor": factor, "refine": refine, "seed": seed,
                     "physics": {name: dataclasses.asdict(p) for name, p in settings.items()}, "episodes": {}}
     for task in tasks:
         rows = []

@@ -15,6 +15,7 @@ A trial is *invalid*, not failed, when the hands touch the object before the las
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -43,6 +44,22 @@ class PrimitiveConfig:
     @property
     def total_steps(self) -> int:
         return self.approach_steps + self.close_steps + self.pull_steps + self.settle_steps
+
+    def for_timestep(self, timestep: float) -> "PrimitiveConfig":
+        """The same motion in time at ``timestep`` (a 240 Hz divisor, e.g. 1/480): every step
+        budget times 240 Hz / the rate, so a finer time step changes the solver, not the act."""
+        k = steps_per_240hz_step(timestep)
+        return dataclasses.replace(self, approach_steps=self.approach_steps * k, close_steps=self.close_steps * k,
+                                   pull_steps=self.pull_steps * k, settle_steps=self.settle_steps * k,
+                                   contact_check_every=self.contact_check_every * k)
+
+
+def steps_per_240hz_step(timestep: float) -> int:
+    """How many steps of ``timestep`` make one 1/240 s step (ValueError unless a whole number)."""
+    k = round(1.0 / (240.0 * timestep))
+    if k < 1 or abs(k * timestep * 240.0 - 1.0) > 1e-6:
+        raise ValueError(f"the time step must be 1/240 s divided by a whole number, got {timestep}")
+    return k
 
 
 @dataclass(frozen=True)

@@ -4,6 +4,8 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 from sim_harness.physics_check import check_episodes, outcome
 
 
@@ -40,3 +42,25 @@ def test_check_physics_cli_refuses_an_unknown_task():
     out = subprocess.run([sys.executable, "-m", "biadapt.cli", "check", "physics", "--tasks", "bogus"], capture_output=True,
                          text=True, timeout=300)
     assert out.returncode == 2 and "--tasks" in out.stderr and "Traceback" not in out.stderr
+
+
+def test_a_finer_time_step_keeps_the_motion_in_time():
+    from sim_harness.physics_check import refined
+    from sim_harness.primitive import PrimitiveConfig
+    from sim_harness.scene import PhysicsConfig
+
+    base, fine = PrimitiveConfig(), PrimitiveConfig().for_timestep(1 / 480)
+    assert fine.total_steps == 2 * base.total_steps and fine.contact_check_every == 2 * base.contact_check_every
+    assert PrimitiveConfig().for_timestep(1 / 240) == base
+    with pytest.raises(ValueError, match="whole number"):
+        base.for_timestep(1 / 300)
+    assert refined(PhysicsConfig(), 2, "timestep").timestep == PhysicsConfig().timestep / 2
+    assert refined(PhysicsConfig(), 2, "timestep").solver_position_iterations == PhysicsConfig().solver_position_iterations
+
+
+def test_check_physics_refines_the_time_step_on_request(tmp_path):
+    out = subprocess.run([sys.executable, "-m", "biadapt.cli", "check", "physics", "--episodes", "1", "--tasks", "uncapping",
+                          "--refine", "timestep", "--factor", "2", "--json"], capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    brief = json.loads(out.stdout.strip().splitlines()[-1])
+    assert brief["refine"] == "timestep" and brief["physics"]["more"]["timestep"] == brief["physics"]["chosen"]["timestep"] / 2
