@@ -204,6 +204,7 @@ def check_physics_command(
     policy: str = typer.Option("heuristic", help="Scripted policy that acts: heuristic | oracle."),
     position_iterations: int = typer.Option(None, min=1, help="Solver position iterations to check (default: the harness's)."),
     velocity_iterations: int = typer.Option(None, min=1, help="Solver velocity iterations to check (default: the harness's)."),
+    rate: int = typer.Option(None, min=240, help="Simulation rate to check, in Hz, a multiple of 240 (default: the harness's, 240)."),
     workers: int = typer.Option(1, min=1, help="Simulation worker processes."),
     seed: int = typer.Option(0, help="Seed of the episode lists."),
     out: Path = typer.Option(None, help="Write the full report, every episode's outcome at both settings, here (JSON)."),
@@ -221,10 +222,13 @@ def check_physics_command(
         raise typer.BadParameter(f"unknown policy {policy!r}; expected {', '.join(CHECK_POLICIES)}", param_hint="--policy")
     if refine not in REFINEMENTS:
         raise typer.BadParameter(f"unknown refinement {refine!r}; expected {', '.join(REFINEMENTS)}", param_hint="--refine")
+    if rate is not None and rate % 240:
+        raise typer.BadParameter(f"the rate must be a multiple of 240 Hz (the primitive's budgets are set at 240 Hz), got {rate}", param_hint="--rate")
     default = PhysicsConfig()
-    physics = PhysicsConfig(solver_position_iterations=position_iterations or default.solver_position_iterations,
+    physics = PhysicsConfig(timestep=1.0 / rate if rate else default.timestep,
+                            solver_position_iterations=position_iterations or default.solver_position_iterations,
                             solver_velocity_iterations=velocity_iterations or default.solver_velocity_iterations)
-    with progress_bar(f"check physics {physics.solver_position_iterations}/{physics.solver_velocity_iterations} vs {refine} x{factor}",
+    with progress_bar(f"check physics {round(1 / physics.timestep)} Hz {physics.solver_position_iterations}/{physics.solver_velocity_iterations} vs {refine} x{factor}",
                       total=2 * episodes * len(tasks)) as update:
         report = check_physics(tasks, episodes, physics, factor, policy, workers, seed, progress=lambda d, t: update(d), refine=refine)
     for task, row in report["tasks"].items():

@@ -64,3 +64,8 @@ def test_check_physics_refines_the_time_step_on_request(tmp_path):
     assert out.returncode == 0, out.stderr[-2000:]
     brief = json.loads(out.stdout.strip().splitlines()[-1])
     assert brief["refine"] == "timestep" and brief["physics"]["more"]["timestep"] == brief["physics"]["chosen"]["timestep"] / 2
+
+
+def test_check_physics_refuses_a_rate_the_primitive_cannot_keep():
+    out = subprocess.run([sys.executable, "-m", "biadapt.cli", "check", "physics", "--rate", "300"], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2 and "multiple of 240" in out.stderr
