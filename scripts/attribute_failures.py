@@ -2,14 +2,14 @@
 orientations the networks give them?  Four action pairs run on the same seeded episodes:
 
 - ours: mapped contacts (/map), oriented and ranked by /propose (the base model: Ours w/o FA);
-- heuristic: ground-truth grasp points and orientations (the simulator's, not observable);
-- mapped contacts + ground-truth orientations: the chosen pair of `ours`, turned like the heuristic;
-- ground-truth contacts + network orientations: /propose on the heuristic's two points.
+- oracle grasps: ground-truth grasp points and orientations (the simulator's, not observable);
+- mapped contacts + ground-truth orientations: the chosen pair of `ours`, turned like the oracle's;
+- ground-truth contacts + network orientations: /propose on the oracle's two points.
 
-If swapping in ground-truth contacts recovers the heuristic's rate, correspondence is the
+If swapping in ground-truth contacts recovers the oracle's rate, correspondence is the
 bottleneck; if swapping in ground-truth orientations does, the networks are.
 
-    python scripts/attribute_failures.py --run-dir runs/paper-cpu --episodes 30 --out results/paper-cpu/attribution
+    python scripts/attribute_failures.py --run-dir runs/paper-cpu/seed-0 --episodes 20 --out results/paper-cpu-yardstick/seed-0/attribution
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ import typer
 from biadapt.stats import rate_summary
 from experiments.config import load_run_config
 
-PAIRS = ("ours", "heuristic", "mapped contacts + GT orientations", "GT contacts + network orientations")
+PAIRS = ("ours", "oracle grasps", "mapped contacts + GT orientations", "GT contacts + network orientations")
 
 
 def main(
