@@ -134,26 +134,24 @@ class Engine:
             return loaded
 
     # -- supporting sets, one per task, loaded on first use
-    def sources_for(self, task: str) -> tuple[Any, str | None]:
+    def sources_for(self, task: str) -> Any:
         """What /map maps from for ``task``: the task's supporting set plus the sources its
         active version added (so activating or rolling back a version switches its contacts
-        with its weights), and that version's name."""
+        with its weights)."""
         loaded = self._loaded.get(task)
-        added = loaded.added_sources if loaded is not None else None
-        if added is None:
-            return self.supporting_set(task), None if loaded is None else loaded.name
+        if loaded is None or loaded.added_sources is None:
+            return self.supporting_set(task)
         try:
             base = self.supporting_set(task)
         except ApiError:
-            return added, loaded.name  # no supporting set configured: the version's own sources alone
+            return loaded.added_sources  # no supporting set configured: the version's own sources alone
         with self._supporting_lock:
             key = (task, loaded.name)
             if key not in self._extended:
-                stale = [k for k in self._extended if k[0] == task]  # one per task: the active version's
-                for k in stale:
-                    del self._extended[k]
-                self._extended[key] = base.extended(added)
-            return self._extended[key], loaded.name
+                for stale in [k for k in self._extended if k[0] == task]:  # one per task: the active version's
+                    del self._extended[stale]
+                self._extended[key] = base.extended(loaded.added_sources)
+            return self._extended[key]
 
     def supporting_set(self, task: str) -> Any:
         with self._supporting_lock:

@@ -102,7 +102,7 @@ def map_contacts(engine: Engine, req: schemas.MapRequest) -> schemas.MapResponse
     if req.k * (1 + req.perturbations) > 64:
         raise bad_input("perturbations", f"k * (1 + perturbations) is at most 64; got {req.k} * {1 + req.perturbations}")
     # the request's sources, else the supporting set with what the active version added
-    sources = explicit_sources(req.sources, "sources") if req.sources is not None else engine.sources_for(task)[0]
+    sources = explicit_sources(req.sources, "sources") if req.sources is not None else engine.sources_for(task)
     fn, spread = modelapi.resolve("map_contacts"), modelapi.resolve("candidate_spread")
     pairs = _call_model(fn, engine.backbone, target, sources, task=task, k=req.k, distinct_by=req.distinct_by,
                         nms_radius=req.nms_radius, perturbations=req.perturbations, seed=req.seed)
