@@ -31,6 +31,7 @@ MAX_TOP_K = 256
 MAX_IMAGE_SIDE = 1024  # pixels, each side of every image
 MAX_SOURCES = 16  # explicit /map sources
 MAX_ADAPT_SOURCES = 64  # sources one /adapt adds to its task's supporting set
+MAX_VERSION_SOURCES = 1024  # sources a version adds in all, its base's included (rounds of /adapt)
 MAX_META_BYTES = 64 * 2**10  # a bundle's meta.json
 MAX_META_DEPTH = 16  # nesting of meta.json
 MAX_INTERACTIONS = 4096

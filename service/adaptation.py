@@ -73,8 +73,8 @@ def _added_sources(base, req: schemas.AdaptRequest) -> list:
     for i, src in enumerate(new):
         src.source_id = src.obs_key = f"{req.category}:{len(inherited) + i}:{src.source_id}"
         src.category = req.category
-    if len(inherited) + len(new) > schemas.MAX_ADAPT_SOURCES * 16:
-        raise ApiError(422, f"a version adds at most {schemas.MAX_ADAPT_SOURCES * 16} sources; its base already added {len(inherited)}", "sources")
+    if len(inherited) + len(new) > schemas.MAX_VERSION_SOURCES:
+        raise ApiError(422, f"a version adds at most {schemas.MAX_VERSION_SOURCES} sources; its base already added {len(inherited)}", "sources")
     return inherited + new
 
 
