@@ -99,7 +99,6 @@ class Experiment:
         self.dir = Path(run_dir)
         self.results_dir = self.dir / "results"
         self.timings: dict[str, float] = {}
-        self._stop_after: str | None = None
 
     # -- stage bookkeeping
     def _marker(self, stage: str) -> Path:
@@ -122,12 +121,11 @@ class Experiment:
         if stop_after is not None and stop_after not in STAGES:
             raise ValueError(f"stop_after must be one of {', '.join(STAGES)}, not {stop_after!r}")
         claim_run_dir(self.dir, self.config)
-        self._stop_after = stop_after
         self._stage("assets", self.build_assets)
         if stop_after == "assets":
             return None
         with engine_session(self.backend):
-            self._run_stages()
+            self._run_stages(stop_after)
         if stop_after is not None and stop_after != "evaluate":
             return None
         from experiments.report import write_results
@@ -136,18 +134,18 @@ class Experiment:
         self._save_timings()
         return summary
 
-    def _run_stages(self) -> None:
-        if not self.config.learned and self._stop_after in ("collect", "train", "supporting-set", "adapt"):
+    def _run_stages(self, stop_after: str | None) -> None:
+        if not self.config.learned and stop_after in ("collect", "train", "supporting-set", "adapt"):
             return  # a rule-only run has none of these
         if self.config.learned:
             for stage, fn in (("collect", self.collect), ("train", self.train), ("supporting-set", self.supporting_sets)):
                 self._stage(stage, fn)
-                if stage == self._stop_after:
+                if stage == stop_after:
                     return
         with self._server() as (url, token):
             if self.config.learned:
                 self._stage("adapt", lambda: self.adapt_all(url, token))
-                if self._stop_after == "adapt":
+                if stop_after == "adapt":
                     return
             self._stage("evaluate", lambda: self.evaluate_all(url, token))
 
