@@ -68,7 +68,8 @@ def register_assets(app: typer.Typer) -> None:
             raise typer.BadParameter(f"a plain name like Box, got {category!r}", param_hint="--category")
         result = import_folders(paths, category, task, scale if scale == "auto" else float(scale), cache_dir)
         for row in result["imported"]:
-            console.print(f"{row['id']}: joint {row['task_joint']}, scale x{row['scale']:g}, tasks {', '.join(row['tasks'])}")
+            console.print(f"{row['id']}: joint {row['task_joint']}, scale x{row['scale']:g}, {row['mass']:g} kg, "
+                          f"{row['physics_like']}'s joint physics, tasks {', '.join(row['tasks'])}")
         for row in result["errors"]:
             console.print(f"[red]refused[/] {escape(row['path'])}: {escape(row['error'])}")
         console.print(f"{len(result['imported'])} imported, {len(result['errors'])} refused")

@@ -53,24 +53,27 @@ from biadapt.tasks import TASK_NAMES, get_task
 
 from .asset import META_NAME, URDF_NAME, Grasp, JointInfo, Keypoint, ObjectAsset, SurfaceFriction
 from .geometry import Piece
-from .physics import CategoryPhysics, physics_for
+from .physics import PART_DENSITY, CategoryPhysics, physics_for
 from .scale import real_size
 from .urdf import link_inertia
 
-LOADER_VERSION = "partnet-v1"
+LOADER_VERSION = "partnet-v2"
 PREFIX = "partnet:"
 MAX_WIDTH = 0.08  # Panda hand opening
 MOVABLE = {"revolute": "revolute", "continuous": "revolute", "prismatic": "prismatic"}
 PREFERRED_PARTS = ("lid", "screen", "cap", "door", "leg", "blade", "cover")
 AVOIDED_PARTS = ("handle", "lock", "button", "wheel", "knob", "switch", "caster")
 LAY_DOWN_RATIO = 2.0  # taller than this times its width: laid on its side
-# Physics conventions of the procedural category each real one resembles (physics.py).
+# Physics conventions of the procedural category each real one resembles (physics.py), by
+# the object's PartNet-Mobility category (meta.json's model_cat), else the import's category.
 PHYSICS_LIKE = {"laptop": "laptop", "box": "box", "suitcase": "box", "stapler": "pliers", "scissors": "scissors",
                 "pen": "pen", "bottle": "marker", "kettle": "marker", "kitchenpot": "marker"}
-# Density of real parts (kg/m^3 of their collision hulls), the one place it is set: solid
-# hulls of thin-walled parts overestimate their volume, hence a low value (masses land in
-# the procedural objects' range, 0.05-0.5 kg at the harness's scale).
-REAL_PART_DENSITY = 40.0
+# Real parts weigh what procedural ones do, PART_DENSITY times their material volume. The
+# collision hulls are solid, so a hollow part (a box's body, a bottle, a suitcase's shell)
+# would weigh its enclosed volume: each hull counts at most its surface times this wall
+# thickness (a 4-5 mm wall of a real object at the harness's 2-2.5x scale), which leaves
+# solid parts (laptop slabs, pens, staplers) at their hull volume.
+WALL_THICKNESS = 0.01  # m
 
 
 class PartnetError(ValueError):
@@ -124,6 +127,7 @@ class Mobility:
     links: dict[str, UrdfLink]
     joints: list[UrdfJoint]
     labels: dict[str, str]  # link -> semantic part name
+    source_category: str | None = None  # meta.json's model_cat (e.g. Stapler), when the folder has one
 
     @property
     def root(self) -> str:
@@ -230,7 +234,16 @@ def read_mobility(folder: str | Path) -> Mobility:
             upper = float(_numbers(limit.get("upper"), 1, "0", where, "<limit upper")[0])
         joints.append(UrdfJoint(name, kind, parent.get("link"), child.get("link"), _origin(element, where),
                                 axis / max(np.linalg.norm(axis), 1e-12), lower, upper))
-    return Mobility(folder, urdf, links, joints, _semantics(folder))
+    return Mobility(folder, urdf, links, joints, _semantics(folder), _model_category(folder))
+
+
+def _model_category(folder: Path) -> str | None:
+    """The dataset's own category of the object (meta.json's model_cat), if it says."""
+    try:
+        value = json.loads((folder / "meta.json").read_text()).get("model_cat")
+    except (OSError, ValueError, AttributeError):
+        return None
+    return value if isinstance(value, str) and value else None
 
 
 def _semantics(folder: Path) -> dict[str, str]:
@@ -518,11 +531,12 @@ def _elements(tag: str, refs: list[tuple[MeshRef, np.ndarray]], frame: np.ndarra
     return lines
 
 
-def _link_xml(name: str, part: PartGeometry, frame: np.ndarray, scale: float, density: float) -> tuple[str, float]:
+def _link_xml(name: str, part: PartGeometry, frame: np.ndarray, scale: float) -> tuple[str, float]:
     hulls = [Piece(h.copy().apply_transform(np.linalg.inv(frame)).apply_scale(scale), (1, 1, 1, 1), "hull") for h in part.hulls]
     if not hulls:
         raise PartnetError(f"link {name!r}: no collision mesh with volume; the part needs collision geometry")
-    mass, com, inertia = link_inertia(hulls, density)
+    walls = [PART_DENSITY * min(1.0, h.mesh.area * WALL_THICKNESS / h.mesh.volume) for h in hulls]  # see WALL_THICKNESS
+    mass, com, inertia = link_inertia(hulls, walls)
     lines = [f'  <link name="{name}">', "    <inertial>", f'      <origin xyz="{_fmt(com)}" rpy="0 0 0"/>',
              f'      <mass value="{mass:.6f}"/>',
              f'      <inertia ixx="{inertia[0, 0]:.9f}" ixy="{inertia[0, 1]:.9f}" ixz="{inertia[0, 2]:.9f}" '
@@ -533,9 +547,13 @@ def _link_xml(name: str, part: PartGeometry, frame: np.ndarray, scale: float, de
     return "\n".join(lines), mass
 
 
-def physics_of(category: str, kind: str) -> CategoryPhysics:
-    like = PHYSICS_LIKE.get(category.lower(), "box" if kind == "revolute" else "pen")
-    return physics_for(like)
+def physics_like(mobility: Mobility, category: str, kind: str) -> str:
+    """The procedural category whose physics a real object gets (PHYSICS_LIKE): by its
+    dataset category, else the import's, else a box (hinges) or a pen (slides)."""
+    for name in (mobility.source_category, category):
+        if name and name.lower() in PHYSICS_LIKE:
+            return PHYSICS_LIKE[name.lower()]
+    return "box" if kind == "revolute" else "pen"
 
 
 def convert(folder: str | Path, category: str, task: str | None = None, scale: str | float = "auto") -> Converted:
@@ -596,9 +614,10 @@ def convert(folder: str | Path, category: str, task: str | None = None, scale: s
     moving_link = _geometric(mobility, moving_names) or moving_names[0]
     moving_frame = np.eye(4)
     moving_frame[:3, 3] = origin / factor  # the moving link's frame sits on the joint, unrotated
-    physics = physics_of(category, kind)
-    base_xml, base_mass = _link_xml(base_link, base, np.eye(4), factor, REAL_PART_DENSITY)
-    moving_xml, moving_mass = _link_xml(moving_link, moving, moving_frame, factor, REAL_PART_DENSITY)
+    like = physics_like(mobility, category, kind)
+    physics = physics_for(like)
+    base_xml, base_mass = _link_xml(base_link, base, np.eye(4), factor)
+    moving_xml, moving_mass = _link_xml(moving_link, moving, moving_frame, factor)
     instance_id = f"{PREFIX}{category}/{mobility.folder.name}"
     joint_name = joint.name
     urdf_text = "\n".join([
@@ -629,7 +648,7 @@ def convert(folder: str | Path, category: str, task: str | None = None, scale: s
     others = [j for j in mobility.joints if j.type in MOVABLE and j is not joint]
     info = {
         "id": instance_id, "source": str(mobility.folder), "loader": LOADER_VERSION, "category": category,
-        "scale": round(factor, 6), "axis_flipped": bool(flipped), "laid_down": bool(not np.allclose(rest, np.eye(4))),
+        "scale": round(factor, 6), "physics_like": like, "mass": round(base_mass + moving_mass, 4), "axis_flipped": bool(flipped), "laid_down": bool(not np.allclose(rest, np.eye(4))),
         "task_joint": joint.name, "task_joint_type": joint.type, "part": mobility.label(joint.child),
         "joints": [{"name": j.name, "type": j.type, "part": mobility.label(j.child),
                     "held": "task" if j is joint else ("fixed at rest" if j.type in MOVABLE else "fixed")} for j in mobility.joints],
@@ -676,7 +695,7 @@ def _write_index(index: dict, cache_dir) -> None:
 def import_folder(folder: str | Path, category: str, task: str | None = None, scale: str | float = "auto",
                   cache_dir: str | Path | None = None) -> dict:
     """Convert one folder into the registry (reused when its content and options are cached);
-    returns the import summary (id, category, joints, task_joint, scale, tasks)."""
+    returns the import summary (id, category, joints, task_joint, scale, physics_like, mass, tasks)."""
     folder = Path(folder).resolve()
     if not folder.is_dir():
         raise PartnetError(f"{folder}: no such folder; give the path of a PartNet-Mobility object folder")
@@ -704,7 +723,8 @@ def import_folder(folder: str | Path, category: str, task: str | None = None, sc
     index[info["id"]] = target.name
     _write_index(index, cache_dir)
     return {"id": info["id"], "category": info["category"], "joints": info["joints"], "task_joint": info["task_joint"],
-            "scale": info["scale"], "tasks": info["tasks"], "refused_tasks": info["refused_tasks"]}
+            "scale": info["scale"], "physics_like": info["physics_like"], "mass": info["mass"], "tasks": info["tasks"],
+            "refused_tasks": info["refused_tasks"]}
 
 
 def import_folders(paths: list[str | Path], category: str, task: str | None = None, scale: str | float = "auto",

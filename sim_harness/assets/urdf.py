@@ -21,17 +21,19 @@ def _fmt(values) -> str:
     return " ".join(f"{float(v):.6f}" for v in np.asarray(values, dtype=float).reshape(-1))
 
 
-def link_inertia(pieces: list[Piece], density: float) -> tuple[float, np.ndarray, np.ndarray]:
-    """Mass, centre of mass and 3x3 inertia (about the COM) of the union of pieces."""
-    masses = np.array([p.mesh.volume * density for p in pieces])
+def link_inertia(pieces: list[Piece], density: float | list[float]) -> tuple[float, np.ndarray, np.ndarray]:
+    """Mass, centre of mass and 3x3 inertia (about the COM) of the union of pieces (one
+    density for all, or one per piece)."""
+    densities = np.broadcast_to(np.asarray(density, dtype=float), (len(pieces),))
+    masses = np.array([p.mesh.volume * d for p, d in zip(pieces, densities)])
     centers = np.array([p.mesh.center_mass for p in pieces])
     mass = float(masses.sum())
     com = (masses[:, None] * centers).sum(axis=0) / mass
     inertia = np.zeros((3, 3))
-    for piece, m, c in zip(pieces, masses, centers):
+    for piece, rho, m, c in zip(pieces, densities, masses, centers):
         d = c - com
         # trimesh's moment_inertia is for unit density, about the piece's own COM.
-        inertia += piece.mesh.moment_inertia * density + m * (np.dot(d, d) * np.eye(3) - np.outer(d, d))
+        inertia += piece.mesh.moment_inertia * rho + m * (np.dot(d, d) * np.eye(3) - np.outer(d, d))
     return mass, com, inertia
 
 

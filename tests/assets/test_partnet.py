@@ -120,6 +120,26 @@ def test_slider_plus_uses_the_prismatic_joint_and_fixes_the_twist(tmp_path, cach
     assert step["valid"] and step["joint_delta"] > 0.02  # the hands pull the cap off, along the axis
 
 
+def test_masses_follow_walls_and_physics_the_datasets_category(tmp_path, cache):
+    """A solid part weighs PART_DENSITY x its hull volume, a hollow one (a closed 0.4 m box
+    body) its walls, not its enclosed volume; the hinge's physics follows meta.json's
+    model_cat (a Stapler imported as PivotTool gets the pliers' damping, not a box lid's)."""
+    from sim_harness.assets.partnet import WALL_THICKNESS
+    from sim_harness.assets.physics import PART_DENSITY, physics_for
+
+    folder = lid_box(tmp_path)
+    asset = load_instance(import_folder(folder, "Box", task="opening", scale=1.0)["id"])
+    lid = 0.4 * 0.02 * 0.3 * PART_DENSITY  # solid: its hull volume
+    body_walls = 2 * (0.4 * 0.2 + 0.4 * 0.3 + 0.2 * 0.3) * WALL_THICKNESS * PART_DENSITY  # under 0.4 x 0.2 x 0.3 solid
+    handle = 0.02 * 0.04 * 0.12 * PART_DENSITY  # fixed to the body, part of the base
+    assert asset.mass == pytest.approx(lid + body_walls + handle, rel=1e-3)
+    assert asset.joint.damping == physics_for("box").joint_damping
+    (folder / "meta.json").write_text(json.dumps({"model_cat": "Stapler"}))
+    row = import_folder(folder, "PivotTool", task="opening", scale=1.0)
+    assert row["physics_like"] == "pliers"
+    assert load_instance(row["id"]).joint.damping == physics_for("pliers").joint_damping
+
+
 def test_scaled_range_too_short_is_refused_with_the_reason(tmp_path, cache):
     folder = slider_plus_pen(tmp_path)
     with pytest.raises(PartnetError, match=r"prismatic range \(0.040 m\).*more than 0.05 m.*larger --scale"):
