@@ -1,0 +1,21 @@
+"""Oracle/heuristic success vs pull distance (monkeypatched), in one process."""
+import os, sys, json, numpy as np
+import sim_harness.primitive as prim
+from sim_harness.env import BimanualEnv, EnvConfig
+from sim_harness.evaluate import plan_episodes, run_episode, build_policy, PolicySpec
+VERBOSE = bool(os.environ.get("VERBOSE"))
+policy_name, task, split, n = sys.argv[1], sys.argv[2], sys.argv[3], int(sys.argv[4])
+dists = [float(x) for x in sys.argv[5].split(",")]
+instances = sys.argv[6].split(",") if len(sys.argv) > 6 else None
+env = BimanualEnv(EnvConfig(dual_check=True, render=False))
+pol = build_policy(PolicySpec(policy_name))
+eps = plan_episodes(task, split, n, 0, instances)
+for d in dists:
+    prim._pull_distance = lambda t, d=d: d
+    rs = [run_episode(env, pol, e) for e in eps]
+    s = sum(r["success"] for r in rs); v = sum(r["valid"] for r in rs)
+    from collections import Counter
+    inv = Counter(r["invalid_reason"] for r in rs if not r["valid"])
+    jd = np.median([r["joint_delta"] for r in rs if r["valid"]]) if v else float("nan")
+    for r in rs: print("   ", r["instance_id"], r["success"], r["raw_success"], r["solo1_success"], r["solo2_success"], r["valid"], r["invalid_reason"], round(r["joint_delta"],3), round(r["object_shift"],3), round(r["tilt_deg"],1)) if "-v" in sys.argv[0:0] or VERBOSE else None
+    print(f"{policy_name} {task} {split} pull {d:.2f}: {s}/{len(rs)} success, {v} valid, median |dq| valid {jd:.3f}, {dict(inv)}", flush=True)
