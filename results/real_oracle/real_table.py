@@ -1,0 +1,33 @@
+"""Oracle (and optionally heuristic) on real objects per (task, category): 2 episodes per instance."""
+import os, sys, json
+from collections import Counter
+import sim_harness.primitive as prim
+from sim_harness.env import BimanualEnv, EnvConfig
+from sim_harness.evaluate import plan_episodes, run_episode, build_policy, PolicySpec
+from sim_harness.assets.partnet import read_index
+policy_name = sys.argv[1]
+only = sys.argv[2].split(",") if len(sys.argv) > 2 and sys.argv[2] else None
+pull = float(os.environ.get("PULL", "0.10"))
+prim._pull_distance = lambda t: pull
+ids = sorted(read_index())
+cells = {"opening": ["Laptop", "Box"], "closing": ["Laptop", "Box", "Suitcase"], "unfolding": ["PivotTool"], "uncapping": ["Capped"], "capping": ["Capped"]}
+env = BimanualEnv(EnvConfig(dual_check=True, render=False))
+pol = build_policy(PolicySpec(policy_name))
+out = []
+for task, cats in cells.items():
+    for cat in cats:
+        if only and f"{task}/{cat}" not in only: continue
+        inst = [i for i in ids if i.startswith(f"partnet:{cat}/")]
+        if task == "capping": inst = [i for i in inst if not i.endswith("101305")]
+        eps = plan_episodes(task, "x", 2 * len(inst), 0, inst)
+        rs = []
+        for e in eps:
+            try: rs.append(run_episode(env, pol, e))
+            except Exception as ex: rs.append({"instance_id": e.instance_id, "success": False, "valid": False, "invalid_reason": f"error: {ex}"[:80], "joint_delta": 0, "object_shift": 0, "tilt_deg": 0})
+        s = sum(r["success"] for r in rs); v = sum(r["valid"] for r in rs)
+        inv = Counter(r["invalid_reason"] for r in rs if not r["valid"])
+        print(f"{policy_name} {task}/{cat}: {s}/{len(rs)} success, {v} valid, {dict(inv)}", flush=True)
+        if os.environ.get("VERBOSE"):
+            for r in rs: print("   ", r["instance_id"], r["success"], r.get("raw_success"), r["valid"], r["invalid_reason"], round(r["joint_delta"],3), round(r["object_shift"],3), round(r["tilt_deg"],1))
+        out.append({"task": task, "category": cat, "results": rs})
+json.dump(out, open(os.environ.get("OUT", "/tmp/diag/real_table.json"), "w"), default=str)
