@@ -53,7 +53,7 @@ from biadapt.tasks import TASK_NAMES, get_task
 
 from .asset import META_NAME, URDF_NAME, Grasp, JointInfo, Keypoint, ObjectAsset, SurfaceFriction
 from .geometry import Piece
-from .physics import PART_DENSITY, CategoryPhysics, physics_for
+from .physics import PART_DENSITY, physics_for
 from .scale import real_size
 from .urdf import link_inertia
 
@@ -648,7 +648,8 @@ def convert(folder: str | Path, category: str, task: str | None = None, scale: s
     others = [j for j in mobility.joints if j.type in MOVABLE and j is not joint]
     info = {
         "id": instance_id, "source": str(mobility.folder), "loader": LOADER_VERSION, "category": category,
-        "scale": round(factor, 6), "physics_like": like, "mass": round(base_mass + moving_mass, 4), "axis_flipped": bool(flipped), "laid_down": bool(not np.allclose(rest, np.eye(4))),
+        "scale": round(factor, 6), "physics_like": like, "mass": round(base_mass + moving_mass, 4),
+        "axis_flipped": bool(flipped), "laid_down": bool(not np.allclose(rest, np.eye(4))),
         "task_joint": joint.name, "task_joint_type": joint.type, "part": mobility.label(joint.child),
         "joints": [{"name": j.name, "type": j.type, "part": mobility.label(j.child),
                     "held": "task" if j is joint else ("fixed at rest" if j.type in MOVABLE else "fixed")} for j in mobility.joints],
