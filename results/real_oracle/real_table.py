@@ -1,14 +1,19 @@
-"""Oracle (and optionally heuristic) on real objects per (task, category): 2 episodes per instance."""
+"""Oracle or heuristic on every imported real object, per (task, category): 2 episodes per
+instance, dual check on.
+
+Usage (after importing as configs/paper-real.json does):
+    OUT=results/real_oracle/results-wall-masses.json PYTHONPATH=. python results/real_oracle/real_table.py oracle
+    OUT=results/real_oracle/heuristic-results-wall-masses.json PYTHONPATH=. python results/real_oracle/real_table.py heuristic
+An optional second argument restricts the cells (task/Category,...); VERBOSE=1 prints every episode."""
 import os, sys, json
 from collections import Counter
-import sim_harness.primitive as prim
 from sim_harness.env import BimanualEnv, EnvConfig
 from sim_harness.evaluate import plan_episodes, run_episode, build_policy, PolicySpec
 from sim_harness.assets.partnet import read_index
+if "OUT" not in os.environ:
+    sys.exit("set OUT to the JSON file to write")
 policy_name = sys.argv[1]
 only = sys.argv[2].split(",") if len(sys.argv) > 2 and sys.argv[2] else None
-pull = float(os.environ.get("PULL", "0.10"))
-prim._pull_distance = lambda t: pull
 ids = sorted(read_index())
 cells = {"opening": ["Laptop", "Box"], "closing": ["Laptop", "Box", "Suitcase"], "unfolding": ["PivotTool"], "uncapping": ["Capped"], "capping": ["Capped"]}
 env = BimanualEnv(EnvConfig(dual_check=True, render=False))
@@ -30,4 +35,4 @@ for task, cats in cells.items():
         if os.environ.get("VERBOSE"):
             for r in rs: print("   ", r["instance_id"], r["success"], r.get("raw_success"), r["valid"], r["invalid_reason"], round(r["joint_delta"],3), round(r["object_shift"],3), round(r["tilt_deg"],1))
         out.append({"task": task, "category": cat, "results": rs})
-json.dump(out, open(os.environ.get("OUT", "/tmp/diag/real_table.json"), "w"), default=str)
+json.dump(out, open(os.environ["OUT"], "w"), default=str)

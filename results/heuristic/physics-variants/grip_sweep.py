@@ -1,4 +1,7 @@
-"""Oracle success vs finger force and hinge damping (monkeypatched), with solo outcomes."""
+"""Oracle success vs finger force and hinge damping (monkeypatched), with solo outcomes.
+
+Usage: PYTHONPATH=. python grip_sweep.py oracle opening train-test 16 15:1,30:1,15:0.5,30:0.5
+(each FORCE:FACTOR is the finger force limit in N and a factor on the hinge damping)."""
 import os, sys, dataclasses, numpy as np
 from collections import Counter
 import sim_harness.gripper as gr

@@ -1,6 +1,9 @@
-"""Oracle and heuristic on every task/split: current harness vs lid damping x0.5 (laptop, box),
+"""Usage: PYTHONPATH=. python results/heuristic/physics-variants/physics_variants.py N | tee .../variants.txt
+
+Oracle and heuristic on every task/split: current harness vs lid damping x0.5 (laptop, box),
 vs the hand drive's velocity target following its waypoints, vs both.  Monkeypatched; n per cell."""
 import sys, json, dataclasses, numpy as np
+from pathlib import Path
 from collections import Counter
 import sim_harness.primitive as prim
 import sim_harness.scene as sc
@@ -34,4 +37,4 @@ for variant in ("current", "lid-damping-x0.5", "velocity-target", "both"):
                 cells.append(f"{split} {s}/{n} (solo {solo})")
             print(f"{variant:17s} {policy:9s} {task:9s} " + " | ".join(cells), flush=True)
     env.close()
-json.dump(out, open("/tmp/diag/physfix.json", "w"), indent=1)
+Path(__file__).with_name("variants.json").write_text(json.dumps(out, indent=1))

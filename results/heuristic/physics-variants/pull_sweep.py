@@ -1,4 +1,9 @@
-"""Oracle/heuristic success vs pull distance (monkeypatched), in one process."""
+"""Oracle/heuristic success vs pull distance (monkeypatched), in one process.
+
+Usage: PYTHONPATH=. python pull_sweep.py POLICY TASK SPLIT N DISTANCES [INSTANCES]
+e.g. pull_sweep.py oracle opening train-test 16 0.10,0.20, or with the 16 real laptops'
+ids (partnet:Laptop/10040,...) after importing them (the split is then ignored);
+VERBOSE=1 prints every episode."""
 import os, sys, json, numpy as np
 import sim_harness.primitive as prim
 from sim_harness.env import BimanualEnv, EnvConfig
@@ -17,5 +22,8 @@ for d in dists:
     from collections import Counter
     inv = Counter(r["invalid_reason"] for r in rs if not r["valid"])
     jd = np.median([r["joint_delta"] for r in rs if r["valid"]]) if v else float("nan")
-    for r in rs: print("   ", r["instance_id"], r["success"], r["raw_success"], r["solo1_success"], r["solo2_success"], r["valid"], r["invalid_reason"], round(r["joint_delta"],3), round(r["object_shift"],3), round(r["tilt_deg"],1)) if "-v" in sys.argv[0:0] or VERBOSE else None
+    if VERBOSE:  # one line per episode
+        for r in rs:
+            print("   ", r["instance_id"], r["success"], r["raw_success"], r["valid"], r["invalid_reason"],
+                  round(r["joint_delta"], 3), round(r["object_shift"], 3), round(r["tilt_deg"], 1))
     print(f"{policy_name} {task} {split} pull {d:.2f}: {s}/{len(rs)} success, {v} valid, median |dq| valid {jd:.3f}, {dict(inv)}", flush=True)
