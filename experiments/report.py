@@ -6,7 +6,8 @@ above DualAfford with intervals that do not overlap, and the ablation ordering
 Ours > w/o FA > w/o AT on unseen novel instances.  Two methods of one task and split run
 the same seeded episodes, so ``paired`` also compares them episode by episode (exact
 McNemar test on the discordant episodes), which separates methods that overlapping
-intervals cannot.
+intervals cannot.  Every summary also counts its dual-check relabels (both hands succeeded,
+but one hand alone did too), which is what moves the capping and uncapping curves.
 """
 
 from __future__ import annotations
@@ -35,7 +36,8 @@ LABELS = {"heuristic": "Heuristic", "m-where2act": "M-Where2Act", "dualafford": 
 def _summary(rows: list[dict]) -> dict:
     s = rate_summary(sum(bool(r["success"]) for r in rows), len(rows))
     return {"rate": 100 * s["success_rate"], "ci95": [100 * s["ci95"][0], 100 * s["ci95"][1]], "n": s["episodes"],
-            "successes": s["successes"], "valid": sum(bool(r["valid"]) for r in rows)}
+            "successes": s["successes"], "valid": sum(bool(r["valid"]) for r in rows),
+            "relabelled": sum(bool(r["raw_success"]) and not bool(r["success"]) for r in rows)}
 
 
 def _fmt(s: dict) -> str:
@@ -92,7 +94,26 @@ def paired_comparisons(exp) -> list[dict]:
     return out
 
 
-def goals(s: dict, tasks: tuple[str, ...]) -> dict:
+def efficiency_steps(exp) -> dict:
+    """Ours' curve tested on its own episodes (every budget runs the same seeded episodes):
+    each budget against the one before it, and the largest budget against b = 0."""
+    c = exp.config
+    if len(c.budgets) < 2:
+        return {}
+    out = {}
+    for task in c.tasks:
+        rows = [exp.cell_results(efficiency_cell("ours", task, b), c.eval.efficiency_episodes) for b in c.budgets]
+        out[task] = {"steps": [{"from": c.budgets[k - 1], "to": c.budgets[k], **paired_test(rows[k], rows[k - 1])}
+                               for k in range(1, len(rows))],
+                     "overall": {"from": c.budgets[0], "to": c.budgets[-1], **paired_test(rows[-1], rows[0])}}
+    return out
+
+
+def goals(s: dict, tasks: tuple[str, ...], paired: list[dict], steps: dict) -> dict:
+    """The paper's claims as yes / no per task.  Besides the two on rates, the adaptation's
+    (paired, unseen instances, p < 0.05): Ours at least 10 points above Ours w/o FA; Ours
+    w/o FA above Ours w/o AT; and a curve that rises (the largest budget above b = 0, and no
+    budget significantly below the one before)."""
     t1, t2 = s["table1"], s["table2"]
     out = {}
     if "ours" in t1 and "dualafford" in t1:
@@ -100,6 +121,19 @@ def goals(s: dict, tasks: tuple[str, ...]) -> dict:
     if all(v in t2 for v in ("ours", "ours-wo-fa", "ours-wo-at")):
         u = {v: t2[v]["novel-unseen"] for v in ("ours", "ours-wo-fa", "ours-wo-at")}
         out["ablation_order_unseen"] = {t: u["ours"][t]["rate"] > u["ours-wo-fa"][t]["rate"] > u["ours-wo-at"][t]["rate"] for t in tasks}
+
+    def significant(a: str, b: str, at_least: float) -> dict[str, bool] | None:
+        rows = {r["task"]: r for r in paired if (r["a"], r["b"], r["split"]) == (a, b, "novel-unseen")}
+        return {t: rows[t]["difference"] >= at_least and rows[t]["p"] < 0.05 for t in tasks} if rows else None
+
+    for name, comparison in (("adaptation_gain_10_points_unseen", significant("ours", "ours-wo-fa", 10.0)),
+                             ("wo_fa_above_wo_at_unseen", significant("ours-wo-fa", "ours-wo-at", 0.0))):
+        if comparison is not None:
+            out[name] = comparison
+    if steps:
+        out["efficiency_rises"] = {t: steps[t]["overall"]["difference"] > 0 and steps[t]["overall"]["p"] < 0.05
+                                   and not any(k["difference"] < 0 and k["p"] < 0.05 for k in steps[t]["steps"])
+                                   for t in tasks}
     return out
 
 
@@ -107,7 +141,7 @@ def _exploration(adapt) -> str:
     return f"softmax, temperature {adapt.temperature}" if adapt.exploration == "softmax" else f"epsilon {adapt.epsilon}"
 
 
-def markdown(s: dict, exp, checks: dict, paired: list[dict], per_seed_paired: dict | None = None) -> str:
+def markdown(s: dict, exp, checks: dict, paired: list[dict], steps: dict, per_seed_paired: dict | None = None) -> str:
     c = exp.config
     pooled = (f"Pooled over seeds {', '.join(map(str, c.seeds))} (each seed drives collection, training, adaptation and "
               "the evaluation episodes); 'seeds a-b' is the range of the per-seed rates. ") if c.seeds else ""
@@ -139,10 +173,21 @@ def markdown(s: dict, exp, checks: dict, paired: list[dict], per_seed_paired: di
         lines.append("")
     if s["efficiency"]:
         lines += ["## Efficiency: unseen novel instances against the interaction budget", "",
-                  "| Method | task | " + " | ".join(f"b={b}" for b in c.budgets) + " |", "|---" * (len(c.budgets) + 2) + "|"]
+                  "Success %, and in brackets the dual-check relabels (% of episodes): pairs whose two hands succeeded "
+                  "but that one hand alone also completes, counted as failures.", "",
+                  "| Method | task | n | " + " | ".join(f"b={b}" for b in c.budgets) + " |", "|---" * (len(c.budgets) + 3) + "|"]
         for m, per_task in s["efficiency"].items():
             for t, points in per_task.items():
-                lines.append(f"| {LABELS[m]} | {t} | " + " | ".join(f"{p['rate']:.1f} (n={p['n']})" for p in points) + " |")
+                lines.append(f"| {LABELS[m]} | {t} | {points[0]['n']} | "
+                             + " | ".join(f"{p['rate']:.1f} (+{100 * p['relabelled'] / p['n']:.0f})" for p in points) + " |")
+        lines.append("")
+    if steps:
+        lines += ["Ours' curve, paired on its own episodes: each budget against the one before, A - B (p), "
+                  f"and b={c.budgets[-1]} against b={c.budgets[0]}.", "",
+                  "| task | " + " | ".join(f"{k['from']}->{k['to']}" for k in next(iter(steps.values()))["steps"])
+                  + f" | {c.budgets[0]}->{c.budgets[-1]} |", "|---" * (len(c.budgets) + 1) + "|"]
+        for t, per in steps.items():
+            lines.append(f"| {t} | " + " | ".join(f"{k['difference']:+.1f} ({k['p']:.2g})" for k in per["steps"] + [per["overall"]]) + " |")
         lines.append("")
     if paired:
         per_seed_paired = per_seed_paired or {}
@@ -179,6 +224,8 @@ def efficiency_figure(s: dict, exp, path: Path) -> None:
             rates = [p["rate"] for p in points]
             ax.plot(budgets, rates, "o-", color=colour, label=LABELS[method])
             ax.fill_between(budgets, [p["ci95"][0] for p in points], [p["ci95"][1] for p in points], color=colour, alpha=0.15)
+            two_hands = [p["rate"] + 100 * p["relabelled"] / p["n"] for p in points]
+            ax.plot(budgets, two_hands, ":", color=colour, label=f"{LABELS[method]}, with dual-check relabels")
         ax.set_title(f"{task} (n={points[0]['n']})", fontsize=10)
         ax.set_xlabel("interaction budget")
         ax.set_ylim(0, 100)
@@ -233,8 +280,9 @@ def write_results(exp, replicates: list | None = None) -> dict:
     out = exp.results_dir
     out.mkdir(parents=True, exist_ok=True)
     s = collect_summaries(exp)
-    checks = goals(s, exp.config.tasks)
     paired = paired_comparisons(exp)
+    steps = efficiency_steps(exp)
+    checks = goals(s, exp.config.tasks, paired, steps)
     per_seed_paired = {}
     if replicates:
         attach_seed_rates(s, [collect_summaries(run) for run in replicates])
@@ -244,12 +292,13 @@ def write_results(exp, replicates: list | None = None) -> dict:
               "n": {m: {t: v["n"] for t, v in per.items()} for m, per in s["table1"].items()}}
     (out / "table1.json").write_text(json.dumps(table1, indent=1))
     (out / "table2.json").write_text(json.dumps({"table2": s["table2"]}, indent=1))
-    (out / "efficiency.json").write_text(json.dumps({"budgets": list(exp.config.budgets), "efficiency": s["efficiency"]}, indent=1))
+    (out / "efficiency.json").write_text(json.dumps({"budgets": list(exp.config.budgets), "efficiency": s["efficiency"],
+                                                      "ours_paired_steps": steps}, indent=1))
     (out / "cells.json").write_text(json.dumps(s["cells"], indent=1))
     (out / "goals.json").write_text(json.dumps(checks, indent=1))
     (out / "paired.json").write_text(json.dumps(paired, indent=1))
     (out / "config.json").write_text(json.dumps(exp.config.to_json(), indent=2))
-    (out / "tables.md").write_text(markdown(s, exp, checks, paired, per_seed_paired))
+    (out / "tables.md").write_text(markdown(s, exp, checks, paired, steps, per_seed_paired))
     figures = []
     if s["table1"]:
         table1_figure(s, exp, out / "table1.png")

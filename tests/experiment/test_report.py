@@ -24,3 +24,49 @@ def test_paired_test_counts_discordant_episodes_and_gives_the_exact_mcnemar_p():
 def test_paired_test_refuses_rows_of_different_episodes():
     with pytest.raises(ValueError, match="same episodes"):
         paired_test(_rows([1, 0]), _rows([1, 0, 1]))
+
+
+def _curve_run(tmp_path, successes_per_budget: dict[int, list[int]], relabelled_at: int | None = None):
+    """A run folder holding only Ours' efficiency episodes of unfolding, one list per budget."""
+    from experiments.cells import efficiency_cell
+    from experiments.config import EvalSettings, ExperimentConfig
+    from experiments.pipeline import EpisodeLog, Experiment
+
+    budgets = tuple(successes_per_budget)
+    n = len(successes_per_budget[budgets[0]])
+    config = ExperimentConfig(name="curve", tasks=("unfolding",), budgets=budgets, eval=EvalSettings(efficiency_episodes=n))
+    exp = Experiment(config, tmp_path)
+    for budget, successes in successes_per_budget.items():
+        log = EpisodeLog(exp.episode_path(efficiency_cell("ours", "unfolding", budget)))
+        for i, s in enumerate(successes):
+            log.append({"index": i, "success": bool(s), "raw_success": bool(s) or budget == relabelled_at, "valid": True})
+    return exp
+
+
+def test_efficiency_steps_pair_each_budget_with_the_one_before_and_the_last_with_b0(tmp_path):
+    from experiments.report import efficiency_steps, goals
+
+    rising = _curve_run(tmp_path / "rising", {0: [0] * 20, 1: [1] * 6 + [0] * 14, 3: [1] * 12 + [0] * 8})
+    steps = efficiency_steps(rising)["unfolding"]
+    assert [(k["from"], k["to"], k["wins"], k["losses"]) for k in steps["steps"]] == [(0, 1, 6, 0), (1, 3, 6, 0)]
+    assert (steps["overall"]["wins"], steps["overall"]["p"]) == (12, pytest.approx(2 * 0.5**12))
+    summaries = {"table1": {}, "table2": {}}
+    assert goals(summaries, ("unfolding",), [], efficiency_steps(rising)) == {"efficiency_rises": {"unfolding": True}}
+
+    dipping = _curve_run(tmp_path / "dipping", {0: [1] * 8 + [0] * 12, 1: [0] * 20, 3: [1] * 12 + [0] * 8})
+    assert efficiency_steps(dipping)["unfolding"]["steps"][0]["losses"] == 8  # a significant dip (p = 0.008)
+    assert goals(summaries, ("unfolding",), [], efficiency_steps(dipping)) == {"efficiency_rises": {"unfolding": False}}
+
+
+def test_adaptation_goals_need_the_gain_and_a_significant_paired_test():
+    from experiments.report import goals
+
+    def row(a, b, task, difference, p):
+        return {"a": a, "b": b, "split": "novel-unseen", "task": task, "difference": difference, "p": p}
+
+    paired = [row("ours", "ours-wo-fa", "unfolding", 12.0, 0.01), row("ours", "ours-wo-fa", "capping", 12.0, 0.2),
+              row("ours-wo-fa", "ours-wo-at", "unfolding", -5.0, 0.01), row("ours-wo-fa", "ours-wo-at", "capping", 3.0, 0.04),
+              row("ours", "ours-wo-fa", "unfolding", 30.0, 0.0)  | {"split": "novel-seen"}]
+    checks = goals({"table1": {}, "table2": {}}, ("unfolding", "capping"), paired, {})
+    assert checks == {"adaptation_gain_10_points_unseen": {"unfolding": True, "capping": False},
+                      "wo_fa_above_wo_at_unseen": {"unfolding": False, "capping": True}}
