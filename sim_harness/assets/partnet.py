@@ -331,11 +331,13 @@ def _part(mobility: Mobility, names: list[str], poses: dict[str, np.ndarray]) ->
         mesh = _load_mesh(ref)
         if mesh is None or len(mesh.vertices) < 4:
             continue
-        try:
-            hull = mesh.convex_hull
-        except Exception:  # noqa: BLE001  (flat pieces have no hull volume)
-            continue
-        if hull.volume > 1e-12:
+        with np.errstate(divide="ignore", invalid="ignore"):  # a flat piece's centre of mass is 0 / 0
+            try:
+                hull = mesh.convex_hull
+                solid = hull.volume > 1e-12
+            except Exception:  # noqa: BLE001  (flat pieces have no hull volume)
+                continue
+        if solid:
             hulls.append(hull.apply_transform(transform))
     if not chunks:
         return PartGeometry(names, visuals, collisions, np.zeros((0, 3)), hulls)

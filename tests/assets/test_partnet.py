@@ -49,12 +49,15 @@ def cache(tmp_path, monkeypatch):
     return tmp_path / "cache" / "assets"
 
 
-def lid_box(root: Path, name="101", limit='lower="0" upper="1.9"') -> Path:
+def lid_box(root: Path, name="101", limit='lower="0" upper="1.9"', label=False) -> Path:
     """A box with a hinged lid and a hinged handle on its side (two moving joints), y up:
-    x across, y up, z front-back in the dataset's frame."""
+    x across, y up, z front-back in the dataset's frame; with ``label``, a flat sticker on
+    the body (no volume, as some dataset pieces are)."""
     meshes = {"body": _box([0.4, 0.2, 0.3], [0, 0.1, 0]), "lid": _box([0.4, 0.02, 0.3], [0, 0.01, 0.15]),
               "handle": _box([0.02, 0.04, 0.12], [0.01, 0, 0])}
-    links = _link("link_2", ["body"]) + _link("link_0", ["lid"]) + _link("link_1", ["handle"])
+    if label:
+        meshes["label"] = _box([0.1, 0.0, 0.05], [0, 0.2, 0])
+    links = _link("link_2", ["body"] + ["label"] * label) + _link("link_0", ["lid"]) + _link("link_1", ["handle"])
     joints = (f'<joint name="joint_2" type="fixed">{Y_UP}<child link="link_2"/><parent link="base"/></joint>'
               '<joint name="joint_0" type="revolute"><origin xyz="0 0.2 -0.15"/><axis xyz="-1 0 0"/>'
               f'<child link="link_0"/><parent link="link_2"/><limit {limit}/></joint>'
@@ -138,6 +141,19 @@ def test_masses_follow_walls_and_physics_the_datasets_category(tmp_path, cache):
     row = import_folder(folder, "PivotTool", task="opening", scale=1.0)
     assert row["physics_like"] == "pliers"
     assert load_instance(row["id"]).joint.damping == physics_for("pliers").joint_damping
+
+
+def test_a_flat_piece_weighs_nothing_and_imports_without_numpy_warnings(tmp_path, cache):
+    """Dataset meshes include flat pieces, whose centre of mass trimesh computes as 0 / 0;
+    the loader skips them without filling the user's terminal with RuntimeWarnings."""
+    import warnings
+
+    plain = load_instance(import_folder(lid_box(tmp_path / "plain"), "Box", task="opening", scale=1.0)["id"])
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        row = import_folder(lid_box(tmp_path / "labelled", label=True), "Box", task="opening", scale=1.0)
+    assert [str(w.message) for w in caught if issubclass(w.category, RuntimeWarning)] == []
+    assert load_instance(row["id"]).mass == pytest.approx(plain.mass)
 
 
 def test_scaled_range_too_short_is_refused_with_the_reason(tmp_path, cache):
