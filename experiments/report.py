@@ -1,9 +1,8 @@
 """Tables, figures and raw JSON of an experiment, from its episode logs (``<run>/results/``).
 
 Every rate is a percentage of all episodes of its cell (an invalid trial is a failure),
-with the Wilson 95% interval and n beside it.  ``goals`` compares against the paper: Ours
-above DualAfford with intervals that do not overlap, and the ablation ordering
-Ours > w/o FA > w/o AT on unseen novel instances.  Two methods of one task and split run
+with the Wilson 95% interval and n beside it.  ``goals`` checks the paper's claims per task
+(Ours above DualAfford, the ablation ordering, the adaptation's gain and a rising curve).  Two methods of one task and split run
 the same seeded episodes, so ``paired`` also compares them episode by episode (exact
 McNemar test on the discordant episodes), which separates methods that overlapping
 intervals cannot.  Every summary also counts its dual-check relabels (both hands succeeded,

@@ -44,7 +44,8 @@ def _curve_run(tmp_path, successes_per_budget: dict[int, list[int]], relabelled_
 
 
 def test_efficiency_steps_pair_each_budget_with_the_one_before_and_the_last_with_b0(tmp_path):
-    from experiments.report import efficiency_steps, goals
+    from experiments.cells import efficiency_cell
+    from experiments.report import _summary, efficiency_steps, goals
 
     rising = _curve_run(tmp_path / "rising", {0: [0] * 20, 1: [1] * 6 + [0] * 14, 3: [1] * 12 + [0] * 8})
     steps = efficiency_steps(rising)["unfolding"]
@@ -53,8 +54,10 @@ def test_efficiency_steps_pair_each_budget_with_the_one_before_and_the_last_with
     summaries = {"table1": {}, "table2": {}}
     assert goals(summaries, ("unfolding",), [], efficiency_steps(rising)) == {"efficiency_rises": {"unfolding": True}}
 
-    dipping = _curve_run(tmp_path / "dipping", {0: [1] * 8 + [0] * 12, 1: [0] * 20, 3: [1] * 12 + [0] * 8})
+    dipping = _curve_run(tmp_path / "dipping", {0: [1] * 8 + [0] * 12, 1: [0] * 20, 3: [1] * 12 + [0] * 8}, relabelled_at=1)
     assert efficiency_steps(dipping)["unfolding"]["steps"][0]["losses"] == 8  # a significant dip (p = 0.008)
+    dip = _summary(dipping.cell_results(efficiency_cell("ours", "unfolding", 1), 20))
+    assert (dip["successes"], dip["relabelled"]) == (0, 20)  # every failure there was two hands one hand could replace
     assert goals(summaries, ("unfolding",), [], efficiency_steps(dipping)) == {"efficiency_rises": {"unfolding": False}}
 
 
@@ -66,7 +69,7 @@ def test_adaptation_goals_need_the_gain_and_a_significant_paired_test():
 
     paired = [row("ours", "ours-wo-fa", "unfolding", 12.0, 0.01), row("ours", "ours-wo-fa", "capping", 12.0, 0.2),
               row("ours-wo-fa", "ours-wo-at", "unfolding", -5.0, 0.01), row("ours-wo-fa", "ours-wo-at", "capping", 3.0, 0.04),
-              row("ours", "ours-wo-fa", "unfolding", 30.0, 0.0)  | {"split": "novel-seen"}]
+              row("ours", "ours-wo-fa", "unfolding", 30.0, 0.0) | {"split": "novel-seen"}]
     checks = goals({"table1": {}, "table2": {}}, ("unfolding", "capping"), paired, {})
     assert checks == {"adaptation_gain_10_points_unseen": {"unfolding": True, "capping": False},
                       "wo_fa_above_wo_at_unseen": {"unfolding": False, "capping": True}}
