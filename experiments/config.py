@@ -138,13 +138,22 @@ def load_run_config(run_dir: str | Path, tasks: str | None = None) -> tuple[Expe
 
 
 def claim_run_dir(run_dir: Path, config: ExperimentConfig) -> None:
-    """A run folder belongs to one config: resuming with another would mix results."""
-    path = run_dir / "config.json"
+    """A run folder belongs to one config and one harness: resuming with another config, or
+    on a harness whose physics moved outcomes since (``harness.json``), would mix results."""
+    from sim_harness import HARNESS_VERSION
+
+    path, harness_path = run_dir / "config.json", run_dir / "harness.json"
     current = config.to_json()
     if path.exists():
         saved = json.loads(path.read_text())
         if saved != json.loads(json.dumps(current)):
             raise ValueError(f"{run_dir} was started with a different config ({path}); use another --run-dir")
+        # Folders from before the version was recorded ran on harness 1.
+        started_on = json.loads(harness_path.read_text())["version"] if harness_path.exists() else 1
+        if started_on != HARNESS_VERSION:
+            raise ValueError(f"{run_dir} was started on harness {started_on}, this code is harness {HARNESS_VERSION} "
+                             "(sim_harness.HARNESS_VERSION: its trials' outcomes differ); use another --run-dir")
     else:
         run_dir.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps(current, indent=2))
+        harness_path.write_text(json.dumps({"version": HARNESS_VERSION}))

@@ -8,3 +8,9 @@ from sim_harness.render import ensure_vulkan
 # the missing system loader only alarms users.
 warnings.filterwarnings("ignore", message="Failed to find system libvulkan")
 ensure_vulkan()  # before anything initialises SAPIEN's renderer
+
+# Bumped by every change that moves trial outcomes (physics, primitive, success criteria), so
+# that a run folder is never resumed on another harness (``experiments.config.claim_run_dir``).
+# 1: 1/240 s, 50 / 10 iterations, drives without a velocity target.  2: 100 / 20 iterations,
+# the hands' drives track their waypoints' velocity.
+HARNESS_VERSION = 2

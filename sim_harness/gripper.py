@@ -6,8 +6,9 @@ the fingertip centre (TCP) sits 0.1034 m in front of it, each finger travels 0.0
 
 Frames: the palm link's frame is the gripper frame of ``biadapt.tasks`` with its origin at
 the flange: x forward, y the finger axis, z up.  Gravity is off on every link, and the
-palm follows a drive target (a spring-damper with a force limit), so it pushes on the world
-with bounded force instead of teleporting through it.
+palm follows a drive target (a spring-damper with a force limit, tracking the target's
+velocity as well as its pose), so it pushes on the world with bounded force instead of
+teleporting through it.
 """
 
 from __future__ import annotations
@@ -114,11 +115,15 @@ class FlyingGripper:
         self.articulation.set_qpos(np.full(2, opening))
         self.articulation.set_qvel(np.zeros(2))
         self.drive.set_drive_target(pose)
+        self.drive.set_drive_velocity_target(np.zeros(3), np.zeros(3))
         self.set_fingers(opening)
 
-    def set_flange_target(self, flange: np.ndarray, quat: np.ndarray) -> None:
-        """Drive target as a palm pose (the hot path: no rotation conversion per step)."""
+    def set_flange_target(self, flange: np.ndarray, quat: np.ndarray, velocity: np.ndarray = np.zeros(3)) -> None:
+        """Drive target as a palm pose (the hot path: no rotation conversion per step), and the
+        target's own linear velocity: a position-controlled arm tracks its trajectory's velocity
+        too, so the drive's damping resists lagging behind the motion, not the motion itself."""
         self.drive.set_drive_target(sapien.Pose(flange, quat))
+        self.drive.set_drive_velocity_target(velocity, np.zeros(3))
 
     def set_fingers(self, opening: float) -> None:
         for joint in self.finger_joints:

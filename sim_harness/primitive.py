@@ -94,7 +94,7 @@ def run_primitive(sim: SimScene, task: str, actions: list[GripperAction | None],
     free_steps = int(round(config.approach_steps * (config.standoff - config.contact_margin) / (config.standoff + config.insertion)))
     for i in range(config.approach_steps):
         for plan in plans:
-            plan.move(plan.start, plan.grasp, (i + 1) / config.approach_steps)
+            plan.move(plan.start, plan.grasp, (i + 1) / config.approach_steps, config.approach_steps * sim.physics.timestep)
         sim.step()
         if i % config.contact_check_every == 0 and not guard.check(early=i < free_steps):
             return guard.outcome(probe)
@@ -109,7 +109,7 @@ def run_primitive(sim: SimScene, task: str, actions: list[GripperAction | None],
 
     for i in range(config.pull_steps):
         for plan in plans:
-            plan.move(plan.grasp, plan.pull, (i + 1) / config.pull_steps)
+            plan.move(plan.grasp, plan.pull, (i + 1) / config.pull_steps, config.pull_steps * sim.physics.timestep)
         sim.step()
         if i % config.contact_check_every == 0 and not guard.check(early=False):
             return guard.outcome(probe)
@@ -139,8 +139,10 @@ class _HandPlan:
         pull = grasp + pull_direction_world(task, rotation) * _pull_distance(task)
         return cls(hand, matrix_to_quat(rotation), flange_point - forward * config.standoff, grasp, pull)
 
-    def move(self, frm: np.ndarray, to: np.ndarray, fraction: float) -> None:
-        self.hand.set_flange_target(frm + (to - frm) * fraction, self.quat)
+    def move(self, frm: np.ndarray, to: np.ndarray, fraction: float, duration: float) -> None:
+        """Target the waypoint ``fraction`` of the way, moving at the segment's speed until its end."""
+        velocity = (to - frm) / duration if fraction < 1.0 else np.zeros(3)
+        self.hand.set_flange_target(frm + (to - frm) * fraction, self.quat, velocity)
 
 
 def _pull_distance(task: str) -> float:

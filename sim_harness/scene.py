@@ -25,10 +25,12 @@ class PhysicsConfig:
     timestep: float = TIMESTEP
     ground_friction: float = 0.6
     # Applied to every articulation (SimScene._apply_solver).  PhysX's default 10 / 1 does not
-    # converge here: a pushed cap slid its body away instead of closing the joint.  Chosen by
-    # `biadapt check physics` (outcomes at 4x these iterations agree; results/heuristic/).
-    solver_position_iterations: int = 50
-    solver_velocity_iterations: int = 10
+    # converge here: a pushed cap slid its body away instead of closing the joint; at 50 / 10
+    # a scissors' closing still differed from 100 / 20 and above (joint turn, drag, tilt).
+    # Chosen by `biadapt check physics`: outcomes at 4x these iterations agree on >= 0.95 of
+    # the episodes of every task (results/heuristic/check-physics-v2/).
+    solver_position_iterations: int = 100
+    solver_velocity_iterations: int = 20
 
 
 class SimScene:

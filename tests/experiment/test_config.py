@@ -136,3 +136,18 @@ def test_a_run_folders_config_and_tasks_are_read_back_and_strangers_refused(tmp_
         load_run_config(tmp_path, "capping,opening")
     with pytest.raises(ValueError, match="not found"):
         load_run_config(tmp_path / "missing")
+
+
+def test_a_run_folder_is_not_resumed_on_another_harness(tmp_path):
+    """Outcomes change with the harness's physics, so a folder started on an earlier harness
+    (one without harness.json ran on harness 1) is refused, and one started here resumes."""
+    from experiments.config import claim_run_dir
+    from sim_harness import HARNESS_VERSION
+
+    config = ExperimentConfig(name="t", tasks=("capping",))
+    claim_run_dir(tmp_path / "new", config)
+    claim_run_dir(tmp_path / "new", config)  # resumes
+    assert json.loads((tmp_path / "new" / "harness.json").read_text()) == {"version": HARNESS_VERSION}
+    (tmp_path / "new" / "harness.json").unlink()
+    with pytest.raises(ValueError, match=f"started on harness 1, this code is harness {HARNESS_VERSION}"):
+        claim_run_dir(tmp_path / "new", config)

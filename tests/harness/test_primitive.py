@@ -65,7 +65,7 @@ def test_palm_driven_into_the_object_is_invalid():
 
 def test_fingers_driven_through_the_object_is_penetration():
     """The guard against solver failure: at PhysX's default 10 / 1 iterations fingers driven
-    7 cm into the object sink into it (at the harness's converged 50 / 10 the contact holds)."""
+    7 cm into the object sink into it (at the harness's converged 100 / 20 the contact holds)."""
     from sim_harness.scene import PhysicsConfig
 
     env = BimanualEnv(EnvConfig(dual_check=False, physics=PhysicsConfig(solver_position_iterations=10, solver_velocity_iterations=1)))
