@@ -10,7 +10,7 @@ gym = pytest.importorskip("gymnasium")
 from biadapt.rotations import matrix_to_rot6d  # noqa: E402
 from biadapt.tasks import TASK_NAMES  # noqa: E402
 from sim_harness.gym_envs import ENV_IDS  # noqa: E402  (registers)
-from sim_harness.heuristic import heuristic_actions  # noqa: E402
+from sim_harness.oracle import oracle_actions  # noqa: E402
 
 
 def test_one_id_per_task():
@@ -29,7 +29,7 @@ def test_uncapping_passes_the_env_checker_and_scores_a_good_action():
 
     observation, info = env.reset(seed=4, options={"object": "pen-1"})
     assert env.observation_space.contains(observation) and info["instance_id"] == "pen-001"
-    action = np.array([[*a.point, *matrix_to_rot6d(a.rotation)] for a in heuristic_actions(env.unwrapped.env)], np.float32)
+    action = np.array([[*a.point, *matrix_to_rot6d(a.rotation)] for a in oracle_actions(env.unwrapped.env)], np.float32)
     assert env.action_space.contains(action)
     _, reward, terminated, truncated, info = env.step(action)
     assert (reward, terminated, truncated, info["valid"]) == (1.0, True, False, True)
