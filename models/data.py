@@ -64,11 +64,12 @@ class InteractionSet:
                               self.group, self.fingerprint)
 
     def split(self, val_fraction: float, seed: int) -> tuple["InteractionSet", "InteractionSet"]:
-        """Train / validation split by group (unseen instances in validation)."""
+        """Train / validation split by group (unseen instances in validation); a fraction of 0
+        holds nothing out (training then selects on its own data), any other at least one."""
         groups = sorted(set(self.group))
         rng = np.random.default_rng(seed)
         rng.shuffle(groups)
-        n_val = max(1, round(val_fraction * len(groups))) if len(groups) > 1 else 0
+        n_val = max(1, round(val_fraction * len(groups))) if val_fraction > 0 and len(groups) > 1 else 0
         val_groups = set(groups[:n_val])
         is_val = np.array([g in val_groups for g in self.group])
         return self.subset(np.flatnonzero(~is_val)), self.subset(np.flatnonzero(is_val))

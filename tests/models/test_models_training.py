@@ -34,6 +34,15 @@ def test_c1_tracks_how_well_m2_completes(overfit_model):
     assert float(c1[data.success > 0.5].mean()) > float(c1[data.success < 0.5].mean())
 
 
+def test_held_out_instances_are_whole_and_a_zero_fraction_holds_none_out(synthetic_dir):
+    data = load_dataset(synthetic_dir, "opening")
+    train, val = data.split(0.25, seed=0)
+    assert len(train) + len(val) == len(data) and len(val) > 0
+    assert not set(train.group) & set(val.group)  # an instance is on one side only
+    train, val = data.split(0.0, seed=0)
+    assert (len(train), len(val)) == (len(data), 0)
+
+
 def test_balanced_batches_group_by_observation(synthetic_dir):
     data = load_dataset(synthetic_dir, "opening")
     data = data.subset(np.r_[np.flatnonzero(data.success.numpy() > 0.5), np.flatnonzero(data.success.numpy() < 0.5)[:10]])
