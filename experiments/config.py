@@ -137,6 +137,12 @@ def load_run_config(run_dir: str | Path, tasks: str | None = None) -> tuple[Expe
     return config, chosen
 
 
+def run_harness(run_dir: Path) -> int:
+    """The harness a run folder was started on; folders from before it was recorded ran on 1."""
+    path = Path(run_dir) / "harness.json"
+    return int(json.loads(path.read_text())["version"]) if path.exists() else 1
+
+
 def claim_run_dir(run_dir: Path, config: ExperimentConfig) -> None:
     """A run folder belongs to one config and one harness: resuming with another config, or
     on a harness whose physics moved outcomes since (``harness.json``), would mix results."""
@@ -148,8 +154,7 @@ def claim_run_dir(run_dir: Path, config: ExperimentConfig) -> None:
         saved = json.loads(path.read_text())
         if saved != json.loads(json.dumps(current)):
             raise ValueError(f"{run_dir} was started with a different config ({path}); use another --run-dir")
-        # Folders from before the version was recorded ran on harness 1.
-        started_on = json.loads(harness_path.read_text())["version"] if harness_path.exists() else 1
+        started_on = run_harness(run_dir)
         if started_on != HARNESS_VERSION:
             raise ValueError(f"{run_dir} was started on harness {started_on}, this code is harness {HARNESS_VERSION} "
                              "(sim_harness.HARNESS_VERSION: its trials' outcomes differ); use another --run-dir")

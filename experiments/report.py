@@ -26,6 +26,7 @@ from experiments.cells import (
     table1_cell,
     table2_cell,
 )
+from experiments.config import run_harness
 
 LABELS = {"heuristic": "Heuristic", "m-where2act": "M-Where2Act", "dualafford": "DualAfford", "ours": "Ours",
           "ours-wo-at": "Ours w/o AT", "ours-wo-fa": "Ours w/o FA", "ours-wo-as": "Ours w/o added sources",
@@ -145,7 +146,8 @@ def markdown(s: dict, exp, checks: dict, paired: list[dict], steps: dict, per_se
     pooled = (f"Pooled over seeds {', '.join(map(str, c.seeds))} (each seed drives collection, training, adaptation and "
               "the evaluation episodes); 'seeds a-b' is the range of the per-seed rates. ") if c.seeds else ""
     lines = [f"# Experiment `{c.name}`", "",
-             pooled + "Success rate % of all episodes, [Wilson 95% interval], (n episodes). "
+             pooled + f"Simulation harness {run_harness(exp.dir)} (`sim_harness.HARNESS_VERSION`). "
+             "Success rate % of all episodes, [Wilson 95% interval], (n episodes). "
              f"Adaptation budget {c.adapt.budget} interactions per task (shared by its novel categories), exploration {_exploration(c.adapt)} "
              f"over the top {c.adapt.top_k} of {c.adapt.k_candidates} distinct mapped pairs x {1 + c.adapt.perturbations} "
              f"x {c.adapt.orientations} orientations.", ""]
@@ -297,6 +299,7 @@ def write_results(exp, replicates: list | None = None) -> dict:
     (out / "goals.json").write_text(json.dumps(checks, indent=1))
     (out / "paired.json").write_text(json.dumps(paired, indent=1))
     (out / "config.json").write_text(json.dumps(exp.config.to_json(), indent=2))
+    (out / "harness.json").write_text(json.dumps({"version": run_harness(exp.dir)}))
     (out / "tables.md").write_text(markdown(s, exp, checks, paired, steps, per_seed_paired))
     figures = []
     if s["table1"]:

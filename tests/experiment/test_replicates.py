@@ -4,6 +4,7 @@ import json
 
 from experiments.config import load_config
 from experiments.replicates import Replicates, seed_config
+from sim_harness import HARNESS_VERSION
 
 EPISODES = 3
 
@@ -35,3 +36,6 @@ def test_two_seeds_pool_their_episodes_and_keep_each_seeds_rate(tmp_path):
     (cell,) = cells.values()
     assert cell["n"] == 2 * EPISODES and cell["seed_rates"] == rates
     assert "Pooled over seeds 0, 1" in (run_dir / "results" / "tables.md").read_text()
+    # every report says which harness measured it
+    assert json.loads((run_dir / "results" / "harness.json").read_text()) == {"version": HARNESS_VERSION}
+    assert f"Simulation harness {HARNESS_VERSION} " in (run_dir / "results" / "tables.md").read_text()
