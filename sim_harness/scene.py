@@ -28,7 +28,7 @@ class PhysicsConfig:
     # converge here: a pushed cap slid its body away instead of closing the joint; at 50 / 10
     # a scissors' closing still differed from 100 / 20 and above (joint turn, drag, tilt).
     # Chosen by `biadapt check physics`: outcomes at 4x these iterations agree on >= 0.95 of
-    # the episodes of every task (results/heuristic/check-physics-v2/).
+    # the episodes of every task (results/heuristic/harness-2/check-physics/).
     solver_position_iterations: int = 100
     solver_velocity_iterations: int = 20
 
