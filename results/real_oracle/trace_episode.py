@@ -4,7 +4,6 @@ on nothing).  A diagnostic, not part of the package.
 
 Usage: BIADAPT_CACHE=... PYTHONPATH=. python results/real_oracle/trace_episode.py partnet:Laptop/10101 [opening]"""
 import sys, numpy as np
-import sim_harness.primitive as prim
 from sim_harness.env import BimanualEnv, EnvConfig
 from sim_harness.evaluate import plan_episodes, build_policy, PolicySpec
 inst = sys.argv[1]; task = sys.argv[2] if len(sys.argv) > 2 else "opening"
