@@ -16,6 +16,7 @@ from sim_harness.progress import progress_bar, stderr
 def register(app: typer.Typer, bench: typer.Typer) -> None:
     app.command("experiment")(experiment_command)
     app.command("adapt")(adapt_command)
+    app.command("compare")(compare_command)
 
 
 def experiment_command(
@@ -25,6 +26,8 @@ def experiment_command(
     ray_address: str = ray_address_option(),
     stop_after: str = typer.Option(None, help="Run the stages up to this one and stop, without a report: assets | collect | "
                                    "train | supporting-set | adapt | evaluate (rerun without it to go on)."),
+    report_only: bool = typer.Option(False, "--report-only", help="Only rewrite <run>/results/ from the episodes on disk "
+                                     "(runs no stage, so it also serves folders from an earlier harness)."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object (Table I, n, goals, paths) last."),
 ) -> None:
     """Assets, collection, training, supporting sets, adaptation and evaluation; tables with
@@ -43,7 +46,14 @@ def experiment_command(
         raise typer.BadParameter(f"one of {', '.join(STAGES)}", param_hint="--stop-after")
     run_dir = run_dir or Path("runs") / cfg.name
     started = time.perf_counter()
-    summary = open_experiment(cfg, run_dir, make_backend(backend, ray_address)).run(stop_after)
+    experiment = open_experiment(cfg, run_dir, make_backend(backend, ray_address))
+    if report_only:
+        try:
+            summary = experiment.report()
+        except (ValueError, RuntimeError) as err:  # another config in the folder; an unfinished cell
+            raise typer.BadParameter(str(err), param_hint="--run-dir") from None
+    else:
+        summary = experiment.run(stop_after)
     if summary is None:
         stderr.print(f"stopped after {stop_after} in {run_dir} ({time.perf_counter() - started:.0f} s); rerun without --stop-after to go on")
         return
@@ -52,6 +62,31 @@ def experiment_command(
     stderr.print(f"results in {summary['results']} ({summary['wall_seconds']:.0f} s this invocation)")
     if json_out:
         print(json.dumps(summary))
+
+
+def compare_command(
+    before: Path = typer.Argument(..., help="Run folder of the earlier run (e.g. runs/paper-cpu)."),
+    after: Path = typer.Argument(..., help="Run folder of the later run of the same config and seeds."),
+    out: Path = typer.Option(None, help="Folder for compare.md, compare.json and compare.png (default AFTER/compare)."),
+    seeds: str = typer.Option(None, help="Comma-separated seeds to pool (default: every seed both runs have)."),
+    json_out: bool = typer.Option(False, "--json", help="Print compare.json's object last."),
+) -> None:
+    """Two runs of the same episodes (e.g. before and after a harness change), cell by cell:
+    each run's rate with its Wilson interval and per-seed rates, and the exact McNemar test on
+    the episodes where exactly one of the two runs succeeded."""
+    from experiments.compare import compare_runs, markdown, write_comparison
+
+    try:
+        chosen = [int(s) for s in seeds.split(",")] if seeds else None
+        comparison = compare_runs(before, after, chosen)
+    except (ValueError, RuntimeError) as err:
+        raise typer.BadParameter(str(err), param_hint="BEFORE / AFTER / --seeds") from None
+    out = out or after / "compare"
+    write_comparison(comparison, out)
+    stderr.print(markdown(comparison))
+    stderr.print(f"written to {out}")
+    if json_out:
+        print(json.dumps(comparison))
 
 
 def adapt_command(

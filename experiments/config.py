@@ -143,22 +143,28 @@ def run_harness(run_dir: Path) -> int:
     return int(json.loads(path.read_text())["version"]) if path.exists() else 1
 
 
+def check_run_config(run_dir: Path, config: ExperimentConfig) -> None:
+    """Raises unless ``run_dir`` was started with ``config``."""
+    path = run_dir / "config.json"
+    if not path.exists():
+        raise ValueError(f"{run_dir} holds no run ({path} is missing)")
+    if json.loads(path.read_text()) != json.loads(json.dumps(config.to_json())):
+        raise ValueError(f"{run_dir} was started with a different config ({path}); use another --run-dir")
+
+
 def claim_run_dir(run_dir: Path, config: ExperimentConfig) -> None:
     """A run folder belongs to one config and one harness: resuming with another config, or
     on a harness whose physics moved outcomes since (``harness.json``), would mix results."""
     from sim_harness import HARNESS_VERSION
 
     path, harness_path = run_dir / "config.json", run_dir / "harness.json"
-    current = config.to_json()
     if path.exists():
-        saved = json.loads(path.read_text())
-        if saved != json.loads(json.dumps(current)):
-            raise ValueError(f"{run_dir} was started with a different config ({path}); use another --run-dir")
+        check_run_config(run_dir, config)
         started_on = run_harness(run_dir)
         if started_on != HARNESS_VERSION:
             raise ValueError(f"{run_dir} was started on harness {started_on}, this code is harness {HARNESS_VERSION} "
                              "(sim_harness.HARNESS_VERSION: its trials' outcomes differ); use another --run-dir")
     else:
         run_dir.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(current, indent=2))
+        path.write_text(json.dumps(config.to_json(), indent=2))
         harness_path.write_text(json.dumps({"version": HARNESS_VERSION}))

@@ -19,7 +19,7 @@ from pathlib import Path
 
 from experiments.adaptation import InteractionLog, adapt_version, adapted_name, adapted_on, explore
 from experiments.cells import Cell, adaptations_needed, planned_cells, version_for
-from experiments.config import ExperimentConfig, claim_run_dir
+from experiments.config import ExperimentConfig, check_run_config, claim_run_dir
 from sim_harness.jsonl import append_json_lines, read_json_lines
 from sim_harness.pool import Backend, engine_session, make_pool
 from sim_harness.progress import progress_bar, stderr
@@ -133,6 +133,13 @@ class Experiment:
         summary = write_results(self)
         self._save_timings()
         return summary
+
+    def report(self) -> dict:
+        """Only the report, rewritten from the episodes on disk (any harness: nothing runs)."""
+        from experiments.report import write_results
+
+        check_run_config(self.dir, self.config)
+        return write_results(self)
 
     def _run_stages(self, stop_after: str | None) -> None:
         if not self.config.learned and stop_after in ("collect", "train", "supporting-set", "adapt"):

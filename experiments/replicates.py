@@ -16,7 +16,7 @@ import dataclasses
 from pathlib import Path
 
 from experiments.cells import Cell
-from experiments.config import ExperimentConfig, claim_run_dir
+from experiments.config import ExperimentConfig, check_run_config, claim_run_dir
 from experiments.pipeline import Experiment
 from sim_harness.pool import Backend, engine_session
 
@@ -49,6 +49,15 @@ class Replicates:
                 stderr.rule(f"seed {run.config.seed}")
                 run.run(stop_after)
         return write_results(self, self.runs) if stop_after in (None, "evaluate") else None
+
+    def report(self) -> dict:
+        """Every seed's report and the pooled one, rewritten from the episodes on disk."""
+        from experiments.report import write_results
+
+        check_run_config(self.dir, self.config)
+        for run in self.runs:
+            run.report()
+        return write_results(self, self.runs)
 
     def cell_results(self, cell: Cell, n: int) -> list[dict]:
         """The cell's first ``n`` episodes of every seed, seed after seed (paired rows of two

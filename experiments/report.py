@@ -33,7 +33,7 @@ LABELS = {"heuristic": "Heuristic", "m-where2act": "M-Where2Act", "dualafford": 
           "ours-wo-ft": "Ours w/o fine-tuning", "oracle-grasps": "Oracle: annotated grasps"}
 
 
-def _summary(rows: list[dict]) -> dict:
+def cell_summary(rows: list[dict]) -> dict:
     s = rate_summary(sum(bool(r["success"]) for r in rows), len(rows))
     return {"rate": 100 * s["success_rate"], "ci95": [100 * s["ci95"][0], 100 * s["ci95"][1]], "n": s["episodes"],
             "successes": s["successes"], "valid": sum(bool(r["valid"]) for r in rows),
@@ -51,12 +51,12 @@ def _fmt(s: dict) -> str:
 def collect_summaries(exp) -> dict:
     c = exp.config
     b, n, n_eff = c.adapt.budget, c.eval.episodes, c.eval.efficiency_episodes
-    out = {"table1": {m: {t: _summary(exp.cell_results(table1_cell(m, t, b), n)) for t in c.tasks} for m in c.table1},
-           "table2": {v: {s: {t: _summary(exp.cell_results(table2_cell(v, t, s, b), n)) for t in c.tasks} for s in TABLE2_SPLITS}
+    out = {"table1": {m: {t: cell_summary(exp.cell_results(table1_cell(m, t, b), n)) for t in c.tasks} for m in c.table1},
+           "table2": {v: {s: {t: cell_summary(exp.cell_results(table2_cell(v, t, s, b), n)) for t in c.tasks} for s in TABLE2_SPLITS}
                       for v in c.table2},
-           "efficiency": {m: {t: [_summary(exp.cell_results(efficiency_cell(m, t, budget), n_eff)) for budget in c.budgets]
+           "efficiency": {m: {t: [cell_summary(exp.cell_results(efficiency_cell(m, t, budget), n_eff)) for budget in c.budgets]
                               for t in c.tasks} for m in EFFICIENCY_METHODS} if c.budgets else {}}
-    out["cells"] = {cell.key: _summary(exp.cell_results(cell, k)) for cell, k in planned_cells(c).items()}
+    out["cells"] = {cell.key: cell_summary(exp.cell_results(cell, k)) for cell, k in planned_cells(c).items()}
     return out
 
 

@@ -45,7 +45,7 @@ def _curve_run(tmp_path, successes_per_budget: dict[int, list[int]], relabelled_
 
 def test_efficiency_steps_pair_each_budget_with_the_one_before_and_the_last_with_b0(tmp_path):
     from experiments.cells import efficiency_cell
-    from experiments.report import _summary, efficiency_steps, goals
+    from experiments.report import cell_summary, efficiency_steps, goals
 
     rising = _curve_run(tmp_path / "rising", {0: [0] * 20, 1: [1] * 6 + [0] * 14, 3: [1] * 12 + [0] * 8})
     steps = efficiency_steps(rising)["unfolding"]
@@ -56,7 +56,7 @@ def test_efficiency_steps_pair_each_budget_with_the_one_before_and_the_last_with
 
     dipping = _curve_run(tmp_path / "dipping", {0: [1] * 8 + [0] * 12, 1: [0] * 20, 3: [1] * 12 + [0] * 8}, relabelled_at=1)
     assert efficiency_steps(dipping)["unfolding"]["steps"][0]["losses"] == 8  # a significant dip (p = 0.008)
-    dip = _summary(dipping.cell_results(efficiency_cell("ours", "unfolding", 1), 20))
+    dip = cell_summary(dipping.cell_results(efficiency_cell("ours", "unfolding", 1), 20))
     assert (dip["successes"], dip["relabelled"]) == (0, 20)  # every failure there was two hands one hand could replace
     assert goals(summaries, ("unfolding",), [], efficiency_steps(dipping)) == {"efficiency_rises": {"unfolding": False}}
 
