@@ -4,12 +4,14 @@ When the harness or the code changes, the same config and seeds re-run the same 
 episodes (same instance, same episode seed, index by index), so the two runs' outcomes can be
 paired like two methods: ``compare_runs`` matches every cell both runs planned, checks that
 its episodes are the same ones, and gives each run's rate with its Wilson interval and per-seed
-rates, and the exact McNemar test on the episodes where exactly one run succeeded.
+rates, the exact McNemar test on the episodes where exactly one run succeeded, and what
+each run's episodes ended in (``outcome_class``), which is what says why a cell moved.
 """
 
 from __future__ import annotations
 
 import json
+from collections import Counter
 from pathlib import Path
 
 from experiments.cells import TABLE1_ORACLES, planned_cells, table1_cell
@@ -17,6 +19,26 @@ from experiments.config import load_run_config, run_harness
 from experiments.pipeline import Experiment
 from experiments.replicates import seed_config
 from experiments.report import LABELS, cell_summary, paired_test
+from sim_harness.tasks.base import SuccessCriteria
+
+OUTCOME_ORDER = ("success", "relabelled", "dragged", "tilted", "short")  # then the invalid reasons
+
+
+def outcome_class(row: dict, criteria: SuccessCriteria = SuccessCriteria()) -> str:
+    """What an episode ended in: success; an invalid trial's reason; a two-hand success that
+    one hand alone also achieves (relabelled); or a valid failure: the object dragged past
+    ``max_object_shift``, tipped past ``max_tilt_deg``, or the joint short of its change."""
+    if row["success"]:
+        return "success"
+    if not row["valid"]:
+        return row["invalid_reason"]
+    if row["raw_success"]:
+        return "relabelled"
+    if row["object_shift"] >= criteria.max_object_shift:
+        return "dragged"
+    if row["tilt_deg"] >= criteria.max_tilt_deg:
+        return "tilted"
+    return "short"
 
 
 def seed_runs(run_dir: Path) -> dict[int, Experiment]:
@@ -55,7 +77,8 @@ def compare_runs(before_dir: Path, after_dir: Path, seeds: list[int] | None = No
         for s in seeds:
             _aligned(rows["before"][s], rows["after"][s], f"cell {cell.key}, seed {s}")
         pooled = {label: [row for s in seeds for row in per_seed[s]] for label, per_seed in rows.items()}
-        entry = {label: cell_summary(pooled[label]) | {"seed_rates": [cell_summary(rows[label][s])["rate"] for s in seeds]}
+        entry = {label: cell_summary(pooled[label]) | {"seed_rates": [cell_summary(rows[label][s])["rate"] for s in seeds],
+                                                        "outcomes": dict(Counter(map(outcome_class, pooled[label])))}
                  for label in rows}
         entry["paired"] = paired_test(pooled["after"], pooled["before"])  # after - before
         cells[cell.key] = entry
@@ -73,6 +96,19 @@ def _table1_keys(comparison: dict, before_dir: Path) -> dict[str, dict[str, str]
         if all(k in comparison["cells"] for k in per_task.values()):
             keys[method] = per_task
     return keys
+
+
+def _outcome_change(cell: dict, outcome: str) -> str:
+    before, after = (cell[label]["outcomes"].get(outcome, 0) for label in ("before", "after"))
+    return f"{before} -> {after}" if before != after else str(before)
+
+
+def _invalid_change(cell: dict) -> str:
+    """Invalid trials before -> after, by reason (those that changed)."""
+    reasons = sorted((set(cell["before"]["outcomes"]) | set(cell["after"]["outcomes"])) - set(OUTCOME_ORDER))
+    parts = [f"{r} {_outcome_change(cell, r)}" for r in reasons
+             if cell["before"]["outcomes"].get(r, 0) != cell["after"]["outcomes"].get(r, 0)]
+    return ", ".join(parts) or "-"
 
 
 def markdown(comparison: dict) -> str:
@@ -97,6 +133,15 @@ def markdown(comparison: dict) -> str:
                            f"p = {p['p']:.2g}, n = {p['n']})")
             lines.append(f"| {LABELS[m]} | " + " | ".join(row) + " |")
         lines += ["", "Bold: p < 0.05.", ""]
+        lines += ["What the episodes ended in, before -> after (counts; valid failures: dragged past 5 cm, tilted past "
+                  "30 deg, or short of the joint change; relabelled: one hand alone also succeeded; the rest are invalid trials):", "",
+                  "| Method | task | " + " | ".join(OUTCOME_ORDER) + " | invalid |", "|---" * (len(OUTCOME_ORDER) + 3) + "|"]
+        for m in methods:
+            for t in tasks:
+                c = comparison["cells"][keys[m][t]]
+                lines.append(f"| {LABELS[m]} | {t} | " + " | ".join(_outcome_change(c, k) for k in OUTCOME_ORDER)
+                             + f" | {_invalid_change(c)} |")
+        lines.append("")
     moved = [(k, c) for k, c in comparison["cells"].items() if c["paired"]["p"] < 0.05]
     lines += ["## Every cell that moved (p < 0.05)", "", "| cell | before [95%] | after [95%] | after - before | wins / losses | p |",
               "|---|---|---|---|---|---|"]

@@ -29,7 +29,7 @@ def _run(tmp_path, name: str, successes: dict[int, list[int]], harness: int, ins
         log = EpisodeLog(exp.episode_path(table1_cell("heuristic", "uncapping", 50)))
         for i, s in enumerate(outcomes):
             log.append({"index": i, "instance_id": instance, "seed": 1000 * seed + i, "success": bool(s), "raw_success": bool(s),
-                        "valid": True})
+                        "valid": True, "object_shift": 0.01 if s or i % 2 else 0.07, "tilt_deg": 0.0})
     for folder in (run_dir, *run_dir.glob("seed-*")):
         (folder / "harness.json").write_text(json.dumps({"version": harness}))
     return path, run_dir
@@ -45,6 +45,7 @@ def test_runs_of_the_same_episodes_pair_episode_by_episode_over_seeds(tmp_path):
     assert cell["before"]["seed_rates"] == [100.0, 50.0] and cell["after"]["seed_rates"] == [60.0, 50.0]
     assert (cell["paired"]["wins"], cell["paired"]["losses"], cell["paired"]["difference"]) == (0, 4, -20.0)
     assert cell["paired"]["p"] == pytest.approx(2 * 0.5**4)
+    assert cell["after"]["outcomes"] == {"success": 11, "dragged": 4, "short": 5}  # failures at even / odd indices
     only_seed_1 = compare_runs(before, after, seeds=[1])["cells"]
     assert next(iter(only_seed_1.values()))["paired"]["wins"] == 0 and next(iter(only_seed_1.values()))["after"]["n"] == 10
     with pytest.raises(ValueError, match="not in both runs"):
