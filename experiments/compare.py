@@ -18,7 +18,7 @@ from experiments.cells import TABLE1_ORACLES, planned_cells, table1_cell
 from experiments.config import load_run_config, run_harness
 from experiments.pipeline import Experiment
 from experiments.replicates import seed_config
-from experiments.report import LABELS, cell_summary, paired_test
+from experiments.report import LABELS, cell_summary, paired_test, save_figure
 from sim_harness.tasks.base import SuccessCriteria
 
 OUTCOME_ORDER = ("success", "relabelled", "dragged", "tilted", "short")  # then the invalid reasons
@@ -178,11 +178,7 @@ def figure(comparison: dict, path: Path) -> None:
         ax.set_xticks(range(len(keys)), [LABELS[m] for m in keys], rotation=60, ha="right", fontsize=8)
         ax.set_title(task, fontsize=10)
         ax.set_ylim(0, 100)
-    axes[0][0].set_ylabel("success %, unseen novel instances")
-    axes[0][0].legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, axes[0][0], "success %, unseen novel instances", path)
 
 
 def write_comparison(comparison: dict, out: Path) -> None:

@@ -211,6 +211,17 @@ def markdown(s: dict, exp, checks: dict, paired: list[dict], steps: dict, per_se
     return "\n".join(lines)
 
 
+def save_figure(fig, labelled_ax, ylabel: str, path: Path) -> None:
+    """The report's figures end alike: y label and legend on one panel, then a PNG."""
+    import matplotlib.pyplot as plt
+
+    labelled_ax.set_ylabel(ylabel)
+    labelled_ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
 def efficiency_figure(s: dict, exp, path: Path) -> None:
     import matplotlib
 
@@ -230,11 +241,7 @@ def efficiency_figure(s: dict, exp, path: Path) -> None:
         ax.set_title(f"{task} (n={points[0]['n']})", fontsize=10)
         ax.set_xlabel("interaction budget")
         ax.set_ylim(0, 100)
-    axes[0][0].set_ylabel("success on unseen novel instances (%)")
-    axes[0][0].legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, axes[0][0], "success on unseen novel instances (%)", path)
 
 
 def table1_figure(s: dict, exp, path: Path) -> None:
@@ -253,13 +260,9 @@ def table1_figure(s: dict, exp, path: Path) -> None:
         err = np.clip(err, 0, None)  # a Wilson bound can sit a rounding error past the rate
         ax.bar(np.arange(len(tasks)) + k * width, rates, width, yerr=err, capsize=3, label=LABELS[m])
     ax.set_xticks(np.arange(len(tasks)) + width * (len(methods) - 1) / 2, tasks)
-    ax.set_ylabel("success rate (%)")
     ax.set_ylim(0, 100)
     ax.set_title("Unseen instances of novel categories (95% CI)")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, ax, "success rate (%)", path)
 
 
 def attach_seed_rates(pooled, per_seed: list) -> None:
