@@ -2,11 +2,13 @@
 
 Every rate is a percentage of all episodes of its cell (an invalid trial is a failure),
 with the Wilson 95% interval and n beside it.  ``goals`` checks the paper's claims per task
-(Ours above DualAfford, the ablation ordering, the adaptation's gain and a rising curve).  Two methods of one task and split run
-the same seeded episodes, so ``paired`` also compares them episode by episode (exact
-McNemar test on the discordant episodes), which separates methods that overlapping
-intervals cannot.  Every summary also counts its dual-check relabels (both hands succeeded,
-but one hand alone did too), which is what moves the capping and uncapping curves.
+(Ours above DualAfford, the ablation ordering, the adaptation's gain and a rising curve).
+Two methods of one task and split run the same seeded episodes, so ``paired`` also compares
+them episode by episode (exact McNemar test on the discordant episodes), which separates
+methods that overlapping intervals cannot; ``against_paper`` tests Ours' and DualAfford's
+cells against the paper's rates.  Every summary also counts its dual-check relabels (both
+hands succeeded, but one hand alone did too), which is what moves the capping and uncapping
+curves.
 """
 
 from __future__ import annotations
@@ -94,6 +96,26 @@ def paired_comparisons(exp) -> list[dict]:
     return out
 
 
+def against_paper(s: dict, tasks: tuple[str, ...]) -> list[dict]:
+    """Each Table I cell the paper reports (Ours, DualAfford), against the paper's rate: our
+    successes out of n under the exact two-sided binomial test of the paper's rate as the
+    truth.  The paper gives no n, so its number is taken as exact; a small p says the two
+    setups differ, not which is right."""
+    from scipy.stats import binomtest
+
+    out = []
+    for method, rates in PAPER_TABLE1.items():
+        if method not in s["table1"]:
+            continue
+        paper = dict(zip(PAPER_TASK_ORDER, rates))
+        for task in tasks:
+            cell = s["table1"][method][task]
+            p = binomtest(cell["successes"], cell["n"], paper[task] / 100).pvalue
+            out.append({"method": method, "task": task, "rate": cell["rate"], "ci95": cell["ci95"], "n": cell["n"],
+                        "paper": paper[task], "difference": cell["rate"] - paper[task], "p": float(p)})
+    return out
+
+
 def efficiency_steps(exp) -> dict:
     """Ours' curve tested on its own episodes (every budget runs the same seeded episodes):
     each budget against the one before it, and the largest budget against b = 0."""
@@ -164,6 +186,15 @@ def markdown(s: dict, exp, checks: dict, paired: list[dict], steps: dict, per_se
             lines.append("| *oracles: simulator knowledge a robot lacks* |" + " |" * len(c.tasks))
             lines += [f"| {LABELS[m]} | " + " | ".join(_fmt(s['table1'][m][t]) for t in c.tasks) + " |" for m in oracles]
         lines.append("")
+        versus = against_paper(s, c.tasks)
+        if versus:
+            lines += ["Against the paper's Table I: ours - paper in points, and the exact binomial p of our successes "
+                      "if the paper's rate were the truth (the paper gives no n).", "",
+                      "| Method | " + " | ".join(c.tasks) + " |", "|---" * (len(c.tasks) + 1) + "|"]
+            for m in dict.fromkeys(r["method"] for r in versus):
+                rows = {r["task"]: r for r in versus if r["method"] == m}
+                lines.append(f"| {LABELS[m]} | " + " | ".join(f"{rows[t]['difference']:+.1f} (p = {rows[t]['p']:.2g})" for t in c.tasks) + " |")
+            lines.append("")
     if s["table2"]:
         lines += ["## Table II: ablations", "", "Train: the base model, contacts mapped from the supporting set, on held-out instances of training categories "
                   "(one number per task, shared by the rows as in the paper).", "",
@@ -301,6 +332,7 @@ def write_results(exp, replicates: list | None = None) -> dict:
     (out / "cells.json").write_text(json.dumps(s["cells"], indent=1))
     (out / "goals.json").write_text(json.dumps(checks, indent=1))
     (out / "paired.json").write_text(json.dumps(paired, indent=1))
+    (out / "paper.json").write_text(json.dumps(against_paper(s, exp.config.tasks), indent=1))
     (out / "config.json").write_text(json.dumps(exp.config.to_json(), indent=2))
     (out / "harness.json").write_text(json.dumps({"version": run_harness(exp.dir)}))
     (out / "tables.md").write_text(markdown(s, exp, checks, paired, steps, per_seed_paired))

@@ -73,3 +73,18 @@ def test_adaptation_goals_need_the_gain_and_a_significant_paired_test():
     checks = goals({"table1": {}, "table2": {}}, ("unfolding", "capping"), paired, {})
     assert checks == {"adaptation_gain_10_points_unseen": {"unfolding": True, "capping": False},
                       "wo_fa_above_wo_at_unseen": {"unfolding": False, "capping": True}}
+
+
+def test_against_paper_tests_our_successes_against_the_papers_rate():
+    from scipy.stats import binomtest
+
+    from experiments.report import against_paper, cell_summary
+
+    rows = [{"success": i < 67, "raw_success": i < 67, "valid": True} for i in range(100)]  # Ours opening: the paper's 67
+    low = [{"success": i < 10, "raw_success": i < 10, "valid": True} for i in range(100)]  # DualAfford opening: 10 vs 21.9
+    summaries = {"table1": {"ours": {"opening": cell_summary(rows)}, "dualafford": {"opening": cell_summary(low)}}}
+    ours, dualafford = against_paper(summaries, ("opening",))
+    assert (ours["method"], ours["paper"], ours["difference"]) == ("ours", 67.0, 0.0) and ours["p"] > 0.9
+    assert dualafford["difference"] == pytest.approx(10 - 21.9)
+    assert dualafford["p"] == pytest.approx(binomtest(10, 100, 0.219).pvalue) and dualafford["p"] < 0.01
+    assert against_paper({"table1": {"heuristic": {"opening": cell_summary(rows)}}}, ("opening",)) == []  # no paper row
