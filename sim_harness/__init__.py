@@ -12,5 +12,6 @@ ensure_vulkan()  # before anything initialises SAPIEN's renderer
 # Bumped by every change that moves trial outcomes (physics, primitive, success criteria), so
 # that a run folder is never resumed on another harness (``experiments.config.claim_run_dir``).
 # 1: 1/240 s, 50 / 10 iterations, drives without a velocity target.  2: 100 / 20 iterations,
-# the hands' drives track their waypoints' velocity.
-HARNESS_VERSION = 2
+# the hands' drives track their waypoints' velocity.  3: an object lying along a horizontal
+# prismatic joint may roll about it; its tilt is its length tipping (``StateProbe``).
+HARNESS_VERSION = 3

@@ -74,7 +74,7 @@ class TrialOutcome:
     invalid_reason: str | None
     joint_delta: float
     object_shift: float  # metres the object's centre of mass moved
-    tilt_deg: float  # how far the base part's up axis turned
+    tilt_deg: float  # how far the base part tipped (StateProbe: up axis, or a lying stick's length)
     n_contacts: int
     grasped: tuple[bool, ...] = field(default_factory=tuple)
 
@@ -159,14 +159,24 @@ def _run_checked(sim: SimScene, guard: "_ContactGuard", steps: int, every: int) 
     return True
 
 
+LYING_AXIS_MAX_ELEVATION_DEG = 30.0  # a prismatic axis this close to horizontal: the object lies along it
+
+
 class StateProbe:
-    """Remembers the object's state at the start of a trial and measures what changed."""
+    """Remembers the object's state at the start of a trial and measures what changed.
+
+    The tilt is what "falls or flips" means. Usually that is how far the base part's up axis
+    turned. An object lying along a horizontal prismatic joint (a pen, a marker) may roll
+    about its length, as a round stick does when pushed: its tilt is how far that axis tipped
+    out of the horizontal, and a roll alone is no tilt (harness 3)."""
 
     def __init__(self, sim: SimScene):
         self.sim = sim
         self.q0 = sim.joint_value()
         self.centre0 = self._centre()
+        self.lying_axis = self._lying_axis()
         self.up0 = self._up()
+        self.elevation0 = self._elevation() if self.lying_axis is not None else None
 
     def _centre(self) -> np.ndarray:
         """The object's centre of mass: parts moving apart leave it in place, dragging moves it."""
@@ -175,17 +185,36 @@ class StateProbe:
         masses = np.array([link.mass for link in links])
         return masses @ centres / masses.sum()
 
+    def _base_rotation(self) -> np.ndarray:
+        return self.sim.base_link.entity_pose.to_transformation_matrix()[:3, :3]
+
     def _up(self) -> np.ndarray:
-        return self.sim.base_link.entity_pose.to_transformation_matrix()[:3, 2]
+        return self._base_rotation()[:, 2]
+
+    def _lying_axis(self) -> np.ndarray | None:
+        """The joint axis in the base's frame when the object lies along it, else None."""
+        joint = self.sim.asset.joint
+        if joint.type != "prismatic":
+            return None
+        axis = np.asarray(joint.axis, dtype=float) / np.linalg.norm(joint.axis)
+        elevation = np.degrees(np.arcsin(min(1.0, abs(float((self._base_rotation() @ axis)[2])))))
+        return axis if elevation < LYING_AXIS_MAX_ELEVATION_DEG else None
+
+    def _elevation(self) -> float:
+        return float(np.arcsin(np.clip((self._base_rotation() @ self.lying_axis)[2], -1.0, 1.0)))
+
+    def tilt_deg(self) -> float:
+        if self.lying_axis is not None:
+            return float(np.degrees(abs(self._elevation() - self.elevation0)))
+        return float(np.degrees(np.arccos(np.clip(np.dot(self._up(), self.up0), -1.0, 1.0))))
 
     def measure(self, invalid_reason: str | None = None, n_contacts: int = 0) -> TrialOutcome:
-        tilt = float(np.degrees(np.arccos(np.clip(np.dot(self._up(), self.up0), -1.0, 1.0))))
         return TrialOutcome(
             valid=invalid_reason is None,
             invalid_reason=invalid_reason,
             joint_delta=self.sim.joint_value() - self.q0,
             object_shift=float(np.linalg.norm(self._centre() - self.centre0)),
-            tilt_deg=tilt,
+            tilt_deg=self.tilt_deg(),
             n_contacts=n_contacts,
         )
 

@@ -9,6 +9,8 @@ they reproduce.  Two questions (a diagnostic, not part of the package; README he
   tilt-axes           the ``tilted`` episodes (base turned past 30 deg): how much of the turn
                       is a roll about the base's long axis (its x: sticks lie along x), and
                       how much tips that axis out of the horizontal?
+  roll-free           the ``tilted`` episodes judged with the tilt measured as the tip of the
+                      long axis alone (a roll is free), dual check included: what then?
 
 Usage: PYTHONPATH=<checkout> python replay_cell.py RUN/seed-S CELL_KEY QUESTION
        e.g. runs/paper-cpu-harness2/seed-0 ours.mapped-b50.opening.novel-unseen early-contact-off"""
@@ -27,7 +29,7 @@ from sim_harness.evaluate import SCRIPTED_POLICIES, Episode, PolicySpec, build_p
 run, key, question = Path(sys.argv[1]), sys.argv[2], sys.argv[3]
 policy_name, task = key.split(".")[0], key.split(".")[2]
 rows = sorted((json.loads(line) for line in open(run / "episodes" / f"{key}.jsonl")), key=lambda r: r["index"])[:100]
-wanted = {"early-contact-off": "early_contact", "tilt-axes": "tilted"}[question]
+wanted = {"early-contact-off": "early_contact", "tilt-axes": "tilted", "roll-free": "tilted"}[question]
 chosen = [r for r in rows if outcome_class(r) == wanted]
 learned = policy_name not in SCRIPTED_POLICIES
 
@@ -86,6 +88,17 @@ with serving() as (url, token):
         check = primitive._ContactGuard.check
         primitive._ContactGuard.check = lambda self, early: check(self, False)  # the approach counts as late throughout
         result["without_the_check"] = replay(client, policy, env)
+    elif question == "roll-free":
+        result["rerun_as_it_was"] = replay(client, policy, env)
+
+        def long_axis_tip(self) -> np.ndarray:
+            """An 'up' whose angle to the start's is the long axis's change of elevation."""
+            x = self.sim.base_link.entity_pose.to_transformation_matrix()[:3, 0]
+            elevation = np.arcsin(np.clip(x[2], -1.0, 1.0))
+            return np.array([np.sin(elevation), 0.0, np.cos(elevation)])
+
+        primitive.StateProbe._up = long_axis_tip
+        result["roll_free"] = replay(client, policy, env)
     else:
         import sim_harness.env as env_module
 

@@ -1,8 +1,9 @@
 """What every task shares: where the joint starts, and when a trial counts as a success.
 
 Common criteria (all tasks): the object must not fall or flip (the base part's up axis turns
-less than ``max_tilt_deg`` = 30 deg) and must not be dragged away (its centre moves less than
-``max_object_shift`` = 0.05 m, half of the 0.10 m each hand pulls).
+less than ``max_tilt_deg`` = 30 deg; for a stick lying along its prismatic joint, its length
+tips less than that, and a roll about it is free) and must not be dragged away (its centre
+moves less than ``max_object_shift`` = 0.05 m, half of the 0.10 m each hand pulls).
 Revolute tasks need the joint to move more than 0.10 of its range in the task's direction;
 prismatic tasks need the two parts to separate / approach by more than 0.05 m.
 """
