@@ -82,18 +82,18 @@ def compare_runs(before_dir: Path, after_dir: Path, seeds: list[int] | None = No
                  for label in rows}
         entry["paired"] = paired_test(pooled["after"], pooled["before"])  # after - before
         cells[cell.key] = entry
+    config = next(iter(runs["before"].values())).config
     return {"before": {"dir": str(before_dir), "harness": run_harness(before_dir)},
             "after": {"dir": str(after_dir), "harness": run_harness(after_dir)},
-            "seeds": seeds, "cells": cells}
+            "seeds": seeds, "cells": cells, "table1": _table1_keys(config, cells)}
 
 
-def _table1_keys(comparison: dict, before_dir: Path) -> dict[str, dict[str, str]]:
+def _table1_keys(config, cells: dict) -> dict[str, dict[str, str]]:
     """method -> task -> cell key, for the Table I rows both runs have."""
-    config, _ = load_run_config(before_dir)
     keys = {}
     for method in config.table1:
         per_task = {t: table1_cell(method, t, config.adapt.budget).key for t in config.tasks}
-        if all(k in comparison["cells"] for k in per_task.values()):
+        if all(k in cells for k in per_task.values()):
             keys[method] = per_task
     return keys
 
@@ -112,8 +112,7 @@ def _invalid_change(cell: dict) -> str:
 
 
 def markdown(comparison: dict) -> str:
-    b, a = comparison["before"], comparison["after"]
-    keys = _table1_keys(comparison, Path(b["dir"]))
+    b, a, keys = comparison["before"], comparison["after"], comparison["table1"]
     tasks = list(next(iter(keys.values()))) if keys else []
     lines = [f"# `{a['dir']}` (harness {a['harness']}) against `{b['dir']}` (harness {b['harness']})", "",
              f"Seeds {', '.join(map(str, comparison['seeds']))}, pooled. Each cell: before -> after (success %), "
@@ -163,7 +162,7 @@ def figure(comparison: dict, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    keys = _table1_keys(comparison, Path(comparison["before"]["dir"]))
+    keys = comparison["table1"]
     if not keys:
         return
     tasks = list(next(iter(keys.values())))

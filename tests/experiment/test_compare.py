@@ -68,6 +68,7 @@ def test_compare_command_writes_the_table_the_json_and_the_figure(tmp_path):
     assert {p.name for p in out.iterdir()} == {"compare.md", "compare.json", "compare.png"}
     table = (out / "compare.md").read_text()
     assert "(harness 2) against" in table and "100 -> 50 (**-50**" in table
+    assert json.loads((out / "compare.json").read_text())["table1"] == {"heuristic": {"uncapping": "heuristic.none-b0.uncapping.novel-unseen"}}
     bad = CliRunner().invoke(build_app(), ["compare", str(before), str(after), "--seeds", "7"])
     assert bad.exit_code == 2 and "not in both runs" in bad.output
 
