@@ -44,6 +44,8 @@ def experiment_command(
         raise typer.BadParameter(str(err), param_hint="--config") from None
     if stop_after is not None and stop_after not in STAGES:
         raise typer.BadParameter(f"one of {', '.join(STAGES)}", param_hint="--stop-after")
+    if stop_after is not None and report_only:
+        raise typer.BadParameter("--report-only runs no stage, so there is none to stop after", param_hint="--stop-after")
     run_dir = run_dir or Path("runs") / cfg.name
     started = time.perf_counter()
     experiment = open_experiment(cfg, run_dir, make_backend(backend, ray_address))

@@ -88,3 +88,6 @@ def test_report_only_rewrites_a_folder_of_an_earlier_harness_that_a_run_refuses(
     other.write_text(json.dumps(CONFIG | {"eval": {"episodes": 5, "efficiency_episodes": 1}}))
     mismatch = CliRunner().invoke(app, ["experiment", "--config", str(other), "--run-dir", str(run_dir), "--report-only"])
     assert mismatch.exit_code == 2 and "different config" in mismatch.output
+    both = CliRunner().invoke(app, ["experiment", "--config", str(config_path), "--run-dir", str(run_dir), "--report-only",
+                                    "--stop-after", "train"])
+    assert both.exit_code == 2 and "runs no stage" in both.output
