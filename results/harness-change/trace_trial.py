@@ -12,7 +12,8 @@ import numpy as np
 from biadapt.tasks import pull_direction_world, get_task
 from sim_harness.env import BimanualEnv, EnvConfig
 from sim_harness.evaluate import Episode, PolicySpec, build_policy
-from sim_harness.primitive import PrimitiveConfig
+from sim_harness.primitive import PrimitiveConfig, run_primitive
+from sim_harness.tasks import get_sim_task
 
 policy_name, task, instance, seed = sys.argv[1], sys.argv[2], sys.argv[3], int(sys.argv[4])
 env = BimanualEnv(EnvConfig(render=False, dual_check=False))
@@ -44,9 +45,8 @@ for label, pair in (("both", list(actions)), ("hand 1", [actions[0], None]), ("h
                                round(h.finger_opening() * 1000, 1)) for h, a in zip(sim.hands, pair) if a is not None]
 
     sim.step = step
-    from sim_harness.primitive import run_primitive
     outcome = run_primitive(sim, task, pair, env._primitive)
     sim.step = original
-    ok = __import__("sim_harness.tasks", fromlist=["get_sim_task"]).get_sim_task(task).is_success(outcome, env.asset.joint)
+    ok = get_sim_task(task).is_success(outcome, env.asset.joint)
     print(f"{label:6s} success={ok} valid={outcome.valid} reason={outcome.invalid_reason} joint_delta={outcome.joint_delta:+.3f} "
           f"shift={outcome.object_shift * 100:.1f} cm tilt={outcome.tilt_deg:.1f} deg (lag mm, finger opening mm) per hand at steps {lags}")
