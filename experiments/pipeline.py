@@ -201,7 +201,8 @@ class Experiment:
         if result.returncode != 0:
             raise RuntimeError(f"{' '.join(args[:2])} failed ({result.returncode}):\n{result.stdout[-3000:]}")
 
-    def _models_needed(self) -> list[str]:
+    def models_needed(self) -> list[str]:
+        """The trained networks the config's rows use: ``base`` always, ``m2a`` for M-Where2Act."""
         models = {"base"}
         if "m-where2act" in self.config.table1:
             models.add("m2a")
@@ -212,7 +213,7 @@ class Experiment:
 
     def train(self) -> None:
         t = self.config.train
-        jobs = [(m, task) for task in self.config.tasks for m in self._models_needed()]
+        jobs = [(m, task) for task in self.config.tasks for m in self.models_needed()]
         with progress_bar("train", total=len(jobs)) as update:
             for done, (model, task) in enumerate(jobs, 1):
                 out = self.checkpoint_dir(model, task)
@@ -254,7 +255,7 @@ class Experiment:
         with BiAdaptClient(url, token=token, timeout=300.0) as client:
             have = {v.name for v in client.checkpoints().versions}
             for task in self.config.tasks:
-                for model in self._models_needed():
+                for model in self.models_needed():
                     name = f"{model}-{task}"
                     if name not in have:
                         client.import_checkpoint(pack_checkpoint_dir(self.checkpoint_dir(model, task)), name)

@@ -159,11 +159,32 @@ def goals(s: dict, tasks: tuple[str, ...], paired: list[dict], steps: dict) -> d
     return out
 
 
+NETWORK_METRICS = ("c1_auc", "c2_auc", "affordance1_auc", "affordance2_auc")
+NETWORK_USERS = {"base": "Ours, DualAfford and the ablations", "m2a": "M-Where2Act"}
+
+
+def network_metrics(runs: list) -> list[dict]:
+    """Each trained network's ranking quality (``meta.json`` ``metrics``: ROC AUC against the
+    outcomes of held-out training instances), per seed: a baseline whose critics do not
+    rank is not a fair baseline, so the report shows it beside the table it explains."""
+    rows = []
+    for run in runs:
+        for model in run.models_needed():
+            for task in run.config.tasks:
+                meta = run.checkpoint_dir(model, task) / "meta.json"
+                if meta.exists():
+                    metrics = json.loads(meta.read_text()).get("metrics", {})
+                    rows.append({"seed": run.config.seed, "model": model, "task": task,
+                                 **{k: metrics.get(k) for k in NETWORK_METRICS}})
+    return rows
+
+
 def _exploration(adapt) -> str:
     return f"softmax, temperature {adapt.temperature}" if adapt.exploration == "softmax" else f"epsilon {adapt.epsilon}"
 
 
-def markdown(s: dict, exp, checks: dict, paired: list[dict], steps: dict, per_seed_paired: dict | None = None) -> str:
+def markdown(s: dict, exp, checks: dict, paired: list[dict], steps: dict, per_seed_paired: dict | None = None,
+             networks: list[dict] | None = None) -> str:
     c = exp.config
     pooled = (f"Pooled over seeds {', '.join(map(str, c.seeds))} (each seed drives collection, training, adaptation and "
               "the evaluation episodes); 'seeds a-b' is the range of the per-seed rates. ") if c.seeds else ""
@@ -235,6 +256,16 @@ def markdown(s: dict, exp, checks: dict, paired: list[dict], steps: dict, per_se
             if per_seed_paired:
                 line += " " + ", ".join(f"{rows[k]['difference']:+.0f} ({rows[k]['p']:.2g})" for rows in per_seed_paired.values()) + " |"
             lines.append(line)
+        lines.append("")
+    if networks:
+        lines += ["## Networks: ranking on held-out training instances", "",
+                  "ROC AUC of each trained network's scores against the outcomes of the executed trials on held-out "
+                  "instances of the training categories (0.5: no ranking; `meta.json` of each checkpoint). "
+                  + "; ".join(f"`{m}`: {users}" for m, users in NETWORK_USERS.items()) + ".", "",
+                  "| model | task | seed | " + " | ".join(NETWORK_METRICS) + " |", "|---" * (len(NETWORK_METRICS) + 3) + "|"]
+        lines += [f"| {r['model']} | {r['task']} | {r['seed']} | "
+                  + " | ".join("-" if r[k] is None else f"{r[k]:.3f}" for k in NETWORK_METRICS) + " |"
+                  for r in sorted(networks, key=lambda r: (r["model"], PAPER_TASK_ORDER.index(r["task"]), r["seed"]))]
         lines.append("")
     if checks:
         lines += ["## Goals", ""] + [f"- {goal}: " + ", ".join(f"{t} {'yes' if ok else 'no'}" for t, ok in per.items())
@@ -335,7 +366,9 @@ def write_results(exp, replicates: list | None = None) -> dict:
     (out / "paper.json").write_text(json.dumps(against_paper(s, exp.config.tasks), indent=1))
     (out / "config.json").write_text(json.dumps(exp.config.to_json(), indent=2))
     (out / "harness.json").write_text(json.dumps({"version": run_harness(exp.dir)}))
-    (out / "tables.md").write_text(markdown(s, exp, checks, paired, steps, per_seed_paired))
+    networks = network_metrics(replicates or [exp])
+    (out / "networks.json").write_text(json.dumps(networks, indent=1))
+    (out / "tables.md").write_text(markdown(s, exp, checks, paired, steps, per_seed_paired, networks))
     figures = []
     if s["table1"]:
         table1_figure(s, exp, out / "table1.png")

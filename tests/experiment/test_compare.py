@@ -77,6 +77,9 @@ def test_report_only_rewrites_a_folder_of_an_earlier_harness_that_a_run_refuses(
     config_path, run_dir = _run(tmp_path, "old", {0: [1] * 10, 1: [0] * 10}, harness=1)
     for folder in (run_dir, *run_dir.glob("seed-*")):
         (folder / "harness.json").unlink()  # folders from before the file existed ran on harness 1
+    model_dir = run_dir / "seed-1" / "models" / "base-uncapping"
+    model_dir.mkdir(parents=True)
+    (model_dir / "meta.json").write_text(json.dumps({"metrics": {"c1_auc": 0.81, "c2_auc": 0.9, "affordance1_auc": 0.47}}))
     app = build_app()
     refused = CliRunner().invoke(app, ["experiment", "--config", str(config_path), "--run-dir", str(run_dir)])
     assert refused.exit_code != 0 and "started on harness 1" in str(refused.exception)
@@ -84,6 +87,10 @@ def test_report_only_rewrites_a_folder_of_an_earlier_harness_that_a_run_refuses(
     assert rewritten.exit_code == 0, rewritten.output
     assert json.loads((run_dir / "results" / "table1.json").read_text())["table1"] == {"heuristic": {"uncapping": 50.0}}
     assert "Simulation harness 1 " in (run_dir / "seed-0" / "results" / "tables.md").read_text()
+    # each seed's trained networks, with their held-out ranking, beside the pooled table
+    assert json.loads((run_dir / "results" / "networks.json").read_text()) == [
+        {"seed": 1, "model": "base", "task": "uncapping", "c1_auc": 0.81, "c2_auc": 0.9, "affordance1_auc": 0.47, "affordance2_auc": None}]
+    assert "| base | uncapping | 1 | 0.810 | 0.900 | 0.470 | - |" in (run_dir / "results" / "tables.md").read_text()
     other = tmp_path / "other.json"
     other.write_text(json.dumps(CONFIG | {"eval": {"episodes": 5, "efficiency_episodes": 1}}))
     mismatch = CliRunner().invoke(app, ["experiment", "--config", str(other), "--run-dir", str(run_dir), "--report-only"])
