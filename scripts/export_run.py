@@ -1,0 +1,55 @@
+"""Copies what a finished experiment seed measured into a folder that can be committed:
+its report (``results/``), every episode, each adaptation loop's interactions, the stage
+times, and ``checkpoints.json`` (each base checkpoint's held-out AUCs and each adapted
+version's critics on its loop's interactions, before and after).  The weights, images and
+bundles stay in the run folder (hundreds of MB):
+
+    python scripts/export_run.py runs/paper-cpu/seed-0 results/paper-cpu-yardstick/seed-0
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import tarfile
+from pathlib import Path
+
+import typer
+
+
+def checkpoint_records(run: Path) -> dict[str, dict]:
+    """``meta.json`` of every trained model and adapted bundle, trimmed to what says how it ranks."""
+    records = {}
+    for meta in sorted((run / "models").glob("*/meta.json")):
+        m = json.loads(meta.read_text())
+        records[meta.parent.name] = {"metrics": {k: v for k, v in m.get("metrics", {}).items() if "/" not in k},
+                                     **{k: m[k] for k in ("validation", "code_version") if k in m}}
+    for bundle in sorted((run / "adapt").glob("*/*/bundles/*.tar")):
+        with tarfile.open(bundle) as tar:
+            m = json.loads(tar.extractfile("meta.json").read())
+        records[bundle.stem] = {k: v for k, v in m.items() if k != "config"}  # the config is the run's
+    return records
+
+
+def main(run: Path = typer.Argument(..., help="a finished seed's run folder (runs/<config>/seed-<s>)"),
+         out: Path = typer.Argument(..., help="the folder to write (replaced if it exists)")) -> None:
+    """Writes OUT from RUN; refuses a seed whose evaluation has not finished."""
+    if not (run / "stages" / "evaluate.done").exists():
+        raise typer.BadParameter(f"{run} has not finished evaluating ({run / 'stages' / 'evaluate.done'} is missing)")
+    if out.exists():
+        shutil.rmtree(out)
+    shutil.copytree(run / "results", out)
+    shutil.copytree(run / "episodes", out / "episodes")
+    for loop in sorted((run / "adapt").glob("*/*/interactions.jsonl")):
+        target = out / "adapt" / loop.parent.relative_to(run / "adapt")
+        target.mkdir(parents=True, exist_ok=True)
+        for name in ("interactions.jsonl", "summary.json"):
+            if (loop.parent / name).exists():
+                shutil.copy2(loop.parent / name, target / name)
+    shutil.copy2(run / "stages" / "timings.json", out / "timings.json")
+    (out / "checkpoints.json").write_text(json.dumps(checkpoint_records(run), indent=1))
+    typer.echo(f"{run} -> {out}")
+
+
+if __name__ == "__main__":
+    typer.run(main)
