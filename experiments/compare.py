@@ -18,7 +18,7 @@ from experiments.cells import TABLE1_ORACLES, planned_cells, table1_cell
 from experiments.config import load_run_config, run_harness
 from experiments.pipeline import Experiment
 from experiments.replicates import seed_config
-from experiments.report import LABELS, cell_summary, paired_test, save_figure
+from experiments.report import LABELS, cell_summary, interval_error, paired_test, save_figure
 from sim_harness.tasks.base import SuccessCriteria
 
 OUTCOME_ORDER = ("success", "relabelled", "dragged", "tilted", "short")  # then the invalid reasons
@@ -172,7 +172,7 @@ def figure(comparison: dict, path: Path) -> None:
             c = comparison["cells"][keys[method][task]]
             for label, dx, colour in (("before", -0.12, "#999999"), ("after", 0.12, "#4c72b0")):
                 s = c[label]
-                ax.errorbar(k + dx, s["rate"], yerr=[[s["rate"] - s["ci95"][0]], [s["ci95"][1] - s["rate"]]], fmt="o",
+                ax.errorbar(k + dx, s["rate"], yerr=[[e] for e in interval_error(s)], fmt="o",
                             color=colour, capsize=2, label=f"{label} (harness {comparison[label]['harness']})" if k == 0 else None)
         ax.set_xticks(range(len(keys)), [LABELS[m] for m in keys], rotation=60, ha="right", fontsize=8)
         ax.set_title(task, fontsize=10)

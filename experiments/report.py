@@ -273,6 +273,12 @@ def markdown(s: dict, exp, checks: dict, paired: list[dict], steps: dict, per_se
     return "\n".join(lines)
 
 
+def interval_error(summary: dict) -> list[float]:
+    """A summary's Wilson interval as matplotlib's (below, above) error bar; a bound can sit a
+    rounding error on the wrong side of the rate (at 0 or 100%), which matplotlib refuses."""
+    return [max(summary["rate"] - summary["ci95"][0], 0.0), max(summary["ci95"][1] - summary["rate"], 0.0)]
+
+
 def save_figure(fig, labelled_ax, ylabel: str, path: Path) -> None:
     """The report's figures end alike: y label and legend on one panel, then a PNG."""
     import matplotlib.pyplot as plt
@@ -318,8 +324,7 @@ def table1_figure(s: dict, exp, path: Path) -> None:
     fig, ax = plt.subplots(figsize=(1.6 * len(tasks) + 2, 3.2))
     for k, m in enumerate(methods):
         rates = np.array([s["table1"][m][t]["rate"] for t in tasks])
-        err = np.array([[r - s["table1"][m][t]["ci95"][0], s["table1"][m][t]["ci95"][1] - r] for r, t in zip(rates, tasks)]).T
-        err = np.clip(err, 0, None)  # a Wilson bound can sit a rounding error past the rate
+        err = np.array([interval_error(s["table1"][m][t]) for t in tasks]).T
         ax.bar(np.arange(len(tasks)) + k * width, rates, width, yerr=err, capsize=3, label=LABELS[m])
     ax.set_xticks(np.arange(len(tasks)) + width * (len(methods) - 1) / 2, tasks)
     ax.set_ylim(0, 100)

@@ -46,7 +46,9 @@ def main(run: Path = typer.Argument(..., help="a finished seed's run folder (run
         for name in ("interactions.jsonl", "summary.json"):
             if (loop.parent / name).exists():
                 shutil.copy2(loop.parent / name, target / name)
-    shutil.copy2(run / "stages" / "timings.json", out / "timings.json")
+    # each stage's own marker: a run resumed in another process rewrites timings.json with its stages only
+    timings = {m.stem: json.loads(m.read_text())["seconds"] for m in sorted((run / "stages").glob("*.done"))}
+    (out / "timings.json").write_text(json.dumps(timings, indent=1))
     (out / "checkpoints.json").write_text(json.dumps(checkpoint_records(run), indent=1))
     typer.echo(f"{run} -> {out}")
 

@@ -88,3 +88,13 @@ def test_against_paper_tests_our_successes_against_the_papers_rate():
     assert dualafford["difference"] == pytest.approx(10 - 21.9)
     assert dualafford["p"] == pytest.approx(binomtest(10, 100, 0.219).pvalue) and dualafford["p"] < 0.01
     assert against_paper({"table1": {"heuristic": {"opening": cell_summary(rows)}}}, ("opening",)) == []  # no paper row
+
+
+def test_interval_error_bars_are_never_negative_where_a_wilson_bound_rounds_past_the_rate():
+    from experiments.report import cell_summary, interval_error
+
+    s = cell_summary([{"success": True, "raw_success": True, "valid": True}] * 100)
+    below, above = interval_error(s)
+    assert s["rate"] == 100.0 and 3 < below < 4 and above >= 0.0
+    assert interval_error({"rate": 100.0, "ci95": [96.3, 99.99999999999999]})[1] == 0.0
+    assert interval_error({"rate": 0.0, "ci95": [1e-15, 3.7]}) == [0.0, 3.7]
