@@ -50,6 +50,23 @@ def _fmt(s: dict) -> str:
     return text
 
 
+def per_instance(exp) -> dict:
+    """Table I's successes per object, ``{task: {method: {instance: [successes, episodes]}}}``:
+    where every row succeeds on the same objects and fails on the rest, a cell measures the
+    objects, not the methods."""
+    c = exp.config
+    out: dict = {}
+    for t in c.tasks:
+        for m in c.table1:
+            counts: dict[str, list[int]] = {}
+            for row in exp.cell_results(table1_cell(m, t, c.adapt.budget), c.eval.episodes):
+                k = counts.setdefault(row["instance_id"], [0, 0])
+                k[0] += bool(row["success"])
+                k[1] += 1
+            out.setdefault(t, {})[m] = dict(sorted(counts.items()))
+    return out
+
+
 def collect_summaries(exp) -> dict:
     c = exp.config
     b, n, n_eff = c.adapt.budget, c.eval.episodes, c.eval.efficiency_episodes
@@ -184,7 +201,7 @@ def _exploration(adapt) -> str:
 
 
 def markdown(s: dict, exp, checks: dict, paired: list[dict], steps: dict, per_seed_paired: dict | None = None,
-             networks: list[dict] | None = None) -> str:
+             networks: list[dict] | None = None, instances: dict | None = None) -> str:
     c = exp.config
     pooled = (f"Pooled over seeds {', '.join(map(str, c.seeds))} (each seed drives collection, training, adaptation and "
               "the evaluation episodes); 'seeds a-b' is the range of the per-seed rates. ") if c.seeds else ""
@@ -215,6 +232,14 @@ def markdown(s: dict, exp, checks: dict, paired: list[dict], steps: dict, per_se
             for m in dict.fromkeys(r["method"] for r in versus):
                 rows = {r["task"]: r for r in versus if r["method"] == m}
                 lines.append(f"| {LABELS[m]} | " + " | ".join(f"{rows[t]['difference']:+.1f} (p = {rows[t]['p']:.2g})" for t in c.tasks) + " |")
+            lines.append("")
+    if instances:
+        lines += ["## Table I per object", "", "Successes / episodes of each Table I cell on each of its objects.", ""]
+        for t, per_method in instances.items():
+            objects = sorted({i for counts in per_method.values() for i in counts})
+            lines += [f"**{t}**", "", "| Method | " + " | ".join(objects) + " |", "|---" * (len(objects) + 1) + "|"]
+            lines += [f"| {LABELS[m]} | " + " | ".join("{}/{}".format(*counts[i]) if i in counts else "-" for i in objects) + " |"
+                      for m, counts in per_method.items()]
             lines.append("")
     if s["table2"]:
         lines += ["## Table II: ablations", "", "Train: the base model, contacts mapped from the supporting set, on held-out instances of training categories "
@@ -373,7 +398,9 @@ def write_results(exp, replicates: list | None = None) -> dict:
     (out / "harness.json").write_text(json.dumps({"version": run_harness(exp.dir)}))
     networks = network_metrics(replicates or [exp])
     (out / "networks.json").write_text(json.dumps(networks, indent=1))
-    (out / "tables.md").write_text(markdown(s, exp, checks, paired, steps, per_seed_paired, networks))
+    instances = per_instance(exp) if s["table1"] else {}
+    (out / "instances.json").write_text(json.dumps(instances, indent=1))
+    (out / "tables.md").write_text(markdown(s, exp, checks, paired, steps, per_seed_paired, networks, instances))
     figures = []
     if s["table1"]:
         table1_figure(s, exp, out / "table1.png")

@@ -91,6 +91,9 @@ def test_report_only_rewrites_a_folder_of_an_earlier_harness_that_a_run_refuses(
     assert json.loads((run_dir / "results" / "networks.json").read_text()) == [
         {"seed": 1, "model": "base", "task": "uncapping", "c1_auc": 0.81, "c2_auc": 0.9, "affordance1_auc": 0.47, "affordance2_auc": None}]
     assert "| base | uncapping | 1 | 0.810 | 0.900 | 0.470 | - |" in (run_dir / "results" / "tables.md").read_text()
+    # and Table I per object, pooled over the seeds
+    assert json.loads((run_dir / "results" / "instances.json").read_text()) == {"uncapping": {"heuristic": {"marker-0": [10, 20]}}}
+    assert "| Heuristic | 10/20 |" in (run_dir / "results" / "tables.md").read_text()
     other = tmp_path / "other.json"
     other.write_text(json.dumps(CONFIG | {"eval": {"episodes": 5, "efficiency_episodes": 1}}))
     mismatch = CliRunner().invoke(app, ["experiment", "--config", str(other), "--run-dir", str(run_dir), "--report-only"])
