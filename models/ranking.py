@@ -34,17 +34,30 @@ def roc_auc(scores: np.ndarray, labels: np.ndarray) -> float | None:
 
 
 @torch.no_grad()
+def expected_score(module, ctx: torch.Tensor, n: int, gen: torch.Generator) -> torch.Tensor:
+    """Mean critic probability over n orientations sampled from the module's proposal: the
+    actionability an affordance head regresses (Where2Act)."""
+    rots = module.sample(ctx, n, gen)
+    ctx_n = ctx[..., None, :].expand(*ctx.shape[:-1], n, ctx.shape[-1])
+    return torch.sigmoid(module.score_logit(ctx_n, rots)).mean(-1)
+
+
+@torch.no_grad()
 def trial_scores(model: PerceptionModel, data: InteractionSet, seed: int = 0, batch_obs: int = 16,
-                 cache: FeatureCache | None = None) -> dict[str, np.ndarray]:
+                 cache: FeatureCache | None = None, target_samples: int = 0) -> dict[str, np.ndarray]:
     """Per trial of ``data`` (every trial, in order): C1 of u1, C2 of the pair, affordance 1 at
-    p1 and affordance 2 at p2 (given u1 where M2 is conditioned), as probabilities."""
+    p1 and affordance 2 at p2 (given u1 where M2 is conditioned), as probabilities.  With
+    ``target_samples``, also what each affordance head was trained to output there
+    (``affordance1_target``, ``affordance2_target``: ``expected_score`` over that many
+    orientations), which tells a head that missed its target from a target that does not rank."""
     model.eval()
     gen = torch.Generator().manual_seed(seed)
     by_obs: dict[int, list[int]] = defaultdict(list)
     for i, o in enumerate(data.obs_index.tolist()):
         by_obs[o].append(i)
     observations = sorted(by_obs)
-    out = {k: np.zeros(len(data), np.float32) for k in SCORES}
+    keys = SCORES + (("affordance1_target", "affordance2_target") if target_samples else ())
+    out = {k: np.zeros(len(data), np.float32) for k in keys}
     for start in range(0, len(observations), batch_obs):
         trials = torch.tensor([t for o in observations[start : start + batch_obs] for t in by_obs[o]], dtype=torch.long)
         e = encode_trials(model, data, trials, gen, cache)
@@ -53,6 +66,9 @@ def trial_scores(model: PerceptionModel, data: InteractionSet, seed: int = 0, ba
                   "affordance1": m1.affordance(e.ctx1)[:, 0], "affordance2": m2.affordance(e.ctx2)[:, 0]}
         for k, v in logits.items():
             out[k][trials.numpy()] = torch.sigmoid(v).numpy()
+        if target_samples:
+            out["affordance1_target"][trials.numpy()] = expected_score(m1, e.ctx1, target_samples, gen).numpy()
+            out["affordance2_target"][trials.numpy()] = expected_score(m2, e.ctx2, target_samples, gen).numpy()
     return out
 
 

@@ -29,7 +29,7 @@ from models.batch import Encoded, FeatureCache, encode_trials
 from models.data import InteractionSet
 from models.losses import critic_loss, proposal_loss, reconstruction_error
 from models.networks import PerceptionConfig, PerceptionModel
-from models.ranking import ranking_metrics
+from models.ranking import expected_score, ranking_metrics
 
 Progress = Callable[[str, int, int], None]  # (phase, optimizer steps done, steps planned)
 StepFn = Callable[..., tuple[torch.Tensor, dict[str, float]]]  # (model, data, trials, gen, cache=None) -> (loss, stats)
@@ -111,14 +111,6 @@ def _random_network_points(e: Encoded, k: int, gen: torch.Generator) -> torch.Te
     """(M, k, 3): k random network points of each trial's own cloud."""
     pick = torch.randint(e.xyz.shape[1], (len(e.rows), k), generator=gen)
     return e.xyz[e.rows[:, None], pick]
-
-
-@torch.no_grad()
-def expected_score(module, ctx: torch.Tensor, n: int, gen: torch.Generator) -> torch.Tensor:
-    """Mean critic probability over n orientations sampled from the module's proposal."""
-    rots = module.sample(ctx, n, gen)
-    ctx_n = ctx[..., None, :].expand(*ctx.shape[:-1], n, ctx.shape[-1])
-    return torch.sigmoid(module.score_logit(ctx_n, rots)).mean(-1)
 
 
 @torch.no_grad()

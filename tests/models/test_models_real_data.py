@@ -53,3 +53,17 @@ def test_c1_ranks_real_outcomes(real_fit):
     assert np.std(c1) > 0.05, f"C1 is nearly constant: {np.mean(c1):.3f} +- {np.std(c1):.4f}"
     metrics = ranking_metrics(model, data, seed=1)
     assert metrics["c1_auc"] > 0.7, metrics
+
+
+def test_affordance_heads_follow_the_targets_they_regress(real_fit):
+    """``target_samples`` returns what each head was trained to output at the executed
+    contacts; after the affordance phase the heads track it (scripts/affordance_targets.py
+    uses this to tell an undertrained head from a target that does not rank)."""
+    model, data = real_fit
+    scores = trial_scores(model, data, seed=1, target_samples=64)
+    for g in (1, 2):
+        head, target = scores[f"affordance{g}"], scores[f"affordance{g}_target"]
+        assert head.shape == target.shape == (len(data),) and 0.0 <= target.min() <= target.max() <= 1.0
+        # 100 affordance steps of this small model: r = 0.50 for head 1 (measured); near 0 would be a head that learned nothing
+        assert np.corrcoef(head, target)[0, 1] > 0.3, (g, np.corrcoef(head, target)[0, 1])
+    assert set(trial_scores(model, data, seed=1)) == {"c1", "c2", "affordance1", "affordance2"}
