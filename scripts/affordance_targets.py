@@ -36,12 +36,12 @@ def main(
     from models.training import TrainConfig, held_out_split
 
     torch.set_num_threads(threads)
+    fields = TrainConfig.__dataclass_fields__  # a meta.json may hold keys of another code version
     for task in tasks.split(","):
         data = load_dataset(run / "data" / task, task)
         for name in models.split(","):
             path = run / "models" / f"{name}-{task}"
             meta = json.loads((path / "meta.json").read_text())
-            fields = TrainConfig.__dataclass_fields__
             _, held_out = held_out_split(data, TrainConfig(**{k: v for k, v in meta["train_config"].items() if k in fields}))
             scores = trial_scores(load_checkpoint(path), held_out, seed, target_samples=samples)
             labels = held_out.success.numpy()
