@@ -35,6 +35,10 @@ def main(
     from models.ranking import roc_auc, trial_scores
     from models.training import TrainConfig, held_out_split
 
+    missing = [str(run / d / name) for task in tasks.split(",") for d, name in
+               [("data", task), *(("models", f"{m}-{task}") for m in models.split(","))] if not (run / d / name).exists()]
+    if missing:
+        raise typer.BadParameter(f"{run} is not a trained seed's run folder: missing {', '.join(missing)}")
     torch.set_num_threads(threads)
     fields = TrainConfig.__dataclass_fields__  # a meta.json may hold keys of another code version
     for task in tasks.split(","):
