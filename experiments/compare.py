@@ -5,41 +5,19 @@ episodes (same instance, same episode seed, index by index), so the two runs' ou
 paired like two methods: ``compare_runs`` matches every cell both runs planned, checks that
 its episodes are the same ones, and gives each run's rate with its Wilson interval and per-seed
 rates, the exact McNemar test on the episodes where exactly one run succeeded, and what
-each run's episodes ended in (``outcome_class``), which is what says why a cell moved.
+each run's episodes ended in (``report.outcome_class``), which is what says why a cell moved.
 """
 
 from __future__ import annotations
 
 import json
-from collections import Counter
 from pathlib import Path
 
 from experiments.cells import TABLE1_ORACLES, planned_cells, table1_cell
 from experiments.config import load_run_config, run_harness
 from experiments.pipeline import Experiment
 from experiments.replicates import seed_config
-from experiments.report import LABELS, cell_summary, interval_error, paired_test, save_figure
-from sim_harness.tasks.base import SuccessCriteria
-
-OUTCOME_ORDER = ("success", "relabelled", "dragged", "tilted", "short")  # then the invalid reasons
-
-
-def outcome_class(row: dict, criteria: SuccessCriteria = SuccessCriteria()) -> str:
-    """What an episode ended in: success; an invalid trial's reason; a two-hand success that
-    one hand alone also achieves (relabelled); or a valid failure: the object dragged past
-    ``max_object_shift``, tipped past ``max_tilt_deg``, or the joint short of its change."""
-    if row["success"]:
-        return "success"
-    if not row["valid"]:
-        return row["invalid_reason"]
-    if row["raw_success"]:
-        return "relabelled"
-    if row["object_shift"] >= criteria.max_object_shift:
-        return "dragged"
-    if row["tilt_deg"] >= criteria.max_tilt_deg:
-        return "tilted"
-    return "short"
-
+from experiments.report import LABELS, OUTCOME_ORDER, cell_summary, interval_error, outcome_counts, paired_test, save_figure
 
 def seed_runs(run_dir: Path) -> dict[int, Experiment]:
     """A run folder's per-seed runs (one, for a config without ``seeds``)."""
@@ -78,7 +56,7 @@ def compare_runs(before_dir: Path, after_dir: Path, seeds: list[int] | None = No
             _aligned(rows["before"][s], rows["after"][s], f"cell {cell.key}, seed {s}")
         pooled = {label: [row for s in seeds for row in per_seed[s]] for label, per_seed in rows.items()}
         entry = {label: cell_summary(pooled[label]) | {"seed_rates": [cell_summary(rows[label][s])["rate"] for s in seeds],
-                                                        "outcomes": dict(Counter(map(outcome_class, pooled[label])))}
+                                                        "outcomes": outcome_counts(pooled[label])}
                  for label in rows}
         entry["paired"] = paired_test(pooled["after"], pooled["before"])  # after - before
         cells[cell.key] = entry

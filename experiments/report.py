@@ -8,12 +8,14 @@ them episode by episode (exact McNemar test on the discordant episodes), which s
 methods that overlapping intervals cannot; ``against_paper`` tests Ours' and DualAfford's
 cells against the paper's rates.  Every summary also counts its dual-check relabels (both
 hands succeeded, but one hand alone did too), which is what moves the capping and uncapping
-curves.
+curves; each efficiency point also counts what its episodes ended in (``outcome_class``), which
+is what says why a curve dips.
 """
 
 from __future__ import annotations
 
 import json
+from collections import Counter
 from pathlib import Path
 
 from biadapt.stats import rate_summary
@@ -29,6 +31,7 @@ from experiments.cells import (
     table2_cell,
 )
 from experiments.config import run_harness
+from sim_harness.tasks.base import SuccessCriteria
 
 LABELS = {"heuristic": "Heuristic", "m-where2act": "M-Where2Act", "dualafford": "DualAfford", "ours": "Ours",
           "ours-wo-at": "Ours w/o AT", "ours-wo-fa": "Ours w/o FA", "ours-wo-as": "Ours w/o added sources",
@@ -40,6 +43,31 @@ def cell_summary(rows: list[dict]) -> dict:
     return {"rate": 100 * s["success_rate"], "ci95": [100 * s["ci95"][0], 100 * s["ci95"][1]], "n": s["episodes"],
             "successes": s["successes"], "valid": sum(bool(r["valid"]) for r in rows),
             "relabelled": sum(bool(r["raw_success"]) and not bool(r["success"]) for r in rows)}
+
+
+OUTCOME_ORDER = ("success", "relabelled", "dragged", "tilted", "short")  # then the invalid reasons
+
+
+def outcome_class(row: dict, criteria: SuccessCriteria = SuccessCriteria()) -> str:
+    """What an episode ended in: success; an invalid trial's reason; a two-hand success that
+    one hand alone also achieves (relabelled); or a valid failure: the object dragged past
+    ``max_object_shift``, tipped past ``max_tilt_deg``, or the joint short of its change."""
+    if row["success"]:
+        return "success"
+    if not row["valid"]:
+        return row["invalid_reason"]
+    if row["raw_success"]:
+        return "relabelled"
+    if row["object_shift"] >= criteria.max_object_shift:
+        return "dragged"
+    if row["tilt_deg"] >= criteria.max_tilt_deg:
+        return "tilted"
+    return "short"
+
+
+def outcome_counts(rows: list[dict]) -> dict[str, int]:
+    """How many of ``rows`` ended in each ``outcome_class``: what says why a rate is what it is."""
+    return dict(Counter(map(outcome_class, rows)))
 
 
 def _fmt(s: dict) -> str:
@@ -67,13 +95,17 @@ def per_instance(exp) -> dict:
     return out
 
 
+def _with_outcomes(rows: list[dict]) -> dict:
+    return cell_summary(rows) | {"outcomes": outcome_counts(rows)}
+
+
 def collect_summaries(exp) -> dict:
     c = exp.config
     b, n, n_eff = c.adapt.budget, c.eval.episodes, c.eval.efficiency_episodes
     out = {"table1": {m: {t: cell_summary(exp.cell_results(table1_cell(m, t, b), n)) for t in c.tasks} for m in c.table1},
            "table2": {v: {s: {t: cell_summary(exp.cell_results(table2_cell(v, t, s, b), n)) for t in c.tasks} for s in TABLE2_SPLITS}
                       for v in c.table2},
-           "efficiency": {m: {t: [cell_summary(exp.cell_results(efficiency_cell(m, t, budget), n_eff)) for budget in c.budgets]
+           "efficiency": {m: {t: [_with_outcomes(exp.cell_results(efficiency_cell(m, t, budget), n_eff)) for budget in c.budgets]
                               for t in c.tasks} for m in EFFICIENCY_METHODS} if c.budgets else {}}
     out["cells"] = {cell.key: cell_summary(exp.cell_results(cell, k)) for cell, k in planned_cells(c).items()}
     return out
@@ -266,6 +298,13 @@ def markdown(s: dict, exp, checks: dict, paired: list[dict], steps: dict, per_se
                   + f" | {c.budgets[0]}->{c.budgets[-1]} |", "|---" * (len(c.budgets) + 1) + "|"]
         for t, per in steps.items():
             lines.append(f"| {t} | " + " | ".join(f"{k['difference']:+.1f} ({k['p']:.2g})" for k in per["steps"] + [per["overall"]]) + " |")
+        lines += ["", "What Ours' episodes ended in at each budget (counts; valid failures: dragged, tilted, or short of the "
+                  "joint change; relabelled: one hand alone also succeeded; the rest are invalid trials' reasons):", "",
+                  "| task | outcome | " + " | ".join(f"b={b}" for b in c.budgets) + " |", "|---" * (len(c.budgets) + 2) + "|"]
+        for t, points in s["efficiency"]["ours"].items():
+            seen = {k for p in points for k in p["outcomes"]}
+            for k in [k for k in OUTCOME_ORDER if k in seen] + sorted(seen - set(OUTCOME_ORDER)):
+                lines.append(f"| {t} | {k} | " + " | ".join(str(p["outcomes"].get(k, 0)) for p in points) + " |")
         lines.append("")
     if paired:
         per_seed_paired = per_seed_paired or {}

@@ -98,3 +98,13 @@ def test_interval_error_bars_are_never_negative_where_a_wilson_bound_rounds_past
     assert s["rate"] == 100.0 and 3 < below < 4 and above >= 0.0
     assert interval_error({"rate": 100.0, "ci95": [96.3, 99.99999999999999]})[1] == 0.0
     assert interval_error({"rate": 0.0, "ci95": [1e-15, 3.7]}) == [0.0, 3.7]
+
+
+def test_outcome_counts_say_what_each_episode_ended_in():
+    from experiments.report import outcome_counts
+
+    base = {"success": False, "raw_success": False, "valid": True, "invalid_reason": None, "object_shift": 0.0, "tilt_deg": 0.0}
+    rows = [base | {"success": True, "raw_success": True}, base | {"raw_success": True}, base | {"object_shift": 0.06},
+            base | {"tilt_deg": 40.0}, base, base | {"valid": False, "invalid_reason": "hands_collide"},
+            base | {"object_shift": 0.049}]
+    assert outcome_counts(rows) == {"success": 1, "relabelled": 1, "dragged": 1, "tilted": 1, "short": 2, "hands_collide": 1}
