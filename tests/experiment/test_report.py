@@ -108,3 +108,27 @@ def test_outcome_counts_say_what_each_episode_ended_in():
             base | {"tilt_deg": 40.0}, base, base | {"valid": False, "invalid_reason": "hands_collide"},
             base | {"object_shift": 0.049}]
     assert outcome_counts(rows) == {"success": 1, "relabelled": 1, "dragged": 1, "tilted": 1, "short": 2, "hands_collide": 1}
+def test_each_efficiency_point_counts_its_outcomes_and_the_report_tabulates_ours(tmp_path):
+    """A dip made of drags shows as drags in the report, not as a bare lower rate."""
+    from experiments.cells import efficiency_cell
+    from experiments.config import EvalSettings, ExperimentConfig
+    from experiments.pipeline import EpisodeLog, Experiment
+    from experiments.report import collect_summaries, efficiency_steps, markdown
+
+    config = ExperimentConfig(name="curve", tasks=("unfolding",), table1=(), table2=(), budgets=(0, 1),
+                              eval=EvalSettings(efficiency_episodes=4))
+    exp = Experiment(config, tmp_path)
+    row = {"success": False, "raw_success": False, "valid": True, "invalid_reason": None, "object_shift": 0.0, "tilt_deg": 0.0}
+    won = {"success": True, "raw_success": True}
+    ends = {0: [won] * 3 + [{}], 1: [won] + [{"object_shift": 0.08}] * 3}  # b = 1 dips by dragging
+    for method in ("ours", "dualafford"):
+        for budget, changes in ends.items():
+            log = EpisodeLog(exp.episode_path(efficiency_cell(method, "unfolding", budget)))
+            for i, change in enumerate(changes):
+                log.append({"index": i} | row | change)
+    s = collect_summaries(exp)
+    outcomes = [p["outcomes"] for p in s["efficiency"]["ours"]["unfolding"]]
+    assert outcomes == [{"success": 3, "short": 1}, {"success": 1, "dragged": 3}]
+    text = markdown(s, exp, {}, [], efficiency_steps(exp))
+    for line in ("| unfolding | success | 3 | 1 |", "| unfolding | dragged | 0 | 3 |", "| unfolding | short | 1 | 0 |"):
+        assert line in text
