@@ -19,6 +19,7 @@ from experiments.pipeline import Experiment
 from experiments.replicates import seed_config
 from experiments.report import LABELS, OUTCOME_ORDER, cell_summary, interval_error, outcome_counts, paired_test, save_figure
 
+
 def seed_runs(run_dir: Path) -> dict[int, Experiment]:
     """A run folder's per-seed runs (one, for a config without ``seeds``)."""
     config, _ = load_run_config(run_dir)
