@@ -1,8 +1,9 @@
 """Copies what a finished experiment seed measured into a folder that can be committed:
-its report (``results/``), every episode, each adaptation loop's interactions, the stage
-times, and ``checkpoints.json`` (each base checkpoint's held-out AUCs and each adapted
-version's critics on its loop's interactions, before and after).  The weights, images and
-bundles stay in the run folder (hundreds of MB):
+its report (``results/``), every episode, each adaptation loop's interactions (both as
+``*.jsonl.gz``, which their readers open as they open a live run's ``*.jsonl``:
+``sim_harness.jsonl``), the stage times, and ``checkpoints.json`` (each base checkpoint's
+held-out AUCs and each adapted version's critics on its loop's interactions, before and
+after).  The weights, images and bundles stay in the run folder (hundreds of MB):
 
     python scripts/export_run.py runs/paper-cpu/seed-0 results/paper-cpu-yardstick/seed-0
 """
@@ -15,6 +16,8 @@ import tarfile
 from pathlib import Path
 
 import typer
+
+from sim_harness.jsonl import compress_json_lines
 
 
 def checkpoint_records(run: Path) -> dict[str, dict]:
@@ -39,13 +42,15 @@ def main(run: Path = typer.Argument(..., help="a finished seed's run folder (run
     if out.exists():
         shutil.rmtree(out)
     shutil.copytree(run / "results", out)
-    shutil.copytree(run / "episodes", out / "episodes")
+    (out / "episodes").mkdir()
+    for log in sorted((run / "episodes").glob("*.jsonl")):
+        compress_json_lines(log, out / "episodes" / f"{log.name}.gz")
     for loop in sorted((run / "adapt").glob("*/*/interactions.jsonl")):
         target = out / "adapt" / loop.parent.relative_to(run / "adapt")
         target.mkdir(parents=True, exist_ok=True)
-        for name in ("interactions.jsonl", "summary.json"):
-            if (loop.parent / name).exists():
-                shutil.copy2(loop.parent / name, target / name)
+        compress_json_lines(loop, target / "interactions.jsonl.gz")
+        if (loop.parent / "summary.json").exists():
+            shutil.copy2(loop.parent / "summary.json", target / "summary.json")
     # each stage's own marker: a run resumed in another process rewrites timings.json with its stages only
     timings = {m.stem: json.loads(m.read_text())["seconds"] for m in sorted((run / "stages").glob("*.done"))}
     (out / "timings.json").write_text(json.dumps(timings, indent=1))
