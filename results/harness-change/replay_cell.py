@@ -14,6 +14,7 @@ they reproduce.  Two questions (a diagnostic, not part of the package; README he
 
 Usage: PYTHONPATH=<checkout> python replay_cell.py RUN/seed-S CELL_KEY QUESTION
        e.g. runs/paper-cpu-harness2/seed-0 ours.mapped-b50.opening.novel-unseen early-contact-off"""
+import argparse
 import json
 import sys
 from contextlib import nullcontext
@@ -22,13 +23,21 @@ from pathlib import Path
 import numpy as np
 
 import sim_harness.primitive as primitive
-from experiments.compare import outcome_class
 from experiments.pipeline import robot_env
+from experiments.report import outcome_class
 from sim_harness.evaluate import SCRIPTED_POLICIES, Episode, PolicySpec, build_policy, run_episode
+from sim_harness.jsonl import read_json_lines
 
-run, key, question = Path(sys.argv[1]), sys.argv[2], sys.argv[3]
+parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+parser.add_argument("run", type=Path, help="a seed's run folder (or an exported copy) with episodes/")
+parser.add_argument("key", help="the cell, e.g. ours.mapped-b50.opening.novel-unseen")
+parser.add_argument("question", choices=("early-contact-off", "tilt-axes", "roll-free"))
+args = parser.parse_args()
+run, key, question = args.run, args.key, args.question
 policy_name, task = key.split(".")[0], key.split(".")[2]
-rows = sorted((json.loads(line) for line in open(run / "episodes" / f"{key}.jsonl")), key=lambda r: r["index"])[:100]
+rows = sorted(read_json_lines(run / "episodes" / f"{key}.jsonl"), key=lambda r: r["index"])[:100]  # or its .jsonl.gz
+if not rows:
+    sys.exit(f"{run / 'episodes'} holds no episodes of cell {key}")
 wanted = {"early-contact-off": "early_contact", "tilt-axes": "tilted", "roll-free": "tilted"}[question]
 chosen = [r for r in rows if outcome_class(r) == wanted]
 learned = policy_name not in SCRIPTED_POLICIES
