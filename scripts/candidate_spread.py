@@ -46,7 +46,7 @@ def main(
         ss = SupportingSet.load((support or run_dir / "support") / task)
         feats = ss.features(backbone)
         for category in novel_categories(task):
-            for episode in plan_interactions(task, category, observations):
+            for episode in plan_interactions(task, observations, category=category):
                 obs, _ = env.reset(seed=episode.seed, options={"object": episode.instance_id, "task": task})
                 old = []
                 for m in match_sources(backbone, obs, feats, k):
