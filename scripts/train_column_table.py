@@ -4,14 +4,16 @@
 """
 
 import json
-import sys
 from pathlib import Path
+
+import typer
 
 PAPER = {"unfolding": 75.50, "opening": 63.50, "uncapping": 43.22, "closing": 76.00, "capping": 75.00}
 POLICIES = ("ours", "dualafford", "m-where2act")
 
 
-def main(folder: Path) -> None:
+def main(folder: Path = typer.Argument(..., help="folder of <policy>-<task>.json files written by `biadapt eval --out`")) -> None:
+    """Prints the markdown table; a (policy, task) without its file reads "not run"."""
     print("| task | paper (Train) | " + " | ".join(POLICIES) + " |")
     print("|---|---|" + "---|" * len(POLICIES))
     for task, paper in PAPER.items():
@@ -28,4 +30,4 @@ def main(folder: Path) -> None:
 
 
 if __name__ == "__main__":
-    main(Path(sys.argv[1]))
+    typer.run(main)

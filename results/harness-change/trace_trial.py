@@ -5,7 +5,7 @@ the approach (step 80) and of the pull (step 240).  A diagnostic, not
 part of the package; it explains the cells that moved between harness 1 and 2 (README here).
 
 Usage: PYTHONPATH=<checkout> python trace_trial.py oracle capping marker-0 10000019"""
-import sys
+import argparse
 
 import numpy as np
 
@@ -15,7 +15,13 @@ from sim_harness.evaluate import Episode, PolicySpec, build_policy
 from sim_harness.primitive import PrimitiveConfig, run_primitive
 from sim_harness.tasks import get_sim_task
 
-policy_name, task, instance, seed = sys.argv[1], sys.argv[2], sys.argv[3], int(sys.argv[4])
+parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+parser.add_argument("policy", help="a scripted policy: oracle | heuristic")
+parser.add_argument("task")
+parser.add_argument("instance", help="e.g. marker-0")
+parser.add_argument("seed", type=int, help="the episode seed")
+args = parser.parse_args()
+policy_name, task, instance, seed = args.policy, args.task, args.instance, args.seed
 env = BimanualEnv(EnvConfig(render=False, dual_check=False))
 env.reset(seed=seed, options={"object": instance, "task": task})
 actions = build_policy(PolicySpec(policy_name)).act(env, None, Episode(0, instance, task, seed))

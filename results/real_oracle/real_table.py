@@ -5,15 +5,19 @@ Usage (after importing as configs/paper-real.json does):
     OUT=results/real_oracle/results-wall-masses.json PYTHONPATH=. python results/real_oracle/real_table.py oracle
     OUT=results/real_oracle/heuristic-results-wall-masses.json PYTHONPATH=. python results/real_oracle/real_table.py heuristic
 An optional second argument restricts the cells (task/Category,...); VERBOSE=1 prints every episode."""
-import os, sys, json
+import argparse, os, sys, json
 from collections import Counter
 from sim_harness.env import BimanualEnv, EnvConfig
 from sim_harness.evaluate import plan_episodes, run_episode, build_policy, PolicySpec
 from sim_harness.assets.partnet import read_index
+parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+parser.add_argument("policy", help="oracle | heuristic")
+parser.add_argument("cells", nargs="?", default="", help="only these cells, task/Category,... (default: all)")
+args = parser.parse_args()
 if "OUT" not in os.environ:
     sys.exit("set OUT to the JSON file to write")
-policy_name = sys.argv[1]
-only = sys.argv[2].split(",") if len(sys.argv) > 2 and sys.argv[2] else None
+policy_name = args.policy
+only = args.cells.split(",") if args.cells else None
 ids = sorted(read_index())
 cells = {"opening": ["Laptop", "Box"], "closing": ["Laptop", "Box", "Suitcase"], "unfolding": ["PivotTool"], "uncapping": ["Capped"], "capping": ["Capped"]}
 env = BimanualEnv(EnvConfig(dual_check=True, render=False))

@@ -3,10 +3,14 @@ hands' fingertip centres and finger openings (m per finger; 0.04 is open, near 0
 on nothing).  A diagnostic, not part of the package.
 
 Usage: BIADAPT_CACHE=... PYTHONPATH=. python results/real_oracle/trace_episode.py partnet:Laptop/10101 [opening]"""
-import sys, numpy as np
+import argparse, numpy as np
 from sim_harness.env import BimanualEnv, EnvConfig
 from sim_harness.evaluate import plan_episodes, build_policy, PolicySpec
-inst = sys.argv[1]; task = sys.argv[2] if len(sys.argv) > 2 else "opening"
+parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+parser.add_argument("instance", help="e.g. partnet:Laptop/10101 (imported) or laptop-0")
+parser.add_argument("task", nargs="?", default="opening")
+args = parser.parse_args()
+inst, task = args.instance, args.task
 env = BimanualEnv(EnvConfig(render=False, dual_check=False))
 pol = build_policy(PolicySpec("oracle"))
 e = plan_episodes(task, "x", 1, 0, [inst])[0]

@@ -2,15 +2,21 @@
 
 Usage: PYTHONPATH=. python grip_sweep.py oracle opening train-test 16 15:1,30:1,15:0.5,30:0.5
 (each FORCE:FACTOR is the finger force limit in N and a factor on the hinge damping)."""
-import os, sys, dataclasses, numpy as np
+import argparse, dataclasses, numpy as np
 from collections import Counter
 import sim_harness.gripper as gr
 import sim_harness.assets.sapien_io as sio
 from sim_harness.env import BimanualEnv, EnvConfig
 from sim_harness.evaluate import plan_episodes, run_episode, build_policy, PolicySpec
-policy_name, task, split, n = sys.argv[1], sys.argv[2], sys.argv[3], int(sys.argv[4])
-grid = [tuple(float(x) for x in g.split(":")) for g in sys.argv[5].split(",")]  # force:damping_factor
-instances = sys.argv[6].split(",") if len(sys.argv) > 6 else None
+parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+parser.add_argument("policy"); parser.add_argument("task"); parser.add_argument("split")
+parser.add_argument("n", type=int, help="episodes per grid point")
+parser.add_argument("grid", help="FORCE:FACTOR,...")
+parser.add_argument("instances", nargs="?", default="", help="instance ids, comma-separated (default: the split's)")
+args = parser.parse_args()
+policy_name, task, split, n = args.policy, args.task, args.split, args.n
+grid = [tuple(float(x) for x in g.split(":")) for g in args.grid.split(",")]  # force:damping_factor
+instances = args.instances.split(",") if args.instances else None
 orig_init = gr.FlyingGripper.__init__
 orig_load = sio.load_articulation
 for force, dfac in grid:

@@ -4,14 +4,20 @@ Usage: PYTHONPATH=. python pull_sweep.py POLICY TASK SPLIT N DISTANCES [INSTANCE
 e.g. pull_sweep.py oracle opening train-test 16 0.10,0.20, or with the 16 real laptops'
 ids (partnet:Laptop/10040,...) after importing them (the split is then ignored);
 VERBOSE=1 prints every episode."""
-import os, sys, json, numpy as np
+import argparse, os, numpy as np
 import sim_harness.primitive as prim
 from sim_harness.env import BimanualEnv, EnvConfig
 from sim_harness.evaluate import plan_episodes, run_episode, build_policy, PolicySpec
 VERBOSE = bool(os.environ.get("VERBOSE"))
-policy_name, task, split, n = sys.argv[1], sys.argv[2], sys.argv[3], int(sys.argv[4])
-dists = [float(x) for x in sys.argv[5].split(",")]
-instances = sys.argv[6].split(",") if len(sys.argv) > 6 else None
+parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+parser.add_argument("policy"); parser.add_argument("task"); parser.add_argument("split")
+parser.add_argument("n", type=int, help="episodes per distance")
+parser.add_argument("distances", help="pull distances in m, comma-separated")
+parser.add_argument("instances", nargs="?", default="", help="instance ids, comma-separated (default: the split's)")
+args = parser.parse_args()
+policy_name, task, split, n = args.policy, args.task, args.split, args.n
+dists = [float(x) for x in args.distances.split(",")]
+instances = args.instances.split(",") if args.instances else None
 env = BimanualEnv(EnvConfig(dual_check=True, render=False))
 pol = build_policy(PolicySpec(policy_name))
 eps = plan_episodes(task, split, n, 0, instances)
