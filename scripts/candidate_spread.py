@@ -60,10 +60,10 @@ def main(
                                  "rule": rule, **candidate_spread(pairs), "n_images": len({images[p.source_id] for p in pairs})})
     summary = {}
     for rule in ("top-k sources", "distinct"):
-        mine = [r for r in rows if r["rule"] == rule]
-        summary[rule] = {key: [min(r[key] for r in mine if r[key] is not None), float(np.median([r[key] for r in mine if r[key] is not None])),
-                               max(r[key] for r in mine if r[key] is not None)]
-                         for key in ("n_candidates", "n_images", "median_distance_m")}
+        values = {key: [r[key] for r in rows if r["rule"] == rule and r[key] is not None]
+                  for key in ("n_candidates", "n_images", "median_distance_m")}
+        summary[rule] = {key: [min(v), float(np.median(v)), max(v)] if v else None  # None: never two candidates to measure
+                         for key, v in values.items()}
     result = {"run_dir": str(run_dir), "support": str(support or run_dir / "support"), "sources": {t: len(SupportingSet.load((support or run_dir / "support") / t)) for t in task_list},
               "observations": observations, "k": k, "perturbations": perturbations, "nms_radius": nms_radius,
               "summary (min, median, max over observations)": summary, "rows": rows}
