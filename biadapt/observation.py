@@ -68,9 +68,9 @@ class Observation:
     def has_ground_truth(self) -> bool:
         return any(getattr(self, name) is not None for name in GROUND_TRUTH_FIELDS)
 
-    def robot_view(self) -> "Observation":
+    def robot_view(self) -> Observation:
         """The same frame without any ground truth: what a policy may see at test time."""
-        return dataclasses.replace(self, **{name: None for name in GROUND_TRUTH_FIELDS})
+        return dataclasses.replace(self, **dict.fromkeys(GROUND_TRUTH_FIELDS))
 
     def save(self, path: str | Path) -> None:
         arrays = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "meta"}
@@ -80,7 +80,7 @@ class Observation:
         np.savez_compressed(path, **arrays)
 
     @classmethod
-    def load(cls, path: str | Path) -> "Observation":
+    def load(cls, path: str | Path) -> Observation:
         """Files with or without ground truth; files written before ``mask`` existed get
         theirs from the part mask."""
         with np.load(path, allow_pickle=False) as z:

@@ -74,7 +74,9 @@ def map_contacts(
         seed=seed,
         sources=None if sources is None else list(sources),
     )
-    parse = lambda r: MapResult.from_wire(schemas.MapResponse.model_validate_json(r.content))  # noqa: E731
+    def parse(r: httpx.Response) -> MapResult:
+        return MapResult.from_wire(schemas.MapResponse.model_validate_json(r.content))
+
     return Call("POST", "/map", parse, json=body.model_dump(exclude_none=True), idempotent=True)
 
 
@@ -148,7 +150,9 @@ def propose(
         seed=seed,
         orientations=orientations,
     )
-    parse = lambda r: ProposeResult.from_wire(schemas.ProposeResponse.model_validate_json(r.content))  # noqa: E731
+    def parse(r: httpx.Response) -> ProposeResult:
+        return ProposeResult.from_wire(schemas.ProposeResponse.model_validate_json(r.content))
+
     return Call("POST", "/propose", parse, json=body.model_dump(exclude_none=True), idempotent=True)
 
 

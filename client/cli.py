@@ -13,7 +13,6 @@ from pathlib import Path
 import numpy as np
 import typer
 
-
 OPTION_OF_ERROR = {"rgb": "--rgb", "mask": "--mask", "intrinsics": "--intrinsics", "extrinsics": "--extrinsics",
                    "depth unit": "--depth-unit"}
 

@@ -211,7 +211,7 @@ class BiAdaptClient(_Api):
     def close(self) -> None:
         self._http.close()
 
-    def __enter__(self) -> "BiAdaptClient":
+    def __enter__(self) -> BiAdaptClient:
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -253,7 +253,7 @@ class AsyncBiAdaptClient(_Api):
     async def aclose(self) -> None:
         await self._http.aclose()
 
-    async def __aenter__(self) -> "AsyncBiAdaptClient":
+    async def __aenter__(self) -> AsyncBiAdaptClient:
         return self
 
     async def __aexit__(self, *exc: object) -> None:

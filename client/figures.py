@@ -36,7 +36,7 @@ def draw_grippers(observation, hands: list[tuple[np.ndarray, np.ndarray]], out: 
     fig = plt.figure(figsize=(6, 6))
     ax = fig.add_subplot(projection="3d")
     ax.scatter(*points.T, c=colours, s=1.5, depthshade=False)
-    for index, ((point, rotation), colour) in enumerate(zip(hands, HAND_COLOURS), 1):
+    for index, ((point, rotation), colour) in enumerate(zip(hands, HAND_COLOURS, strict=True), 1):
         for segment in hand_segments(np.asarray(point), np.asarray(rotation)):
             ax.plot(*segment.T, color=colour, linewidth=3)
         ax.scatter(*np.asarray(point), color=colour, s=40, label=f"gripper {index}")

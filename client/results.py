@@ -31,7 +31,7 @@ class CandidatePair:
     perturbation: int = 0  # 0: the mapped pair; j >= 1: its j-th local perturbation
 
     @classmethod
-    def from_wire(cls, out: schemas.CandidatePairOut) -> "CandidatePair":
+    def from_wire(cls, out: schemas.CandidatePairOut) -> CandidatePair:
         return cls(**_with_arrays(out.model_dump(), ("uv1", "uv2", "p1", "p2")))
 
 
@@ -48,7 +48,7 @@ class MapResult:
         return np.array([[p.p1, p.p2] for p in self.pairs], dtype=np.float32).reshape(-1, 2, 3)
 
     @classmethod
-    def from_wire(cls, out: schemas.MapResponse) -> "MapResult":
+    def from_wire(cls, out: schemas.MapResponse) -> MapResult:
         points = None if out.points is None else decode_array(out.points, "points")
         spread = None if out.spread is None else out.spread.model_dump()
         return cls(out.version, out.backbone, [CandidatePair.from_wire(p) for p in out.pairs], points, spread)
@@ -72,7 +72,7 @@ class ProposedAction:
     candidate_index: int | None
 
     @classmethod
-    def from_wire(cls, out: schemas.ActionOut) -> "ProposedAction":
+    def from_wire(cls, out: schemas.ActionOut) -> ProposedAction:
         return cls(**_with_arrays(out.model_dump(), ("p1", "R1", "q1", "p2", "R2", "q2", "pull1", "pull2")))
 
 
@@ -83,7 +83,7 @@ class ProposeResult:
     actions: list[ProposedAction]  # best first
 
     @classmethod
-    def from_wire(cls, out: schemas.ProposeResponse) -> "ProposeResult":
+    def from_wire(cls, out: schemas.ProposeResponse) -> ProposeResult:
         return cls(out.version, out.backbone, [ProposedAction.from_wire(a) for a in out.actions])
 
 

@@ -34,8 +34,8 @@ from pathlib import Path
 import numpy as np
 
 from client import BiAdaptClient, InteractionRecord, explicit_source, observed_source
-from sim_harness.jsonl import append_json_lines, read_json_lines
 from sim_harness.evaluate import Episode
+from sim_harness.jsonl import append_json_lines, read_json_lines
 from sim_harness.primitive import GripperAction
 
 CONTACT_SOURCES = ("mapped", "affordance")

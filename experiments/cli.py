@@ -148,8 +148,16 @@ def adapt_command(
 def run_adapt(url: str, token: str | None, task: str, category: str, contacts: str, config, out: Path, episodes: int = 0) -> dict:
     """One (task, category) through the loop and /adapt; optionally evaluated before and after."""
     from client import BiAdaptClient
-    from experiments.adaptation import (InteractionLog, adapt_version, adapted_name, adapted_on, category_episodes,
-                                        evaluate_version, explore, exploration_summary)
+    from experiments.adaptation import (
+        InteractionLog,
+        adapt_version,
+        adapted_name,
+        adapted_on,
+        category_episodes,
+        evaluate_version,
+        exploration_summary,
+        explore,
+    )
     from sim_harness.env import BimanualEnv
     from sim_harness.evaluate import summarise
 

@@ -17,7 +17,15 @@ from experiments.cells import TABLE1_ORACLES, planned_cells, table1_cell
 from experiments.config import load_run_config, run_harness
 from experiments.pipeline import Experiment
 from experiments.replicates import seed_config
-from experiments.report import LABELS, OUTCOME_ORDER, cell_summary, interval_error, outcome_counts, paired_test, save_figure
+from experiments.report import (
+    LABELS,
+    OUTCOME_ORDER,
+    cell_summary,
+    interval_error,
+    outcome_counts,
+    paired_test,
+    save_figure,
+)
 
 
 def seed_runs(run_dir: Path) -> dict[int, Experiment]:
@@ -29,7 +37,10 @@ def seed_runs(run_dir: Path) -> dict[int, Experiment]:
 
 
 def _aligned(before: list[dict], after: list[dict], where: str) -> None:
-    for x, y in zip(before, after):
+    if len(before) != len(after):
+        raise ValueError(f"{where}: {len(before)} episodes in one run and {len(after)} in the other; "
+                         "only runs of the same episodes pair")
+    for x, y in zip(before, after, strict=True):
         if (x["index"], x["instance_id"], x["seed"]) != (y["index"], y["instance_id"], y["seed"]):
             raise ValueError(f"{where}: episode {x['index']} is {x['instance_id']} (seed {x['seed']}) in one run and "
                              f"{y['instance_id']} (seed {y['seed']}) in the other; only runs of the same episodes pair")
@@ -146,7 +157,7 @@ def figure(comparison: dict, path: Path) -> None:
         return
     tasks = list(next(iter(keys.values())))
     fig, axes = plt.subplots(1, len(tasks), figsize=(3.0 * len(tasks), 3.4), squeeze=False, sharey=True)
-    for ax, task in zip(axes[0], tasks):
+    for ax, task in zip(axes[0], tasks, strict=True):
         for k, method in enumerate(keys):
             c = comparison["cells"][keys[method][task]]
             for label, dx, colour in (("before", -0.12, "#999999"), ("after", 0.12, "#4c72b0")):

@@ -55,13 +55,13 @@ class FeatureCache:
 
     @classmethod
     @torch.no_grad()
-    def build(cls, model: PerceptionModel, clouds: torch.Tensor, generator: torch.Generator | None, chunk: int = 16) -> "FeatureCache":
+    def build(cls, model: PerceptionModel, clouds: torch.Tensor, generator: torch.Generator | None, chunk: int = 16) -> FeatureCache:
         model.eval()
         parts = []
         for start in range(0, clouds.shape[0], chunk):
             xyz, centre, scale = normalise_clouds(model, clouds[start : start + chunk], generator)
             parts.append((xyz, model.point_features(xyz), centre, scale))
-        return cls(*(torch.cat(p) for p in zip(*parts)))
+        return cls(*(torch.cat(p) for p in zip(*parts, strict=True)))
 
 
 def encode_trials(model: PerceptionModel, data: InteractionSet, trials: torch.Tensor, generator: torch.Generator | None,

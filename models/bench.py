@@ -61,7 +61,9 @@ def bench_train(cfg: PerceptionConfig, train_cfg: TrainConfig, n_obs: int, trial
     n = n_obs * trials_per_obs
     clouds = torch.from_numpy(np.stack([_random_cloud(rng, 8192) for _ in range(n_obs)]))
     obs_index = torch.arange(n_obs).repeat_interleave(trials_per_obs)
-    pick = lambda: clouds[obs_index, torch.from_numpy(rng.integers(0, 8192, n))]  # noqa: E731
+    def pick() -> torch.Tensor:
+        return clouds[obs_index, torch.from_numpy(rng.integers(0, 8192, n))]
+
     rots = torch.linalg.qr(torch.randn(n, 3, 3))[0]
     rots = rots * torch.linalg.det(rots)[:, None, None]
     data = InteractionSet(cfg.task, clouds, obs_index, pick(), rots, pick(), rots.flip(0),

@@ -50,20 +50,20 @@ class InteractionSet:
     def __len__(self) -> int:
         return int(self.obs_index.shape[0])
 
-    def subset(self, idx: np.ndarray | torch.Tensor) -> "InteractionSet":
+    def subset(self, idx: np.ndarray | torch.Tensor) -> InteractionSet:
         idx = torch.as_tensor(idx, dtype=torch.long)
         return InteractionSet(
             self.task, self.clouds, self.obs_index[idx], self.p1[idx], self.r1[idx], self.p2[idx], self.r2[idx],
             self.success[idx], [self.group[i] for i in idx.tolist()], self.fingerprint,
         )
 
-    def compact(self) -> "InteractionSet":
+    def compact(self) -> InteractionSet:
         """The same trials with only the clouds they use (a subset shares all of them)."""
         used, index = torch.unique(self.obs_index, return_inverse=True)
         return InteractionSet(self.task, self.clouds[used], index, self.p1, self.r1, self.p2, self.r2, self.success,
                               self.group, self.fingerprint)
 
-    def split(self, val_fraction: float, seed: int) -> tuple["InteractionSet", "InteractionSet"]:
+    def split(self, val_fraction: float, seed: int) -> tuple[InteractionSet, InteractionSet]:
         """Train / validation split by group (unseen instances in validation); a fraction of 0
         holds nothing out (training then selects on its own data), any other at least one."""
         groups = sorted(set(self.group))

@@ -23,7 +23,7 @@ What the recipe does, and why:
 from __future__ import annotations
 
 import copy
-from typing import Callable
+from collections.abc import Callable
 
 import torch
 
@@ -32,7 +32,6 @@ from models.data import Interaction, interactions_to_set
 from models.losses import critic_loss, proposal_loss
 from models.networks import PerceptionModel
 from models.rotations import geodesic_distance
-
 
 ANCHOR_SAMPLES = 16  # base-proposal orientations per trial and gripper that anchor the critics
 PUSH_SAMPLES = 8  # proposal samples per failed trial and gripper that are pushed away from it
@@ -79,7 +78,7 @@ def finetune(model: PerceptionModel, interactions: list[Interaction], steps: int
             (r1a, t1), (r2a, t2) = anchors
             loss = loss + reg_weight * (critic_loss(_scores_at(m1, ctx1, r1a), t1) + critic_loss(_scores_at(m2, ctx2, r2a), t2))
         if regulariser == "l2" and reg_weight > 0:
-            loss = loss + reg_weight * sum((p - p0).square().sum() for p, p0 in zip(params, start))
+            loss = loss + reg_weight * sum((p - p0).square().sum() for p, p0 in zip(params, start, strict=True))
         if ok.any():
             loss = loss + proposal_loss(m1, ctx1[ok], base.r1[ok], new.cfg.kl_weight, gen)[0]
             loss = loss + proposal_loss(m2, ctx2[ok], base.r2[ok], new.cfg.kl_weight, gen)[0]
@@ -119,7 +118,7 @@ def _critic_anchors(model: PerceptionModel, base, gen: torch.Generator):
     """Per gripper: orientations from the base proposal at each trial's contact, and the
     base critic's probabilities for them (the targets that keep the ranking)."""
     out = []
-    for module, ctx in zip((model.m1, model.m2), _contexts(model, base)):
+    for module, ctx in zip((model.m1, model.m2), _contexts(model, base), strict=True):
         rotations = module.sample(ctx, ANCHOR_SAMPLES, gen)
         out.append((rotations, torch.sigmoid(_scores_at(module, ctx, rotations))))
     return out

@@ -10,6 +10,7 @@ with the first one found, interpolation uses inverse-distance weights of three n
 from __future__ import annotations
 
 from dataclasses import dataclass
+from itertools import pairwise
 
 import torch
 from torch import nn
@@ -83,7 +84,7 @@ def _mlp2d(channels: list[int]) -> nn.Sequential:
     batch statistics that train- and eval-mode features disagree (measured: the cVAE could
     not fit below 40 degrees with BatchNorm on a tiny set; it fits with GroupNorm)."""
     layers: list[nn.Module] = []
-    for c_in, c_out in zip(channels[:-1], channels[1:]):
+    for c_in, c_out in pairwise(channels):
         layers += [nn.Conv2d(c_in, c_out, 1, bias=False), nn.GroupNorm(_groups(c_out), c_out), nn.ReLU(inplace=True)]
     return nn.Sequential(*layers)
 
@@ -148,13 +149,13 @@ class PointNet2Seg(nn.Module):
         sa_out = []
         self.sa = nn.ModuleList()
         c_in = 0
-        for npoint, radius, chans in zip(cfg.npoints, cfg.radii, cfg.sa_channels):
+        for npoint, radius, chans in zip(cfg.npoints, cfg.radii, cfg.sa_channels, strict=True):
             self.sa.append(SetAbstraction(npoint, radius, cfg.nsample, [c_in + 3, *chans]))
             c_in = chans[-1]
             sa_out.append(c_in)
         self.fp = nn.ModuleList()
         skips = [0, *sa_out[:-1]][::-1]  # skip channels from fine to coarse, reversed
-        for skip, chans in zip(skips, cfg.fp_channels):
+        for skip, chans in zip(skips, cfg.fp_channels, strict=True):
             self.fp.append(FeaturePropagation([c_in + skip, *chans]))
             c_in = chans[-1]
         self.head = nn.Conv1d(c_in, cfg.feat_dim, 1)
@@ -164,7 +165,7 @@ class PointNet2Seg(nn.Module):
         for sa in self.sa:
             levels.append(sa(*levels[-1]))
         coarse_xyz, coarse_feats = levels[-1]
-        for fp, (fine_xyz, fine_feats) in zip(self.fp, levels[-2::-1]):
+        for fp, (fine_xyz, fine_feats) in zip(self.fp, levels[-2::-1], strict=True):
             coarse_feats = fp(fine_xyz, coarse_xyz, fine_feats, coarse_feats)
             coarse_xyz = fine_xyz
         return self.head(coarse_feats.transpose(1, 2)).transpose(1, 2)

@@ -37,8 +37,8 @@ def main(
 ) -> None:
     from client import BiAdaptClient
     from experiments.adaptation import category_episodes
-    from sim_harness.env import BimanualEnv
     from experiments.cells import novel_categories
+    from sim_harness.env import BimanualEnv
     from sim_harness.oracle import oracle_actions
     from sim_harness.primitive import GripperAction
     from sim_harness.progress import progress_bar

@@ -31,11 +31,11 @@ def main(
     perturbations: int = typer.Option(0, min=0, help="Local perturbations per mapped pair (new rule)."),
     nms_radius: float = typer.Option(0.03, min=0.0, help="Suppression radius in metres (new rule)."),
 ) -> None:
+    from experiments.adaptation import plan_interactions
+    from experiments.cells import novel_categories
     from models.correspondence import SupportingSet, candidate_spread, get_backbone, map_contacts
     from models.correspondence.mapping import CandidatePair, match_sources, pixel_to_point
-    from experiments.adaptation import plan_interactions
     from sim_harness.env import BimanualEnv
-    from experiments.cells import novel_categories
 
     try:
         _, task_list = load_run_config(run_dir, tasks)

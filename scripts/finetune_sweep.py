@@ -58,7 +58,14 @@ def main(
     val_seed: int = typer.Option(1, help="Seed of the validation loop and episodes (the tables use the run's seed)."),
 ) -> None:
     from client import BiAdaptClient
-    from experiments.adaptation import InteractionLog, adapted_on, category_episodes, evaluate_version, explore, exploration_summary
+    from experiments.adaptation import (
+        InteractionLog,
+        adapted_on,
+        category_episodes,
+        evaluate_version,
+        exploration_summary,
+        explore,
+    )
     from experiments.cells import novel_categories
     from sim_harness.env import BimanualEnv
     from sim_harness.progress import progress_bar

@@ -9,8 +9,8 @@ from dataclasses import dataclass
 from client import schemas
 from service import modelapi, validation
 from service.engine import Engine, load_model, load_version_dir
-from service.inference import explicit_sources
 from service.errors import ApiError
+from service.inference import explicit_sources
 from service.jobs import JobRunner, JobState, Progress
 from service.store import VersionStore, validate_name
 

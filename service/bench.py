@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from client import BiAdaptClient, explicit_source
+from client import BiAdaptClient, ProposeResult, explicit_source
 
 
 @dataclass(frozen=True)
@@ -111,7 +111,9 @@ def during_adapt(url: str, token: str, cfg: BenchConfig, adapt_steps: int, log: 
 
     points = synthetic_observation("syn-pliers", angle=0.7, size=cfg.image_size, n_points=4096, seed=cfg.seed).points
     with BiAdaptClient(url, token=token, retries=0, timeout=120) as client:
-        call = lambda: client.propose(points, cfg.task, n_samples=cfg.n_samples, top_k=cfg.top_k, seed=cfg.seed)  # noqa: E731
+        def call() -> ProposeResult:
+            return client.propose(points, cfg.task, n_samples=cfg.n_samples, top_k=cfg.top_k, seed=cfg.seed)
+
         seeds = call().actions
         idle = timed(call, cfg.requests)
         trials = [InteractionRecord(points, a.p1, a.R1, a.p2, a.R2, i % 2 == 0) for i, a in enumerate(seeds)]

@@ -6,7 +6,6 @@ import json
 import secrets
 import tempfile
 from pathlib import Path
-from typing import Optional
 
 import typer
 from rich.console import Console
@@ -20,20 +19,19 @@ def register(app: typer.Typer, bench: typer.Typer) -> None:
 
 
 def serve(
-    host: Optional[str] = typer.Option(None, help="listen address [BIADAPT_HOST, default 127.0.0.1]"),
-    port: Optional[int] = typer.Option(None, help="port [BIADAPT_PORT, default 8000]"),
-    checkpoint_dir: Optional[Path] = typer.Option(None, help="version store [BIADAPT_CHECKPOINT_DIR]"),
-    backbone: Optional[str] = typer.Option(None, help="correspondence backbone [BIADAPT_BACKBONE]"),
-    supporting_set_dir: Optional[Path] = typer.Option(None, help="one supporting set per task, <dir>/<task>/ [BIADAPT_SUPPORTING_SET_DIR]"),
+    host: str | None = typer.Option(None, help="listen address [BIADAPT_HOST, default 127.0.0.1]"),
+    port: int | None = typer.Option(None, help="port [BIADAPT_PORT, default 8000]"),
+    checkpoint_dir: Path | None = typer.Option(None, help="version store [BIADAPT_CHECKPOINT_DIR]"),
+    backbone: str | None = typer.Option(None, help="correspondence backbone [BIADAPT_BACKBONE]"),
+    supporting_set_dir: Path | None = typer.Option(None, help="one supporting set per task, <dir>/<task>/ [BIADAPT_SUPPORTING_SET_DIR]"),
 ) -> None:
     """Run the inference service (uvicorn).  Every setting also reads BIADAPT_* variables;
     the token is only read from BIADAPT_TOKEN, so it never shows in a process list."""
     import uvicorn
+    from pydantic import ValidationError
 
     from service.app import create_app
     from service.settings import ServiceSettings
-
-    from pydantic import ValidationError
 
     given = {"host": host, "port": port, "checkpoint_dir": checkpoint_dir, "backbone": backbone, "supporting_set_dir": supporting_set_dir}
     try:
@@ -84,7 +82,7 @@ def _server_model(url: str, task: str, token: str | None):
 
 
 def bench_serve(
-    url: Optional[str] = typer.Option(None, help="a running server; default: start one on loopback with a fresh model"),
+    url: str | None = typer.Option(None, help="a running server; default: start one on loopback with a fresh model"),
     task: str = typer.Option("unfolding"),
     requests: int = typer.Option(40, min=5, help="requests per endpoint and mode"),
     concurrency: int = typer.Option(4, min=1),
@@ -93,7 +91,7 @@ def bench_serve(
     seed: int = typer.Option(0),
     during_adapt: bool = typer.Option(False, "--during-adapt", help="instead: /propose p50/p95/p99 idle, then while a fine-tuning job runs (goal: p99 <= 1.5x idle)"),
     adapt_steps: int = typer.Option(3000, min=10, help="with --during-adapt: steps of the job (enough to outlast --requests calls)"),
-    token: Optional[str] = typer.Option(None, envvar="BIADAPT_TOKEN", help="bearer token of --url (export; /adapt with --during-adapt)"),
+    token: str | None = typer.Option(None, envvar="BIADAPT_TOKEN", help="bearer token of --url (export; /adapt with --during-adapt)"),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object last"),
 ) -> None:
     """Loopback throughput and latency of /propose and /map, and the added cost of HTTP and

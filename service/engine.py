@@ -30,7 +30,7 @@ def load_model(path, what: str, field: str) -> Any:
         return modelapi.resolve("load_checkpoint")(path)
     except ApiError:
         raise
-    except Exception as err:  # noqa: BLE001 - a broken checkpoint must not take the server down
+    except Exception as err:  # a broken checkpoint must not take the server down (logged with its traceback)
         log.warning("%s at %s cannot be loaded", what, path, exc_info=True)
         reason = str(err).replace(f"checkpoint {path}", "checkpoint").replace(str(path), "<checkpoint>")
         raise ApiError(422, f"{what} cannot be loaded: {reason}", field) from None
@@ -46,7 +46,7 @@ def load_version_dir(path: Path, what: str, field: str) -> tuple[Any, Any]:
         added = modelapi.resolve("SupportingSet").load(path / "support")
     except ApiError:
         raise
-    except Exception as err:  # noqa: BLE001 - a broken supporting set must not take the server down
+    except Exception as err:  # a broken supporting set must not take the server down (logged with its traceback)
         log.warning("%s: its support/ cannot be loaded", what, exc_info=True)
         raise ApiError(422, f"{what}: its added supporting-set sources cannot be loaded ({type(err).__name__})", field) from None
     if added.task != model.task:
@@ -81,7 +81,7 @@ class Engine:
         reported by /readyz instead of stopping the server."""
         try:
             self._backbone = modelapi.resolve("get_backbone")(self.settings.backbone)
-        except Exception as err:  # noqa: BLE001 - any backbone failure is a readiness problem
+        except Exception as err:  # any backbone failure is a readiness problem (logged with its traceback)
             log.warning("backbone %s unavailable", self.settings.backbone, exc_info=True)
             self.backbone_error = getattr(err, "message", None) or "it could not be loaded (see the server log)"
         usable, skipped = self.store.read_pointer()

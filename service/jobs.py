@@ -181,13 +181,13 @@ class ProcessJobRunner:
                 self._pool = None  # a broken pool takes no more work; the next job gets a new one
             self.records.write(replace(job, status="interrupted", error="the worker process ended before the job did"))
             return
-        except Exception as err:  # noqa: BLE001 - a failed job is recorded, never raised
+        except Exception as err:  # a failed job is recorded, never raised (logged with its traceback)
             log.warning("job %s failed: %s", job_id, err, exc_info=err)
             self.records.write(replace(job, status="failed", error=_message(err)))
             return
         try:
             result = finish(result) if finish is not None else result
-        except Exception as err:  # noqa: BLE001
+        except Exception as err:
             log.warning("job %s: finishing failed: %s", job_id, err, exc_info=err)
             self.records.write(replace(job, status="failed", result=result, error=_message(err)))
             return

@@ -47,7 +47,7 @@ class ServerProcess:
         self._proc: subprocess.Popen | None = None
         self._startup_timeout = startup_timeout
 
-    def start(self) -> "ServerProcess":
+    def start(self) -> ServerProcess:
         self._proc = subprocess.Popen([sys.executable, "-m", "service"], env=self._env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         try:
             wait_healthy(self.url, self._startup_timeout, lambda: self._proc.poll() is None)
@@ -83,7 +83,7 @@ class LocalServer:
     def url(self) -> str:
         return f"http://{self.settings.host}:{self.settings.port}"
 
-    def start(self) -> "LocalServer":
+    def start(self) -> LocalServer:
         self._thread.start()
         try:
             wait_healthy(self.url, self._startup_timeout, self._thread.is_alive)
@@ -96,7 +96,7 @@ class LocalServer:
         self._server.should_exit = True
         self._thread.join(timeout=10)
 
-    def __enter__(self) -> "LocalServer":
+    def __enter__(self) -> LocalServer:
         return self.start()
 
     def __exit__(self, *exc: object) -> None:

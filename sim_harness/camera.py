@@ -13,7 +13,14 @@ from dataclasses import dataclass
 import numpy as np
 import sapien
 
-from biadapt.observation import BASE_PART, MOVING_PART, Observation, normals_at_pixels, plane_fit_normals_at_pixels, project
+from biadapt.observation import (
+    BASE_PART,
+    MOVING_PART,
+    Observation,
+    normals_at_pixels,
+    plane_fit_normals_at_pixels,
+    project,
+)
 from sim_harness.depth_noise import DepthNoise
 
 GL_TO_CV = np.diag([1.0, -1.0, -1.0, 1.0])
@@ -42,7 +49,7 @@ class CameraPlacement:
         object.__setattr__(self, "target", tuple(float(x) for x in self.target))
 
     @classmethod
-    def sample(cls, rng: np.random.Generator, config: CameraConfig, target: np.ndarray, object_size: float) -> "CameraPlacement":
+    def sample(cls, rng: np.random.Generator, config: CameraConfig, target: np.ndarray, object_size: float) -> CameraPlacement:
         base = object_size / (2 * np.tan(np.deg2rad(config.fovy_deg) / 2) * config.fill)
         distance = base * rng.uniform(1 - config.distance_jitter, 1 + config.distance_jitter)
         return cls(
@@ -143,7 +150,7 @@ def keypoint_pixels(keypoints_world: dict[str, np.ndarray], observation: Observa
     if not names:
         return {}
     uv = project(np.array([keypoints_world[n] for n in names]), observation.intrinsics, observation.cam_to_world)
-    return {n: [float(a), float(b)] for n, (a, b) in zip(names, uv)}
+    return {n: [float(a), float(b)] for n, (a, b) in zip(names, uv, strict=True)}
 
 
 PART_LABELS = {"base": BASE_PART, "moving": MOVING_PART}

@@ -17,6 +17,7 @@ SPLITS = ("train", "train-test", "novel-seen", "novel-unseen")
 Split = Enum("Split", {s.replace("-", "_"): s for s in SPLITS}, type=str)
 TaskName = Enum("TaskName", {t: t for t in TASK_NAMES}, type=str)
 BackendName = Enum("BackendName", {b: b for b in BACKENDS}, type=str)
+ALL_TASKS = ", ".join(TASK_NAMES)  # for help texts
 
 
 def backend_option() -> BackendName:
@@ -95,7 +96,7 @@ def collect_command(
 
 def eval_command(
     policy: str = typer.Option("heuristic", help="heuristic (rules on ground-truth part poses) | oracle (each object's annotated grasps) | ours | dualafford | m-where2act (learned ones need --server or --checkpoint)."),
-    task: str = typer.Option(..., help=f"One of {', '.join(TASK_NAMES)}, or 'all'."),
+    task: str = typer.Option(..., help=f"One of {ALL_TASKS}, or 'all'."),
     split: Split = typer.Option(Split.train_test, help="train-test is the paper's Table II 'Train' column."),
     episodes: int = typer.Option(100, min=1, help="Episodes per task (a fixed, seeded list)."),
     workers: int = typer.Option(1, min=1, help="Simulation workers (processes or Ray actors)."),
@@ -116,12 +117,11 @@ def eval_command(
     ids = _use_instances_and_splits(instances, splits)
     from contextlib import nullcontext
 
+    from client.bundle import BUNDLE_FILES
     from sim_harness.evaluate import SCRIPTED_POLICIES, PolicySpec, evaluate
     from sim_harness.pool import engine_session
-    from sim_harness.serving import local_server
-
-    from client.bundle import BUNDLE_FILES
     from sim_harness.remote_policy import LEARNED_POLICIES
+    from sim_harness.serving import local_server
 
     if policy not in (*SCRIPTED_POLICIES, *LEARNED_POLICIES):
         raise typer.BadParameter(f"unknown policy {policy!r}; expected {', '.join((*SCRIPTED_POLICIES, *LEARNED_POLICIES))}",
@@ -198,7 +198,7 @@ def demo_command(
 
 def check_physics_command(
     episodes: int = typer.Option(40, min=1, help="Seeded episodes per task (cycling train-test, novel-seen, novel-unseen)."),
-    tasks: list[str] = typer.Option(None, "--tasks", help=f"Tasks to check (repeat the option); default all: {', '.join(TASK_NAMES)}."),
+    tasks: list[str] = typer.Option(None, "--tasks", help=f"Tasks to check (repeat the option); default all: {ALL_TASKS}."),
     factor: int = typer.Option(4, min=2, help="The reference runs this many times the chosen solver iterations (or a time step this many times shorter)."),
     refine: str = typer.Option("iterations", help="What the reference refines: iterations (x FACTOR) | timestep (/ FACTOR, the same motion in time)."),
     policy: str = typer.Option("heuristic", help="Scripted policy that acts: heuristic | oracle."),

@@ -86,7 +86,7 @@ def grasp_pictures(path: Path, seed: int = 0, policy: str = "heuristic") -> None
     env = BimanualEnv()
     actor = build_policy(PolicySpec(policy))
     fig, axes = plt.subplots(1, len(TASK_NAMES), figsize=(3.2 * len(TASK_NAMES), 3.8))
-    for ax, task in zip(axes, TASK_NAMES):
+    for ax, task in zip(axes, TASK_NAMES, strict=True):
         episode = plan_episodes(task, SPLIT, 1, seed)[0]
         observation, _ = env.reset(seed=episode.seed, options={"object": episode.instance_id, "task": task})
         ax.imshow(env.grasp_picture(actor.act(env, observation, episode)))

@@ -96,7 +96,7 @@ class BimanualEnv:
         }
         return self.observation, float(success), True, False, info
 
-    def grasp_picture(self, action_pair: tuple[GripperAction, GripperAction]) -> "np.ndarray":
+    def grasp_picture(self, action_pair: tuple[GripperAction, GripperAction]) -> np.ndarray:
         """RGB (H, W, 3) of both hands closed at their contact points, from the reset camera."""
         self.sim.restore(self._start_state)
         run_primitive(self.sim, self.task, list(action_pair), self._primitive, stop_after_grasp=True)

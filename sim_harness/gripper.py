@@ -85,7 +85,7 @@ class FlyingGripper:
         self.palm = self.links[0]
         for link in self.links:
             link.disable_gravity = True
-        self.finger_joints = [j for j in self.articulation.get_active_joints()]
+        self.finger_joints = list(self.articulation.get_active_joints())
         for joint in self.finger_joints:
             joint.set_drive_property(drive.finger_stiffness, drive.finger_damping, drive.finger_force_limit)
 
@@ -118,7 +118,7 @@ class FlyingGripper:
         self.drive.set_drive_velocity_target(np.zeros(3), np.zeros(3))
         self.set_fingers(opening)
 
-    def set_flange_target(self, flange: np.ndarray, quat: np.ndarray, velocity: np.ndarray = np.zeros(3)) -> None:
+    def set_flange_target(self, flange: np.ndarray, quat: np.ndarray, velocity: np.ndarray) -> None:
         """Drive target as a palm pose (the hot path: no rotation conversion per step), and the
         target's own linear velocity: a position-controlled arm tracks its trajectory's velocity
         too, so the drive's damping resists lagging behind the motion, not the motion itself."""

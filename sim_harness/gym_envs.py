@@ -90,14 +90,13 @@ def _rotation(d6: np.ndarray) -> np.ndarray:
 
 def _observation_space(camera: CameraConfig) -> spaces.Dict:
     h, w, n = camera.height, camera.width, camera.n_points
-    world = dict(low=-MAX_DEPTH, high=MAX_DEPTH, dtype=np.float32)
     return spaces.Dict({
         "rgb": spaces.Box(0, 255, (h, w, 3), np.uint8),
         "depth": spaces.Box(0.0, MAX_DEPTH, (h, w), np.float32),
         "mask": spaces.MultiBinary((h, w)),
         "intrinsics": spaces.Box(0.0, MAX_FOCAL_PX, (3, 3), np.float32),
-        "cam_to_world": spaces.Box(shape=(4, 4), **world),
-        "points": spaces.Box(shape=(n, 3), **world),
+        "cam_to_world": spaces.Box(-MAX_DEPTH, MAX_DEPTH, (4, 4), np.float32),
+        "points": spaces.Box(-MAX_DEPTH, MAX_DEPTH, (n, 3), np.float32),
         "point_normals": spaces.Box(-1.0, 1.0, (n, 3), np.float32),
     })
 

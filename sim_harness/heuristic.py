@@ -96,7 +96,9 @@ def grasp_is_clear(rotation: np.ndarray, point: np.ndarray, insertion: float, st
     """Whether the open hand, on its way in (``standoff`` back) and at its final pose, squeezes
     ``own`` points only and hits nothing."""
     tcp = point + rotation[:, 0] * insertion
-    to_hand = lambda q: (q - tcp) @ rotation  # noqa: E731  (gripper-frame coordinates, TCP origin)
+    def to_hand(q: np.ndarray) -> np.ndarray:  # gripper-frame coordinates, TCP origin
+        return (q - tcp) @ rotation
+
     finger_x = (FINGER_BASE - TCP_OFFSET, 0.005)
     gap = FINGER_STROKE - CLEARANCE
     reach_y = FINGER_STROKE + 2 * FINGER_HALF[1] + CLEARANCE

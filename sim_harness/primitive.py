@@ -25,7 +25,6 @@ from biadapt.tasks import pull_direction_world
 from sim_harness.gripper import TCP_OFFSET, FlyingGripper
 from sim_harness.scene import SimScene
 
-
 TOUCH_DISTANCE = 0.0005  # metres: closer than this counts as touching
 
 
@@ -45,7 +44,7 @@ class PrimitiveConfig:
     def total_steps(self) -> int:
         return self.approach_steps + self.close_steps + self.pull_steps + self.settle_steps
 
-    def for_timestep(self, timestep: float) -> "PrimitiveConfig":
+    def for_timestep(self, timestep: float) -> PrimitiveConfig:
         """The same motion in time at ``timestep`` (a 240 Hz divisor, e.g. 1/480): every step
         budget times 240 Hz / the rate, so a finer time step changes the solver, not the act."""
         k = steps_per_240hz_step(timestep)
@@ -84,7 +83,7 @@ def run_primitive(sim: SimScene, task: str, actions: list[GripperAction | None],
     """Execute one trial from the scene's current state. ``None`` parks that hand.
     ``stop_after_grasp`` ends it once the fingers have closed (for pictures)."""
     sim.park_hands()
-    plans = [_HandPlan.make(hand, action, task, config) for hand, action in zip(sim.hands, actions) if action is not None]
+    plans = [_HandPlan.make(hand, action, task, config) for hand, action in zip(sim.hands, actions, strict=True) if action is not None]
     for plan in plans:
         plan.hand.place_flange(plan.start, plan.quat)
 
@@ -124,14 +123,14 @@ def run_primitive(sim: SimScene, task: str, actions: list[GripperAction | None],
 class _HandPlan:
     """One hand's straight-line waypoints, as palm (flange) positions with a fixed orientation."""
 
-    hand: "FlyingGripper"
+    hand: FlyingGripper
     quat: np.ndarray
     start: np.ndarray
     grasp: np.ndarray
     pull: np.ndarray
 
     @classmethod
-    def make(cls, hand, action: GripperAction, task: str, config: PrimitiveConfig) -> "_HandPlan":
+    def make(cls, hand, action: GripperAction, task: str, config: PrimitiveConfig) -> _HandPlan:
         rotation = np.asarray(action.rotation, dtype=np.float64)
         forward = rotation[:, 0]
         flange_point = np.asarray(action.point, dtype=np.float64) - forward * TCP_OFFSET
@@ -151,7 +150,7 @@ def _pull_distance(task: str) -> float:
     return get_task(task).pull_distance
 
 
-def _run_checked(sim: SimScene, guard: "_ContactGuard", steps: int, every: int) -> bool:
+def _run_checked(sim: SimScene, guard: _ContactGuard, steps: int, every: int) -> bool:
     for i in range(steps):
         sim.step()
         if i % every == 0 and not guard.check(early=False):

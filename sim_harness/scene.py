@@ -70,8 +70,8 @@ class SimScene:
             raise ValueError(f"{asset.instance_id}: meta names joint {asset.joint.name!r}, the URDF {self.joint.name!r}")
         self.object, self.asset = articulation, asset
         self.object_links = list(articulation.get_links())
-        self.base_link = next(l for l in self.object_links if l.name == asset.base_link)
-        self.moving_link = next(l for l in self.object_links if l.name == asset.moving_link)
+        self.base_link = next(link for link in self.object_links if link.name == asset.base_link)
+        self.moving_link = next(link for link in self.object_links if link.name == asset.moving_link)
         return articulation
 
     def _apply_solver(self, articulation) -> None:
@@ -108,7 +108,7 @@ class SimScene:
 
     # -- hands and stepping -----------------------------------------------------------------
     def park_hands(self) -> None:
-        for hand, where in zip(self.hands, PARKED):
+        for hand, where in zip(self.hands, PARKED, strict=True):
             hand.place(where, np.eye(3))
 
     def step(self, n: int = 1) -> None:

@@ -72,5 +72,5 @@ def _pck(target: Observation, pairs, contact_names: tuple[str, str] | None) -> f
         return None
     vv, uu = np.nonzero(target.mask)
     tol = 0.1 * max(uu.max() - uu.min(), vv.max() - vv.min())
-    hits = [np.linalg.norm(np.asarray(kp[n]) - uv) <= tol for p in pairs for n, uv in zip(contact_names, (p.uv1, p.uv2))]
+    hits = [np.linalg.norm(np.asarray(kp[n]) - uv) <= tol for p in pairs for n, uv in zip(contact_names, (p.uv1, p.uv2), strict=True)]
     return round(float(np.mean(hits)), 4)

@@ -47,7 +47,7 @@ class DiftBackbone(Backbone):
             self.unet = UNet2DConditionModel.from_pretrained(where, subfolder="unet", local_files_only=True)
             self.vae = AutoencoderKL.from_pretrained(where, subfolder="vae", local_files_only=True)
             self.scheduler = DDPMScheduler.from_pretrained(where, subfolder="scheduler", local_files_only=True)
-        except (OSError, EnvironmentError) as err:
+        except OSError as err:
             raise missing_weights(err, ENV_VAR, "DIFT", where) from None
         if not 0 <= self.config.up_block < len(self.unet.up_blocks):
             raise ValueError(f"up_block {self.config.up_block} out of range: the U-Net has {len(self.unet.up_blocks)} up blocks")

@@ -27,6 +27,7 @@ from models.correspondence.mapping import describe_target, match_sources, target
 from models.correspondence.matching import sample_features
 from models.correspondence.supporting_set import SourceFeatures
 
+
 @dataclass(frozen=True)
 class EvalConfig:
     transfer: dict  # task -> {"train": [categories], "novel": [categories]}
@@ -187,7 +188,7 @@ def evaluate_pck(by_cat: dict[str, list[Observation]], backbones: list[Backbone]
                 lo, hi = _bbox(tgt.mask)
                 err = np.linalg.norm(method.match(src, src_uv, tgt, np.random.default_rng(seed)) - np.array([kp_t[n] for n in names]), axis=1)
                 pair = f"{src.meta['category']}->{tgt.meta['category']}"
-                for n, ok in zip(names, err <= config.threshold * max(hi - lo)):
+                for n, ok in zip(names, err <= config.threshold * max(hi - lo), strict=True):
                     hits.setdefault((fam, task, pair, mname, n), []).append(bool(ok))
             if progress:
                 progress()

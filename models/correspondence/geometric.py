@@ -65,7 +65,7 @@ class _Geometry:
     aspect: np.ndarray  # (2,) second and third half-extent over the first
     axes: np.ndarray  # (3, 3) the canonical axes (columns) in the camera frame
 
-    def flipped(self, s1: int, s2: int) -> "_Geometry":
+    def flipped(self, s1: int, s2: int) -> _Geometry:
         sign = np.array([s1, s2, 1.0])
         return _Geometry(self.valid, self.coords * sign, self.normals * sign, self.parts, self.boundary, self.color,
                          self.aspect, self.axes * sign)

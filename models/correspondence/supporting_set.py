@@ -43,7 +43,7 @@ class Source:
     obs_key: str = ""  # sources that share an image share a key (stored once)
 
     @classmethod
-    def from_observation(cls, obs: Observation, uv1, uv2, source_id: str, obs_key: str = "") -> "Source":
+    def from_observation(cls, obs: Observation, uv1, uv2, source_id: str, obs_key: str = "") -> Source:
         """A source keeps the observation's part mask where it has one (sources are training
         data); a backbone reads the labels only if it can compute the same cue on a target."""
         mask = obs.part_mask if obs.part_mask is not None else obs.mask.astype(np.uint8)
@@ -94,7 +94,7 @@ class SupportingSet:
         return hashlib.sha1(blob.encode()).hexdigest()[:16]
 
     @classmethod
-    def build(cls, dataset_dirs: list[str | Path], task: str, max_sources: int | None = None, seed: int = 0) -> "SupportingSet":
+    def build(cls, dataset_dirs: list[str | Path], task: str, max_sources: int | None = None, seed: int = 0) -> SupportingSet:
         """Sources from the successful, valid interactions of ``task`` in offline datasets
         (``interactions.jsonl`` + ``observations/<obs_id>.npz``); a seeded subsample over
         as many distinct images as possible if ``max_sources`` is given."""
@@ -150,7 +150,7 @@ class SupportingSet:
         return root
 
     @classmethod
-    def load(cls, root: str | Path) -> "SupportingSet":
+    def load(cls, root: str | Path) -> SupportingSet:
         root = Path(root)
         meta_path = root / "supporting_set.json"
         if not meta_path.exists():
@@ -167,7 +167,7 @@ class SupportingSet:
         ]
         return cls(meta["task"], sources, root)
 
-    def extended(self, added: "SupportingSet") -> "SupportingSet":
+    def extended(self, added: SupportingSet) -> SupportingSet:
         """This set followed by ``added``'s sources (an adapted version's): each part's
         features come from its own cache, so the base set's are never recomputed."""
         if added.task != self.task:

@@ -120,7 +120,7 @@ class ObjectAsset:
         return path
 
     @classmethod
-    def from_dict(cls, data: dict, directory: str | Path | None = None) -> "ObjectAsset":
+    def from_dict(cls, data: dict, directory: str | Path | None = None) -> ObjectAsset:
         data = dict(data)
         data["joint"] = JointInfo(**data["joint"])
         data["keypoints"] = {k: Keypoint(**v) for k, v in data["keypoints"].items()}
@@ -131,7 +131,7 @@ class ObjectAsset:
         return cls(**data)
 
     @classmethod
-    def load(cls, directory: str | Path) -> "ObjectAsset":
+    def load(cls, directory: str | Path) -> ObjectAsset:
         path = Path(directory) / META_NAME
         if not path.is_file():
             raise FileNotFoundError(f"no {META_NAME} in {directory}")

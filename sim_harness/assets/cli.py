@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Optional
 
 import typer
 from rich.console import Console
@@ -49,9 +48,9 @@ def register_assets(app: typer.Typer) -> None:
     def import_(
         paths: list[Path] = typer.Argument(..., help="PartNet-Mobility object folders (<Category>/<id>/ with mobility.urdf), or category folders holding them."),
         category: str = typer.Option(..., help="Category name of the objects (e.g. Box): their ids become partnet:Box/<folder>."),
-        task: Optional[str] = typer.Option(None, help=f"Import for this task ({', '.join(TASK_NAMES)}): it picks the joint and is checked; default: every task the chosen joint fits."),
+        task: str | None = typer.Option(None, help=f"Import for this task ({', '.join(TASK_NAMES)}): it picks the joint and is checked; default: every task the chosen joint fits."),
         scale: str = typer.Option("auto", help="'auto' (largest extent as the harness's objects of the kind, so two Panda hands fit) or a factor."),
-        cache_dir: Optional[Path] = typer.Option(None, help=f"Cache root (default {default_cache_dir()})."),
+        cache_dir: Path | None = typer.Option(None, help=f"Cache root (default {default_cache_dir()})."),
         json_out: bool = typer.Option(False, "--json", help="Print one JSON object last."),
     ) -> None:
         """Register real object folders in the asset registry (converted once, cached by content); a bad folder is reported and skipped."""
@@ -78,9 +77,9 @@ def register_assets(app: typer.Typer) -> None:
 
     @assets.command("build")
     def build(
-        category: Optional[str] = typer.Option(None, help="Only this category."),
+        category: str | None = typer.Option(None, help="Only this category."),
         force: bool = typer.Option(False, help="Rebuild even if cached."),
-        cache_dir: Optional[Path] = typer.Option(None, help=f"Cache root (default {default_cache_dir()})."),
+        cache_dir: Path | None = typer.Option(None, help=f"Cache root (default {default_cache_dir()})."),
     ) -> None:
         """Generate every instance into the cache."""
         if category is not None and category not in CATEGORIES:
@@ -93,10 +92,10 @@ def register_assets(app: typer.Typer) -> None:
     @assets.command("show")
     def show(
         category: str = typer.Argument(..., help="A procedural category (with INDEX), or an imported id like partnet:Box/100141."),
-        index: Optional[int] = typer.Argument(None, help="Instance index of a procedural category."),
+        index: int | None = typer.Argument(None, help="Instance index of a procedural category."),
         out: Path = typer.Option(Path("out/asset.png"), help="PNG to write."),
-        q: Optional[float] = typer.Option(None, help="Joint value (clipped to the limits); default 0, or the task's start with --task."),
-        task: Optional[str] = typer.Option(None, help="Place the object as this task starts it."),
+        q: float | None = typer.Option(None, help="Joint value (clipped to the limits); default 0, or the task's start with --task."),
+        task: str | None = typer.Option(None, help="Place the object as this task starts it."),
         seed: int = typer.Option(0, help="Seed of the camera placement (as in the environment)."),
         grasps: bool = typer.Option(False, "--grasps", help="Draw both hands closed at the oracle's grasps (check an import's approach sides)."),
     ) -> None:

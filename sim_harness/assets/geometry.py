@@ -124,7 +124,7 @@ def polygon_width_y(polygon: np.ndarray, z: float) -> float:
     """Width along y of a convex yz-polygon cut at height ``z`` (the finger opening a
     prism needs when grasped across at that height)."""
     ys = []
-    for (y0, z0), (y1, z1) in zip(polygon, np.roll(polygon, -1, axis=0)):
+    for (y0, z0), (y1, z1) in zip(polygon, np.roll(polygon, -1, axis=0), strict=True):
         if (z0 - z) * (z1 - z) <= 0 and z0 != z1:
             ys.append(y0 + (z - z0) * (y1 - y0) / (z1 - z0))
     if len(ys) < 2:

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-
 # kg/m^3, every part: the effective density (shell mass over enclosed volume) of hollow
 # plastic tools and devices, e.g. a 13 x 1.6 cm marker of 12 g is ~470, a 120 g pair of
 # 20 x 8 x 1 cm scissors ~750 of its solid hull, a 1.3 kg laptop of 30 x 21 x 2 cm ~1000;

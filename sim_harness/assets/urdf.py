@@ -25,12 +25,12 @@ def link_inertia(pieces: list[Piece], density: float | list[float]) -> tuple[flo
     """Mass, centre of mass and 3x3 inertia (about the COM) of the union of pieces (one
     density for all, or one per piece)."""
     densities = np.broadcast_to(np.asarray(density, dtype=float), (len(pieces),))
-    masses = np.array([p.mesh.volume * d for p, d in zip(pieces, densities)])
+    masses = np.array([p.mesh.volume * d for p, d in zip(pieces, densities, strict=True)])
     centers = np.array([p.mesh.center_mass for p in pieces])
     mass = float(masses.sum())
     com = (masses[:, None] * centers).sum(axis=0) / mass
     inertia = np.zeros((3, 3))
-    for piece, rho, m, c in zip(pieces, densities, masses, centers):
+    for piece, rho, m, c in zip(pieces, densities, masses, centers, strict=True):
         d = c - com
         # trimesh's moment_inertia is for unit density, about the piece's own COM.
         inertia += piece.mesh.moment_inertia * rho + m * (np.dot(d, d) * np.eye(3) - np.outer(d, d))

@@ -17,7 +17,7 @@ import numpy as np
 from biadapt.tasks import TaskSpec, get_task
 from sim_harness.primitive import TrialOutcome
 
-TASK_REGISTRY: dict[str, "SimTask"] = {}
+TASK_REGISTRY: dict[str, SimTask] = {}
 
 
 def register_task(cls):

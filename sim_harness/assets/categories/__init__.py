@@ -6,8 +6,8 @@ instance comes from that generator, so (category, index) fixes the object.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
@@ -51,5 +51,7 @@ def registered() -> tuple[str, ...]:
     return tuple(_REGISTRY)
 
 
-# Import order fixes the order of CATEGORIES.
+# Import order fixes the order of CATEGORIES (registration happens on import, after the registry exists).
+# isort: off
 from . import scissors, pliers, laptop, box, pen, usb, marker  # noqa: E402,F401
+# isort: on

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-
 from ..asset import Grasp
 from ..design import Design
 from ..geometry import RGBA, Piece, Section, box, extrude_x, polygon_width_y, shade
