@@ -32,6 +32,7 @@ import dataclasses
 import json
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -70,7 +71,8 @@ class Observation:
 
     def robot_view(self) -> Observation:
         """The same frame without any ground truth: what a policy may see at test time."""
-        return dataclasses.replace(self, **dict.fromkeys(GROUND_TRUTH_FIELDS))
+        no_ground_truth: dict[str, Any] = dict.fromkeys(GROUND_TRUTH_FIELDS)
+        return dataclasses.replace(self, **no_ground_truth)
 
     def save(self, path: str | Path) -> None:
         arrays = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "meta"}

@@ -48,9 +48,8 @@ def matrix_to_quat(rotation: np.ndarray) -> np.ndarray:
     else:
         s = np.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1]) * 2
         q = [(m[1, 0] - m[0, 1]) / s, (m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s]
-    q = np.asarray(q)
-    q = q / np.linalg.norm(q)
-    return q if q[0] >= 0 else -q
+    quat = np.asarray(q) / np.linalg.norm(q)
+    return quat if quat[0] >= 0 else -quat
 
 
 def quat_to_matrix(quat: np.ndarray) -> np.ndarray:

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, Generic, TypeVar
+from typing import Any, Generic, TypeVar, cast
 
 import httpx
 import numpy as np
@@ -30,6 +30,11 @@ class Call(Generic[T]):
 
 def _model(cls: type[T]) -> Callable[[httpx.Response], T]:
     return lambda r: cls.model_validate_json(r.content)  # type: ignore[attr-defined]
+
+
+def _task(task: str) -> schemas.TaskName:
+    """A task name typed as the schemas' literal; the request model validates it on construction."""
+    return cast(schemas.TaskName, task)
 
 
 def _f32(a: np.ndarray) -> np.ndarray:
@@ -68,7 +73,7 @@ def map_contacts(
         extrinsics=encode_array(_f32(cam_to_world)),
         mask=None if mask is None else encode_array(np.asarray(mask)),
         points=None if points is None else encode_array(_f32(points)),
-        task=task,
+        task=_task(task),
         k=k,
         perturbations=perturbations,
         seed=seed,
@@ -102,7 +107,7 @@ def explicit_source(
     )
 
 
-def observed_source(observation: Any, p1: Sequence[float], p2: Sequence[float], margin: int = 16, align: int = 16) -> dict[str, np.ndarray]:
+def observed_source(observation: Any, p1: Sequence[float] | np.ndarray, p2: Sequence[float] | np.ndarray, margin: int = 16, align: int = 16) -> dict[str, np.ndarray]:
     """A source from what the robot saw at a successful trial (an ``Observation``: rgb, depth,
     intrinsics, cam_to_world, object mask) and its two contact points (world frame): the
     points projected into the image (each snapped to the nearest object pixel) and the image
@@ -143,7 +148,7 @@ def propose(
         candidates = np.array([[c.p1, c.p2] for c in candidates], dtype=np.float32).reshape(-1, 2, 3)
     body = schemas.ProposeRequest(
         points=encode_array(_f32(points)),
-        task=task,
+        task=_task(task),
         candidates=None if candidates is None else encode_array(_f32(candidates)),
         n_samples=n_samples,
         top_k=top_k,
@@ -184,7 +189,7 @@ def adapt(
         ]
 
     body = schemas.AdaptRequest(
-        category=category, task=task, interactions=wire(interactions), steps=steps, lr=lr, seed=seed, name=name, activate=activate,
+        category=category, task=_task(task), interactions=wire(interactions), steps=steps, lr=lr, seed=seed, name=name, activate=activate,
         validation=None if validation is None else wire(validation), sources=None if not sources else list(sources), **(recipe or {}),
     )
     return Call("POST", "/adapt", _model(schemas.AdaptJobOut), json=body.model_dump(exclude_none=True))
@@ -208,7 +213,7 @@ def activate(name: str) -> Call[schemas.CheckpointList]:
 
 
 def save(name: str, task: str, note: str | None) -> Call[schemas.CheckpointOut]:
-    body = schemas.SaveRequest(name=name, task=task, note=note).model_dump(exclude_none=True)
+    body = schemas.SaveRequest(name=name, task=_task(task), note=note).model_dump(exclude_none=True)
     return Call("POST", "/checkpoint/save", _model(schemas.CheckpointOut), json=body)
 
 

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import asyncio
 import time
-from collections.abc import Sequence
-from typing import Any
+from collections.abc import Awaitable, Sequence
+from typing import Any, cast
 
 import httpx
 import numpy as np
@@ -244,7 +244,8 @@ class AsyncBiAdaptClient(_Api):
 
     async def wait_adapt(self, job_id: str, timeout: float = 600.0, poll: float = 0.2) -> schemas.AdaptJobOut:
         deadline = time.monotonic() + timeout
-        while (job := await self.adapt_status(job_id)).status not in FINISHED:
+        # The shared methods are typed as the sync client's; here each returns an awaitable.
+        while (job := await cast(Awaitable[schemas.AdaptJobOut], self.adapt_status(job_id))).status not in FINISHED:
             if time.monotonic() > deadline:
                 raise TimeoutError(f"adapt job {job_id} still {job.status} after {timeout} s")
             await asyncio.sleep(poll)

@@ -30,6 +30,7 @@ import zlib
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -154,7 +155,7 @@ class InteractionLog:
     def rows(self) -> dict[int, dict]:
         return {int(row["index"]): row for row in read_json_lines(self.path)}
 
-    def append(self, row: dict, points: np.ndarray, source: dict[str, np.ndarray] | None = None) -> None:
+    def append(self, row: dict, points: np.ndarray, source: dict[str, Any] | None = None) -> None:  # source: arrays by name
         np.savez(self.dir / "points" / f"{row['index']}.npz", points=np.asarray(points, np.float32))
         if source is not None:
             (self.dir / "sources").mkdir(exist_ok=True)
@@ -198,7 +199,9 @@ def explore(client: BiAdaptClient, env, task: str, contacts: str, config: AdaptC
     for episode in plan:
         if episode.index in rows:
             continue
-        observation = env.reset(seed=episode.seed, options={"object": episode.instance_id, "task": task})[0].robot_view()
+        observation = env.reset(seed=episode.seed, options={"object": episode.instance_id, "task": task})[0]
+        assert observation is not None  # the evaluation environment renders
+        observation = observation.robot_view()
         mapped = None
         if contacts == "mapped":
             mapped = client.map_observation(observation, task, k=config.k_candidates, seed=episode.seed, perturbations=config.perturbations)
@@ -206,7 +209,10 @@ def explore(client: BiAdaptClient, env, task: str, contacts: str, config: AdaptC
                                 top_k=config.top_k, seed=episode.seed, orientations=config.orientations)
         rank = choose_action([a.score for a in ranked.actions], config, np.random.default_rng([episode.seed, 1]))
         chosen = ranked.actions[rank]
-        pair = None if mapped is None else mapped.pairs[chosen.candidate_index]
+        pair = None
+        if mapped is not None:
+            assert chosen.candidate_index is not None  # a proposal from candidates names its candidate
+            pair = mapped.pairs[chosen.candidate_index]
         _, _, _, _, info = env.step((GripperAction(chosen.p1, chosen.R1), GripperAction(chosen.p2, chosen.R2)))
         row = {"index": episode.index, "instance_id": episode.instance_id, "seed": episode.seed, "contacts": contacts,
                "version": ranked.version, "rank": rank, "score": chosen.score, "n_actions": len(ranked.actions),

@@ -133,5 +133,8 @@ def version_for(cell: Cell, episode) -> str | None:
     category = category_of(episode.instance_id)
     if category not in novel_categories(cell.task):
         raise ValueError(f"cell {cell.key}: adapted models answer only novel categories, not {episode.instance_id}")
-    contacts, part = adapted_model(cell.model)
+    adapted = adapted_model(cell.model)
+    if adapted is None:
+        raise ValueError(f"cell {cell.key}: unknown model {cell.model!r}")
+    contacts, part = adapted
     return adapted_name(contacts, cell.task, cell.budget, part=part)

@@ -113,12 +113,12 @@ def load_dataset(dirs: Path | str | list[Path | str], task: str) -> InteractionS
     """Valid trials of ``task`` from one or more offline dataset folders (the harness's
     "Offline dataset" format); invalid trials (early contact, ...) carry no outcome."""
     task = get_task(task).name
-    dirs = [Path(d) for d in (dirs if isinstance(dirs, list) else [dirs])]
+    folders = [Path(d) for d in (dirs if isinstance(dirs, list) else [dirs])]
     digest = hashlib.sha256()
     clouds: list[np.ndarray] = []
     obs_rows: dict[tuple[int, str], int] = {}
     rows, obs_index = [], []
-    for k, d in enumerate(dirs):
+    for k, d in enumerate(folders):
         meta_path = d / "dataset.json"
         if not meta_path.is_file():
             raise FileNotFoundError(f"{meta_path} not found: not an offline dataset folder")
@@ -144,7 +144,7 @@ def load_dataset(dirs: Path | str | list[Path | str], task: str) -> InteractionS
             rows.append(row)
             obs_index.append(obs_rows[key])
     if not rows:
-        raise ValueError(f"no valid {task} trials in {', '.join(map(str, dirs))}")
+        raise ValueError(f"no valid {task} trials in {', '.join(map(str, folders))}")
     return _rows_to_set(task, clouds, rows, obs_index, digest.hexdigest()[:16])
 
 

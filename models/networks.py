@@ -141,6 +141,8 @@ class PerceptionModel(nn.Module):
     """Backbone + M1 + M2 for one task. Points are normalised per observation (centred on
     the centroid, scaled to unit radius) so the SSG radii mean the same on every object."""
 
+    meta: dict  # the checkpoint's meta.json, set by models.checkpoint.load_checkpoint
+
     def __init__(self, cfg: PerceptionConfig):
         super().__init__()
         self.cfg = cfg

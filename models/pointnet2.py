@@ -168,4 +168,5 @@ class PointNet2Seg(nn.Module):
         for fp, (fine_xyz, fine_feats) in zip(self.fp, levels[-2::-1], strict=True):
             coarse_feats = fp(fine_xyz, coarse_xyz, fine_feats, coarse_feats)
             coarse_xyz = fine_xyz
+        assert coarse_feats is not None  # every feature-propagation level outputs features
         return self.head(coarse_feats.transpose(1, 2)).transpose(1, 2)

@@ -21,6 +21,7 @@ import time
 from collections import defaultdict
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 import torch
@@ -119,7 +120,9 @@ def completion_target(model: PerceptionModel, e: Encoded, cfg: TrainConfig, gen:
     random ones) of the expected C2 score of A2's orientations."""
     cand = torch.cat([e.p2[:, None], _random_network_points(e, cfg.completion_points - 1, gen)], 1)
     feats = model.features_at(e.xyz, e.feats, e.rows, cand)
-    cond = model.m2.condition(e.f1, e.p1, e.r1)[:, None]
+    cond = model.m2.condition(e.f1, e.p1, e.r1)
+    assert cond is not None  # phase 2 (C1) runs only for a conditioned M2 (see train)
+    cond = cond[:, None]
     ctx = model.m2.context(feats, cand, cond)
     return expected_score(model.m2, ctx, cfg.completion_samples, gen).amax(-1)
 
@@ -202,8 +205,9 @@ def run_phase(name: str, model: PerceptionModel, modules: list[torch.nn.Module],
     gen = torch.Generator().manual_seed(cfg.seed)
     train_cache, val_cache = caches or (None, None)
     best, best_state, bad, history = None, None, 0, []
-    planned = steps if steps is not None else epochs * len(epoch_batches(train, cfg, np.random.default_rng(0), balanced=True))
+    planned = steps if steps is not None else cast(int, epochs) * len(epoch_batches(train, cfg, np.random.default_rng(0), balanced=True))
     done, epoch, finished = 0, 0, False
+    sums: defaultdict[str, float]
     t0, total, seen, sums = time.perf_counter(), 0.0, 0, defaultdict(float)
     while not finished:
         model.train(train_backbone)
@@ -239,6 +243,7 @@ def run_phase(name: str, model: PerceptionModel, modules: list[torch.nn.Module],
                 t0, total, seen, sums = time.perf_counter(), 0.0, 0, defaultdict(float)
         epoch += 1
     if best_state is not None:
+        assert best is not None  # kept with best_state
         model.load_state_dict(best_state)
         best["selected"] = True
     model.requires_grad_(True)
@@ -252,7 +257,7 @@ def validate(model: PerceptionModel, step: StepFn, data: InteractionSet, cfg: Tr
     model.eval()
     if cache is None:  # one backbone pass serves both
         cache = FeatureCache.build(model, data.clouds, torch.Generator().manual_seed(cfg.seed + 1))
-    row = evaluate(model, step, data, cfg, cache)
+    row: dict[str, float | None] = dict(evaluate(model, step, data, cfg, cache))
     row.update({f"val_{k}": v for k, v in ranking_metrics(model, data, cfg.seed + 1, cache).items()})
     return row
 
@@ -262,7 +267,9 @@ def evaluate(model: PerceptionModel, step: StepFn, data: InteractionSet, cfg: Tr
     """Validation loss and statistics (fixed seed, balanced, eval mode)."""
     model.eval()
     rng, gen = np.random.default_rng(cfg.seed + 1), torch.Generator().manual_seed(cfg.seed + 1)
-    total, seen, sums, counts = 0.0, 0, defaultdict(float), defaultdict(int)
+    sums: defaultdict[str, float] = defaultdict(float)
+    counts: defaultdict[str, int] = defaultdict(int)
+    total, seen = 0.0, 0
     for trials in epoch_batches(data, cfg, rng, balanced=True):
         loss, stats = step(model, data, trials, gen, cache)
         total += float(loss) * len(trials)

@@ -8,6 +8,7 @@ import time
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -63,6 +64,7 @@ def run(url: str, cfg: BenchConfig, model, backbone, log: Callable[[str], None] 
 
     target = synthetic_observation("syn-pliers", angle=0.7, size=cfg.image_size, n_points=max(2048, model.cfg.n_points), seed=cfg.seed)
     source_obs = synthetic_observation("syn-scissors", size=cfg.image_size, seed=cfg.seed + 1)
+    assert source_obs.meta is not None and source_obs.part_mask is not None  # a synthetic frame has its ground truth
     kp = source_obs.meta["keypoints_px"]
     uv1, uv2 = kp["base_grip"], kp["moving_grip"]
     wire_source = explicit_source(source_obs.rgb, source_obs.depth, source_obs.intrinsics, source_obs.part_mask, uv1, uv2, "bench")
@@ -88,7 +90,7 @@ def run(url: str, cfg: BenchConfig, model, backbone, log: Callable[[str], None] 
                 d_times += timed(direct[name], 1)
                 h_times += timed(http_call, 1)
             d, h = statistics.median(d_times), statistics.median(h_times)
-            entry = {
+            entry: dict[str, Any] = {
                 "in_process": percentiles(d_times),
                 "http_sequential": percentiles(h_times),
                 "added_ms": (h - d) * 1e3,
@@ -123,14 +125,15 @@ def during_adapt(url: str, token: str, cfg: BenchConfig, adapt_steps: int, log: 
             if time.monotonic() > deadline:  # the worker got no CPU to take its first step
                 raise RuntimeError("the fine-tuning job took no step within 300 s")
             time.sleep(0.2)
-        during, start = [], time.monotonic()
+        during: list[float] = []
+        start = time.monotonic()
         while len(during) < cfg.requests and client.adapt_status(job.job_id).status == "running":
             during += timed(call, 1)
         window = time.monotonic() - start
         status = client.adapt_status(job.job_id)
     if len(during) < max(5, cfg.requests // 2):
         raise RuntimeError(f"the job ended ({status.status}) after {len(during)} requests; raise --adapt-steps")
-    report = {"idle": {"requests": len(idle), **percentiles(idle)}, "during_adapt": {"requests": len(during), **percentiles(during)},
+    report: dict[str, Any] = {"idle": {"requests": len(idle), **percentiles(idle)}, "during_adapt": {"requests": len(during), **percentiles(during)},
               "adapt_job": {"job_id": job.job_id, "steps": adapt_steps, "status_after": status.status,
                             "steps_during_window": round((status.progress - first.progress) / 0.95 * adapt_steps), "window_s": window}}
     report["p99_ratio"] = report["during_adapt"]["p99_ms"] / report["idle"]["p99_ms"]

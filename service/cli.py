@@ -6,6 +6,7 @@ import json
 import secrets
 import tempfile
 from pathlib import Path
+from typing import Any
 
 import typer
 from rich.console import Console
@@ -33,7 +34,7 @@ def serve(
     from service.app import create_app
     from service.settings import ServiceSettings
 
-    given = {"host": host, "port": port, "checkpoint_dir": checkpoint_dir, "backbone": backbone, "supporting_set_dir": supporting_set_dir}
+    given: dict[str, Any] = {"host": host, "port": port, "checkpoint_dir": checkpoint_dir, "backbone": backbone, "supporting_set_dir": supporting_set_dir}
     try:
         settings = ServiceSettings(**{k: v for k, v in given.items() if v is not None})
     except ValidationError as err:  # e.g. an empty or short BIADAPT_TOKEN: refuse to start

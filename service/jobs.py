@@ -27,7 +27,7 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Protocol
 
-from client.schemas import JOB_ID_PATTERN
+from client.schemas import JOB_ID_PATTERN, JobStatus
 from service.store import atomic_write_text
 
 log = logging.getLogger("biadapt.service")
@@ -47,7 +47,7 @@ _JOB_ID = re.compile(JOB_ID_PATTERN)
 @dataclass(frozen=True)
 class JobState:
     job_id: str
-    status: str  # one of STATUSES
+    status: JobStatus  # one of STATUSES
     progress: float = 0.0
     result: dict = field(default_factory=dict)  # what the job returned
     error: str | None = None
@@ -111,7 +111,10 @@ def _run_in_worker(records_dir: str, job_id: str, work: Work) -> dict:
     """In the worker process: mark the record running, report progress into it (at most a
     few times a second), and keep the result in it as soon as the work returns."""
     records = JobRecords(Path(records_dir))
-    job = replace(records.read(job_id), status="running", worker_pid=os.getpid())
+    queued = records.read(job_id)
+    if queued is None:
+        raise RuntimeError(f"job {job_id} has no record to run from")
+    job = replace(queued, status="running", worker_pid=os.getpid())
     records.write(job)
     last = 0.0
 

@@ -16,6 +16,7 @@ leftovers are swept when the store opens.
 
 from __future__ import annotations
 
+import builtins
 import io
 import json
 import logging
@@ -145,7 +146,7 @@ def atomic_write_text(path: Path, text: str) -> None:
 class VersionStore:
     """Thread-safe; every state change is one atomic rename."""
 
-    def __init__(self, root: Path, sweep: bool = True):
+    def __init__(self, root: str | Path, sweep: bool = True):
         """``sweep``: remove leftovers of interrupted writes (only the serving process does;
         a worker opening the same store must not delete writes in progress)."""
         self.root = Path(root)
@@ -175,7 +176,7 @@ class VersionStore:
         names = sorted(p.name for p in self.versions_dir.iterdir() if is_version_name(p.name) and (p / MODEL_FILE).is_file())
         return sorted((self.get(n) for n in names), key=lambda v: (v.created, v.name))
 
-    def read_pointer(self) -> tuple[dict[str, str], list[str]]:
+    def read_pointer(self) -> tuple[dict[str, str], builtins.list[str]]:  # builtins: `list` is a method here
         """The usable entries of ``active.json`` (task -> version) and why others were skipped.
         An entry is usable when its task is one of the five, its version exists and that
         version's validated task is the same; nothing in the file can stop the server."""
@@ -215,7 +216,7 @@ class VersionStore:
             atomic_write_text(self.pointer, json.dumps(pointer, indent=1, sort_keys=True))
             return pointer
 
-    def create(self, name: str, write: Callable[[Path], None], check: Callable[[Path], None] | None = None) -> VersionInfo:
+    def create(self, name: str, write: Callable[[Path], object], check: Callable[[Path], object] | None = None) -> VersionInfo:
         """Commit a new version: ``write`` fills a private directory, ``check`` may reject it
         (raise), and only then does it appear under its name."""
         validate_name(name)

@@ -99,6 +99,7 @@ def _one_fresh_trial(trial: int) -> dict:
     job = plan_states(CollectConfig(task=BENCH_TASK, n_interactions=20, seed=123))[0]
     env = BimanualEnv(EnvConfig(primitive=PrimitiveConfig(**DUALAFFORD_STEPS)))
     observation, _ = env.reset(seed=job.state_seed, options={"object": job.instance_id, "task": BENCH_TASK})
+    assert observation is not None  # EnvConfig renders by default
     pair, _, _ = sample_interaction(env, observation, np.random.default_rng([job.state_seed, trial]), job.sampling)
     _, _, _, _, info = env.step(pair)
     return {"valid": int(info["valid"])}

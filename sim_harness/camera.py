@@ -56,7 +56,7 @@ class CameraPlacement:
             azimuth=float(rng.uniform(*config.azimuth_range)),
             elevation=float(rng.uniform(*config.elevation_range)),
             distance=float(distance),
-            target=tuple(float(x) for x in target),
+            target=(float(target[0]), float(target[1]), float(target[2])),
         )
 
     def pose(self) -> sapien.Pose:

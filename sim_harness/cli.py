@@ -14,14 +14,16 @@ from sim_harness.pool import BACKENDS, Backend
 from sim_harness.progress import progress_bar, stderr
 
 SPLITS = ("train", "train-test", "novel-seen", "novel-unseen")
-Split = Enum("Split", {s.replace("-", "_"): s for s in SPLITS}, type=str)
-TaskName = Enum("TaskName", {t: t for t in TASK_NAMES}, type=str)
-BackendName = Enum("BackendName", {b: b for b in BACKENDS}, type=str)
+# Choices built from the one vocabulary each; mypy cannot list members it does not see written out,
+# so the members are looked up by name below (Split["train"]), not as attributes.
+Split = Enum("Split", {s.replace("-", "_"): s for s in SPLITS}, type=str)  # type: ignore[misc]
+TaskName = Enum("TaskName", {t: t for t in TASK_NAMES}, type=str)  # type: ignore[misc]
+BackendName = Enum("BackendName", {b: b for b in BACKENDS}, type=str)  # type: ignore[misc]
 ALL_TASKS = ", ".join(TASK_NAMES)  # for help texts
 
 
 def backend_option() -> BackendName:
-    return typer.Option(BackendName.process, help="Where the workers run: process (local worker processes) or ray "
+    return typer.Option(BackendName["process"], help="Where the workers run: process (local worker processes) or ray "
                                                   "(one Ray actor per worker, each with its own scene and renderer).")
 
 
@@ -56,7 +58,7 @@ def register(app: typer.Typer, bench: typer.Typer) -> None:
 def collect_command(
     task: TaskName = typer.Option(..., help="Task to collect interactions for."),
     out: Path = typer.Option(..., help="Dataset directory (created, or resumed/appended)."),
-    split: Split = typer.Option(Split.train, help="Which instances to use."),
+    split: Split = typer.Option(Split["train"], help="Which instances to use."),
     n: int = typer.Option(1000, min=1, help="Total interactions wanted in the dataset."),
     workers: int = typer.Option(1, min=1, help="Workers (processes or Ray actors; each keeps its own scene)."),
     backend: BackendName = backend_option(),
@@ -97,7 +99,7 @@ def collect_command(
 def eval_command(
     policy: str = typer.Option("heuristic", help="heuristic (rules on ground-truth part poses) | oracle (each object's annotated grasps) | ours | dualafford | m-where2act (learned ones need --server or --checkpoint)."),
     task: str = typer.Option(..., help=f"One of {ALL_TASKS}, or 'all'."),
-    split: Split = typer.Option(Split.train_test, help="train-test is the paper's Table II 'Train' column."),
+    split: Split = typer.Option(Split["train_test"], help="train-test is the paper's Table II 'Train' column."),
     episodes: int = typer.Option(100, min=1, help="Episodes per task (a fixed, seeded list)."),
     workers: int = typer.Option(1, min=1, help="Simulation workers (processes or Ray actors)."),
     backend: BackendName = backend_option(),
@@ -274,7 +276,7 @@ def bench_collect_command(
     interactions: int = typer.Option(1000, min=10, help="Interactions for the batched protocol (one process, start-up included)."),
     baseline_trials: int = typer.Option(4, min=1, help="Trials under the DualAfford-like protocol."),
     workers: int = typer.Option(1, min=1, help="Workers of the collection (rates are divided by it: per core)."),
-    backend: BackendName = typer.Option(BackendName.process, help="ray: also run the same collection on Ray actors and "
+    backend: BackendName = typer.Option(BackendName["process"], help="ray: also run the same collection on Ray actors and "
                                                                   "report both engines' rates from this one run."),
     ray_address: str = ray_address_option(),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object last."),

@@ -142,7 +142,7 @@ def collect(config: CollectConfig, out_dir: str | Path, progress: Callable[[int,
             counts["successes"] += sum(r["success"] for r in records)
             counts["worker_seconds"] += seconds
             if progress:
-                progress(done, total, counts["interactions"], counts["valid"])
+                progress(done, total, int(counts["interactions"]), int(counts["valid"]))
     finally:
         pool.close()
     counts["wall_seconds"] = time.perf_counter() - started

@@ -44,6 +44,7 @@ class DatasetWriter:
         obs_id = records[0]["obs_id"] if records else f"unit{unit}"
         observation.save(self.root / "observations" / f"{obs_id}.npz")
         append_json_lines(self.root / "interactions.jsonl", records)
+        assert observation.meta is not None  # collection keeps the ground truth
         append_json_lines(self.root / "observations.jsonl", [{"unit": unit, "obs_id": obs_id, **observation.meta}])
 
 

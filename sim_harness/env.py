@@ -50,7 +50,7 @@ class BimanualEnv:
         self.observation: Observation | None = None
 
     # -- gym interface ----------------------------------------------------------------------
-    def reset(self, seed: int | None = None, options: dict | None = None) -> tuple[Observation, dict]:
+    def reset(self, seed: int | None = None, options: dict | None = None) -> tuple[Observation | None, dict]:
         """``options``: ``object`` (instance id like "scissors-3" or "partnet:Box/100141", or an
         ObjectAsset) and ``task``;
         optional ``joint_value`` to override the task's sampled start."""
@@ -60,26 +60,28 @@ class BimanualEnv:
         rng = np.random.default_rng(seed)
         self.task = get_task(options["task"]).name
         self._load(options["object"])
+        sim, asset, _ = self._loaded()
         sim_task = get_sim_task(self.task)
         joint_value = options.get("joint_value")
         if joint_value is None:
-            joint_value = sim_task.initial_joint_value(self.asset.joint, rng)
-        self.sim.place_object_on_ground(float(joint_value), self.config.settle_steps * steps_per_240hz_step(self.config.physics.timestep))
-        self._start_state = self.sim.snapshot()
+            joint_value = sim_task.initial_joint_value(asset.joint, rng)
+        sim.place_object_on_ground(float(joint_value), self.config.settle_steps * steps_per_240hz_step(self.config.physics.timestep))
+        self._start_state = sim.snapshot()
         self.observation = self._observe(rng, seed) if self.config.render else None
-        return self.observation, {"joint_value": self.sim.joint_value(), "instance_id": self.asset.instance_id}
+        return self.observation, {"joint_value": sim.joint_value(), "instance_id": asset.instance_id}
 
-    def step(self, action_pair: tuple[GripperAction, GripperAction]) -> tuple[Observation, float, bool, bool, dict]:
+    def step(self, action_pair: tuple[GripperAction, GripperAction]) -> tuple[Observation | None, float, bool, bool, dict]:
         if self._start_state is None:
             raise RuntimeError("call reset() before step()")
+        _, asset, task = self._loaded()
         first, second = action_pair
         outcome = self._trial([first, second])
-        sim_task = get_sim_task(self.task)
-        raw_success = sim_task.is_success(outcome, self.asset.joint)
-        solo = [None, None]
+        sim_task = get_sim_task(task)
+        raw_success = sim_task.is_success(outcome, asset.joint)
+        solo: list[bool | None] = [None, None]
         if raw_success and self.config.dual_check:
-            solo = [sim_task.is_success(self._trial([first, None]), self.asset.joint),
-                    sim_task.is_success(self._trial([None, second]), self.asset.joint)]
+            solo = [sim_task.is_success(self._trial([first, None]), asset.joint),
+                    sim_task.is_success(self._trial([None, second]), asset.joint)]
         success = raw_success and not any(s for s in solo if s is not None)
         info = {
             "success": bool(success),
@@ -98,8 +100,9 @@ class BimanualEnv:
 
     def grasp_picture(self, action_pair: tuple[GripperAction, GripperAction]) -> np.ndarray:
         """RGB (H, W, 3) of both hands closed at their contact points, from the reset camera."""
-        self.sim.restore(self._start_state)
-        run_primitive(self.sim, self.task, list(action_pair), self._primitive, stop_after_grasp=True)
+        if self.camera is None or self.observation is None or self.observation.meta is None:
+            raise RuntimeError("grasp_picture needs a rendering environment (EnvConfig.render) after reset()")
+        self._trial(list(action_pair), stop_after_grasp=True)
         placement = CameraPlacement(**self.observation.meta["camera"])
         return self.camera.render_rgb(placement)
 
@@ -107,9 +110,18 @@ class BimanualEnv:
         self.sim = self.camera = None
 
     # -- helpers ------------------------------------------------------------------------------
-    def _trial(self, actions: list[GripperAction | None]) -> TrialOutcome:
-        self.sim.restore(self._start_state)
-        return run_primitive(self.sim, self.task, actions, self._primitive)
+    def _loaded(self) -> tuple[SimScene, ObjectAsset, str]:
+        """The scene, object and task of the last reset."""
+        if self.sim is None or self.asset is None or self.task is None:
+            raise RuntimeError("call reset() first")
+        return self.sim, self.asset, self.task
+
+    def _trial(self, actions: list[GripperAction | None], stop_after_grasp: bool = False) -> TrialOutcome:
+        sim, _, task = self._loaded()
+        if self._start_state is None:
+            raise RuntimeError("call reset() first")
+        sim.restore(self._start_state)
+        return run_primitive(sim, task, actions, self._primitive, stop_after_grasp=stop_after_grasp)
 
     def _load(self, obj) -> None:
         """A fresh scene on every reset: PhysX keeps contact caches that a state snapshot does
@@ -121,28 +133,34 @@ class BimanualEnv:
         self.asset = asset
 
     def part_ids(self) -> dict[int, int]:
-        return {self.sim.base_link.entity.per_scene_id: BASE_PART, self.sim.moving_link.entity.per_scene_id: MOVING_PART}
+        sim = self._loaded()[0]
+        return {sim.base_link.entity.per_scene_id: BASE_PART, sim.moving_link.entity.per_scene_id: MOVING_PART}
 
     def keypoints_world(self) -> dict[str, np.ndarray]:
-        links = {link.name: link for link in self.sim.object.get_links()}
+        sim, asset, _ = self._loaded()
+        links = {link.name: link for link in sim.loaded_object().get_links()}
         out = {}
-        for name, keypoint in self.asset.keypoints.items():
+        for name, keypoint in asset.keypoints.items():
             pose = links[keypoint.link].entity_pose.to_transformation_matrix()
             out[name] = pose[:3, :3] @ np.asarray(keypoint.xyz) + pose[:3, 3]
         return out
 
     def _observe(self, rng: np.random.Generator, seed: int | None) -> Observation:
-        bounds = self.sim.object_bounds()
+        sim, asset, task = self._loaded()
+        if self.camera is None:
+            raise RuntimeError("this environment does not render (EnvConfig.render)")
+        bounds = sim.object_bounds()
         size = float(np.max(bounds[1] - bounds[0]))
         placement = CameraPlacement.sample(rng, self.config.camera, bounds.mean(axis=0), size)
         observation = self.camera.capture(placement, self.part_ids(), rng, self.config.depth_noise)
         keypoints = self.keypoints_world()
+        assert observation.meta is not None  # the camera records the placement there
         observation.meta.update(
             {
-                "category": self.asset.category,
-                "instance_id": self.asset.instance_id,
-                "task": self.task,
-                "joint_q": self.sim.joint_value(),
+                "category": asset.category,
+                "instance_id": asset.instance_id,
+                "task": task,
+                "joint_q": sim.joint_value(),
                 "seed": seed,
                 "keypoints_world": {k: [float(x) for x in v] for k, v in keypoints.items()},
                 "keypoints_px": keypoint_pixels(keypoints, observation),

@@ -18,6 +18,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from biadapt.observation import Observation
 from biadapt.rotations import rot6d_to_matrix
 from biadapt.tasks import TASK_NAMES
 from sim_harness.camera import CameraConfig
@@ -55,7 +56,7 @@ class BiAdaptTaskEnv(gym.Env):
         self.observation_space = _observation_space(config.camera)
         gripper = np.array([*POINT_LOW, *[-1.0] * 6], np.float32), np.array([*POINT_HIGH, *[1.0] * 6], np.float32)
         self.action_space = spaces.Box(np.stack([gripper[0]] * 2), np.stack([gripper[1]] * 2), dtype=np.float32)
-        self._last = None
+        self._last: Observation | None = None
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
@@ -69,8 +70,8 @@ class BiAdaptTaskEnv(gym.Env):
     def step(self, action):
         """``action`` (2, 9): per gripper the contact point (3,) then the 6D orientation."""
         action = np.asarray(action, dtype=np.float64).reshape(2, 9)
-        pair = tuple(GripperAction(point=a[:3].copy(), rotation=_rotation(a[3:])) for a in action)
-        observation, reward, terminated, truncated, info = self.env.step(pair)
+        first, second = (GripperAction(point=a[:3].copy(), rotation=_rotation(a[3:])) for a in action)
+        observation, reward, terminated, truncated, info = self.env.step((first, second))
         return _robot_observation(observation), reward, terminated, truncated, info
 
     def render(self):
@@ -83,7 +84,7 @@ class BiAdaptTaskEnv(gym.Env):
 def _rotation(d6: np.ndarray) -> np.ndarray:
     """A degenerate sample (parallel or zero axes) falls back to the identity's axes."""
     a, b = d6[:3], d6[3:]
-    if np.linalg.norm(a) < 1e-6 or np.linalg.norm(np.cross(a, b)) < 1e-6 * max(np.linalg.norm(b), 1e-6):
+    if np.linalg.norm(a) < 1e-6 or np.linalg.norm(np.cross(a, b)) < 1e-6 * max(float(np.linalg.norm(b)), 1e-6):
         return np.eye(3)
     return rot6d_to_matrix(d6)
 
@@ -119,7 +120,8 @@ def register_envs() -> list[str]:
     for name in sorted(TASK_REGISTRY, key=lambda t: TASK_NAMES.index(t) if t in TASK_NAMES else len(TASK_NAMES)):
         ids.append(env_id(name))
         if ids[-1] not in gym.registry:
-            gym.register(ids[-1], entry_point=BiAdaptTaskEnv, kwargs={"task": name})
+            # gymnasium types an entry point as a creator of **kwargs only; the class takes them all by name
+            gym.register(ids[-1], entry_point=BiAdaptTaskEnv, kwargs={"task": name})  # type: ignore[arg-type]
     return ids
 
 

@@ -54,8 +54,8 @@ def part_surface(link, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np
     area = np.linalg.norm(cross, axis=1)
     normals = cross / np.maximum(area[:, None], 1e-12)
     # Orient normals away from their hull's centre (convex hulls: always correct).
-    hull_of = np.asarray(hull_of)
-    centres = np.array([tri[hull_of == k].reshape(-1, 3).mean(axis=0) for k in range(hull_of.max() + 1)])[hull_of]
+    hull_index = np.asarray(hull_of)
+    centres = np.array([tri[hull_index == k].reshape(-1, 3).mean(axis=0) for k in range(hull_index.max() + 1)])[hull_index]
     flip = np.einsum("ij,ij->i", normals, tri.mean(axis=1) - centres) < 0
     normals[flip] *= -1
     pick = rng.choice(len(tri), size=n, p=area / area.sum())

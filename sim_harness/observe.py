@@ -17,7 +17,7 @@ def observe_instance(instance_id: str, joint_q: float | None = None, seed: int =
 
     env = env or BimanualEnv()
     family_task = task or default_task(instance_id)
-    options = {"object": instance_id, "task": family_task}
+    options: dict[str, object] = {"object": instance_id, "task": family_task}
     if joint_q is not None:
         options["joint_value"] = joint_q
     observation, _ = env.reset(seed=seed, options=options)

@@ -23,7 +23,7 @@ from sim_harness.primitive import GripperAction
 def oracle_actions(env) -> tuple[GripperAction, GripperAction]:
     """Two actions for the object and task of ``env``'s current reset."""
     spec = get_task(env.task)
-    links = {link.name: link for link in env.sim.object.get_links()}
+    links = {link.name: link for link in env.sim.loaded_object().get_links()}
     insertion = env.config.primitive.insertion
     actions = []
     for role in ("moving", "base"):

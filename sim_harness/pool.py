@@ -60,6 +60,7 @@ def _process_init(init: Callable[[], Any], fn: Callable) -> None:
 
 
 def _process_call(item):
+    assert _worker_fn is not None  # set by _process_init in this worker
     return _worker_fn(_worker_state, item)
 
 
@@ -128,7 +129,7 @@ class RayPool:
 
         self.ray = ray
         actor = ray.remote(num_cpus=1)(_RayWorker)
-        self.actors = [actor.remote(init, fn) for _ in range(workers)]
+        self.actors: list[Any] = [actor.remote(init, fn) for _ in range(workers)]  # Ray actor handles
         self.pool = ActorPool(self.actors)
 
     def imap_unordered(self, items: Iterable) -> Iterator:

@@ -179,7 +179,7 @@ class StateProbe:
 
     def _centre(self) -> np.ndarray:
         """The object's centre of mass: parts moving apart leave it in place, dragging moves it."""
-        links = self.sim.object.get_links()
+        links = self.sim.loaded_object().get_links()
         centres = np.array([(link.entity_pose * link.cmass_local_pose).p for link in links])
         masses = np.array([link.mass for link in links])
         return masses @ centres / masses.sum()
@@ -192,6 +192,7 @@ class StateProbe:
 
     def _lying_axis(self) -> np.ndarray | None:
         """The joint axis in the base's frame when the object lies along it, else None."""
+        assert self.sim.asset is not None  # measured after load_object
         joint = self.sim.asset.joint
         if joint.type != "prismatic":
             return None
@@ -203,7 +204,7 @@ class StateProbe:
         return float(np.arcsin(np.clip((self._base_rotation() @ self.lying_axis)[2], -1.0, 1.0)))
 
     def tilt_deg(self) -> float:
-        if self.lying_axis is not None:
+        if self.elevation0 is not None:  # set exactly when the object lies along its axis
             return float(np.degrees(abs(self._elevation() - self.elevation0)))
         return float(np.degrees(np.arccos(np.clip(np.dot(self._up(), self.up0), -1.0, 1.0))))
 

@@ -53,7 +53,16 @@ def tilt_direction(direction: np.ndarray, rng: np.random.Generator, tilt_std_deg
     return np.cos(tilt) * forward + np.sin(tilt) * (np.cos(azimuth) * u + np.sin(azimuth) * v)
 
 
+def _point_parts(observation: Observation) -> np.ndarray:
+    """The per-point part labels collection samples by (ground truth, absent from a robot view)."""
+    if observation.point_parts is None:
+        raise ValueError("sampling needs the observation's point_parts (ground truth), not a robot view")
+    return observation.point_parts
+
+
 def sample_gripper_action(observation: Observation, index: int, rng: np.random.Generator, config: SamplingConfig) -> GripperAction:
+    if observation.point_normals is None:
+        raise ValueError("sampling needs the observation's point_normals")
     point = observation.points[index].astype(np.float64)
     forward = sample_direction_around(observation.point_normals[index], rng, config.tilt_std_deg)
     roll = rng.uniform(0, 2 * np.pi)
@@ -66,7 +75,7 @@ def sample_gripper_action(observation: Observation, index: int, rng: np.random.G
 
 
 def sample_contact_indices(observation: Observation, rng: np.random.Generator, config: SamplingConfig) -> tuple[int, int]:
-    parts = observation.point_parts
+    parts = _point_parts(observation)
     moving, base = np.flatnonzero(parts == MOVING_PART), np.flatnonzero(parts == BASE_PART)
     if rng.random() < config.part_bias and len(moving) and len(base):
         return int(rng.choice(moving)), int(rng.choice(base))
@@ -82,7 +91,7 @@ def sample_action_pair(observation: Observation, rng: np.random.Generator, confi
 
 def perturb_action(observation: Observation, action: GripperAction, part: int, rng: np.random.Generator, config: SamplingConfig):
     """A guided sample around ``action``: a nearby observed point of ``part``, a jittered pose."""
-    candidates = np.flatnonzero(observation.point_parts == part)
+    candidates = np.flatnonzero(_point_parts(observation) == part)
     distance = np.linalg.norm(observation.points[candidates] - action.point, axis=1)
     near = candidates[distance <= max(config.guided_radius, float(distance.min()))]
     index = int(rng.choice(near))
@@ -96,7 +105,7 @@ def perturb_action(observation: Observation, action: GripperAction, part: int, r
 def sample_interaction(env, observation: Observation, rng: np.random.Generator, config: SamplingConfig = SamplingConfig()):
     """The collector's mixture: guided with probability ``guided_fraction`` (when the camera
     sees both parts), else random.  Returns ((action1, action2), (index1, index2), "guided" | "random")."""
-    both_parts_seen = np.isin([MOVING_PART, BASE_PART], observation.point_parts).all()
+    both_parts_seen = np.isin([MOVING_PART, BASE_PART], _point_parts(observation)).all()
     if rng.random() < config.guided_fraction and both_parts_seen:
         from sim_harness.oracle import oracle_actions
 

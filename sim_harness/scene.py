@@ -8,6 +8,7 @@ the whole PhysX state, which is far cheaper than rebuilding (see ``biadapt bench
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import sapien
@@ -15,6 +16,9 @@ import sapien
 from sim_harness import render
 from sim_harness.assets.sapien_io import load_articulation
 from sim_harness.gripper import FlyingGripper
+
+if TYPE_CHECKING:
+    from sim_harness.assets import ObjectAsset
 
 TIMESTEP = 1.0 / 240.0
 PARKED = (np.array([0.0, 3.0, 1.5]), np.array([0.0, -3.0, 1.5]))  # hands out of the way
@@ -44,7 +48,7 @@ class SimScene:
         self.scene.add_directional_light([0.3, 0.6, -1.0], [0.8, 0.8, 0.8], shadow=False)
         self.scene.add_point_light([-1.0, 0.5, 1.5], [0.6, 0.6, 0.6])
         self.object: sapien.physx.PhysxArticulation | None = None
-        self.asset = None
+        self.asset: ObjectAsset | None = None
         self.hands: list[FlyingGripper] = []
         if with_hands:
             self.hands = [
@@ -56,7 +60,7 @@ class SimScene:
             self.park_hands()
 
     # -- the object -----------------------------------------------------------------------
-    def load_object(self, asset) -> sapien.physx.PhysxArticulation:
+    def load_object(self, asset: ObjectAsset) -> sapien.physx.PhysxArticulation:
         """Load an ``ObjectAsset`` with its materials and joint friction, resting on the ground."""
         if self.object is not None:
             raise RuntimeError("SimScene holds one object; build a new scene for another")
@@ -81,29 +85,35 @@ class SimScene:
         articulation.set_solver_position_iterations(self.physics.solver_position_iterations)
         articulation.set_solver_velocity_iterations(self.physics.solver_velocity_iterations)
 
+    def loaded_object(self) -> sapien.physx.PhysxArticulation:
+        """The object's articulation (after :meth:`load_object`)."""
+        if self.object is None:
+            raise RuntimeError("no object loaded: call load_object() first")
+        return self.object
+
     def joint_value(self) -> float:
-        return float(self.object.get_qpos()[0])
+        return float(self.loaded_object().get_qpos()[0])
 
     def set_joint_value(self, value: float) -> None:
-        self.object.set_qpos(np.array([value], dtype=np.float32))
-        self.object.set_qvel(np.zeros(1, dtype=np.float32))
+        self.loaded_object().set_qpos(np.array([value], dtype=np.float32))
+        self.loaded_object().set_qvel(np.zeros(1, dtype=np.float32))
 
     def place_object_on_ground(self, joint_value: float, settle_steps: int = 240) -> None:
         """Set the joint, drop the object so its lowest point touches the ground, let it settle."""
         self.set_joint_value(joint_value)
-        pose = self.object.get_root_pose()
+        pose = self.loaded_object().get_root_pose()
         lowest = self.lowest_point()
-        self.object.set_root_pose(sapien.Pose(np.asarray(pose.p) - [0, 0, lowest - 0.0005], pose.q))
-        self.object.set_root_linear_velocity(np.zeros(3))
-        self.object.set_root_angular_velocity(np.zeros(3))
+        self.loaded_object().set_root_pose(sapien.Pose(np.asarray(pose.p) - [0, 0, lowest - 0.0005], pose.q))
+        self.loaded_object().set_root_linear_velocity(np.zeros(3))
+        self.loaded_object().set_root_angular_velocity(np.zeros(3))
         self.step(settle_steps)
 
     def lowest_point(self) -> float:
-        return min(float(link.compute_global_aabb_tight()[0, 2]) for link in self.object.get_links())
+        return min(float(link.compute_global_aabb_tight()[0, 2]) for link in self.loaded_object().get_links())
 
     def object_bounds(self) -> np.ndarray:
         """(2, 3) world axis-aligned bounds of the object."""
-        boxes = np.array([link.compute_global_aabb_tight() for link in self.object.get_links()])
+        boxes = np.array([link.compute_global_aabb_tight() for link in self.loaded_object().get_links()])
         return np.stack([boxes[:, 0].min(0), boxes[:, 1].max(0)])
 
     # -- hands and stepping -----------------------------------------------------------------

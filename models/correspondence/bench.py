@@ -36,8 +36,9 @@ def synthetic_case(config: BenchConfig) -> tuple[Observation, SupportingSet]:
     for i in range(config.n_sources):
         obs = synthetic_observation("syn-scissors", angle=rng.uniform(0, 2 * np.pi), opening=rng.uniform(0.2, 0.8),
                                     tilt=tuple(rng.uniform(-0.3, 0.3, 2)), seed=i)
-        kp = obs.meta["keypoints_px"]
-        sources.append(Source.from_observation(obs, *(np.round(kp[n]) for n in SYNTHETIC_CONTACTS), f"syn-{i}"))
+        assert obs.meta is not None  # a synthetic frame has its ground truth
+        uv1, uv2 = (np.round(obs.meta["keypoints_px"][n]) for n in SYNTHETIC_CONTACTS)
+        sources.append(Source.from_observation(obs, uv1, uv2, f"syn-{i}"))
     target = synthetic_observation("syn-pliers", angle=rng.uniform(0, 2 * np.pi), opening=0.5, tilt=(0.2, -0.1), seed=99)
     return target, SupportingSet("unfolding", sources)
 
@@ -67,7 +68,7 @@ def bench_map(backbone: Backbone, target: Observation, supporting_set: Supportin
 def _pck(target: Observation, pairs, contact_names: tuple[str, str] | None) -> float | None:
     """Share of mapped contacts within 0.1 x the target's bounding box of the keypoint
     that the source contacts were (only known for the synthetic case)."""
-    kp = target.meta.get("keypoints_px")
+    kp = (target.meta or {}).get("keypoints_px")
     if not kp or not contact_names or not pairs:
         return None
     vv, uu = np.nonzero(target.mask)

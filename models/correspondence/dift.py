@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -63,7 +64,7 @@ class DiftBackbone(Backbone):
         torch, cfg = self._torch, self.config
         x = torch.from_numpy(np.ascontiguousarray(rgb)).permute(2, 0, 1)[None].float() / 127.5 - 1.0
         x = torch.nn.functional.interpolate(x, size=(cfg.image_size, cfg.image_size), mode="bilinear", align_corners=False, antialias=True)
-        captured = {}
+        captured: dict[str, Any] = {}
         hook = self.unet.up_blocks[cfg.up_block].register_forward_hook(lambda _m, _i, out: captured.setdefault("ft", out))
         try:
             with torch.inference_mode():

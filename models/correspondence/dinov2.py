@@ -42,7 +42,7 @@ class Dinov2Backbone(Backbone):
             raise missing_weights(err, ENV_VAR, "DINOv2", where) from None
         self.device = pick_device(self.config.device)
         self.model.eval().to(self.device)
-        self.patch = int(self.model.config.patch_size)
+        self.patch = int(self.model.config.patch_size)  # type: ignore[arg-type]  # DINOv2's patch size is one int
         self.side = max(self.patch, self.config.image_size // self.patch * self.patch)
         self.version = folder_version("dinov2", self.model.config.to_json_string())
         self._torch = torch

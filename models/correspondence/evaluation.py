@@ -15,6 +15,7 @@ family (pooled over its tasks), per task, per retrieved category pair and per ke
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -54,13 +55,14 @@ def _in_split(obs: Observation, instances: dict | None, split: str) -> bool:
     """Whether the observation's instance is in ``split`` (always true without splits)."""
     if not instances:
         return True
+    assert obs.meta is not None  # keypoint observations carry their ground truth
     cat, inst = obs.meta["category"], str(obs.meta.get("instance_id", ""))
     members = instances.get(cat, {}).get(split, [])
     index = inst.rsplit("-", 1)[-1]
     return inst in members or (index.isdigit() and int(index) in members)  # imported ids, or procedural indices
 
 
-def load_keypoint_observations(dirs: list[str | Path]) -> dict[str, list[Observation]]:
+def load_keypoint_observations(dirs: Sequence[str | Path]) -> dict[str, list[Observation]]:
     """Observations (``*.npz`` under ``dirs``) with keypoints, by category. Keypoints come
     from ``meta`` or else the dataset's ``observations.jsonl`` beside the npz folder."""
     by_cat: dict[str, list[Observation]] = {}
@@ -180,6 +182,7 @@ def evaluate_pck(by_cat: dict[str, list[Observation]], backbones: list[Backbone]
             seed = int(rng.integers(1 << 31))
             for mname, method in methods.items():
                 src = method.retrieve(cands, tgt)
+                assert src.meta is not None and tgt.meta is not None  # keypoint observations carry their ground truth
                 kp_s, kp_t = src.meta["keypoints_px"], tgt.meta["keypoints_px"]
                 names = [n for n in kp_s if n in kp_t and _visible(src, kp_s[n]) and _visible(tgt, kp_t[n])]
                 if not names:

@@ -124,7 +124,7 @@ class GeometricBackbone(Backbone):
         aspect = np.exp(-((g.aspect[:, None] - centres[None]) ** 2) / (2 * (1.0 / n) ** 2)).ravel()
         pose = g.axes[:, :2].T.ravel()
         blocks = [(occupancy, 1.0), (aspect, 1.0), (pose, self.config.pose_weight)]
-        out = np.concatenate([w * v / max(np.linalg.norm(v), 1e-12) for v, w in blocks])
+        out = np.concatenate([w * v / max(float(np.linalg.norm(v)), 1e-12) for v, w in blocks])
         return (out / np.linalg.norm(out)).astype(np.float32)
 
     def _geometry(self, rgb, depth, intrinsics, mask) -> _Geometry:

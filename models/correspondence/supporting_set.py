@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -72,9 +73,9 @@ def compute_source_features(backbone: Backbone, sources: list[Source], progress=
             per_image[src.obs_key] = (desc.variants[0], desc.descriptors[0])
             if progress:
                 progress()
-        feats, desc = per_image[src.obs_key]
+        feats, image_desc = per_image[src.obs_key]
         contacts.append(sample_features(feats, np.stack([src.uv1, src.uv2]), src.depth.shape))
-        descs.append(desc)
+        descs.append(image_desc)
     return SourceFeatures(backbone.label, np.stack(contacts), np.stack(descs))
 
 
@@ -94,7 +95,7 @@ class SupportingSet:
         return hashlib.sha1(blob.encode()).hexdigest()[:16]
 
     @classmethod
-    def build(cls, dataset_dirs: list[str | Path], task: str, max_sources: int | None = None, seed: int = 0) -> SupportingSet:
+    def build(cls, dataset_dirs: Sequence[str | Path], task: str, max_sources: int | None = None, seed: int = 0) -> SupportingSet:
         """Sources from the successful, valid interactions of ``task`` in offline datasets
         (``interactions.jsonl`` + ``observations/<obs_id>.npz``); a seeded subsample over
         as many distinct images as possible if ``max_sources`` is given."""

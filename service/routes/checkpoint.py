@@ -3,6 +3,8 @@ Everything that changes state, and export (it hands out the weights), needs the 
 
 from __future__ import annotations
 
+from typing import cast
+
 from fastapi import APIRouter, Depends, Path, Query, Request, Response
 from starlette.concurrency import run_in_threadpool
 
@@ -24,7 +26,8 @@ Name = Path(pattern=schemas.VERSION_NAME_PATTERN, max_length=schemas.VERSION_NAM
 
 
 def _info(engine: Engine, v: VersionInfo) -> schemas.CheckpointInfo:
-    return schemas.CheckpointInfo(name=v.name, task=v.task, is_active=engine.active().get(v.task or "") == v.name, created=v.created, meta=v.meta)
+    # the version's validated task (a TaskName), or None for one without
+    return schemas.CheckpointInfo(name=v.name, task=cast(schemas.TaskName | None, v.task), is_active=engine.active().get(v.task or "") == v.name, created=v.created, meta=v.meta)
 
 
 def _listing(engine: Engine) -> schemas.CheckpointList:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -16,6 +17,9 @@ import numpy as np
 META_NAME = "meta.json"
 URDF_NAME = "object.urdf"
 JOINT_TYPES = ("revolute", "prismatic")
+
+
+Vector = Sequence[float] | np.ndarray
 
 
 def _vec(values, name: str) -> list[float]:
@@ -63,9 +67,10 @@ class Grasp:
     width between the fingers. Signs: for revolute joints, moving the part along
     +finger_axis increases q; for prismatic joints, along approach x finger_axis."""
 
-    point: list[float]
-    approach: list[float]
-    finger_axis: list[float]
+    # Any 3-vector (tuple, list, array) on construction; a list of floats after it.
+    point: Vector
+    approach: Vector
+    finger_axis: Vector
     width: float
 
     def __post_init__(self) -> None:

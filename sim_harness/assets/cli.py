@@ -126,6 +126,7 @@ def register_assets(app: typer.Typer) -> None:
             Image.fromarray(env.grasp_picture(heuristic_actions(env))).save(out)
         else:
             Image.fromarray(observation.rgb).save(out)
+        assert observation.meta is not None  # a rendered frame of the harness has its ground truth
         console.print(f"{asset.instance_id} at q={observation.meta['joint_q']:.3g} -> {out}")
 
 

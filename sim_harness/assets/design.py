@@ -13,6 +13,12 @@ from .geometry import Piece
 ROLES = ("base", "moving")
 
 
+def as_xyz(values) -> tuple[float, float, float]:
+    """Any 3-vector as a tuple of three floats."""
+    x, y, z = (float(v) for v in values)
+    return x, y, z
+
+
 @dataclass
 class Design:
     """Geometry in link frames: ``base`` pieces in the root frame, ``moving`` pieces in the

@@ -34,12 +34,12 @@ def box(size: tuple[float, float, float], center: tuple[float, float, float], ya
 
 def bar(start: tuple[float, float], end: tuple[float, float], width: float, z0: float, z1: float) -> trimesh.Trimesh:
     """Flat bar in the xy-plane from ``start`` to ``end`` (its centre line), between z0 and z1."""
-    start, end = np.asarray(start, float), np.asarray(end, float)
-    delta = end - start
+    a, b = np.asarray(start, float), np.asarray(end, float)
+    delta = b - a
     length = float(np.linalg.norm(delta))
     if length <= 0:
         raise ValueError("bar needs distinct start and end points")
-    center = (start + end) / 2
+    center = (a + b) / 2
     yaw = float(np.arctan2(delta[1], delta[0]))
     return box((length, width, z1 - z0), (center[0], center[1], (z0 + z1) / 2), yaw)
 
@@ -85,7 +85,7 @@ def cylinder_z(radius: float, z0: float, z1: float, center_xy: tuple[float, floa
     return hull(points)
 
 
-def hull(points: np.ndarray) -> trimesh.Trimesh:
+def hull(points: np.ndarray | list[list[float]]) -> trimesh.Trimesh:
     """Convex hull of a point set, as a watertight mesh with outward normals."""
     mesh = trimesh.convex.convex_hull(np.asarray(points, dtype=float))
     if not mesh.is_volume:

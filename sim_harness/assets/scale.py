@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .asset import Grasp
-from .design import Design
+from .design import Design, as_xyz
 from .geometry import Piece, transform
 
 
@@ -76,8 +76,8 @@ def scale_design(design: Design, scale: SizeScale) -> Design:
         design,
         base=pieces(design.base),
         moving=pieces(design.moving),
-        origin=tuple(float(v) for v in s * np.asarray(design.origin)),
-        keypoints={k: (role, tuple(float(v) for v in s * np.asarray(xyz))) for k, (role, xyz) in design.keypoints.items()},
+        origin=as_xyz(s * np.asarray(design.origin)),
+        keypoints={k: (role, as_xyz(s * np.asarray(xyz))) for k, (role, xyz) in design.keypoints.items()},
         grasps={role: _grasp(g, s) for role, g in design.grasps.items()},
     )
 

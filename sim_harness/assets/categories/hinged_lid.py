@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..asset import Grasp
-from ..design import Design
+from ..design import Design, as_xyz
 from ..geometry import RGBA, Piece, box, extrude_x, polygon_yz, shade, transform
 
 
@@ -53,7 +53,7 @@ def hinged_lid_design(
         "pivot": ("base", (0.0, 0.0, lid.hinge_height)),
         "base_tip": ("base", base_tip),
         "moving_tip": ("moving", (front, 0.0, lid.thickness / 2)),
-        "base_grip": ("base", tuple(base_grasp.point)),
+        "base_grip": ("base", as_xyz(base_grasp.point)),
         "moving_grip": ("moving", lid_grip),
     }
     return Design(
