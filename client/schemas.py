@@ -7,7 +7,7 @@ JSON lists (Python prints floats exactly, so these round-trip too).
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated, Literal, TypeVar
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
 
@@ -41,7 +41,10 @@ Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
 Mat3 = Annotated[list[Vec3], Field(min_length=3, max_length=3)]
 
 
-def _rows_at_most(wire: WireArray | None, limit: int, what: str) -> WireArray | None:
+_MaybeWire = TypeVar("_MaybeWire", WireArray, WireArray | None)
+
+
+def _rows_at_most(wire: _MaybeWire, limit: int, what: str) -> _MaybeWire:
     """A wire array's first axis bounded in the schema (the rest is checked on decoding)."""
     if wire is not None and wire.shape and wire.shape[0] > limit:
         raise ValueError(f"has {wire.shape[0]} {what}; at most {limit}")

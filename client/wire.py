@@ -10,7 +10,7 @@ from __future__ import annotations
 import base64
 import binascii
 import math
-from typing import Literal
+from typing import Literal, cast
 
 import numpy as np
 from pydantic import BaseModel, Field
@@ -44,7 +44,7 @@ def encode_array(array: np.ndarray) -> WireArray:
     if name not in WireDtype.__args__:  # type: ignore[attr-defined]
         raise TypeError(f"cannot send dtype {name}; use one of {', '.join(WireDtype.__args__)}")  # type: ignore[attr-defined]
     raw = np.ascontiguousarray(a, dtype=a.dtype.newbyteorder("<")).tobytes()
-    return WireArray(dtype=name, shape=list(a.shape), data=base64.b64encode(raw).decode("ascii"))
+    return WireArray(dtype=cast(WireDtype, name), shape=list(a.shape), data=base64.b64encode(raw).decode("ascii"))
 
 
 def decode_array(
@@ -67,7 +67,7 @@ def decode_array(
         raise WireError(field, f"negative dimension in shape {wire.shape}")
     if shape is not None:
         pattern = "(" + ", ".join("N" if n is None else str(n) for n in shape) + ")"
-        if len(wire.shape) != len(shape) or any(p is not None and p != n for p, n in zip(shape, wire.shape)):
+        if len(wire.shape) != len(shape) or any(p is not None and p != n for p, n in zip(shape, wire.shape, strict=True)):
             raise WireError(field, f"shape {tuple(wire.shape)} does not match {pattern}")
     if wire.shape and wire.shape[0] < min_rows:
         raise WireError(field, f"has {wire.shape[0]} rows; at least {min_rows} required")

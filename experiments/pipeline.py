@@ -248,7 +248,7 @@ class Experiment:
             return nullcontext((None, None))
         return local_server([], self.dir / "support", torch_threads=self.config.train.threads)
 
-    def _import_bases(self, url: str, token: str) -> None:
+    def _import_bases(self, url: str, token: str | None) -> None:
         from client import BiAdaptClient
         from client.bundle import pack_checkpoint_dir
 
@@ -305,6 +305,8 @@ class Experiment:
                         groups.setdefault(version_for(cell, episode), []).append(episode)
                     for version, episodes in groups.items():
                         if version is not None:
+                            if client is None:
+                                raise ValueError(f"cell {cell.key} is answered by version {version}: give the server's url")
                             client.activate(version)  # every episode of the group finishes before the next switch
                         for _, row in pool.imap_unordered([(cell.key, cell.policy, e) for e in episodes]):
                             log.append({**row, "version": version})
@@ -315,7 +317,7 @@ class Experiment:
             if client:
                 client.close()
 
-    def _import_adapted(self, url: str, token: str) -> None:
+    def _import_adapted(self, url: str, token: str | None) -> None:
         """Adapted versions kept on disk, back into a fresh server (a resumed run)."""
         from client import BiAdaptClient
 

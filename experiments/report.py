@@ -124,8 +124,8 @@ def paired_test(a: list[dict], b: list[dict]) -> dict:
 
     if [r["index"] for r in a] != [r["index"] for r in b]:
         raise ValueError("paired rows must cover the same episodes in the same order")
-    wins = sum(bool(x["success"]) and not bool(y["success"]) for x, y in zip(a, b))
-    losses = sum(bool(y["success"]) and not bool(x["success"]) for x, y in zip(a, b))
+    wins = sum(bool(x["success"]) and not bool(y["success"]) for x, y in zip(a, b, strict=True))
+    losses = sum(bool(y["success"]) and not bool(x["success"]) for x, y in zip(a, b, strict=True))
     p = binomtest(wins, wins + losses, 0.5).pvalue if wins + losses else 1.0
     return {"n": len(a), "wins": wins, "losses": losses, "difference": 100 * (wins - losses) / len(a), "p": float(p)}
 
@@ -156,7 +156,7 @@ def against_paper(s: dict, tasks: tuple[str, ...]) -> list[dict]:
     for method, rates in PAPER_TABLE1.items():
         if method not in s["table1"]:
             continue
-        paper = dict(zip(PAPER_TASK_ORDER, rates))
+        paper = dict(zip(PAPER_TASK_ORDER, rates, strict=True))
         for task in tasks:
             cell = s["table1"][method][task]
             p = binomtest(cell["successes"], cell["n"], paper[task] / 100).pvalue
@@ -249,7 +249,7 @@ def markdown(s: dict, exp, checks: dict, paired: list[dict], steps: dict, per_se
         methods = [m for m in s["table1"] if m not in TABLE1_ORACLES]
         lines += [f"| {LABELS[m]} | " + " | ".join(_fmt(s['table1'][m][t]) for t in c.tasks) + " |" for m in methods]
         for m, rates in PAPER_TABLE1.items():
-            paper = dict(zip(PAPER_TASK_ORDER, rates))
+            paper = dict(zip(PAPER_TASK_ORDER, rates, strict=True))
             lines.append(f"| {LABELS[m]} (paper) | " + " | ".join(f"{paper[t]:.2f}" for t in c.tasks) + " |")
         oracles = [m for m in s["table1"] if m in TABLE1_ORACLES]
         if oracles:
@@ -362,8 +362,8 @@ def efficiency_figure(s: dict, exp, path: Path) -> None:
 
     tasks, budgets = exp.config.tasks, list(exp.config.budgets)
     fig, axes = plt.subplots(1, len(tasks), figsize=(3.4 * len(tasks), 3.2), squeeze=False)
-    for ax, task in zip(axes[0], tasks):
-        for method, colour in zip(EFFICIENCY_METHODS, ("#c44e52", "#4c72b0")):
+    for ax, task in zip(axes[0], tasks, strict=True):
+        for method, colour in zip(EFFICIENCY_METHODS, ("#c44e52", "#4c72b0"), strict=True):
             points = s["efficiency"][method][task]
             rates = [p["rate"] for p in points]
             ax.plot(budgets, rates, "o-", color=colour, label=LABELS[method])

@@ -35,8 +35,8 @@ class JointInfo:
 
     name: str
     type: str
-    axis: list[float]
-    origin: list[float]
+    axis: Vector  # a list of floats after construction
+    origin: Vector
     lower: float
     upper: float
     friction: float
@@ -54,7 +54,7 @@ class JointInfo:
 @dataclass
 class Keypoint:
     link: str
-    xyz: list[float]
+    xyz: Vector  # a list of floats after construction
 
     def __post_init__(self) -> None:
         self.xyz = _vec(self.xyz, "keypoint.xyz")

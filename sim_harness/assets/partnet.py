@@ -43,6 +43,7 @@ import json
 import os
 import shutil
 import xml.etree.ElementTree as ET
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -171,7 +172,8 @@ def _origin(element, where: str) -> np.ndarray:
     origin = element.find("origin") if element is not None else None
     xyz = _numbers(origin.get("xyz") if origin is not None else None, 3, "0 0 0", where, "<origin xyz")
     rpy = _numbers(origin.get("rpy") if origin is not None else None, 3, "0 0 0", where, "<origin rpy")
-    matrix = trimesh.transformations.euler_matrix(*rpy, axes="sxyz")
+    roll, pitch, yaw = rpy
+    matrix = trimesh.transformations.euler_matrix(roll, pitch, yaw, axes="sxyz")
     matrix[:3, 3] = xyz
     return matrix
 
@@ -207,10 +209,12 @@ def read_mobility(folder: str | Path) -> Mobility:
     vhacd = folder / "mobility_vhacd.urdf"
     vhacd_links = {}
     if vhacd.is_file():
-        vhacd_links = {l.get("name"): l for l in ET.parse(vhacd).getroot().findall("link")}
-    links = {}
+        vhacd_links = {link.get("name"): link for link in ET.parse(vhacd).getroot().findall("link")}
+    links: dict[str, UrdfLink] = {}
     for link in robot.findall("link"):
         name = link.get("name")
+        if not name:
+            raise PartnetError(f"{urdf}: a <link> has no name; fix the file (or re-download the object)")
         collision_source, source_file = (vhacd_links[name], vhacd) if name in vhacd_links else (link, urdf)
         links[name] = UrdfLink(name, _mesh_refs(link, "visual", folder, urdf),
                                _mesh_refs(collision_source, "collision", folder, source_file))
@@ -218,8 +222,12 @@ def read_mobility(folder: str | Path) -> Mobility:
     for element in robot.findall("joint"):
         name, kind = element.get("name"), element.get("type")
         where = f"{urdf}: joint {name!r}"
+        if not name or not kind:
+            raise PartnetError(f"{where}: a <joint> needs a name and a type; fix the joint")
         parent, child = element.find("parent"), element.find("child")
-        if parent is None or child is None or parent.get("link") not in links or child.get("link") not in links:
+        parent_link = parent.get("link") if parent is not None else None
+        child_link = child.get("link") if child is not None else None
+        if parent_link is None or child_link is None or parent_link not in links or child_link not in links:
             raise PartnetError(f"{where}: <parent>/<child> must name links of the file; fix the joint")
         axis_el = element.find("axis")
         axis = _numbers(axis_el.get("xyz") if axis_el is not None else None, 3, "1 0 0", where, "<axis xyz")
@@ -232,7 +240,7 @@ def read_mobility(folder: str | Path) -> Mobility:
                 raise PartnetError(f"{where}: a {kind} joint needs <limit lower=... upper=...>; add it")
             lower = float(_numbers(limit.get("lower"), 1, "0", where, "<limit lower")[0])
             upper = float(_numbers(limit.get("upper"), 1, "0", where, "<limit upper")[0])
-        joints.append(UrdfJoint(name, kind, parent.get("link"), child.get("link"), _origin(element, where),
+        joints.append(UrdfJoint(name, kind, parent_link, child_link, _origin(element, where),
                                 axis / max(np.linalg.norm(axis), 1e-12), lower, upper))
     return Mobility(folder, urdf, links, joints, _semantics(folder), _model_category(folder))
 
@@ -400,7 +408,9 @@ def part_grasps(kind: str, axis: np.ndarray, origin: np.ndarray, base: np.ndarra
     down = np.array([0.0, 0.0, -1.0])
     rel_b, rel_m = base - origin, moving - origin
     if kind == "revolute":
-        radial = lambda rel: rel - np.outer(rel @ axis, axis)  # noqa: E731
+        def radial(rel: np.ndarray) -> np.ndarray:
+            return rel - np.outer(rel @ axis, axis)
+
         r_b, r_m = np.linalg.norm(radial(rel_b), axis=1), np.linalg.norm(radial(rel_m), axis=1)
         base_tip = _near_centre(base, r_b, axis)
         moving_tip = _near_centre(moving, r_m, axis)
@@ -454,7 +464,7 @@ def part_grasps(kind: str, axis: np.ndarray, origin: np.ndarray, base: np.ndarra
         names = ("joint", "body_end", "cap_end", "body_grip", "cap_grip")
     points = (origin, base_tip, moving_tip, np.asarray(base_grasp.point), np.asarray(moving_grasp.point))
     roles = ("base", "base", "moving", "base", "moving")
-    return dict(zip(names, zip(roles, points))), {"base": base_grasp, "moving": moving_grasp}
+    return dict(zip(names, zip(roles, points, strict=True), strict=True)), {"base": base_grasp, "moving": moving_grasp}
 
 
 def _spins_in_place(moving: np.ndarray, axis: np.ndarray, origin: np.ndarray) -> bool:
@@ -472,7 +482,9 @@ def _opens_downwards(moving: np.ndarray, axis: np.ndarray, origin: np.ndarray, l
     """Whether the part's centre sits lower at the upper limit than at the lower one (a
     lid's closed end is where it lies lowest)."""
     centre = _centre(moving) - origin
-    height = lambda q: (trimesh.transformations.rotation_matrix(q, axis)[:3, :3] @ centre)[2]  # noqa: E731
+    def height(q: float) -> float:
+        return (trimesh.transformations.rotation_matrix(q, axis)[:3, :3] @ centre)[2]
+
     return bool(height(upper) < height(lower))
 
 
@@ -630,13 +642,17 @@ def convert(folder: str | Path, category: str, task: str | None = None, scale: s
         f'    <limit lower="{lower:.6f}" upper="{upper:.6f}" effort="100" velocity="10"/>',
         f'    <dynamics damping="{physics.joint_damping:.6f}" friction="{physics.joint_friction:.6f}"/>',
         "  </joint>", "</robot>", ""])
-    to_moving = lambda p: np.asarray(p) - origin  # noqa: E731  (moving frame: translated, unrotated)
+    def to_moving(p) -> np.ndarray:  # moving frame: translated, unrotated
+        return np.asarray(p) - origin
+
     links = {"base": base_link, "moving": moving_link}
     keypoints = {k: Keypoint(links[role], to_moving(p) if role == "moving" else p) for k, (role, p) in keypoints_root.items()}
     grasps = {"base": grasps_root["base"],
               "moving": Grasp(to_moving(grasps_root["moving"].point), grasps_root["moving"].approach,
                               grasps_root["moving"].finger_axis, grasps_root["moving"].width)}
-    size = lambda v: [round(float(x), 6) for x in np.ptp(v, axis=0)]  # noqa: E731
+    def size(v: np.ndarray) -> list[float]:
+        return [round(float(x), 6) for x in np.ptp(v, axis=0)]
+
     all_v = np.vstack([base_v, moving_v])
     index = int(mobility.folder.name) if mobility.folder.name.isdigit() else 0
     asset = ObjectAsset(
@@ -730,7 +746,7 @@ def import_folder(folder: str | Path, category: str, task: str | None = None, sc
             "refused_tasks": info["refused_tasks"]}
 
 
-def import_folders(paths: list[str | Path], category: str, task: str | None = None, scale: str | float = "auto",
+def import_folders(paths: Sequence[str | Path], category: str, task: str | None = None, scale: str | float = "auto",
                    cache_dir: str | Path | None = None) -> dict:
     """Import each object folder (a category folder stands for its object folders); one bad
     folder does not stop the others. Returns {"imported": [...], "errors": [{"path", "error"}]}."""
