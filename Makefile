@@ -3,7 +3,7 @@
 VENV := .venv
 PY := $(VENV)/bin/python
 
-.PHONY: demo test setup clean-cache wheelhouse docker-smoke
+.PHONY: demo test lint setup clean-cache wheelhouse docker-smoke
 
 $(VENV)/.installed: pyproject.toml scripts/setup.sh scripts/setup_vulkan.sh
 	bash scripts/setup.sh
@@ -18,6 +18,13 @@ demo: $(VENV)/.installed
 
 test: $(VENV)/.installed
 	$(PY) -m pytest -q tests
+
+# Lint (ruff), formatting (ruff format, checked, not applied) and types (mypy); all configured
+# in pyproject.toml.
+lint: $(VENV)/.installed
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+	$(VENV)/bin/mypy
 
 clean-cache:
 	rm -rf cache
