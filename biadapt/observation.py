@@ -32,6 +32,7 @@ import dataclasses
 import json
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -68,9 +69,10 @@ class Observation:
     def has_ground_truth(self) -> bool:
         return any(getattr(self, name) is not None for name in GROUND_TRUTH_FIELDS)
 
-    def robot_view(self) -> "Observation":
+    def robot_view(self) -> Observation:
         """The same frame without any ground truth: what a policy may see at test time."""
-        return dataclasses.replace(self, **{name: None for name in GROUND_TRUTH_FIELDS})
+        no_ground_truth: dict[str, Any] = dict.fromkeys(GROUND_TRUTH_FIELDS)
+        return dataclasses.replace(self, **no_ground_truth)
 
     def save(self, path: str | Path) -> None:
         arrays = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "meta"}
@@ -80,7 +82,7 @@ class Observation:
         np.savez_compressed(path, **arrays)
 
     @classmethod
-    def load(cls, path: str | Path) -> "Observation":
+    def load(cls, path: str | Path) -> Observation:
         """Files with or without ground truth; files written before ``mask`` existed get
         theirs from the part mask."""
         with np.load(path, allow_pickle=False) as z:

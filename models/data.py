@@ -50,20 +50,20 @@ class InteractionSet:
     def __len__(self) -> int:
         return int(self.obs_index.shape[0])
 
-    def subset(self, idx: np.ndarray | torch.Tensor) -> "InteractionSet":
+    def subset(self, idx: np.ndarray | torch.Tensor) -> InteractionSet:
         idx = torch.as_tensor(idx, dtype=torch.long)
         return InteractionSet(
             self.task, self.clouds, self.obs_index[idx], self.p1[idx], self.r1[idx], self.p2[idx], self.r2[idx],
             self.success[idx], [self.group[i] for i in idx.tolist()], self.fingerprint,
         )
 
-    def compact(self) -> "InteractionSet":
+    def compact(self) -> InteractionSet:
         """The same trials with only the clouds they use (a subset shares all of them)."""
         used, index = torch.unique(self.obs_index, return_inverse=True)
         return InteractionSet(self.task, self.clouds[used], index, self.p1, self.r1, self.p2, self.r2, self.success,
                               self.group, self.fingerprint)
 
-    def split(self, val_fraction: float, seed: int) -> tuple["InteractionSet", "InteractionSet"]:
+    def split(self, val_fraction: float, seed: int) -> tuple[InteractionSet, InteractionSet]:
         """Train / validation split by group (unseen instances in validation); a fraction of 0
         holds nothing out (training then selects on its own data), any other at least one."""
         groups = sorted(set(self.group))
@@ -113,12 +113,12 @@ def load_dataset(dirs: Path | str | list[Path | str], task: str) -> InteractionS
     """Valid trials of ``task`` from one or more offline dataset folders (the harness's
     "Offline dataset" format); invalid trials (early contact, ...) carry no outcome."""
     task = get_task(task).name
-    dirs = [Path(d) for d in (dirs if isinstance(dirs, list) else [dirs])]
+    folders = [Path(d) for d in (dirs if isinstance(dirs, list) else [dirs])]
     digest = hashlib.sha256()
     clouds: list[np.ndarray] = []
     obs_rows: dict[tuple[int, str], int] = {}
     rows, obs_index = [], []
-    for k, d in enumerate(dirs):
+    for k, d in enumerate(folders):
         meta_path = d / "dataset.json"
         if not meta_path.is_file():
             raise FileNotFoundError(f"{meta_path} not found: not an offline dataset folder")
@@ -144,7 +144,7 @@ def load_dataset(dirs: Path | str | list[Path | str], task: str) -> InteractionS
             rows.append(row)
             obs_index.append(obs_rows[key])
     if not rows:
-        raise ValueError(f"no valid {task} trials in {', '.join(map(str, dirs))}")
+        raise ValueError(f"no valid {task} trials in {', '.join(map(str, folders))}")
     return _rows_to_set(task, clouds, rows, obs_index, digest.hexdigest()[:16])
 
 

@@ -14,13 +14,16 @@ from sim_harness.pool import BACKENDS, Backend
 from sim_harness.progress import progress_bar, stderr
 
 SPLITS = ("train", "train-test", "novel-seen", "novel-unseen")
-Split = Enum("Split", {s.replace("-", "_"): s for s in SPLITS}, type=str)
-TaskName = Enum("TaskName", {t: t for t in TASK_NAMES}, type=str)
-BackendName = Enum("BackendName", {b: b for b in BACKENDS}, type=str)
+# Choices built from the one vocabulary each; mypy cannot list members it does not see written out,
+# so the members are looked up by name below (Split["train"]), not as attributes.
+Split = Enum("Split", {s.replace("-", "_"): s for s in SPLITS}, type=str)  # type: ignore[misc]
+TaskName = Enum("TaskName", {t: t for t in TASK_NAMES}, type=str)  # type: ignore[misc]
+BackendName = Enum("BackendName", {b: b for b in BACKENDS}, type=str)  # type: ignore[misc]
+ALL_TASKS = ", ".join(TASK_NAMES)  # for help texts
 
 
 def backend_option() -> BackendName:
-    return typer.Option(BackendName.process, help="Where the workers run: process (local worker processes) or ray "
+    return typer.Option(BackendName["process"], help="Where the workers run: process (local worker processes) or ray "
                                                   "(one Ray actor per worker, each with its own scene and renderer).")
 
 
@@ -55,7 +58,7 @@ def register(app: typer.Typer, bench: typer.Typer) -> None:
 def collect_command(
     task: TaskName = typer.Option(..., help="Task to collect interactions for."),
     out: Path = typer.Option(..., help="Dataset directory (created, or resumed/appended)."),
-    split: Split = typer.Option(Split.train, help="Which instances to use."),
+    split: Split = typer.Option(Split["train"], help="Which instances to use."),
     n: int = typer.Option(1000, min=1, help="Total interactions wanted in the dataset."),
     workers: int = typer.Option(1, min=1, help="Workers (processes or Ray actors; each keeps its own scene)."),
     backend: BackendName = backend_option(),
@@ -95,8 +98,8 @@ def collect_command(
 
 def eval_command(
     policy: str = typer.Option("heuristic", help="heuristic (rules on ground-truth part poses) | oracle (each object's annotated grasps) | ours | dualafford | m-where2act (learned ones need --server or --checkpoint)."),
-    task: str = typer.Option(..., help=f"One of {', '.join(TASK_NAMES)}, or 'all'."),
-    split: Split = typer.Option(Split.train_test, help="train-test is the paper's Table II 'Train' column."),
+    task: str = typer.Option(..., help=f"One of {ALL_TASKS}, or 'all'."),
+    split: Split = typer.Option(Split["train_test"], help="train-test is the paper's Table II 'Train' column."),
     episodes: int = typer.Option(100, min=1, help="Episodes per task (a fixed, seeded list)."),
     workers: int = typer.Option(1, min=1, help="Simulation workers (processes or Ray actors)."),
     backend: BackendName = backend_option(),
@@ -116,12 +119,11 @@ def eval_command(
     ids = _use_instances_and_splits(instances, splits)
     from contextlib import nullcontext
 
+    from client.bundle import BUNDLE_FILES
     from sim_harness.evaluate import SCRIPTED_POLICIES, PolicySpec, evaluate
     from sim_harness.pool import engine_session
-    from sim_harness.serving import local_server
-
-    from client.bundle import BUNDLE_FILES
     from sim_harness.remote_policy import LEARNED_POLICIES
+    from sim_harness.serving import local_server
 
     if policy not in (*SCRIPTED_POLICIES, *LEARNED_POLICIES):
         raise typer.BadParameter(f"unknown policy {policy!r}; expected {', '.join((*SCRIPTED_POLICIES, *LEARNED_POLICIES))}",
@@ -198,7 +200,7 @@ def demo_command(
 
 def check_physics_command(
     episodes: int = typer.Option(40, min=1, help="Seeded episodes per task (cycling train-test, novel-seen, novel-unseen)."),
-    tasks: list[str] = typer.Option(None, "--tasks", help=f"Tasks to check (repeat the option); default all: {', '.join(TASK_NAMES)}."),
+    tasks: list[str] = typer.Option(None, "--tasks", help=f"Tasks to check (repeat the option); default all: {ALL_TASKS}."),
     factor: int = typer.Option(4, min=2, help="The reference runs this many times the chosen solver iterations (or a time step this many times shorter)."),
     refine: str = typer.Option("iterations", help="What the reference refines: iterations (x FACTOR) | timestep (/ FACTOR, the same motion in time)."),
     policy: str = typer.Option("heuristic", help="Scripted policy that acts: heuristic | oracle."),
@@ -274,7 +276,7 @@ def bench_collect_command(
     interactions: int = typer.Option(1000, min=10, help="Interactions for the batched protocol (one process, start-up included)."),
     baseline_trials: int = typer.Option(4, min=1, help="Trials under the DualAfford-like protocol."),
     workers: int = typer.Option(1, min=1, help="Workers of the collection (rates are divided by it: per core)."),
-    backend: BackendName = typer.Option(BackendName.process, help="ray: also run the same collection on Ray actors and "
+    backend: BackendName = typer.Option(BackendName["process"], help="ray: also run the same collection on Ray actors and "
                                                                   "report both engines' rates from this one run."),
     ray_address: str = ray_address_option(),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object last."),

@@ -54,8 +54,8 @@ def part_surface(link, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np
     area = np.linalg.norm(cross, axis=1)
     normals = cross / np.maximum(area[:, None], 1e-12)
     # Orient normals away from their hull's centre (convex hulls: always correct).
-    hull_of = np.asarray(hull_of)
-    centres = np.array([tri[hull_of == k].reshape(-1, 3).mean(axis=0) for k in range(hull_of.max() + 1)])[hull_of]
+    hull_index = np.asarray(hull_of)
+    centres = np.array([tri[hull_index == k].reshape(-1, 3).mean(axis=0) for k in range(hull_index.max() + 1)])[hull_index]
     flip = np.einsum("ij,ij->i", normals, tri.mean(axis=1) - centres) < 0
     normals[flip] *= -1
     pick = rng.choice(len(tri), size=n, p=area / area.sum())
@@ -96,7 +96,9 @@ def grasp_is_clear(rotation: np.ndarray, point: np.ndarray, insertion: float, st
     """Whether the open hand, on its way in (``standoff`` back) and at its final pose, squeezes
     ``own`` points only and hits nothing."""
     tcp = point + rotation[:, 0] * insertion
-    to_hand = lambda q: (q - tcp) @ rotation  # noqa: E731  (gripper-frame coordinates, TCP origin)
+    def to_hand(q: np.ndarray) -> np.ndarray:  # gripper-frame coordinates, TCP origin
+        return (q - tcp) @ rotation
+
     finger_x = (FINGER_BASE - TCP_OFFSET, 0.005)
     gap = FINGER_STROKE - CLEARANCE
     reach_y = FINGER_STROKE + 2 * FINGER_HALF[1] + CLEARANCE

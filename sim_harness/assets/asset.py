@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -16,6 +17,9 @@ import numpy as np
 META_NAME = "meta.json"
 URDF_NAME = "object.urdf"
 JOINT_TYPES = ("revolute", "prismatic")
+
+
+Vector = Sequence[float] | np.ndarray
 
 
 def _vec(values, name: str) -> list[float]:
@@ -31,8 +35,8 @@ class JointInfo:
 
     name: str
     type: str
-    axis: list[float]
-    origin: list[float]
+    axis: Vector  # a list of floats after construction
+    origin: Vector
     lower: float
     upper: float
     friction: float
@@ -50,7 +54,7 @@ class JointInfo:
 @dataclass
 class Keypoint:
     link: str
-    xyz: list[float]
+    xyz: Vector  # a list of floats after construction
 
     def __post_init__(self) -> None:
         self.xyz = _vec(self.xyz, "keypoint.xyz")
@@ -63,9 +67,10 @@ class Grasp:
     width between the fingers. Signs: for revolute joints, moving the part along
     +finger_axis increases q; for prismatic joints, along approach x finger_axis."""
 
-    point: list[float]
-    approach: list[float]
-    finger_axis: list[float]
+    # Any 3-vector (tuple, list, array) on construction; a list of floats after it.
+    point: Vector
+    approach: Vector
+    finger_axis: Vector
     width: float
 
     def __post_init__(self) -> None:
@@ -120,7 +125,7 @@ class ObjectAsset:
         return path
 
     @classmethod
-    def from_dict(cls, data: dict, directory: str | Path | None = None) -> "ObjectAsset":
+    def from_dict(cls, data: dict, directory: str | Path | None = None) -> ObjectAsset:
         data = dict(data)
         data["joint"] = JointInfo(**data["joint"])
         data["keypoints"] = {k: Keypoint(**v) for k, v in data["keypoints"].items()}
@@ -131,7 +136,7 @@ class ObjectAsset:
         return cls(**data)
 
     @classmethod
-    def load(cls, directory: str | Path) -> "ObjectAsset":
+    def load(cls, directory: str | Path) -> ObjectAsset:
         path = Path(directory) / META_NAME
         if not path.is_file():
             raise FileNotFoundError(f"no {META_NAME} in {directory}")
