@@ -37,6 +37,11 @@ class EvalSettings:
     episodes: int = 100  # per cell of Tables I and II
     efficiency_episodes: int = 100  # per point of the efficiency curves
     workers: int = 1
+    record_every: int = 0  # film every k-th episode of each cell to <run>/videos/<cell>/ (sim_harness/recording.py); 0: none
+
+    def __post_init__(self) -> None:
+        if self.record_every < 0:
+            raise ValueError(f"eval.record_every must be >= 0 (0: no videos), got {self.record_every}")
 
 
 @dataclass(frozen=True)
@@ -148,7 +153,8 @@ def check_run_config(run_dir: Path, config: ExperimentConfig) -> None:
     path = run_dir / "config.json"
     if not path.exists():
         raise ValueError(f"{run_dir} holds no run ({path} is missing)")
-    if json.loads(path.read_text()) != json.loads(json.dumps(config.to_json())):
+    stored = _build(ExperimentConfig, json.loads(path.read_text()), str(path))  # keys added since: their defaults
+    if json.loads(json.dumps(stored.to_json())) != json.loads(json.dumps(config.to_json())):
         raise ValueError(f"{run_dir} was started with a different config ({path}); use another --run-dir")
 
 

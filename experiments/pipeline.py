@@ -10,6 +10,7 @@ server and the client.  What the cells are: ``experiments.cells``.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import subprocess
@@ -47,25 +48,27 @@ class EpisodeLog:
 class _EvalWorker:
     """Per-process state of evaluation: one environment, a policy per name (lazily)."""
 
-    def __init__(self, server_url: str | None, depth_noise: bool):
+    def __init__(self, server_url: str | None, depth_noise: bool, record=None):
         self.env = robot_env(depth_noise)
         self.server_url = server_url
         self.policies: dict = {}
+        self.record = record  # a RecordConfig into <run>/videos with eval.record_every: one folder per cell inside
 
-    def run(self, policy_name: str, episode) -> dict:
+    def run(self, policy_name: str, episode, key: str) -> dict:
         from sim_harness.evaluate import PolicySpec, build_policy, run_episode
 
         if policy_name not in self.policies:
             self.policies[policy_name] = build_policy(PolicySpec(policy_name, self.server_url))
-        return run_episode(self.env, self.policies[policy_name], episode)
+        record = dataclasses.replace(self.record, out_dir=f"{self.record.out_dir}/{key}") if self.record else None
+        return run_episode(self.env, self.policies[policy_name], episode, record, policy_name)
 
 
 class _WorkerInit:
-    def __init__(self, server_url: str | None, depth_noise: bool):
-        self.server_url, self.depth_noise = server_url, depth_noise
+    def __init__(self, server_url: str | None, depth_noise: bool, record=None):
+        self.server_url, self.depth_noise, self.record = server_url, depth_noise, record
 
     def __call__(self) -> _EvalWorker:
-        return _EvalWorker(self.server_url, self.depth_noise)
+        return _EvalWorker(self.server_url, self.depth_noise, self.record)
 
 
 def robot_env(depth_noise: bool):
@@ -78,7 +81,7 @@ def robot_env(depth_noise: bool):
 
 def _run_item(worker: _EvalWorker, item) -> tuple[str, dict]:
     key, policy_name, episode = item
-    return key, worker.run(policy_name, episode)
+    return key, worker.run(policy_name, episode, key)
 
 
 # ------------------------------------------------------------------------------ the run
@@ -289,7 +292,11 @@ class Experiment:
             self._import_bases(url, token)
             self._import_adapted(url, token)
         cells = planned_cells(self.config)
-        pool = make_pool(_WorkerInit(url, self.config.depth_noise), _run_item, self.config.eval.workers, self.backend)
+        from sim_harness.recording import RecordConfig
+
+        every = self.config.eval.record_every
+        record = RecordConfig(str(self.dir / "videos"), every) if every else None
+        pool = make_pool(_WorkerInit(url, self.config.depth_noise, record), _run_item, self.config.eval.workers, self.backend)
         client = BiAdaptClient(url, token=token, timeout=300.0) if url else None
         try:
             total = sum(cells.values())

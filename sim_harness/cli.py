@@ -1,4 +1,4 @@
-"""``biadapt`` commands of the simulation harness: assets, collect, eval, demo, observe, bench collect."""
+"""``biadapt`` commands of the simulation harness: assets, collect, eval, replay, demo, observe, bench collect."""
 
 from __future__ import annotations
 
@@ -34,6 +34,27 @@ def depth_noise_option() -> bool:
                                                      "distance squared, no reading at depth edges; sim_harness/depth_noise.py).")
 
 
+# Measured on this project's 2-core CPU machine, lavapipe rendering (docs/recording.md).
+RECORD_COST = ("A recorded episode costs about 0.08 s a frame (two 256 px views): about 12 s for a dual-checked success "
+               "(3 trials, 167 frames), 4-5 s for a failure, under 1 s for a trial stopped early, plus a few seconds once "
+               "per worker for the renderer's start-up; unrecorded, a scripted episode takes about 1 s.")
+
+
+def record_option() -> Path:
+    return typer.Option(None, "--record", help="Write one MP4 per episode here (<task>_<object>_s<seed>_<method>.mp4): "
+                                               "the episode's camera and a side view, contacts marked. " + RECORD_COST)
+
+
+def record_every_option() -> int:
+    return typer.Option(1, "--record-every", min=1, help="With --record, film only every K-th episode (index 0, K, 2K, ...).")
+
+
+def record_config(record: Path | None, every: int):
+    from sim_harness.recording import RecordConfig
+
+    return RecordConfig(str(record), every) if record else None
+
+
 def make_backend(name: BackendName, ray_address: str | None) -> Backend:
     return Backend(name.value, ray_address if name.value == "ray" else None)
 
@@ -44,6 +65,7 @@ def register(app: typer.Typer, bench: typer.Typer) -> None:
     register_assets(app)
     app.command("collect")(collect_command)
     app.command("eval")(eval_command)
+    app.command("replay")(replay_command)
     app.command("demo")(demo_command)
     app.command("render-views")(render_views_command)
     bench.command("collect")(bench_collect_command)
@@ -66,6 +88,8 @@ def collect_command(
     depth_noise: bool = depth_noise_option(),
     instances: str = typer.Option(None, help="Comma-separated instance ids (laptop-3, partnet:Box/100141) instead of the split's."),
     splits: Path = typer.Option(None, help="Splits file (default: $BIADAPT_SPLITS, else sim_harness/assets/splits.json)."),
+    record: Path = record_option(),
+    record_every: int = record_every_option(),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object last."),
 ) -> None:
     """Offline two-gripper interactions (DualAfford-style random samples mixed with perturbed ground-truth grasps) written as a resumable dataset."""
@@ -84,7 +108,7 @@ def collect_command(
             update(done, f"{n_done} interactions, {n_valid} valid, {rate:.1f} valid/s")
 
         try:
-            counts = collect(config, out, progress=report, backend=engine)
+            counts = collect(config, out, progress=report, backend=engine, record=record_config(record, record_every))
         except DatasetMismatch as err:  # appending to another task's dataset: refuse, lose nothing
             raise typer.BadParameter(str(err), param_hint="--out") from None
     summary = {"out": str(out), **counts}
@@ -109,7 +133,9 @@ def eval_command(
     depth_noise: bool = depth_noise_option(),
     instances: str = typer.Option(None, help="Comma-separated instance ids (laptop-3, partnet:Box/100141) instead of the split's."),
     splits: Path = typer.Option(None, help="Splits file (default: $BIADAPT_SPLITS, else sim_harness/assets/splits.json)."),
-    out: Path = typer.Option(None, help="Write the raw per-episode results here (JSON)."),
+    out: Path = typer.Option(None, help="Write the raw per-episode results here (JSON; `biadapt replay` re-runs them)."),
+    record: Path = record_option(),
+    record_every: int = record_every_option(),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object last."),
 ) -> None:
     """Success rate of a policy, with the number of trials and a 95% interval."""
@@ -144,7 +170,8 @@ def eval_command(
         for name in tasks:
             with progress_bar(f"eval {policy} {name}/{split.value}", total=episodes) as update:
                 result = evaluate(spec, name, split.value, episodes, workers=workers, seed=seed, progress=lambda d, t: update(d),
-                                  dual_check=dual_check, backend=engine, depth_noise=depth_noise, instances=ids)
+                                  dual_check=dual_check, backend=engine, depth_noise=depth_noise, instances=ids,
+                                  record=record_config(record, record_every))
             lo, hi = result["ci95"]
             stderr.print(f"{policy} {name} {split.value}: {100 * result['success_rate']:.1f}% of {result['episodes']} "
                          f"(95% CI {100 * lo:.1f}-{100 * hi:.1f}), {result['valid']} valid")
@@ -155,6 +182,42 @@ def eval_command(
     if json_out:
         brief = {name: {k: v for k, v in r.items() if k != "results"} for name, r in summaries.items()}
         print(json.dumps(brief[tasks[0]] if len(tasks) == 1 else {"tasks": brief}))
+
+
+def replay_command(
+    log: Path = typer.Argument(..., help="An episode log: an experiment's episodes/<cell>.jsonl, an adaptation loop's or a "
+                                         "collection's interactions.jsonl, or a `biadapt eval --out` JSON file."),
+    episode: int = typer.Option(..., "--episode", min=0, help="The episode's index (a collection's: its row, from 0)."),
+    out: Path = typer.Option(Path("."), help="The MP4 to write, or a folder for <task>_<object>_s<seed>_replay.mp4."),
+    task: str = typer.Option(None, help="The task, for logs whose rows do not name it (adaptation logs; a filter for "
+                                        "`biadapt eval --out` files of several tasks)."),
+    splits: Path = typer.Option(None, help="Splits file the log's objects come from (default: $BIADAPT_SPLITS, else "
+                                           "sim_harness/assets/splits.json)."),
+    json_out: bool = typer.Option(False, "--json", help="Print one JSON object last."),
+) -> None:
+    """Re-run one logged episode from its seed and actions, write its video, and check that it ends as logged (exit
+    status 1 and the differences when it does not: the harness changed, or the log did).  It costs what a recorded
+    episode does: about 0.08 s a frame, 12 s for a dual-checked success."""
+    from sim_harness.replay import ReplayError, read_episode_rows, replay_row, select_row
+
+    _use_instances_and_splits(None, splits)
+    if task is not None and task not in TASK_NAMES:
+        raise typer.BadParameter(f"unknown task {task!r}; expected one of {', '.join(TASK_NAMES)}", param_hint="--task")
+    try:
+        row = select_row(read_episode_rows(log), episode, task)
+        result = replay_row(row, task, out)
+    except ReplayError as err:
+        raise typer.BadParameter(str(err), param_hint="LOG") from None
+    stderr.print(f"wrote {result['video']}")
+    if json_out:
+        print(json.dumps(result))
+    if result["mismatches"]:
+        stderr.print(f"[red]episode {episode} of {log} did not replay as logged[/]:")
+        for key, logged, replayed in result["mismatches"]:
+            stderr.print(f"  {key}: logged {logged!r}, replayed {replayed!r}")
+        raise typer.Exit(1)
+    stderr.print(f"episode {episode} replayed as logged: success {result['replayed']['success']}, "
+                 f"valid {result['replayed']['valid']}")
 
 
 def _use_instances_and_splits(instances: str | None, splits: Path | None) -> list[str] | None:

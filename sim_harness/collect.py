@@ -9,10 +9,12 @@ or Ray actors (``sim_harness.pool``), each keeping its scene and warmed-up rende
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -21,7 +23,11 @@ from sim_harness.assets.instances import file_safe
 from sim_harness.dataset import DatasetWriter
 from sim_harness.depth_noise import DepthNoise
 from sim_harness.pool import Backend, make_pool
+from sim_harness.primitive import action_fields
 from sim_harness.sampling import SamplingConfig, sample_interaction
+
+if TYPE_CHECKING:
+    from sim_harness.recording import RecordConfig
 
 
 @dataclass(frozen=True)
@@ -48,6 +54,7 @@ class StateJob:
     dual_check: bool
     sampling: SamplingConfig
     depth_noise: bool = False
+    record: "RecordConfig | None" = None  # films interaction u * n + k when it wants that number
 
 
 def plan_states(config: CollectConfig) -> list[StateJob]:
@@ -75,7 +82,7 @@ def _init_env():
 
 def run_state(env, job: StateJob):
     """Worker function: reset once, then ``job.n`` random interactions."""
-    import dataclasses
+    from sim_harness.recording import caption_of, record_step
 
     env.config = dataclasses.replace(env.config, dual_check=job.dual_check, depth_noise=DepthNoise() if job.depth_noise else None)
     observation, _ = env.reset(seed=job.state_seed, options={"object": job.instance_id, "task": job.task})
@@ -86,7 +93,12 @@ def run_state(env, job: StateJob):
         seed = [job.state_seed, k]
         rng = np.random.default_rng(seed)
         (a1, a2), (i1, i2), how = sample_interaction(env, observation, rng, job.sampling)
-        _, _, _, _, info = env.step((a1, a2))
+        if job.record is not None and job.record.wants(job.unit * job.n + k):
+            name = (job.task, job.instance_id, f"{job.state_seed}-{k}", f"collect-{how}")
+            info, recorder = record_step(env, (a1, a2), caption_of(*name), job.record.film)
+            recorder.save(job.record.video_path(*name))
+        else:
+            _, _, _, _, info = env.step((a1, a2))
         records.append(interaction_record(obs_id, f"{obs_id}-{k}", job, k, observation, a1, a2, i1, i2, info) | {"sampler": how})
     return job.unit, observation, records, time.perf_counter() - started
 
@@ -100,10 +112,7 @@ def interaction_record(obs_id, record_id, job: StateJob, k, observation, a1, a2,
         "category": observation.meta["category"],
         "instance_id": job.instance_id,
         "seed": [job.state_seed, k],
-        "p1": a1.point.tolist(),
-        "R1": np.asarray(a1.rotation).tolist(),
-        "p2": a2.point.tolist(),
-        "R2": np.asarray(a2.rotation).tolist(),
+        **action_fields((a1, a2)),
         "pull1": pull_direction_world(job.task, a1.rotation).tolist(),
         "pull2": pull_direction_world(job.task, a2.rotation).tolist(),
         "point_index1": i1,
@@ -116,16 +125,17 @@ def interaction_record(obs_id, record_id, job: StateJob, k, observation, a1, a2,
 
 
 def collect(config: CollectConfig, out_dir: str | Path, progress: Callable[[int, int, int, int], None] | None = None,
-            backend: Backend = Backend()) -> dict:
+            backend: Backend = Backend(), record: "RecordConfig | None" = None) -> dict:
     """Run (or resume) a collection into ``out_dir``; returns counts and throughput.
 
     ``progress(done_states, total_states, n_interactions, n_valid)`` is called per state.
-    ``backend`` says where the ``config.workers`` workers run; it does not change the data.
+    ``backend`` says where the ``config.workers`` workers run and ``record`` which
+    interactions are filmed (``sim_harness.recording``); neither changes the data.
     """
     get_task(config.task)
     writer = DatasetWriter(out_dir, {"task": config.task, "split": config.split, "n_points": 8192,
                                      "created_by": "biadapt collect", "config": _config_json(config)})
-    jobs = [job for job in plan_states(config) if job.unit not in writer.done_units()]
+    jobs = [dataclasses.replace(job, record=record) for job in plan_states(config) if job.unit not in writer.done_units()]
     total = len(plan_states(config))
     done = total - len(jobs)
     counts = {"interactions": 0, "valid": 0, "successes": 0, "worker_seconds": 0.0}

@@ -14,6 +14,7 @@ Info of a step: ``success`` (after the dual check), ``raw_success``, ``solo1_suc
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -25,6 +26,9 @@ from sim_harness.depth_noise import DepthNoise
 from sim_harness.primitive import GripperAction, PrimitiveConfig, TrialOutcome, run_primitive, steps_per_240hz_step
 from sim_harness.scene import PhysicsConfig, SimScene
 from sim_harness.tasks import get_sim_task
+
+if TYPE_CHECKING:
+    from sim_harness.recording import EpisodeRecorder
 
 
 @dataclass(frozen=True)
@@ -48,6 +52,7 @@ class BimanualEnv:
         self.task: str | None = None
         self._start_state: bytes | None = None
         self.observation: Observation | None = None
+        self.placement: CameraPlacement | None = None  # the episode's camera (rendered or not)
 
     # -- gym interface ----------------------------------------------------------------------
     def reset(self, seed: int | None = None, options: dict | None = None) -> tuple[Observation, dict]:
@@ -66,20 +71,21 @@ class BimanualEnv:
             joint_value = sim_task.initial_joint_value(self.asset.joint, rng)
         self.sim.place_object_on_ground(float(joint_value), self.config.settle_steps * steps_per_240hz_step(self.config.physics.timestep))
         self._start_state = self.sim.snapshot()
+        bounds = self.sim.object_bounds()
+        self.placement = CameraPlacement.sample(rng, self.config.camera, bounds.mean(axis=0), float(np.max(bounds[1] - bounds[0])))
         self.observation = self._observe(rng, seed) if self.config.render else None
         return self.observation, {"joint_value": self.sim.joint_value(), "instance_id": self.asset.instance_id}
 
-    def step(self, action_pair: tuple[GripperAction, GripperAction]) -> tuple[Observation, float, bool, bool, dict]:
+    def step(self, action_pair: tuple[GripperAction, GripperAction],
+             recorder: "EpisodeRecorder | None" = None) -> tuple[Observation, float, bool, bool, dict]:
+        """One interaction (and the dual check's one-hand re-runs); ``recorder`` films them."""
         if self._start_state is None:
             raise RuntimeError("call reset() before step()")
         first, second = action_pair
-        outcome = self._trial([first, second])
-        sim_task = get_sim_task(self.task)
-        raw_success = sim_task.is_success(outcome, self.asset.joint)
+        outcome, raw_success = self._trial([first, second], recorder, "both hands")
         solo = [None, None]
         if raw_success and self.config.dual_check:
-            solo = [sim_task.is_success(self._trial([first, None]), self.asset.joint),
-                    sim_task.is_success(self._trial([None, second]), self.asset.joint)]
+            solo = [self._trial([first, None], recorder, "hand 1 alone")[1], self._trial([None, second], recorder, "hand 2 alone")[1]]
         success = raw_success and not any(s for s in solo if s is not None)
         info = {
             "success": bool(success),
@@ -98,18 +104,28 @@ class BimanualEnv:
 
     def grasp_picture(self, action_pair: tuple[GripperAction, GripperAction]) -> "np.ndarray":
         """RGB (H, W, 3) of both hands closed at their contact points, from the reset camera."""
+        self.close_on(action_pair)
+        return self.camera.render_rgb(self.placement)
+
+    def close_on(self, action_pair: tuple[GripperAction, GripperAction]) -> None:
+        """Back to the reset state, then both hands approach and close (no pull): for pictures."""
         self.sim.restore(self._start_state)
         run_primitive(self.sim, self.task, list(action_pair), self._primitive, stop_after_grasp=True)
-        placement = CameraPlacement(**self.observation.meta["camera"])
-        return self.camera.render_rgb(placement)
 
     def close(self) -> None:
         self.sim = self.camera = None
 
     # -- helpers ------------------------------------------------------------------------------
-    def _trial(self, actions: list[GripperAction | None]) -> TrialOutcome:
+    def _trial(self, actions: list[GripperAction | None], recorder: "EpisodeRecorder | None",
+               label: str) -> tuple[TrialOutcome, bool]:
+        """One trial from the reset state and whether the task calls it a success."""
         self.sim.restore(self._start_state)
-        return run_primitive(self.sim, self.task, actions, self._primitive)
+        on_step = recorder.start_trial(label, actions) if recorder else None
+        outcome = run_primitive(self.sim, self.task, actions, self._primitive, on_step=on_step)
+        success = get_sim_task(self.task).is_success(outcome, self.asset.joint)
+        if recorder:
+            recorder.end_trial(outcome, success)
+        return outcome, success
 
     def _load(self, obj) -> None:
         """A fresh scene on every reset: PhysX keeps contact caches that a state snapshot does
@@ -132,10 +148,7 @@ class BimanualEnv:
         return out
 
     def _observe(self, rng: np.random.Generator, seed: int | None) -> Observation:
-        bounds = self.sim.object_bounds()
-        size = float(np.max(bounds[1] - bounds[0]))
-        placement = CameraPlacement.sample(rng, self.config.camera, bounds.mean(axis=0), size)
-        observation = self.camera.capture(placement, self.part_ids(), rng, self.config.depth_noise)
+        observation = self.camera.capture(self.placement, self.part_ids(), rng, self.config.depth_noise)
         keypoints = self.keypoints_world()
         observation.meta.update(
             {

@@ -9,9 +9,13 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from biadapt.stats import rate_summary
 from sim_harness.pool import Backend, make_pool
+
+if TYPE_CHECKING:
+    from sim_harness.recording import RecordConfig
 
 
 @dataclass(frozen=True)
@@ -58,7 +62,7 @@ def build_policy(spec: PolicySpec):
 
 
 class _EvalWorker:
-    def __init__(self, spec: PolicySpec, dual_check: bool, depth_noise: bool = False):
+    def __init__(self, spec: PolicySpec, dual_check: bool, depth_noise: bool = False, record: "RecordConfig | None" = None):
         from sim_harness.depth_noise import DepthNoise
         from sim_harness.env import BimanualEnv, EnvConfig
 
@@ -66,28 +70,42 @@ class _EvalWorker:
         self.env = BimanualEnv(EnvConfig(dual_check=dual_check, depth_noise=DepthNoise() if depth_noise else None,
                                          render=spec.name not in SCRIPTED_POLICIES))
         self.policy = build_policy(spec)
+        self.method, self.record = spec.name, record
 
 
-def run_episode(env, policy, episode: Episode) -> dict:
+def run_episode(env, policy, episode: Episode, record: "RecordConfig | None" = None, method: str = "policy") -> dict:
     """One episode: reset from its seed, one action pair from ``policy``, one interaction.
     The policy gets the robot's view of the observation (no ground truth); the heuristic and
     oracle policies read the simulator through ``env`` instead, as their names say (and an
-    environment that does not render gives them no observation at all)."""
+    environment that does not render gives them no observation at all).  The row holds the
+    actions, so ``biadapt replay`` can re-run it; with ``record`` (and an index it wants) the
+    episode is also filmed to ``record.video_path(..., method)``."""
+    from sim_harness.primitive import action_fields
+    from sim_harness.recording import caption_of, record_step
+
     observation, _ = env.reset(seed=episode.seed, options={"object": episode.instance_id, "task": episode.task})
     view = observation.robot_view() if observation is not None else None
-    _, _, _, _, info = env.step(policy.act(env, view, episode))
-    return {"index": episode.index, "instance_id": episode.instance_id, "seed": episode.seed, **info}
+    pair = policy.act(env, view, episode)
+    if record is not None and record.wants(episode.index):
+        info, recorder = record_step(env, pair, caption_of(episode.task, episode.instance_id, episode.seed, method), record.film)
+        recorder.save(record.video_path(episode.task, episode.instance_id, episode.seed, method))
+    else:
+        info = env.step(pair)[4]
+    return {"index": episode.index, "instance_id": episode.instance_id, "task": episode.task, "seed": episode.seed, **info,
+            **action_fields(pair)}
 
 
 def _run_in_worker(worker: _EvalWorker, episode: Episode) -> dict:
-    return run_episode(worker.env, worker.policy, episode)
+    return run_episode(worker.env, worker.policy, episode, worker.record, worker.method)
 
 
 def evaluate(spec: PolicySpec, task: str, split: str, n: int, workers: int = 1, seed: int = 0,
              progress: Callable[[int, int], None] | None = None, dual_check: bool = True,
-             backend: Backend = Backend(), depth_noise: bool = False, instances: list[str] | None = None) -> dict:
+             backend: Backend = Backend(), depth_noise: bool = False, instances: list[str] | None = None,
+             record: "RecordConfig | None" = None) -> dict:
+    """``record``: film the episodes it wants (``sim_harness.recording``) as they run."""
     episodes = plan_episodes(task, split, n, seed, instances)
-    pool = make_pool(_WorkerFactory(spec, dual_check, depth_noise), _run_in_worker, workers, backend)
+    pool = make_pool(_WorkerFactory(spec, dual_check, depth_noise, record), _run_in_worker, workers, backend)
     results = []
     try:
         for result in pool.imap_unordered(episodes):
@@ -115,8 +133,8 @@ def summarise(results: list[dict]) -> dict:
 class _WorkerFactory:
     """Module-level callable (lambdas do not pickle into spawned workers)."""
 
-    def __init__(self, spec: PolicySpec, dual_check: bool, depth_noise: bool = False):
-        self.spec, self.dual_check, self.depth_noise = spec, dual_check, depth_noise
+    def __init__(self, spec: PolicySpec, dual_check: bool, depth_noise: bool = False, record: "RecordConfig | None" = None):
+        self.spec, self.dual_check, self.depth_noise, self.record = spec, dual_check, depth_noise, record
 
     def __call__(self) -> _EvalWorker:
-        return _EvalWorker(self.spec, self.dual_check, self.depth_noise)
+        return _EvalWorker(self.spec, self.dual_check, self.depth_noise, self.record)

@@ -10,6 +10,13 @@ from the seed) and one two-gripper interaction: ``step`` scores it and ends the 
 The observation holds what a robot has (RGB, depth, intrinsics, extrinsics, the object mask
 and the object's cloud with normals), never the simulator's part labels.  The action is both
 grippers' contact point and 6D orientation (``biadapt.rotations``).
+
+Rendering films the interaction (``sim_harness.recording``: the episode's camera and a side
+view, contacts marked): ``render_mode="rgb_array_list"`` returns every frame since the last
+render (after a step: its approach, close, pull and settle, then the dual check's one-hand
+re-runs), so ``gymnasium.wrappers.RecordVideo`` writes the whole motion; ``"rgb_array"``
+returns the latest frame alone (the start, or the end of the step: one picture), as
+Gymnasium's API has it.
 """
 
 from __future__ import annotations
@@ -23,6 +30,7 @@ from biadapt.tasks import TASK_NAMES
 from sim_harness.camera import CameraConfig
 from sim_harness.env import BimanualEnv, EnvConfig
 from sim_harness.primitive import GripperAction
+from sim_harness.recording import EpisodeRecorder, FilmSettings, caption_of
 from sim_harness.tasks import TASK_REGISTRY
 
 # Contact points are world coordinates over the ground around the object (objects stand at
@@ -40,14 +48,15 @@ class BiAdaptTaskEnv(gym.Env):
     """One task of Bi-Adapt.  ``split`` chooses which instances a reset draws from; reset
     ``options`` may name the ``object`` ("pen-3") and a ``joint_value`` instead."""
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 1}  # one frame per episode
+    metadata = {"render_modes": ["rgb_array", "rgb_array_list"], "render_fps": FilmSettings().fps}
 
-    def __init__(self, task: str, split: str = "train", config: EnvConfig = EnvConfig(), render_mode: str | None = None):
+    def __init__(self, task: str, split: str = "train", config: EnvConfig = EnvConfig(), render_mode: str | None = None,
+                 film: FilmSettings = FilmSettings()):
         from sim_harness.assets.splits import instances_for
 
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
-        self.task, self.split, self.render_mode = task, split, render_mode
+        self.task, self.split, self.render_mode, self.film = task, split, render_mode, film
         self.instances = [f"{c}-{i}" for c, i in instances_for(task, split)]
         if not self.instances:
             raise ValueError(f"no instances for task {task!r} split {split!r}")
@@ -55,7 +64,8 @@ class BiAdaptTaskEnv(gym.Env):
         self.observation_space = _observation_space(config.camera)
         gripper = np.array([*POINT_LOW, *[-1.0] * 6], np.float32), np.array([*POINT_HIGH, *[1.0] * 6], np.float32)
         self.action_space = spaces.Box(np.stack([gripper[0]] * 2), np.stack([gripper[1]] * 2), dtype=np.float32)
-        self._last = None
+        self._recorder: EpisodeRecorder | None = None
+        self._frames: list[np.ndarray] = []
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
@@ -63,18 +73,33 @@ class BiAdaptTaskEnv(gym.Env):
         instance = options.pop("object", None) or self.instances[int(self.np_random.integers(len(self.instances)))]
         inner_seed = int(self.np_random.integers(2**31))
         observation, info = self.env.reset(seed=inner_seed, options={"object": instance, "task": self.task, **options})
-        self._last = observation
+        if self.render_mode is not None:
+            self._recorder = EpisodeRecorder(self.env, caption_of(self.task, info["instance_id"], inner_seed, "gym"), self.film)
+            self._frames = [self._recorder.frame("start")]
         return _robot_observation(observation), info
 
     def step(self, action):
         """``action`` (2, 9): per gripper the contact point (3,) then the 6D orientation."""
         action = np.asarray(action, dtype=np.float64).reshape(2, 9)
         pair = tuple(GripperAction(point=a[:3].copy(), rotation=_rotation(a[3:])) for a in action)
-        observation, reward, terminated, truncated, info = self.env.step(pair)
+        filming = self.render_mode == "rgb_array_list"  # rgb_array needs the end alone: one picture, not a film
+        if filming:
+            self._recorder.frames = []
+        observation, reward, terminated, truncated, info = self.env.step(pair, recorder=self._recorder if filming else None)
+        if filming:
+            self._frames += self._recorder.frames
+        elif self.render_mode == "rgb_array":
+            self._frames = [self._recorder.frame("end of the step")]
         return _robot_observation(observation), reward, terminated, truncated, info
 
     def render(self):
-        return None if self._last is None or self.render_mode is None else self._last.rgb.copy()
+        """(H, W, 3) uint8 frames, ``sim_harness.recording``'s: see the module docstring."""
+        if self.render_mode is None or not self._frames:
+            return None if self.render_mode != "rgb_array_list" else []
+        if self.render_mode == "rgb_array":
+            return self._frames[-1].copy()
+        frames, self._frames = self._frames, []
+        return frames
 
     def close(self) -> None:
         self.env.close()

@@ -16,6 +16,7 @@ A trial is *invalid*, not failed, when the hands touch the object before the las
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -68,6 +69,19 @@ class GripperAction:
     rotation: np.ndarray  # (3, 3) columns forward, left, up
 
 
+def action_fields(pair: tuple[GripperAction, GripperAction]) -> dict:
+    """A pair of actions as episode logs hold them (``p1``, ``R1``, ``p2``, ``R2``)."""
+    first, second = pair
+    return {"p1": np.asarray(first.point).tolist(), "R1": np.asarray(first.rotation).tolist(),
+            "p2": np.asarray(second.point).tolist(), "R2": np.asarray(second.rotation).tolist()}
+
+
+def actions_from_fields(row: dict) -> tuple[GripperAction, GripperAction]:
+    """The pair of actions a log row holds (``action_fields``); KeyError when it holds none."""
+    return tuple(GripperAction(np.asarray(row[f"p{k}"], dtype=np.float64), np.asarray(row[f"R{k}"], dtype=np.float64))
+                 for k in (1, 2))
+
+
 @dataclass
 class TrialOutcome:
     valid: bool
@@ -80,9 +94,12 @@ class TrialOutcome:
 
 
 def run_primitive(sim: SimScene, task: str, actions: list[GripperAction | None], config: PrimitiveConfig = PrimitiveConfig(),
-                  stop_after_grasp: bool = False) -> TrialOutcome:
+                  stop_after_grasp: bool = False, on_step: Callable[[str], None] | None = None) -> TrialOutcome:
     """Execute one trial from the scene's current state. ``None`` parks that hand.
-    ``stop_after_grasp`` ends it once the fingers have closed (for pictures)."""
+    ``stop_after_grasp`` ends it once the fingers have closed (for pictures); ``on_step(phase)``
+    (approach, close, pull, settle) is called after every physics step (a recording's frames,
+    ``sim_harness.recording``)."""
+    on_step = on_step or (lambda phase: None)
     sim.park_hands()
     plans = [_HandPlan.make(hand, action, task, config) for hand, action in zip(sim.hands, actions) if action is not None]
     for plan in plans:
@@ -96,12 +113,13 @@ def run_primitive(sim: SimScene, task: str, actions: list[GripperAction | None],
         for plan in plans:
             plan.move(plan.start, plan.grasp, (i + 1) / config.approach_steps, config.approach_steps * sim.physics.timestep)
         sim.step()
+        on_step("approach")
         if i % config.contact_check_every == 0 and not guard.check(early=i < free_steps):
             return guard.outcome(probe)
 
     for plan in plans:
         plan.hand.set_fingers(0.0)
-    if not _run_checked(sim, guard, config.close_steps, config.contact_check_every):
+    if not _run_checked(sim, guard, config.close_steps, config.contact_check_every, lambda: on_step("close")):
         return guard.outcome(probe)
     grasped = tuple(plan.hand.finger_opening() > 0.002 for plan in plans)
     if stop_after_grasp:
@@ -111,9 +129,10 @@ def run_primitive(sim: SimScene, task: str, actions: list[GripperAction | None],
         for plan in plans:
             plan.move(plan.grasp, plan.pull, (i + 1) / config.pull_steps, config.pull_steps * sim.physics.timestep)
         sim.step()
+        on_step("pull")
         if i % config.contact_check_every == 0 and not guard.check(early=False):
             return guard.outcome(probe)
-    if not _run_checked(sim, guard, config.settle_steps, config.contact_check_every):
+    if not _run_checked(sim, guard, config.settle_steps, config.contact_check_every, lambda: on_step("settle")):
         return guard.outcome(probe)
     outcome = guard.outcome(probe)
     outcome.grasped = grasped
@@ -151,12 +170,27 @@ def _pull_distance(task: str) -> float:
     return get_task(task).pull_distance
 
 
-def _run_checked(sim: SimScene, guard: "_ContactGuard", steps: int, every: int) -> bool:
+def _run_checked(sim: SimScene, guard: "_ContactGuard", steps: int, every: int, after_step: Callable[[], None]) -> bool:
     for i in range(steps):
         sim.step()
+        after_step()
         if i % every == 0 and not guard.check(early=False):
             return False
     return True
+
+
+def touching_points(sim: SimScene) -> list[tuple[int, np.ndarray]]:
+    """(hand index, world point) of every point where a hand touches the object now."""
+    hand_of = {id(link): index for index, hand in enumerate(sim.hands) for link in hand.links}
+    object_ids = {id(link) for link in sim.object_links}
+    out = []
+    for contact in sim.contacts():
+        a, b = (id(body) for body in contact.bodies)
+        hand, other = (hand_of[a], b) if a in hand_of else (hand_of.get(b), a)
+        if hand is None or other not in object_ids:
+            continue
+        out += [(hand, np.asarray(p.position, dtype=float)) for p in contact.points if p.separation <= TOUCH_DISTANCE]
+    return out
 
 
 LYING_AXIS_MAX_ELEVATION_DEG = 30.0  # a prismatic axis this close to horizontal: the object lies along it
