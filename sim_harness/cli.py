@@ -198,14 +198,15 @@ def replay_command(
     """Re-run one logged episode from its seed and actions, write its video, and check that it ends as logged (exit
     status 1 and the differences when it does not: the harness changed, or the log did).  It costs what a recorded
     episode does: about 0.08 s a frame, 12 s for a dual-checked success."""
-    from sim_harness.replay import ReplayError, read_episode_rows, replay_row, select_row
+    from sim_harness.replay import ReplayError, interactions_before, read_episode_rows, replay_row, select_row
 
     _use_instances_and_splits(None, splits)
     if task is not None and task not in TASK_NAMES:
         raise typer.BadParameter(f"unknown task {task!r}; expected one of {', '.join(TASK_NAMES)}", param_hint="--task")
     try:
-        row = select_row(read_episode_rows(log), episode, task)
-        result = replay_row(row, task, out)
+        rows = read_episode_rows(log)
+        row = select_row(rows, episode, task)
+        result = replay_row(row, task, out, before=interactions_before(rows, row))
     except ReplayError as err:
         raise typer.BadParameter(str(err), param_hint="LOG") from None
     stderr.print(f"wrote {result['video']}")

@@ -2,7 +2,10 @@
 
 The harness is deterministic (a fresh scene per reset, the start state from the seed), so the
 same object, seed and action pair give the same outcome; a difference means the harness
-changed since the log was written, or the log was altered.  Logs it reads: the experiment's
+changed since the log was written, or the log was altered.  A collection's interactions of
+one object state share a scene (``sim_harness.collect``), and PhysX's contact caches carry
+from one to the next, so interaction ``k`` replays after the state's interactions before it.
+Logs it reads: the experiment's
 ``episodes/<cell>.jsonl``, the adaptation loop's ``interactions.jsonl``, a collection's
 ``interactions.jsonl`` (rows with ``instance_id``, ``seed`` and the actions ``p1 R1 p2 R2``),
 and ``biadapt eval --out`` files.
@@ -50,6 +53,14 @@ def select_row(rows: list[dict], episode: int, task: str | None = None) -> dict:
     return rows[episode]
 
 
+def interactions_before(rows: list[dict], row: dict) -> list[dict]:
+    """A collection record's predecessors in its state's scene (none for an episode: a fresh scene each)."""
+    if not isinstance(row["seed"], list):
+        return []
+    earlier = {r["seed"][1]: r for r in rows if r.get("obs_id") == row.get("obs_id") and r["seed"][1] < row["seed"][1]}
+    return [earlier[k] for k in sorted(earlier)]
+
+
 def replay_seed(row: dict) -> int:
     """The reset seed: an episode's ``seed``, or a collection record's state seed (``[state, k]``)."""
     seed = row["seed"]
@@ -69,9 +80,10 @@ def mismatches(logged: dict, replayed: dict) -> list[tuple[str, object, object]]
     return out
 
 
-def replay_row(row: dict, task: str | None, out: str | Path | None, film=None) -> dict:
-    """Re-run ``row``, filmed to ``out`` (an .mp4 path, or a folder for ``video_name``'s) unless
-    None; returns the replayed info, the mismatches with the log and the video's path."""
+def replay_row(row: dict, task: str | None, out: str | Path | None, film=None, before: list[dict] = ()) -> dict:
+    """Re-run ``row`` (after the interactions ``before`` it in its scene, unfilmed), filmed to
+    ``out`` (an .mp4 path, or a folder for ``video_name``'s) unless None; returns the replayed
+    info, the mismatches with the log and the video's path."""
     from sim_harness.env import BimanualEnv, EnvConfig
     from sim_harness.primitive import actions_from_fields
     from sim_harness.recording import FilmSettings, caption_of, record_step, video_name
@@ -80,7 +92,7 @@ def replay_row(row: dict, task: str | None, out: str | Path | None, film=None) -
     if task is None:
         raise ReplayError("the row does not name its task: pass --task")
     try:
-        pair = actions_from_fields(row)
+        pair, earlier = actions_from_fields(row), [actions_from_fields(r) for r in before]
     except KeyError:
         raise ReplayError("the row holds no actions (p1, R1, p2, R2): logs written before actions were logged cannot be "
                           "replayed") from None
@@ -89,6 +101,8 @@ def replay_row(row: dict, task: str | None, out: str | Path | None, film=None) -
     seed = replay_seed(row)
     env = BimanualEnv(EnvConfig(dual_check=logged_with_dual_check(row), render=False))
     env.reset(seed=seed, options={"object": row["instance_id"], "task": task})
+    for previous in earlier:
+        env.step(previous)
     method = f"replay-{row['version']}" if row.get("version") else "replay"
     video = None
     if out is None:
