@@ -10,6 +10,7 @@ from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
+from starlette.routing import Match
 
 import biadapt
 from client.schemas import ErrorBody
@@ -39,12 +40,24 @@ in the `X-BiAdapt-Active` and `X-BiAdapt-Backbone` headers always).
 """
 
 
-def error_response(request: Request, status: int, message: str, field: str | None = None) -> JSONResponse:
+def error_response(request: Request, status: int, message: str, field: str | None = None,
+                   headers: dict[str, str] | None = None) -> JSONResponse:
     engine: Engine = request.app.state.engine
     if field and not message.startswith(f"{field}:"):
         message = f"{field}: {message}"
     body = ErrorBody(error=message, field=field, active=engine.active(), backbone=engine.backbone_label)
-    return JSONResponse(body.model_dump(), status_code=status)
+    return JSONResponse(body.model_dump(), status_code=status, headers=headers)
+
+
+HTTP_METHODS = ("DELETE", "GET", "HEAD", "OPTIONS", "PATCH", "POST", "PUT")
+
+
+def _allowed_methods(request: Request) -> str:
+    """Every method some route serves at the request's path, asked of the routes themselves
+    (Starlette's own Allow names the first matching route's alone; /checkpoint/{name} has two)."""
+    routes = request.app.router.routes
+    return ", ".join(m for m in HTTP_METHODS
+                     if any(route.matches({**request.scope, "method": m})[0] == Match.FULL for route in routes))
 
 
 def _field_of(loc: tuple) -> str:
@@ -107,7 +120,10 @@ def create_app(settings: ServiceSettings | None = None, runner: JobRunner | None
     @app.exception_handler(StarletteHTTPException)
     async def http_error(request: Request, err: StarletteHTTPException):
         field = "body" if err.status_code == 400 else None
-        return error_response(request, err.status_code, str(err.detail), field)
+        headers = dict(err.headers or {})
+        if err.status_code == 405:  # RFC 9110 15.5.6: a 405 must list the target's methods
+            headers["Allow"] = _allowed_methods(request)
+        return error_response(request, err.status_code, str(err.detail), field, headers=headers)
 
     @app.exception_handler(Exception)
     async def internal_error(request: Request, err: Exception):

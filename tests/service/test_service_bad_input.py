@@ -121,6 +121,16 @@ def test_bad_input_gets_4xx_naming_the_field(server, method, path, body, status,
     assert httpx.get(server.url + "/healthz").status_code == 200
 
 
+@pytest.mark.parametrize("method, path, allowed", [("PUT", "/healthz", {"GET"}), ("GET", "/propose", {"POST"}),
+                                                   ("PATCH", "/checkpoint/v1", {"GET", "DELETE"})])
+def test_a_wrong_method_gets_405_with_the_allowed_ones(server, method, path, allowed):
+    """RFC 9110 15.5.6: a 405 lists the target's methods in Allow (in the error body's shape)."""
+    response = httpx.request(method, server.url + path, headers={"Authorization": f"Bearer {TOKEN}"}, timeout=60)
+    assert response.status_code == 405, response.text
+    assert {m.strip() for m in response.headers["allow"].split(",")} == allowed
+    assert response.json()["error"]
+
+
 def test_bad_inputs_left_the_store_as_it_was(client):
     names = {v.name for v in client.checkpoints().versions}
     assert "junk" not in names and client.checkpoints().active[TASK] == "v1"

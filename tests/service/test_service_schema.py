@@ -16,7 +16,8 @@ from service.store import VersionStore
 from service_helpers import TASK, TOKEN, add_version, observation, source_of, tiny_model
 
 CHECKS = ("not_a_server_error", "status_code_conformance", "content_type_conformance",
-          "response_schema_conformance", "response_headers_conformance", "negative_data_rejection")
+          "response_schema_conformance", "response_headers_conformance", "negative_data_rejection",
+          "unsupported_method")  # a 405 names the allowed methods in Allow (RFC 9110)
 
 
 @pytest.fixture()
