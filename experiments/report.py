@@ -439,7 +439,10 @@ def write_results(exp, replicates: list | None = None) -> dict:
     (out / "networks.json").write_text(json.dumps(networks, indent=1))
     instances = per_instance(exp) if s["table1"] else {}
     (out / "instances.json").write_text(json.dumps(instances, indent=1))
-    (out / "tables.md").write_text(markdown(s, exp, checks, paired, steps, per_seed_paired, networks, instances))
+    from experiments.gallery import gallery_markdown
+
+    (out / "tables.md").write_text(markdown(s, exp, checks, paired, steps, per_seed_paired, networks, instances)
+                                   + gallery_markdown(exp, out, instances))
     figures = []
     if s["table1"]:
         table1_figure(s, exp, out / "table1.png")

@@ -31,7 +31,7 @@ HAND_COLOURS = ((230, 89, 140), (77, 178, 230))  # the hands' own colours (sim_h
 TOUCH_COLOUR = (255, 220, 0)
 CAPTION_HEIGHT = 32  # px; with 256 px views a frame is 512 x 288 (a multiple of 16 for H.264)
 SIDE_VIEW = {"azimuth": -0.25 * np.pi, "elevation": np.pi / 7}  # in front, to the right: across the episode camera's
-SIDE_MARGIN = 0.3  # metres around the object the side view keeps in frame (the hands' 10 cm standoff and the pull)
+SIDE_MARGIN = 0.18  # metres around the object the side view keeps in frame (the hands at their 10 cm standoff, the pull)
 
 
 @dataclass(frozen=True)
