@@ -35,9 +35,10 @@ def depth_noise_option() -> bool:
 
 
 # Measured on this project's 2-core CPU machine, lavapipe rendering (docs/recording.md).
-RECORD_COST = ("A recorded episode costs about 0.08 s a frame (two 256 px views): about 12 s for a dual-checked success "
-               "(3 trials, 167 frames), 4-5 s for a failure, under 1 s for a trial stopped early, plus a few seconds once "
-               "per worker for the renderer's start-up; unrecorded, a scripted episode takes about 1 s.")
+RECORD_COST = ("A recorded episode costs about 0.08 s a frame (two 256 px views): 13-17 s for a dual-checked success "
+               "(3 trials, 167 frames), about 5 s for a valid failure, about 1 s for a trial stopped early (8 heuristic "
+               "episodes), plus once per worker the renderer's start-up (up to 25 s on a loaded machine); unrecorded, a "
+               "scripted episode takes 1-3 s.")
 
 
 def record_option() -> Path:
@@ -197,7 +198,7 @@ def replay_command(
 ) -> None:
     """Re-run one logged episode from its seed and actions, write its video, and check that it ends as logged (exit
     status 1 and the differences when it does not: the harness changed, or the log did).  It costs what a recorded
-    episode does: about 0.08 s a frame, 12 s for a dual-checked success."""
+    episode does: about 0.08 s a frame, 13-17 s for a dual-checked success."""
     from sim_harness.replay import ReplayError, interactions_before, read_episode_rows, replay_row, select_row
 
     _use_instances_and_splits(None, splits)
