@@ -104,10 +104,10 @@ class BimanualEnv:
 
     def grasp_picture(self, action_pair: tuple[GripperAction, GripperAction]) -> "np.ndarray":
         """RGB (H, W, 3) of both hands closed at their contact points, from the reset camera."""
-        self.close_on(action_pair)
+        self.approach_and_close(action_pair)
         return self.camera.render_rgb(self.placement)
 
-    def close_on(self, action_pair: tuple[GripperAction, GripperAction]) -> None:
+    def approach_and_close(self, action_pair: tuple[GripperAction, GripperAction]) -> None:
         """Back to the reset state, then both hands approach and close (no pull): for pictures."""
         self.sim.restore(self._start_state)
         run_primitive(self.sim, self.task, list(action_pair), self._primitive, stop_after_grasp=True)

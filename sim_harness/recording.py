@@ -129,7 +129,9 @@ class EpisodeRecorder:
 
     def end_trial(self, outcome: TrialOutcome, success: bool) -> None:
         verdict = f"invalid ({outcome.invalid_reason})" if outcome.invalid_reason else ("success" if success else "failure")
-        self.hold(f"{self._label}: {verdict}, joint moved {outcome.joint_delta:+.3f}, object {100 * outcome.object_shift:.1f} cm")
+        unit = "m" if self.env.asset.joint.type == "prismatic" else "rad"
+        self.hold(f"{self._label}: {verdict}, joint moved {outcome.joint_delta:+.3f} {unit}, "
+                  f"object {100 * outcome.object_shift:.1f} cm")
 
     def hold(self, status: str) -> None:
         """The current state, on screen for ``film.hold`` frames."""
@@ -137,7 +139,7 @@ class EpisodeRecorder:
 
     def grasp_still(self, actions: Sequence[GripperAction]) -> np.ndarray:
         """Both hands closed at their contacts (no pull), contacts marked: the gallery's stills."""
-        self.env.close_on(tuple(actions))
+        self.env.approach_and_close(tuple(actions))
         self._label, self._actions = "both hands", list(actions)
         return self.frame("both hands closed at their contact points")
 
