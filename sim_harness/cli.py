@@ -199,6 +199,7 @@ def replay_command(
     """Re-run one logged episode from its seed and actions, write its video, and check that it ends as logged (exit
     status 1 and the differences when it does not: the harness changed, or the log did).  It costs what a recorded
     episode does: about 0.08 s a frame, 13-17 s for a dual-checked success."""
+    from sim_harness import HARNESS_VERSION
     from sim_harness.replay import ReplayError, interactions_before, read_episode_rows, replay_row, select_row
 
     _use_instances_and_splits(None, splits)
@@ -217,6 +218,7 @@ def replay_command(
         stderr.print(f"[red]episode {episode} of {log} did not replay as logged[/]:")
         for key, logged, replayed in result["mismatches"]:
             stderr.print(f"  {key}: logged {logged!r}, replayed {replayed!r}")
+        stderr.print(f"(this harness is {HARNESS_VERSION}: a log from another harness, or an altered one, replays differently)")
         raise typer.Exit(1)
     stderr.print(f"episode {episode} replayed as logged: success {result['replayed']['success']}, "
                  f"valid {result['replayed']['valid']}")
