@@ -14,6 +14,7 @@ Info of a step: ``success`` (after the dual check), ``raw_success``, ``solo1_suc
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -25,6 +26,9 @@ from sim_harness.depth_noise import DepthNoise
 from sim_harness.primitive import GripperAction, PrimitiveConfig, TrialOutcome, run_primitive, steps_per_240hz_step
 from sim_harness.scene import PhysicsConfig, SimScene
 from sim_harness.tasks import get_sim_task
+
+if TYPE_CHECKING:
+    from sim_harness.recording import EpisodeRecorder
 
 
 @dataclass(frozen=True)
@@ -48,6 +52,7 @@ class BimanualEnv:
         self.task: str | None = None
         self._start_state: bytes | None = None
         self.observation: Observation | None = None
+        self.placement: CameraPlacement | None = None  # the episode's camera (rendered or not)
 
     # -- gym interface ----------------------------------------------------------------------
     def reset(self, seed: int | None = None, options: dict | None = None) -> tuple[Observation | None, dict]:
@@ -67,21 +72,21 @@ class BimanualEnv:
             joint_value = sim_task.initial_joint_value(asset.joint, rng)
         sim.place_object_on_ground(float(joint_value), self.config.settle_steps * steps_per_240hz_step(self.config.physics.timestep))
         self._start_state = sim.snapshot()
+        bounds = sim.object_bounds()
+        self.placement = CameraPlacement.sample(rng, self.config.camera, bounds.mean(axis=0), float(np.max(bounds[1] - bounds[0])))
         self.observation = self._observe(rng, seed) if self.config.render else None
         return self.observation, {"joint_value": sim.joint_value(), "instance_id": asset.instance_id}
 
-    def step(self, action_pair: tuple[GripperAction, GripperAction]) -> tuple[Observation | None, float, bool, bool, dict]:
+    def step(self, action_pair: tuple[GripperAction, GripperAction],
+             recorder: "EpisodeRecorder | None" = None) -> tuple[Observation | None, float, bool, bool, dict]:
+        """One interaction (and the dual check's one-hand re-runs); ``recorder`` films them."""
         if self._start_state is None:
             raise RuntimeError("call reset() before step()")
-        _, asset, task = self._loaded()
         first, second = action_pair
-        outcome = self._trial([first, second])
-        sim_task = get_sim_task(task)
-        raw_success = sim_task.is_success(outcome, asset.joint)
+        outcome, raw_success = self._trial([first, second], recorder, "both hands")
         solo: list[bool | None] = [None, None]
         if raw_success and self.config.dual_check:
-            solo = [sim_task.is_success(self._trial([first, None]), asset.joint),
-                    sim_task.is_success(self._trial([None, second]), asset.joint)]
+            solo = [self._trial([first, None], recorder, "hand 1 alone")[1], self._trial([None, second], recorder, "hand 2 alone")[1]]
         success = raw_success and not any(s for s in solo if s is not None)
         info = {
             "success": bool(success),
@@ -100,11 +105,18 @@ class BimanualEnv:
 
     def grasp_picture(self, action_pair: tuple[GripperAction, GripperAction]) -> np.ndarray:
         """RGB (H, W, 3) of both hands closed at their contact points, from the reset camera."""
-        if self.camera is None or self.observation is None or self.observation.meta is None:
+        if self.camera is None or self.placement is None:
             raise RuntimeError("grasp_picture needs a rendering environment (EnvConfig.render) after reset()")
-        self._trial(list(action_pair), stop_after_grasp=True)
-        placement = CameraPlacement(**self.observation.meta["camera"])
-        return self.camera.render_rgb(placement)
+        self.approach_and_close(action_pair)
+        return self.camera.render_rgb(self.placement)
+
+    def approach_and_close(self, action_pair: tuple[GripperAction, GripperAction]) -> None:
+        """Back to the reset state, then both hands approach and close (no pull): for pictures."""
+        sim, _, task = self._loaded()
+        if self._start_state is None:
+            raise RuntimeError("call reset() first")
+        sim.restore(self._start_state)
+        run_primitive(sim, task, list(action_pair), self._primitive, stop_after_grasp=True)
 
     def close(self) -> None:
         self.sim = self.camera = None
@@ -116,12 +128,19 @@ class BimanualEnv:
             raise RuntimeError("call reset() first")
         return self.sim, self.asset, self.task
 
-    def _trial(self, actions: list[GripperAction | None], stop_after_grasp: bool = False) -> TrialOutcome:
-        sim, _, task = self._loaded()
+    def _trial(self, actions: list[GripperAction | None], recorder: "EpisodeRecorder | None",
+               label: str) -> tuple[TrialOutcome, bool]:
+        """One trial from the reset state and whether the task calls it a success."""
+        sim, asset, task = self._loaded()
         if self._start_state is None:
             raise RuntimeError("call reset() first")
         sim.restore(self._start_state)
-        return run_primitive(sim, task, actions, self._primitive, stop_after_grasp=stop_after_grasp)
+        on_step = recorder.start_trial(label, actions) if recorder else None
+        outcome = run_primitive(sim, task, actions, self._primitive, on_step=on_step)
+        success = get_sim_task(task).is_success(outcome, asset.joint)
+        if recorder:
+            recorder.end_trial(outcome, success)
+        return outcome, success
 
     def _load(self, obj) -> None:
         """A fresh scene on every reset: PhysX keeps contact caches that a state snapshot does
@@ -147,12 +166,9 @@ class BimanualEnv:
 
     def _observe(self, rng: np.random.Generator, seed: int | None) -> Observation:
         sim, asset, task = self._loaded()
-        if self.camera is None:
+        if self.camera is None or self.placement is None:
             raise RuntimeError("this environment does not render (EnvConfig.render)")
-        bounds = sim.object_bounds()
-        size = float(np.max(bounds[1] - bounds[0]))
-        placement = CameraPlacement.sample(rng, self.config.camera, bounds.mean(axis=0), size)
-        observation = self.camera.capture(placement, self.part_ids(), rng, self.config.depth_noise)
+        observation = self.camera.capture(self.placement, self.part_ids(), rng, self.config.depth_noise)
         keypoints = self.keypoints_world()
         assert observation.meta is not None  # the camera records the placement there
         observation.meta.update(
