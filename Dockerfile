@@ -42,7 +42,7 @@ RUN python3 -m venv /opt/venv
 COPY pyproject.toml ${WHEELHOUSE} /wheelhouse/
 COPY pyproject.toml README.md /src/
 COPY biadapt /src/biadapt
-COPY client /src/client
+COPY contract /src/contract
 COPY service /src/service
 COPY models /src/models
 # torch first, from the chosen variant's index (or the wheelhouse), so the project's range

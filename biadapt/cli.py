@@ -12,7 +12,7 @@ import sys
 
 # Packages that contribute commands, each through ``register(app, bench)``.
 COMMAND_MODULES = ("sim_harness.cli", "experiments.cli", "models.cli", "models.correspondence.cli", "service.cli",
-                   "client.cli")
+                   "benchmarks.cli", "robot.cli")
 
 
 def build_app():

@@ -10,9 +10,9 @@ from typing import Any, Generic, TypeVar
 import httpx
 import numpy as np
 
-from client import schemas
 from client.results import CandidatePair, InteractionRecord, MapResult, ProposeResult
-from client.wire import encode_array
+from contract import schemas
+from contract.wire import encode_array
 
 T = TypeVar("T")
 

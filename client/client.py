@@ -16,10 +16,11 @@ from typing import Any
 import httpx
 import numpy as np
 
-from client import _calls, schemas
+from client import _calls
 from client._calls import Call, T
 from client.errors import BiAdaptError, TransportError, error_for_status
 from client.results import CandidatePair, InteractionRecord, MapResult, ProposeResult
+from contract import schemas
 
 RETRY_STATUSES = frozenset({502, 503, 504})
 FINISHED = ("succeeded", "failed", "interrupted")

@@ -6,8 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from client import schemas
-from client.wire import decode_array
+from contract import schemas
+from contract.wire import decode_array
 
 
 def _with_arrays(fields: dict, keys: tuple[str, ...]) -> dict:

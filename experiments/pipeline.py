@@ -250,7 +250,7 @@ class Experiment:
 
     def _import_bases(self, url: str, token: str) -> None:
         from client import BiAdaptClient
-        from client.bundle import pack_checkpoint_dir
+        from contract.bundle import pack_checkpoint_dir
 
         with BiAdaptClient(url, token=token, timeout=300.0) as client:
             have = {v.name for v in client.checkpoints().versions}

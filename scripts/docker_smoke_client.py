@@ -17,7 +17,7 @@ import numpy as np
 import torch
 
 from client import AuthError, BiAdaptClient, UnavailableError, explicit_source
-from client.bundle import pack_checkpoint_dir
+from contract.bundle import pack_checkpoint_dir
 from models.checkpoint import save_checkpoint
 from models.correspondence.synthetic import synthetic_observation
 from models.networks import PerceptionConfig, PerceptionModel

@@ -6,7 +6,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
-from client import schemas
+from contract import schemas
 from service import modelapi, validation
 from service.engine import Engine, load_model, load_version_dir
 from service.inference import explicit_sources

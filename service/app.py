@@ -12,7 +12,7 @@ from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 import biadapt
-from client.schemas import ErrorBody
+from contract.schemas import ErrorBody
 from service.engine import Engine
 from service.errors import ApiError
 from service.jobs import JobRecords, JobRunner, ProcessJobRunner

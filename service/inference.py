@@ -6,8 +6,8 @@ import numpy as np
 
 from biadapt.observation import Observation, backproject
 from biadapt.rotations import matrix_to_quat
-from client import schemas
-from client.wire import encode_array
+from contract import schemas
+from contract.wire import encode_array
 from service import modelapi, validation
 from service.engine import Engine
 from service.errors import ApiError, bad_input

@@ -27,7 +27,7 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Protocol
 
-from client.schemas import JOB_ID_PATTERN
+from contract.schemas import JOB_ID_PATTERN
 from service.store import atomic_write_text
 
 log = logging.getLogger("biadapt.service")

@@ -30,8 +30,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from biadapt.tasks import TASK_NAMES
-from client.bundle import BUNDLE_FILES, META_FILE, MODEL_FILE, SUPPORT_FILES, bundle_members, pack_checkpoint_dir
-from client.schemas import MAX_META_BYTES, MAX_META_DEPTH, VERSION_NAME_MAX, VERSION_NAME_PATTERN
+from contract.bundle import BUNDLE_FILES, META_FILE, MODEL_FILE, SUPPORT_FILES, bundle_members, pack_checkpoint_dir
+from contract.schemas import MAX_META_BYTES, MAX_META_DEPTH, VERSION_NAME_MAX, VERSION_NAME_PATTERN
 from service.errors import ApiError, bad_input
 
 log = logging.getLogger("biadapt.service")
@@ -252,7 +252,7 @@ class VersionStore:
             os.replace(info.path, trash)
             shutil.rmtree(trash, ignore_errors=True)
 
-    # -- bundles: an uncompressed tar of model.safetensors, meta.json and optionally support/ (client.bundle)
+    # -- bundles: an uncompressed tar of model.safetensors, meta.json and optionally support/ (contract.bundle)
     def export_bundle(self, name: str) -> bytes:
         info = self.get(name)
         return pack_checkpoint_dir(info.path, mtime=info.created)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from biadapt.tasks import get_task
-from client.wire import FLOAT_DTYPES, WireArray, WireError, decode_array
+from contract.wire import FLOAT_DTYPES, WireArray, WireError, decode_array
 from service.errors import bad_input
 
 

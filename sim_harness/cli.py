@@ -120,7 +120,7 @@ def eval_command(
     from sim_harness.pool import engine_session
     from sim_harness.serving import local_server
 
-    from client.bundle import BUNDLE_FILES
+    from contract.bundle import BUNDLE_FILES
     from sim_harness.remote_policy import LEARNED_POLICIES
 
     if policy not in (*SCRIPTED_POLICIES, *LEARNED_POLICIES):

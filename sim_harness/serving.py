@@ -19,7 +19,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from client import BiAdaptClient, TransportError
-from client.bundle import pack_checkpoint_dir
+from contract.bundle import pack_checkpoint_dir
 
 
 @contextmanager

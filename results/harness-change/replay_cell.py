@@ -73,7 +73,7 @@ with serving() as (url, token):
     client = None
     if learned:
         from client import BiAdaptClient
-        from client.bundle import pack_checkpoint_dir
+        from contract.bundle import pack_checkpoint_dir
 
         client = BiAdaptClient(url, token=token, timeout=300.0)
         for version in sorted({r["version"] for r in chosen}):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter, Depends, Path, Request
 
-from client import schemas
+from contract import schemas
 from service import adaptation
 from service.auth import require_token
 from service.errors import ApiError

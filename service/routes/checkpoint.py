@@ -6,7 +6,7 @@ from __future__ import annotations
 from fastapi import APIRouter, Depends, Path, Query, Request, Response
 from starlette.concurrency import run_in_threadpool
 
-from client import schemas
+from contract import schemas
 from service import modelapi
 from service.auth import require_export_token, require_token
 from service.engine import Engine, load_version_dir

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter, Request
 
-from client import schemas
+from contract import schemas
 from service import inference
 from service.routes.responses import BODY_ERRORS, errors
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from client import schemas
+from contract import schemas
 
 DESCRIPTIONS = {
     400: "the body cannot be parsed (e.g. not UTF-8)",

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from client import BiAdaptClient
-from client.wire import WireArray, decode_array
+from contract.wire import WireArray, decode_array
 from experiments.adaptation import AdaptConfig, InteractionLog, explore
 from sim_harness.assets import list_categories
 from sim_harness.evaluate import PolicySpec, evaluate
@@ -89,7 +89,7 @@ def _privileged_findings(value, path: str, names: set[str]) -> list[str]:
 def test_the_findings_catch_what_the_old_client_sent(env):
     """The check itself: a body with the part mask and a category is flagged."""
     observation, _ = env.reset(seed=3, options={"object": "pen-1", "task": TASK})
-    from client.wire import encode_array
+    from contract.wire import encode_array
 
     body = {"mask": encode_array(observation.part_mask).model_dump(), "task": TASK, "note": "pen-1"}
     found = _privileged_findings(body, "body", set(list_categories()))

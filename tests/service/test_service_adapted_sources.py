@@ -6,7 +6,7 @@ import pytest
 
 from biadapt.observation import backproject
 from client import BadRequestError, InteractionRecord, explicit_source, observed_source
-from client.bundle import SUPPORT_FILES
+from contract.bundle import SUPPORT_FILES
 from service.store import VersionStore
 from service_helpers import TASK, observation
 

@@ -9,7 +9,7 @@ import httpx
 import numpy as np
 import pytest
 
-from client.wire import encode_array
+from contract.wire import encode_array
 from service_helpers import TASK, TOKEN, observation
 
 OBS = observation()

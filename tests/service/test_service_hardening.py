@@ -7,18 +7,17 @@ import os
 import subprocess
 import sys
 import tarfile
-from typing import get_args
 
 import httpx
 import numpy as np
 import pytest
-from pydantic import ValidationError
+from pydantic import TypeAdapter, ValidationError
 
 from biadapt.tasks import TASK_NAMES
 from client import BiAdaptClient
-from client import schemas
-from client.bundle import pack_bundle
-from client.wire import encode_array
+from contract import schemas
+from contract.bundle import pack_bundle
+from contract.wire import encode_array
 from models.checkpoint import save_checkpoint
 from service.local import LocalServer
 from service.settings import ServiceSettings
@@ -254,5 +253,9 @@ def test_error_bodies_name_no_internals(server, tmp_path):
     assert_store_untouched(server, "mismatch")
 
 
-def test_the_schemas_tasks_are_the_five():
-    assert get_args(schemas.TaskName) == TASK_NAMES
+def test_the_schemas_accept_exactly_the_task_vocabulary():
+    tasks = TypeAdapter(schemas.TaskName)
+    assert [tasks.validate_python(task) for task in TASK_NAMES] == list(TASK_NAMES)
+    for wrong in ("Unfolding", "pouring", ""):
+        with pytest.raises(ValidationError):
+            tasks.validate_python(wrong)

@@ -1,7 +1,13 @@
-"""Import boundaries: the thin client pulls neither torch nor fastapi; the server no SAPIEN."""
+"""Import boundaries: the contract pulls neither torch, FastAPI nor httpx; the thin client
+no torch or FastAPI; the server no SAPIEN, and never the client (it owns the contract
+through ``contract/``, not through its own client)."""
 
+import ast
 import subprocess
 import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
 
 
 def _loaded_after(statement: str) -> set[str]:
@@ -10,11 +16,38 @@ def _loaded_after(statement: str) -> set[str]:
     return set(out.stdout.split())
 
 
+def _imported_packages(package: str) -> set[str]:
+    """Top-level packages named by any import statement in ``package``'s source, lazy ones included."""
+    found = set()
+    for path in (REPO / package).rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, ast.Import):
+                found |= {alias.name.split(".")[0] for alias in node.names}
+            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                found.add(node.module.split(".")[0])
+    return found
+
+
+def test_contract_needs_only_pydantic_numpy():
+    loaded = _loaded_after("import contract.schemas, contract.wire, contract.bundle")
+    assert "pydantic" in loaded
+    assert not loaded & {"torch", "fastapi", "starlette", "httpx", "sapien", "client", "service", "models"}
+    assert _imported_packages("contract") <= {"__future__", "base64", "binascii", "biadapt", "contract", "io", "math",
+                                              "numpy", "pathlib", "pydantic", "tarfile", "time", "typing"}
+
+
 def test_client_needs_only_httpx_numpy_pydantic():
     loaded = _loaded_after("import client; from client import BiAdaptClient, AsyncBiAdaptClient")
-    assert not loaded & {"torch", "fastapi", "starlette", "sapien", "uvicorn", "models", "service", "open3d"}
+    assert not loaded & {"torch", "fastapi", "starlette", "sapien", "uvicorn", "models", "service", "open3d", "matplotlib",
+                         "robot"}
+
+
+def test_server_imports_the_contract_never_the_client():
+    imported = _imported_packages("service")
+    assert "contract" in imported
+    assert not imported & {"client", "robot", "sapien", "sim_harness", "experiments"}
 
 
 def test_server_never_imports_sapien():
     loaded = _loaded_after("from service.app import create_app; from service.settings import ServiceSettings; create_app(ServiceSettings(checkpoint_dir='/tmp/biadapt-import-check'))")
-    assert "fastapi" in loaded and "sapien" not in loaded
+    assert "fastapi" in loaded and "sapien" not in loaded and "client" not in loaded

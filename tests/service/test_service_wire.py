@@ -5,7 +5,7 @@ import base64
 import numpy as np
 import pytest
 
-from client.wire import WireArray, WireError, decode_array, encode_array
+from contract.wire import WireArray, WireError, decode_array, encode_array
 
 
 @pytest.mark.parametrize("dtype", ["bool", "uint8", "int32", "int64", "float32", "float64"])

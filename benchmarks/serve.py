@@ -1,4 +1,4 @@
-"""``biadapt bench serve``: requests/s and latency of /propose and /map over loopback HTTP,
+"""``biadapt bench serve`` (registered by ``benchmarks.cli``): requests/s and latency of /propose and /map over loopback HTTP,
 against the same calls made in-process, so the cost of HTTP + encoding is measured directly."""
 
 from __future__ import annotations

@@ -52,7 +52,7 @@ def _median_ms(fn, repeats: int) -> float:
 def bench_cloud(frame: Observation | None = None, repeats: int = 20, seed: int = 0) -> dict:
     import open3d as o3d
 
-    from client.camera import observation_from_rgbd
+    from robot.camera import observation_from_rgbd
 
     frame = frame or synthetic_frame()
     k, pose, depth = frame.intrinsics.astype(np.float64), frame.cam_to_world.astype(np.float64), frame.depth

@@ -1,7 +1,8 @@
 """Request and response bodies of the HTTP API, shared by the client and the server.
 
-Pydantic models only (no torch, no fastapi), so the thin client can build and check them.
-Large arrays travel as :class:`~client.wire.WireArray`; short vectors and 3x3 matrices as
+Pydantic models only (no torch, no fastapi, no httpx): the server validates with them and
+the thin client builds them, so neither owns the contract.  Large arrays travel as
+:class:`~contract.wire.WireArray`; short vectors and 3x3 matrices as
 JSON lists (Python prints floats exactly, so these round-trip too).
 """
 
@@ -11,7 +12,8 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
 
-from client.wire import WireArray
+from biadapt.tasks import TASK_NAMES
+from contract.wire import WireArray
 
 VERSION_NAME_PATTERN = r"^[A-Za-z0-9](\.?[A-Za-z0-9_-])*\.?$"
 VERSION_NAME_MAX = 64
@@ -19,8 +21,8 @@ VERSION_NAME_MAX = 64
 '..'), at most VERSION_NAME_MAX characters."""
 JOB_ID_PATTERN = r"^[0-9a-f]{32}$"
 
-TaskName = Literal["unfolding", "opening", "uncapping", "closing", "capping"]
-"""The five tasks (``biadapt.tasks.TASK_NAMES``; a test keeps the two equal), exactly."""
+TaskName = Literal[TASK_NAMES]  # type: ignore[valid-type]
+"""The five tasks, exactly: derived from the one vocabulary, ``biadapt.tasks.TASK_NAMES``."""
 
 # Limits on the work one request may ask for (documented in docs/contracts.md; 422 beyond).
 MAX_POINTS = 262_144  # rows of a point cloud

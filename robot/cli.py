@@ -37,7 +37,7 @@ def observe_command(
     seed: int = typer.Option(0, help="Seed of the cloud's resampling."),
 ) -> None:
     """Build an observation from one real RGB-D frame with Open3D (cloud, voxel grid, outlier removal, normals)."""
-    from client.camera import CloudSettings, observation_from_rgbd
+    from robot.camera import CloudSettings, observation_from_rgbd
 
     try:
         observation = observation_from_rgbd(_image(rgb, "--rgb"), _image(depth, "--depth"), _matrix(intrinsics, (3, 3), "--intrinsics"),
@@ -74,7 +74,7 @@ def propose_command(
     summary = {"task": task, "p1": best.p1.tolist(), "R1": best.R1.tolist(), "p2": best.p2.tolist(), "R2": best.R2.tolist(),
                "score": float(best.score)}
     if show is not None:
-        from client.figures import draw_grippers
+        from robot.figures import draw_grippers
 
         draw_grippers(obs, [(best.p1, best.R1), (best.p2, best.R2)], show, title=f"{task}: score {best.score:.2f}")
         typer.echo(f"figure written to {show}", err=True)
@@ -90,7 +90,7 @@ def bench_cloud_command(
 ) -> None:
     """Back-projection, normals and nearest-point snapping: numpy against Open3D (medians, same run), and the whole real-frame conversion."""
     from biadapt.observation import Observation
-    from client.bench import bench_cloud
+    from robot.bench import bench_cloud
 
     result = bench_cloud(Observation.load(observation) if observation else None, repeats)
     for key, value in result.items():
