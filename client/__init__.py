@@ -12,6 +12,7 @@ from client.errors import (
     TransportError,
     UnavailableError,
 )
+from client.plan import Plan, map_then_propose
 from client.results import CandidatePair, InteractionRecord, MapResult, ProposedAction, ProposeResult
 
 __all__ = [
@@ -25,11 +26,13 @@ __all__ = [
     "InteractionRecord",
     "MapResult",
     "NotFoundError",
+    "Plan",
     "ProposeResult",
     "ProposedAction",
     "ServerError",
     "TransportError",
     "UnavailableError",
     "explicit_source",
+    "map_then_propose",
     "observed_source",
 ]

@@ -60,6 +60,7 @@ def map_contacts(
     sources: Sequence[schemas.ExplicitSource] | None,
     seed: int,
     perturbations: int = 0,
+    version: str | None = None,
 ) -> Call[MapResult]:
     body = schemas.MapRequest(
         rgb=encode_array(np.asarray(rgb, dtype=np.uint8)),
@@ -73,6 +74,7 @@ def map_contacts(
         perturbations=perturbations,
         seed=seed,
         sources=None if sources is None else list(sources),
+        version=version,
     )
     parse = lambda r: MapResult.from_wire(schemas.MapResponse.model_validate_json(r.content))  # noqa: E731
     return Call("POST", "/map", parse, json=body.model_dump(exclude_none=True), idempotent=True)
@@ -136,6 +138,7 @@ def propose(
     top_k: int,
     seed: int,
     orientations: int = 1,
+    version: str | None = None,
 ) -> Call[ProposeResult]:
     if candidates is not None and not isinstance(candidates, np.ndarray):
         candidates = np.array([[c.p1, c.p2] for c in candidates], dtype=np.float32).reshape(-1, 2, 3)
@@ -147,6 +150,7 @@ def propose(
         top_k=top_k,
         seed=seed,
         orientations=orientations,
+        version=version,
     )
     parse = lambda r: ProposeResult.from_wire(schemas.ProposeResponse.model_validate_json(r.content))  # noqa: E731
     return Call("POST", "/propose", parse, json=body.model_dump(exclude_none=True), idempotent=True)
@@ -164,6 +168,7 @@ def adapt(
     recipe: dict | None = None,
     validation: Sequence[InteractionRecord] | None = None,
     sources: Sequence[schemas.ExplicitSource] | None = None,
+    base: str | None = None,
 ) -> Call[schemas.AdaptJobOut]:
     def wire(records: Sequence[InteractionRecord]) -> list[schemas.InteractionIn]:
         return [
@@ -181,7 +186,8 @@ def adapt(
 
     body = schemas.AdaptRequest(
         category=category, task=task, interactions=wire(interactions), steps=steps, lr=lr, seed=seed, name=name, activate=activate,
-        validation=None if validation is None else wire(validation), sources=None if not sources else list(sources), **(recipe or {}),
+        validation=None if validation is None else wire(validation), sources=None if not sources else list(sources), base=base,
+        **(recipe or {}),
     )
     return Call("POST", "/adapt", _model(schemas.AdaptJobOut), json=body.model_dump(exclude_none=True))
 

@@ -16,6 +16,7 @@ from typing import Any
 import httpx
 import numpy as np
 
+from biadapt.configuration import FinetuneRecipe
 from client import _calls
 from client._calls import Call, T
 from client.errors import BiAdaptError, TransportError, error_for_status
@@ -96,19 +97,22 @@ class _Api:
         sources: Sequence[schemas.ExplicitSource] | None = None,
         seed: int = 0,
         perturbations: int = 0,
+        version: str | None = None,
     ) -> MapResult:
         """Candidate contact pairs on the target image, from the supporting set (or ``sources``,
         made with :func:`client.explicit_source`): up to ``k`` distinct mapped pairs, each
         followed by ``perturbations`` local variants.  Pass ``points`` to have the pairs
-        snapped to your own cloud; otherwise the server back-projects the depth inside the mask."""
-        return self._send(_calls.map_contacts(task, rgb, depth, intrinsics, cam_to_world, mask, points, k, sources, seed, perturbations))
+        snapped to your own cloud; otherwise the server back-projects the depth inside the mask.
+        ``version``: map with the sources that version added (default: the task's active one)."""
+        return self._send(_calls.map_contacts(task, rgb, depth, intrinsics, cam_to_world, mask, points, k, sources, seed, perturbations,
+                                              version))
 
     def map_observation(self, observation: Any, task: str, k: int = 5, sources: Sequence[schemas.ExplicitSource] | None = None, seed: int = 0,
-                        perturbations: int = 0) -> MapResult:
+                        perturbations: int = 0, version: str | None = None) -> MapResult:
         """:meth:`map` on a ``biadapt.observation.Observation``: its images, object mask and
         points (never its ground truth: part labels and meta stay on this side)."""
         o = observation
-        return self.map(task, o.rgb, o.depth, o.intrinsics, o.cam_to_world, o.mask, o.points, k, sources, seed, perturbations)
+        return self.map(task, o.rgb, o.depth, o.intrinsics, o.cam_to_world, o.mask, o.points, k, sources, seed, perturbations, version)
 
     def propose(
         self,
@@ -119,10 +123,12 @@ class _Api:
         top_k: int = 5,
         seed: int = 0,
         orientations: int = 1,
+        version: str | None = None,
     ) -> ProposeResult:
         """Ranked bimanual actions on a world-frame cloud (N, 3), best first; ``orientations``
-        best orientations per contact (each its own action) instead of one."""
-        return self._send(_calls.propose(points, task, candidates, n_samples, top_k, seed, orientations))
+        best orientations per contact (each its own action) instead of one.  ``version``: the
+        checkpoint that answers (default: the task's active one), without activating it."""
+        return self._send(_calls.propose(points, task, candidates, n_samples, top_k, seed, orientations, version))
 
     # -- adaptation
     def adapt(
@@ -130,22 +136,23 @@ class _Api:
         category: str,
         task: str,
         interactions: Sequence[InteractionRecord],
-        steps: int = 100,
-        lr: float = 1e-4,
+        steps: int = FinetuneRecipe.steps,
+        lr: float = FinetuneRecipe.lr,
         seed: int = 0,
         name: str | None = None,
         activate: bool = True,
         recipe: dict | None = None,
         validation: Sequence[InteractionRecord] | None = None,
         sources: Sequence[schemas.ExplicitSource] | None = None,
+        base: str | None = None,
     ) -> schemas.AdaptJobOut:
-        """Start fine-tuning the active version on these trials; returns the queued job.
+        """Start fine-tuning ``base`` (default: the task's active version) on these trials; returns the queued job.
         ``recipe`` sets the other fine-tuning options of /adapt (regulariser, reg_weight,
         invalid_negatives, push_weight); the critics' AUC on ``validation`` trials, before
         and after, is written into the result's meta with that on the trials themselves.
         ``sources`` (``explicit_source(**observed_source(obs, p1, p2))`` of successful
         trials) join the task's supporting set in the new version, for as long as it is active."""
-        return self._send(_calls.adapt(category, task, interactions, steps, lr, seed, name, activate, recipe, validation, sources))
+        return self._send(_calls.adapt(category, task, interactions, steps, lr, seed, name, activate, recipe, validation, sources, base))
 
     def adapt_status(self, job_id: str) -> schemas.AdaptJobOut:
         return self._send(_calls.adapt_status(job_id))

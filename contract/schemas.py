@@ -12,6 +12,7 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
 
+from biadapt.configuration import REGULARISERS, FinetuneRecipe
 from biadapt.tasks import TASK_NAMES
 from contract.wire import WireArray
 
@@ -20,6 +21,15 @@ VERSION_NAME_MAX = 64
 """Checkpoint names: a plain file name of [A-Za-z0-9_.-] (no separators, no leading dot, no
 '..'), at most VERSION_NAME_MAX characters."""
 JOB_ID_PATTERN = r"^[0-9a-f]{32}$"
+
+RequestedVersion = Annotated[
+    str | None,
+    Field(pattern=VERSION_NAME_PATTERN, max_length=VERSION_NAME_MAX,
+          description="the checkpoint version that answers (one trained for the request's task); default: the task's active "
+          "version. Unknown: 404 naming `version`; another task's: 422"),
+]
+"""Lets a request name its version, so two users (or evaluations) can use two versions at
+once without switching the server-wide active one."""
 
 TaskName = Literal[TASK_NAMES]  # type: ignore[valid-type]
 """The five tasks, exactly: derived from the one vocabulary, ``biadapt.tasks.TASK_NAMES``."""
@@ -66,7 +76,7 @@ class Served(BaseModel):
     Perception checkpoints are trained per task, so each task has its own active version.
     """
 
-    version: str | None = Field(default=None, description="active version for the request's task (null: none, or no task)")
+    version: str | None = Field(default=None, description="the version that answered: the one the request named, else the task's active one (null: none, or no task)")
     active: dict[str, str] = Field(default_factory=dict, description="task -> active checkpoint version")
     backbone: str = Field(description="correspondence backbone as name@version")
 
@@ -119,6 +129,7 @@ class MapRequest(_Body):
     n_points: int = Field(default=4096, ge=16, le=65536, description="size of the target cloud built from depth")
     seed: int = Field(default=0, ge=0)
     sources: list[ExplicitSource] | None = Field(default=None, max_length=MAX_SOURCES, description="explicit sources instead of the supporting set")
+    version: RequestedVersion = None  # whose added supporting-set sources /map maps from
 
     _bounded_images = field_validator("rgb", "depth", "mask")(_image_at_most)
 
@@ -164,6 +175,7 @@ class ProposeRequest(_Body):
     top_k: int = Field(default=5, ge=1, le=MAX_TOP_K)
     seed: int = Field(default=0, ge=0)
     orientations: int = Field(default=1, ge=1, le=16, description="best first-hand orientations kept per contact (each an action)")
+    version: RequestedVersion = None
 
     @field_validator("points")
     @classmethod
@@ -225,21 +237,24 @@ class AdaptRequest(_Body):
     category: str = Field(pattern=r"^[A-Za-z0-9_-]{1,64}$")
     task: TaskName
     interactions: list[InteractionIn] = Field(min_length=1, max_length=MAX_INTERACTIONS)
-    steps: int = Field(default=100, ge=0, le=100_000, description="0 keeps the base weights (e.g. to add sources alone)")
-    lr: float = Field(default=1e-4, gt=0, le=1.0)
+    steps: int = Field(default=FinetuneRecipe.steps, ge=0, le=100_000, description="0 keeps the base weights (e.g. to add sources alone)")
+    lr: float = Field(default=FinetuneRecipe.lr, gt=0, le=1.0)
     seed: int = Field(default=0, ge=0)
     sources: list[ExplicitSource] | None = Field(
         default=None, max_length=MAX_ADAPT_SOURCES,
         description="successful contacts on the novel category (object masks only): the new version adds them, after those "
         "its base added, to the task's supporting set, so /map also maps from them while it is active",
     )
-    regulariser: Literal["anchor", "l2", "none"] = Field(default="anchor", description="what holds the weights near the base (models/finetune.py)")
-    reg_weight: float = Field(default=1.0, ge=0.0, le=1e6)
-    invalid_negatives: bool = Field(default=True, description="invalid trials teach the critics as failures (else they are left out)")
-    push_weight: float = Field(default=0.0, ge=0.0, le=1e6, description="how hard the proposals are pushed away from failed orientations")
+    regulariser: Literal[REGULARISERS] = Field(default=FinetuneRecipe.regulariser,  # type: ignore[valid-type]
+                                               description="what holds the weights near the base (models/finetune.py)")
+    reg_weight: float = Field(default=FinetuneRecipe.reg_weight, ge=0.0, le=1e6)
+    invalid_negatives: bool = Field(default=FinetuneRecipe.invalid_negatives, description="invalid trials teach the critics as failures (else they are left out)")
+    push_weight: float = Field(default=FinetuneRecipe.push_weight, ge=0.0, le=1e6, description="how hard the proposals are pushed away from failed orientations")
     validation: list[InteractionIn] | None = Field(default=None, max_length=4096, description="held-out trials: the critics' AUC on them, before and after, goes into the result's meta")
     name: str | None = Field(default=None, pattern=VERSION_NAME_PATTERN, max_length=VERSION_NAME_MAX, description="version name of the result")
     activate: bool = Field(default=True, description="make the result active when training ends")
+    base: str | None = Field(default=None, pattern=VERSION_NAME_PATTERN, max_length=VERSION_NAME_MAX,
+                             description="the version to fine-tune (one trained for the task); default: the task's active version")
 
 
 JobStatus = Literal["queued", "running", "succeeded", "failed", "interrupted"]

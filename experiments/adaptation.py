@@ -33,19 +33,19 @@ from pathlib import Path
 
 import numpy as np
 
-from client import BiAdaptClient, InteractionRecord, explicit_source, observed_source
+from biadapt.configuration import REGULARISERS, FinetuneRecipe
+from client import BiAdaptClient, InteractionRecord, explicit_source, map_then_propose, observed_source
 from sim_harness.jsonl import append_json_lines, read_json_lines
 from sim_harness.evaluate import Episode
+from sim_harness.methods import CONTACT_SOURCES
 from sim_harness.primitive import GripperAction
 
-CONTACT_SOURCES = ("mapped", "affordance")
 # What an adapted version changes (the Table II rows that take each away): ``all`` (the
 # fine-tuned networks and, for mapped contacts with add_sources, the added sources),
 # ``weights`` (the fine-tuned networks alone), ``sources`` (the added sources on the base
 # networks: /adapt with 0 steps).
 ADAPTED_PARTS = ("all", "weights", "sources")
 EXPLORATION_RULES = ("softmax", "epsilon")
-REGULARISERS = ("anchor", "l2", "none")  # as models/finetune.py (the harness does not import it)
 
 
 @dataclass(frozen=True)
@@ -59,12 +59,12 @@ class AdaptConfig:
     perturbations: int = 1  # local variants of each mapped pair asked of /map
     orientations: int = 2  # first-hand orientations per contact asked of /propose
     n_samples: int = 32  # orientations sampled per contact by /propose
-    steps: int = 100  # fine-tuning steps of /adapt
-    lr: float = 1e-4
-    regulariser: str = "anchor"  # the fine-tuning recipe's other options (models/finetune.py)
-    reg_weight: float = 1.0
-    invalid_negatives: bool = True
-    push_weight: float = 0.0
+    steps: int = FinetuneRecipe.steps  # fine-tuning steps of /adapt
+    lr: float = FinetuneRecipe.lr
+    regulariser: str = FinetuneRecipe.regulariser  # the fine-tuning recipe's other options (biadapt.configuration)
+    reg_weight: float = FinetuneRecipe.reg_weight
+    invalid_negatives: bool = FinetuneRecipe.invalid_negatives
+    push_weight: float = FinetuneRecipe.push_weight
     # contacts that adapt: the loop's successful mapped contacts join the task's supporting set
     # in the adapted version (so novel-unseen instances map from same-category sources too)
     add_sources: bool = True
@@ -189,8 +189,9 @@ class InteractionLog:
 
 
 def explore(client: BiAdaptClient, env, task: str, contacts: str, config: AdaptConfig, log: InteractionLog,
-            category: str | None = None, progress: Callable[[int, int], None] | None = None) -> list[dict]:
-    """Run (or finish) the loop's interactions with the task's active version; returns the rows."""
+            category: str | None = None, progress: Callable[[int, int], None] | None = None, version: str | None = None) -> list[dict]:
+    """Run (or finish) the loop's interactions with ``version`` (default: the task's active
+    one) answering; returns the rows."""
     if contacts not in CONTACT_SOURCES:
         raise ValueError(f"contacts must be one of {', '.join(CONTACT_SOURCES)}, got {contacts!r}")
     plan = plan_interactions(task, config.budget, config.seed, category)
@@ -199,14 +200,13 @@ def explore(client: BiAdaptClient, env, task: str, contacts: str, config: AdaptC
         if episode.index in rows:
             continue
         observation = env.reset(seed=episode.seed, options={"object": episode.instance_id, "task": task})[0].robot_view()
-        mapped = None
-        if contacts == "mapped":
-            mapped = client.map_observation(observation, task, k=config.k_candidates, seed=episode.seed, perturbations=config.perturbations)
-        ranked = client.propose(observation.points, task, None if mapped is None else mapped.candidates(), n_samples=config.n_samples,
-                                top_k=config.top_k, seed=episode.seed, orientations=config.orientations)
+        proposal = map_then_propose(client, observation, task, contacts == "mapped", k=config.k_candidates,
+                                perturbations=config.perturbations, n_samples=config.n_samples, top_k=config.top_k,
+                                orientations=config.orientations, seed=episode.seed, version=version)
+        ranked = proposal.ranked
         rank = choose_action([a.score for a in ranked.actions], config, np.random.default_rng([episode.seed, 1]))
         chosen = ranked.actions[rank]
-        pair = None if mapped is None else mapped.pairs[chosen.candidate_index]
+        pair = proposal.pair_of(chosen)
         _, _, _, _, info = env.step((GripperAction(chosen.p1, chosen.R1), GripperAction(chosen.p2, chosen.R2)))
         row = {"index": episode.index, "instance_id": episode.instance_id, "seed": episode.seed, "contacts": contacts,
                "version": ranked.version, "rank": rank, "score": chosen.score, "n_actions": len(ranked.actions),
@@ -257,10 +257,9 @@ def adapt_version(client: BiAdaptClient, base: str, task: str, category: str, lo
     adds_sources = contacts == "mapped" and config.add_sources and part != "weights"
     if part == "sources" and not adds_sources:
         raise ValueError(f"{name}: a sources-only version needs mapped contacts and adapt.add_sources")
-    client.activate(base)  # /adapt fine-tunes the task's active version
     job = client.adapt(category, task, log.records(budget), steps=0 if part == "sources" else config.steps, lr=config.lr, seed=config.seed,
                        name=name, activate=False, recipe=config.recipe, validation=validation,
-                       sources=log.sources(budget) if adds_sources else None)
+                       sources=log.sources(budget) if adds_sources else None, base=base)
     client.wait_adapt(job.job_id, timeout=config.timeout_s)
     bundle_path.parent.mkdir(parents=True, exist_ok=True)
     partial = bundle_path.with_suffix(".partial")
@@ -285,10 +284,10 @@ def category_episodes(task: str, split: str, category: str | None, n: int, seed:
     return mine[:n]
 
 
-def evaluate_version(server_url: str, client: BiAdaptClient, env, version: str, policy: str, episodes: list[Episode]) -> list[dict]:
-    """Make ``version`` active and run ``episodes`` with ``policy`` (ours | dualafford | m-where2act)."""
+def evaluate_version(server_url: str, env, version: str, policy: str, episodes: list[Episode]) -> list[dict]:
+    """``episodes`` with ``policy`` (ours | dualafford | m-where2act) answered by ``version``
+    (named in every request: the server's active versions stay as they are)."""
     from sim_harness.evaluate import PolicySpec, build_policy, run_episode
 
-    client.activate(version)
-    acting = build_policy(PolicySpec(policy, server_url))
+    acting = build_policy(PolicySpec(policy, server_url, version))
     return [run_episode(env, acting, e) for e in episodes]

@@ -152,6 +152,7 @@ def run_adapt(url: str, token: str | None, task: str, category: str, contacts: s
                                         evaluate_version, explore, exploration_summary)
     from sim_harness.env import BimanualEnv
     from sim_harness.evaluate import summarise
+    from sim_harness.methods import method_for_contacts
 
     env = BimanualEnv()
     log = InteractionLog(out)
@@ -160,7 +161,7 @@ def run_adapt(url: str, token: str | None, task: str, category: str, contacts: s
         if base is None:
             raise typer.BadParameter(f"the server has no active version for {task!r}")
         with progress_bar(f"adapt {contacts} {task}/{category or 'all'}", total=config.budget) as update:
-            rows = explore(client, env, task, contacts, config, log, category, progress=lambda d, t: update(d))
+            rows = explore(client, env, task, contacts, config, log, category, progress=lambda d, t: update(d), version=base)
         name = adapted_name(contacts, task, config.budget, category)
         with stderr.status(f"/adapt {name}"):
             adapt_version(client, base, task, adapted_on(task, category), log, config.budget, name, config, contacts)
@@ -169,10 +170,10 @@ def run_adapt(url: str, token: str | None, task: str, category: str, contacts: s
                    "exploration": exploration_summary(rows),
                    "bundle": str(log.dir / "bundles" / f"{name}.tar")}
         if episodes:
-            policy = "ours" if contacts == "mapped" else "dualafford"
+            policy = method_for_contacts(contacts).name
             plan = category_episodes(task, "novel-unseen", category, episodes, config.seed)
             for key, version in (("base_eval", base), ("adapted_eval", name)):
-                summary[key] = summarise(evaluate_version(url, client, env, version, policy, plan))
-        client.activate(name)
+                summary[key] = summarise(evaluate_version(url, env, version, policy, plan))
+        client.activate(name)  # what `biadapt adapt` is for: the adapted version serves from now on
         summary["active"] = client.checkpoints().active[task]
     return summary

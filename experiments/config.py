@@ -9,27 +9,10 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from biadapt.configuration import CollectSettings, TrainSettings
 from biadapt.tasks import TASK_NAMES, get_task
 from experiments.adaptation import AdaptConfig
 from experiments.cells import TABLE1_METHODS, TABLE1_ORACLES, TABLE2_VARIANTS
-
-
-@dataclass(frozen=True)
-class CollectSettings:
-    n_interactions: int = 2000  # random interactions per task on training instances
-    interactions_per_state: int = 20
-    workers: int = 1
-
-
-@dataclass(frozen=True)
-class TrainSettings:
-    epochs: int = 40  # phase 1 (backbone, M2, A1)
-    c1_steps: int = 2000  # optimizer steps of the C1 phase
-    affordance_steps: int = 2000  # optimizer steps of the affordance-head phase
-    eval_every: int = 100  # steps between held-out validations of those two phases
-    n_points: int = 1024
-    patience: int = 6  # validations without a better held-out AUC before a phase stops
-    threads: int = 1
 
 
 @dataclass(frozen=True)
@@ -80,6 +63,13 @@ class ExperimentConfig:
 
     def to_json(self) -> dict:
         return dataclasses.asdict(self)
+
+    @property
+    def robot_env(self):
+        """The ``sim_harness.env.EnvConfig`` of the stages where the robot observes (adaptation, evaluation)."""
+        from sim_harness.env import robot_env_config
+
+        return robot_env_config(self.depth_noise)
 
     @property
     def learned(self) -> bool:

@@ -21,11 +21,13 @@ from experiments.adaptation import InteractionLog, adapt_version, adapted_name, 
 from experiments.cells import Cell, adaptations_needed, planned_cells, version_for
 from experiments.config import ExperimentConfig, check_run_config, claim_run_dir
 from sim_harness.jsonl import append_json_lines, read_json_lines
+from sim_harness.methods import METHODS, OURS
 from sim_harness.pool import Backend, engine_session, make_pool
 from sim_harness.progress import progress_bar, stderr
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 STAGES = ("assets", "collect", "train", "supporting-set", "adapt", "evaluate")
+NETWORK_VARIANTS = {m.network: m.variant for m in METHODS.values() if not m.scripted}  # "base" -> dualafford, "m2a" -> m-where2act
 """In the order they run (the learned methods' stages are skipped by a rule-only config)."""
 
 
@@ -42,43 +44,6 @@ class EpisodeLog:
 
     def append(self, row: dict) -> None:
         append_json_lines(self.path, [row])
-
-
-class _EvalWorker:
-    """Per-process state of evaluation: one environment, a policy per name (lazily)."""
-
-    def __init__(self, server_url: str | None, depth_noise: bool):
-        self.env = robot_env(depth_noise)
-        self.server_url = server_url
-        self.policies: dict = {}
-
-    def run(self, policy_name: str, episode) -> dict:
-        from sim_harness.evaluate import PolicySpec, build_policy, run_episode
-
-        if policy_name not in self.policies:
-            self.policies[policy_name] = build_policy(PolicySpec(policy_name, self.server_url))
-        return run_episode(self.env, self.policies[policy_name], episode)
-
-
-class _WorkerInit:
-    def __init__(self, server_url: str | None, depth_noise: bool):
-        self.server_url, self.depth_noise = server_url, depth_noise
-
-    def __call__(self) -> _EvalWorker:
-        return _EvalWorker(self.server_url, self.depth_noise)
-
-
-def robot_env(depth_noise: bool):
-    """The environment of the stages where the robot observes (adaptation, evaluation)."""
-    from sim_harness.depth_noise import DepthNoise
-    from sim_harness.env import BimanualEnv, EnvConfig
-
-    return BimanualEnv(EnvConfig(depth_noise=DepthNoise() if depth_noise else None))
-
-
-def _run_item(worker: _EvalWorker, item) -> tuple[str, dict]:
-    key, policy_name, episode = item
-    return key, worker.run(policy_name, episode)
 
 
 # ------------------------------------------------------------------------------ the run
@@ -203,9 +168,8 @@ class Experiment:
 
     def models_needed(self) -> list[str]:
         """The trained networks the config's rows use: ``base`` always, ``m2a`` for M-Where2Act."""
-        models = {"base"}
-        if "m-where2act" in self.config.table1:
-            models.add("m2a")
+        models = {OURS.network}
+        models |= {METHODS[m].network for m in self.config.table1 if m in METHODS and not METHODS[m].scripted}
         return sorted(models)
 
     def checkpoint_dir(self, model: str, task: str) -> Path:
@@ -219,7 +183,7 @@ class Experiment:
                 out = self.checkpoint_dir(model, task)
                 update(done - 1, f"{model}-{task}")
                 if not (out / "model.safetensors").exists():
-                    variant = "m-where2act" if model == "m2a" else "dualafford"
+                    variant = NETWORK_VARIANTS[model]
                     self._biadapt("train", "--task", task, "--data", str(self.dir / "data" / task), "--out", str(out),
                                   "--variant", variant, "--epochs", str(t.epochs), "--c1-steps", str(t.c1_steps),
                                   "--affordance-steps", str(t.affordance_steps), "--eval-every", str(t.eval_every),
@@ -267,30 +231,31 @@ class Experiment:
         from client import BiAdaptClient
 
         self._import_bases(url, token)
+        from sim_harness.env import BimanualEnv
+
         needed = adaptations_needed(self.config)
-        env = robot_env(self.config.depth_noise)
+        env = BimanualEnv(self.config.robot_env)
         with BiAdaptClient(url, token=token, timeout=300.0) as client:
             for (contacts, task), versions in sorted(needed.items()):
                 base = f"base-{task}"
-                client.activate(base)
                 log = InteractionLog(self.dir / "adapt" / contacts / task)
                 with progress_bar(f"adapt {contacts} {task}", total=self.config.adapt.budget) as update:
-                    rows = explore(client, env, task, contacts, self.config.adapt, log, progress=lambda d, t: update(d))
+                    rows = explore(client, env, task, contacts, self.config.adapt, log, progress=lambda d, t: update(d), version=base)
                 for budget, part in sorted((b, p) for b, p in versions if b > 0):
                     name = adapted_name(contacts, task, budget, part=part)
                     with stderr.status(f"/adapt {name} ({sum(r['success'] for r in rows[:budget])}/{budget} successes)"):
                         adapt_version(client, base, task, adapted_on(task), log, budget, name, self.config.adapt, contacts, part)
 
     def evaluate_all(self, url: str | None, token: str | None) -> None:
-        from client import BiAdaptClient
-        from sim_harness.evaluate import plan_episodes
+        """Every planned cell's missing episodes; each request names the version that answers
+        it (``version_for``), so the server's active versions are never switched."""
+        from sim_harness.evaluate import EvalWorkerInit, PolicySpec, plan_episodes, run_item
 
         if url:
             self._import_bases(url, token)
             self._import_adapted(url, token)
         cells = planned_cells(self.config)
-        pool = make_pool(_WorkerInit(url, self.config.depth_noise), _run_item, self.config.eval.workers, self.backend)
-        client = BiAdaptClient(url, token=token, timeout=300.0) if url else None
+        pool = make_pool(EvalWorkerInit(self.config.robot_env), run_item, self.config.eval.workers, self.backend)
         try:
             total = sum(cells.values())
             done_total = sum(min(n, len(EpisodeLog(self.episode_path(c)).done())) for c, n in cells.items())
@@ -300,20 +265,16 @@ class Experiment:
                     log = EpisodeLog(self.episode_path(cell))
                     finished = log.done()
                     todo = [e for e in plan_episodes(cell.task, cell.split, n, self.config.seed) if e.index not in finished]
-                    groups: dict[str | None, list] = {}
+                    items = []
                     for episode in todo:
-                        groups.setdefault(version_for(cell, episode), []).append(episode)
-                    for version, episodes in groups.items():
-                        if version is not None:
-                            client.activate(version)  # every episode of the group finishes before the next switch
-                        for _, row in pool.imap_unordered([(cell.key, cell.policy, e) for e in episodes]):
-                            log.append({**row, "version": version})
-                            done_total += 1
-                            update(done_total, cell.key)
+                        version = version_for(cell, episode)
+                        items.append((version, PolicySpec(cell.policy, url, version), episode))
+                    for version, row in pool.imap_unordered(items):
+                        log.append({**row, "version": version})
+                        done_total += 1
+                        update(done_total, cell.key)
         finally:
             pool.close()
-            if client:
-                client.close()
 
     def _import_adapted(self, url: str, token: str) -> None:
         """Adapted versions kept on disk, back into a fresh server (a resumed run)."""

@@ -10,6 +10,8 @@ import typer
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
+from biadapt.configuration import TrainSettings
+
 console = Console(stderr=True)
 
 
@@ -24,15 +26,15 @@ def train_cmd(
     data: list[Path] = typer.Option(..., help="offline dataset folder(s) written by `biadapt collect`"),
     out: Path = typer.Option(..., help="checkpoint folder to write"),
     variant: str = typer.Option("ours", help="ours | dualafford | m-where2act"),
-    epochs: int = typer.Option(40, min=1, help="phase-1 epochs (backbone, M2, A1) before early stopping"),
-    c1_steps: int = typer.Option(2000, min=1, help="optimizer steps of the C1 phase (frozen backbone)"),
-    affordance_steps: int = typer.Option(2000, min=1, help="optimizer steps of the affordance-head phase"),
-    eval_every: int = typer.Option(100, min=1, help="steps between validations in the C1 and affordance phases"),
-    n_points: int = typer.Option(1024, help="points per cloud the network sees"),
-    patience: int = typer.Option(6, min=1, help="validations without a better held-out score (loss in phase 1, AUC after) before a phase stops"),
+    epochs: int = typer.Option(TrainSettings.epochs, min=1, help="phase-1 epochs (backbone, M2, A1) before early stopping"),
+    c1_steps: int = typer.Option(TrainSettings.c1_steps, min=1, help="optimizer steps of the C1 phase (frozen backbone)"),
+    affordance_steps: int = typer.Option(TrainSettings.affordance_steps, min=1, help="optimizer steps of the affordance-head phase"),
+    eval_every: int = typer.Option(TrainSettings.eval_every, min=1, help="steps between validations in the C1 and affordance phases"),
+    n_points: int = typer.Option(TrainSettings.n_points, help="points per cloud the network sees"),
+    patience: int = typer.Option(TrainSettings.patience, min=1, help="validations without a better held-out score (loss in phase 1, AUC after) before a phase stops"),
     val_fraction: float = typer.Option(0.15, min=0.0, max=0.9, help="share of the training instances held out for checkpoint selection"),
     seed: int = typer.Option(0),
-    threads: int = typer.Option(2, help="torch CPU threads"),
+    threads: int = typer.Option(TrainSettings.threads, help="torch CPU threads"),
     json_out: bool = typer.Option(False, "--json", help="print one JSON object (the metrics) last"),
 ) -> None:
     """Train the Perception Module for one task (reversed dataflow). A share of the data's

@@ -27,6 +27,7 @@ from typing import Callable
 
 import torch
 
+from biadapt.configuration import REGULARISERS, FinetuneRecipe
 from models.batch import encode_trials
 from models.data import Interaction, interactions_to_set
 from models.losses import critic_loss, proposal_loss
@@ -36,12 +37,12 @@ from models.rotations import geodesic_distance
 
 ANCHOR_SAMPLES = 16  # base-proposal orientations per trial and gripper that anchor the critics
 PUSH_SAMPLES = 8  # proposal samples per failed trial and gripper that are pushed away from it
-REGULARISERS = ("anchor", "l2", "none")
 
 
-def finetune(model: PerceptionModel, interactions: list[Interaction], steps: int = 50, lr: float = 1e-4, seed: int = 0,
-             progress: Callable[[int, int, float], None] | None = None, regulariser: str = "anchor", reg_weight: float = 1.0,
-             invalid_negatives: bool = True, push_weight: float = 0.0, push_margin: float = 0.5) -> PerceptionModel:
+def finetune(model: PerceptionModel, interactions: list[Interaction], steps: int = FinetuneRecipe.steps, lr: float = FinetuneRecipe.lr,
+             seed: int = 0, progress: Callable[[int, int, float], None] | None = None, regulariser: str = FinetuneRecipe.regulariser,
+             reg_weight: float = FinetuneRecipe.reg_weight, invalid_negatives: bool = FinetuneRecipe.invalid_negatives,
+             push_weight: float = FinetuneRecipe.push_weight, push_margin: float = 0.5) -> PerceptionModel:
     """A new model adapted on ``interactions`` (successes and failures); ``model`` is not
     modified. ``progress(step, steps, loss)`` is called after each step; the other options
     are the recipe's (see the module docstring)."""

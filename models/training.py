@@ -25,6 +25,7 @@ from typing import Callable
 import numpy as np
 import torch
 
+from biadapt.configuration import TrainSettings
 from models.batch import Encoded, FeatureCache, encode_trials
 from models.data import InteractionSet
 from models.losses import critic_loss, proposal_loss, reconstruction_error
@@ -37,16 +38,16 @@ StepFn = Callable[..., tuple[torch.Tensor, dict[str, float]]]  # (model, data, t
 
 @dataclass(frozen=True)
 class TrainConfig:
-    epochs: int = 40  # phase 1, before early stopping
-    c1_steps: int = 2000  # phase 2 optimizer steps (C1 on a frozen backbone)
-    affordance_steps: int = 2000  # phase 3 optimizer steps (affordance heads)
-    eval_every: int = 100  # steps between validations in phases 2 and 3
+    epochs: int = TrainSettings.epochs  # phase 1, before early stopping
+    c1_steps: int = TrainSettings.c1_steps  # phase 2 optimizer steps (C1 on a frozen backbone)
+    affordance_steps: int = TrainSettings.affordance_steps  # phase 3 optimizer steps (affordance heads)
+    eval_every: int = TrainSettings.eval_every  # steps between validations in phases 2 and 3
     batch_obs: int = 8  # observations per batch (one backbone pass each)
     max_trials_per_obs: int = 16
     lr: float = 1e-3
     weight_decay: float = 1e-5
     val_fraction: float = 0.15  # share of the training instances held out for selection
-    patience: int = 6  # validations without a better ranking before a phase stops
+    patience: int = TrainSettings.patience  # validations without a better ranking before a phase stops
     seed: int = 0
     completion_points: int = 8  # candidate p2 when scoring how well M2 completes a u1
     completion_samples: int = 8  # A2 samples per candidate p2

@@ -55,6 +55,7 @@ def propose_command(
     observation: Path = typer.Option(..., exists=True, dir_okay=False, help="Observation file (.npz, from biadapt observe)."),
     server: str = typer.Option(..., help="URL of a running Bi-Adapt server."),
     task: str = typer.Option("uncapping", help="Task whose active version answers."),
+    version: str = typer.Option(None, help="Checkpoint version that answers instead of the task's active one."),
     token: str = typer.Option(None, envvar="BIADAPT_TOKEN", help="Bearer token, if the server wants one."),
     contacts: str = typer.Option("mapped", help="mapped: contacts from /map (the supporting set); affordance: the networks' own."),
     show: Path = typer.Option(None, help="Draw the cloud with both proposed grippers into this PNG."),
@@ -63,14 +64,13 @@ def propose_command(
 ) -> None:
     """Two gripper actions for an observation from a server: /map then /propose, the best pair printed (and drawn)."""
     from biadapt.observation import Observation
-    from client import BiAdaptClient
+    from client import BiAdaptClient, map_then_propose
 
     if contacts not in ("mapped", "affordance"):
         raise typer.BadParameter(f"expected mapped or affordance, got {contacts!r}", param_hint="--contacts")
     obs = Observation.load(observation).robot_view()
     with BiAdaptClient(server, token=token) as client:
-        candidates = client.map_observation(obs, task, seed=seed).candidates() if contacts == "mapped" else None
-        best = client.propose(obs.points, task, candidates=candidates, seed=seed).actions[0]
+        best = map_then_propose(client, obs, task, contacts == "mapped", seed=seed, version=version).ranked.actions[0]
     summary = {"task": task, "p1": best.p1.tolist(), "R1": best.R1.tolist(), "p2": best.p2.tolist(), "R2": best.R2.tolist(),
                "score": float(best.score)}
     if show is not None:

@@ -61,6 +61,7 @@ def main(
     from experiments.adaptation import InteractionLog, adapted_on, category_episodes, evaluate_version, explore, exploration_summary
     from experiments.cells import novel_categories
     from sim_harness.env import BimanualEnv
+    from sim_harness.methods import OURS
     from sim_harness.progress import progress_bar
     from sim_harness.serving import local_server
 
@@ -89,7 +90,8 @@ def main(
                 logs = {}
                 for split, seed in (("train", adapt.seed), ("validation", val_seed)):
                     logs[split] = InteractionLog(out / "loops" / task / category / split)
-                    loop_rows = explore(client, env, task, "mapped", dataclasses.replace(adapt, seed=seed), logs[split], category)
+                    loop_rows = explore(client, env, task, "mapped", dataclasses.replace(adapt, seed=seed), logs[split], category,
+                                        version=base_names[task])
                     loops[f"{task}/{category}/{split}"] = exploration_summary(loop_rows)
                     update(len(rows) + 1, f"{task}/{category} {split} loop")
                 records, held_out = logs["train"].records(adapt.budget), logs["validation"].records(adapt.budget)
@@ -98,13 +100,12 @@ def main(
                     version, meta = base_names[task], {}
                     if r is not None:
                         version = f"sweep-{task}-{adapted_on(task, category)}-{i}"
-                        client.activate(base_names[task])
                         extra = {k: r[k] for k in ("regulariser", "reg_weight", "invalid_negatives", "push_weight")}
                         job = client.adapt(adapted_on(task, category), task, records, steps=r["steps"], lr=r["lr"], seed=adapt.seed, name=version,
-                                           activate=False, recipe=extra, validation=held_out)
+                                           activate=False, recipe=extra, validation=held_out, base=base_names[task])
                         client.wait_adapt(job.job_id, timeout=3600)
                         meta = client.checkpoint(version).checkpoint.meta
-                    results = evaluate_version(url, client, env, version, "ours", plan) if plan else []
+                    results = evaluate_version(url, env, version, OURS.name, plan) if plan else []
                     summary = rate_summary(sum(bool(x["success"]) for x in results), len(results))
                     rows.append({"task": task, "category": category, "recipe": r, "critics": meta.get("critics"),
                                  "rate": 100 * summary["success_rate"], "ci95": [100 * x for x in summary["ci95"]], "n": len(results),

@@ -80,7 +80,7 @@ def _added_sources(base, req: schemas.AdaptRequest) -> list:
 
 def start(engine: Engine, runner: JobRunner, req: schemas.AdaptRequest) -> JobState:
     task = validation.task_name(req.task)
-    base = engine.model_for(task)
+    base = engine.model_for(task, req.base, "base")
     records = _interactions(req.interactions, task)
     held_out = _interactions(req.validation, task, "validation") if req.validation else None
     sources = _added_sources(base, req)

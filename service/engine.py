@@ -4,13 +4,15 @@ supporting sets.
 
 Requests take a reference to a task's ``Loaded`` once and use it to the end, so swapping in
 a new version (a single dict assignment, after the new model is fully loaded) never mixes
-versions within a request and never blocks readers.
+versions within a request and never blocks readers.  A request may also name a version that
+is not active (``version`` on /map and /propose); the last few of those stay loaded.
 """
 
 from __future__ import annotations
 
 import logging
 import threading
+from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -21,6 +23,8 @@ from service.settings import ServiceSettings
 from service.store import VersionStore
 
 log = logging.getLogger("biadapt.service")
+
+NAMED_VERSIONS_KEPT = 4  # inactive versions that requests named, kept loaded (least recently used leaves first)
 
 
 def load_model(path, what: str, field: str) -> Any:
@@ -74,6 +78,8 @@ class Engine:
         self._supporting: dict[str, Any] = {}
         self._supporting_lock = threading.Lock()
         self._extended: dict[tuple[str, str], Any] = {}  # (task, version) -> supporting set + the version's sources
+        self._named: OrderedDict[tuple[str, float], Loaded] = OrderedDict()  # (name, created) -> a named, inactive version
+        self._named_lock = threading.Lock()
         self.start_problems: list[str] = []  # what start() skipped, shown by /readyz
 
     def start(self) -> None:
@@ -108,10 +114,37 @@ class Engine:
     def active(self) -> dict[str, str]:
         return {task: loaded.name for task, loaded in sorted(self._loaded.items())}
 
-    def model_for(self, task: str) -> Loaded:
-        loaded = self._loaded.get(task)
+    def model_for(self, task: str, version: str | None = None, field: str = "version") -> Loaded:
+        """The version that answers a request for ``task``: ``version`` if it names one, else the task's active version
+        (errors about the named one name the request's ``field``)."""
+        loaded = self.answering(task, version, field)
         if loaded is None:
             raise ApiError(503, f"not available: no active checkpoint for task {task!r}; import or adapt one, then POST /checkpoint/{{name}}/activate", "task")
+        return loaded
+
+    def answering(self, task: str, version: str | None = None, field: str = "version") -> Loaded | None:
+        """As ``model_for``, but None when no version is named and the task has none active."""
+        if version is None:
+            return self._loaded.get(task)
+        loaded = next((active for active in self._loaded.values() if active.name == version), None) or self._named_version(version, field)
+        if loaded.task != task:
+            raise ApiError(422, f"{field}: version {version!r} is a {loaded.task} checkpoint; the request is for {task}", field)
+        return loaded
+
+    def _named_version(self, name: str, field: str) -> Loaded:
+        try:
+            key = (name, self.store.get(name).created)  # a deleted and re-imported name is loaded again
+            with self._named_lock:
+                if key in self._named:
+                    self._named.move_to_end(key)
+                    return self._named[key]
+            loaded = self._load(name)
+        except ApiError as err:  # the store's errors are about "name"; here the field is the request's
+            raise ApiError(err.status, f"{field}: {err.message}", field) from None
+        with self._named_lock:
+            self._named[key] = loaded
+            while len(self._named) > NAMED_VERSIONS_KEPT:
+                self._named.popitem(last=False)
         return loaded
 
     # -- changing the active version
@@ -134,11 +167,10 @@ class Engine:
             return loaded
 
     # -- supporting sets, one per task, loaded on first use
-    def sources_for(self, task: str) -> Any:
-        """What /map maps from for ``task``: the task's supporting set plus the sources its
-        active version added (so activating or rolling back a version switches its contacts
-        with its weights)."""
-        loaded = self._loaded.get(task)
+    def sources_for(self, task: str, loaded: Loaded | None) -> Any:
+        """What /map maps from for ``task``: the task's supporting set plus the sources that
+        ``loaded`` (the version answering, by default the active one) added, so activating or
+        rolling back a version switches its contacts with its weights."""
         if loaded is None or loaded.added_sources is None:
             return self.supporting_set(task)
         try:
@@ -148,7 +180,8 @@ class Engine:
         with self._supporting_lock:
             key = (task, loaded.name)
             if key not in self._extended:
-                for stale in [k for k in self._extended if k[0] == task]:  # one per task: the active version's
+                kept = set(self.active().values()) | {name for name, _ in self._named}
+                for stale in [k for k in self._extended if k[1] not in kept]:  # versions no longer active or named lately
                     del self._extended[stale]
                 self._extended[key] = base.extended(loaded.added_sources)
             return self._extended[key]

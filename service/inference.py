@@ -27,7 +27,7 @@ def propose(engine: Engine, req: schemas.ProposeRequest) -> schemas.ProposeRespo
     candidates = None
     if req.candidates is not None:
         candidates = validation.float_array(req.candidates, "candidates", shape=(None, 2, 3), min_rows=1)
-    loaded = engine.model_for(task)
+    loaded = engine.model_for(task, req.version)
     fn = modelapi.resolve("propose")
     actions = _call_model(fn, loaded.model, points, task, candidates=candidates, n_samples=req.n_samples, top_k=req.top_k, seed=req.seed,
                           orientations=req.orientations)
@@ -101,14 +101,14 @@ def map_contacts(engine: Engine, req: schemas.MapRequest) -> schemas.MapResponse
     target, built = target_observation(req)
     if req.k * (1 + req.perturbations) > 64:
         raise bad_input("perturbations", f"k * (1 + perturbations) is at most 64; got {req.k} * {1 + req.perturbations}")
-    # the request's sources, else the supporting set with what the active version added
-    sources = explicit_sources(req.sources, "sources") if req.sources is not None else engine.sources_for(task)
+    answering = engine.answering(task, req.version)
+    # the request's sources, else the supporting set with what the answering version added
+    sources = explicit_sources(req.sources, "sources") if req.sources is not None else engine.sources_for(task, answering)
     fn, spread = modelapi.resolve("map_contacts"), modelapi.resolve("candidate_spread")
     pairs = _call_model(fn, engine.backbone, target, sources, task=task, k=req.k, distinct_by=req.distinct_by,
                         nms_radius=req.nms_radius, perturbations=req.perturbations, seed=req.seed)
-    loaded = engine.active().get(task)
     return schemas.MapResponse(
-        version=loaded,
+        version=None if answering is None else answering.name,
         active=engine.active(),
         backbone=engine.backbone_label,
         pairs=[

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import typer
 
+from biadapt.configuration import CollectSettings
 from biadapt.tasks import TASK_NAMES
 from sim_harness.pool import BACKENDS, Backend
 from sim_harness.progress import progress_bar, stderr
@@ -56,11 +57,11 @@ def collect_command(
     task: TaskName = typer.Option(..., help="Task to collect interactions for."),
     out: Path = typer.Option(..., help="Dataset directory (created, or resumed/appended)."),
     split: Split = typer.Option(Split.train, help="Which instances to use."),
-    n: int = typer.Option(1000, min=1, help="Total interactions wanted in the dataset."),
-    workers: int = typer.Option(1, min=1, help="Workers (processes or Ray actors; each keeps its own scene)."),
+    n: int = typer.Option(CollectSettings.n_interactions, min=1, help="Total interactions wanted in the dataset."),
+    workers: int = typer.Option(CollectSettings.workers, min=1, help="Workers (processes or Ray actors; each keeps its own scene)."),
     backend: BackendName = backend_option(),
     ray_address: str = ray_address_option(),
-    per_state: int = typer.Option(20, min=1, help="Interactions per rendered object state."),
+    per_state: int = typer.Option(CollectSettings.interactions_per_state, min=1, help="Interactions per rendered object state."),
     seed: int = typer.Option(0, help="Seed of the whole collection."),
     dual_check: bool = typer.Option(True, help="Relabel successes that one hand alone achieves."),
     depth_noise: bool = depth_noise_option(),
@@ -116,12 +117,12 @@ def eval_command(
     ids = _use_instances_and_splits(instances, splits)
     from contextlib import nullcontext
 
-    from sim_harness.evaluate import SCRIPTED_POLICIES, PolicySpec, evaluate
+    from contract.bundle import BUNDLE_FILES
+    from sim_harness.env import robot_env_config
+    from sim_harness.evaluate import PolicySpec, evaluate
+    from sim_harness.methods import LEARNED_POLICIES, SCRIPTED_POLICIES
     from sim_harness.pool import engine_session
     from sim_harness.serving import local_server
-
-    from contract.bundle import BUNDLE_FILES
-    from sim_harness.remote_policy import LEARNED_POLICIES
 
     if policy not in (*SCRIPTED_POLICIES, *LEARNED_POLICIES):
         raise typer.BadParameter(f"unknown policy {policy!r}; expected {', '.join((*SCRIPTED_POLICIES, *LEARNED_POLICIES))}",
@@ -144,7 +145,7 @@ def eval_command(
         for name in tasks:
             with progress_bar(f"eval {policy} {name}/{split.value}", total=episodes) as update:
                 result = evaluate(spec, name, split.value, episodes, workers=workers, seed=seed, progress=lambda d, t: update(d),
-                                  dual_check=dual_check, backend=engine, depth_noise=depth_noise, instances=ids)
+                                  env=robot_env_config(depth_noise, dual_check), backend=engine, instances=ids)
             lo, hi = result["ci95"]
             stderr.print(f"{policy} {name} {split.value}: {100 * result['success_rate']:.1f}% of {result['episodes']} "
                          f"(95% CI {100 * lo:.1f}-{100 * hi:.1f}), {result['valid']} valid")
@@ -189,7 +190,7 @@ def demo_command(
 ) -> None:
     """A scripted policy on every task's held-out training instances: a table, a chart, and a picture of both hands at their contact points (the second half of make demo)."""
     from sim_harness.demo import run_demo
-    from sim_harness.evaluate import SCRIPTED_POLICIES
+    from sim_harness.methods import SCRIPTED_POLICIES
 
     if policy not in SCRIPTED_POLICIES:
         raise typer.BadParameter(f"unknown policy {policy!r}; expected {', '.join(SCRIPTED_POLICIES)}", param_hint="--policy")

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from biadapt.configuration import CollectSettings
 from biadapt.tasks import get_task, pull_direction_world
 from sim_harness.assets.instances import file_safe
 from sim_harness.dataset import DatasetWriter
@@ -28,9 +29,9 @@ from sim_harness.sampling import SamplingConfig, sample_interaction
 class CollectConfig:
     task: str
     split: str = "train"
-    n_interactions: int = 1000
-    interactions_per_state: int = 20
-    workers: int = 1
+    n_interactions: int = CollectSettings.n_interactions
+    interactions_per_state: int = CollectSettings.interactions_per_state
+    workers: int = CollectSettings.workers
     seed: int = 0
     dual_check: bool = True
     sampling: SamplingConfig = SamplingConfig()

@@ -20,7 +20,8 @@ SPLIT = "train-test"
 
 
 def run_demo(out: Path, episodes: int = 20, workers: int = 2, seed: int = 0, policy: str = "heuristic") -> dict:
-    from sim_harness.evaluate import SCRIPTED_POLICIES, PolicySpec, evaluate
+    from sim_harness.evaluate import PolicySpec, evaluate
+    from sim_harness.methods import SCRIPTED_POLICIES
 
     if policy not in SCRIPTED_POLICIES:
         raise ValueError(f"policy must be one of {', '.join(SCRIPTED_POLICIES)}, got {policy!r}")

@@ -38,6 +38,12 @@ class EnvConfig:
     render: bool = True  # False: no camera, reset returns no observation (scripted policies, physics checks)
 
 
+def robot_env_config(depth_noise: bool = False, dual_check: bool = True) -> EnvConfig:
+    """The environment the robot observes in, from the switches of the command line and the
+    experiment config (the one place they become an ``EnvConfig``)."""
+    return EnvConfig(dual_check=dual_check, depth_noise=DepthNoise() if depth_noise else None)
+
+
 class BimanualEnv:
     def __init__(self, config: EnvConfig = EnvConfig()):
         self.config = config

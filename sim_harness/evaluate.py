@@ -7,11 +7,17 @@ comes with the Wilson 95% interval; the share of valid trials is reported beside
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from biadapt.stats import rate_summary
+from sim_harness.methods import HEURISTIC, ORACLE, SCRIPTED_POLICIES
 from sim_harness.pool import Backend, make_pool
+
+if TYPE_CHECKING:
+    from sim_harness.env import EnvConfig
 
 
 @dataclass(frozen=True)
@@ -38,17 +44,15 @@ class PolicySpec:
 
     name: str  # a scripted policy (SCRIPTED_POLICIES) | a learned policy served by a server
     server_url: str | None = None
-
-
-SCRIPTED_POLICIES = ("heuristic", "oracle")  # read the simulator: no server, no checkpoint
+    version: str | None = None  # the checkpoint that answers a learned policy (None: the task's active one)
 
 
 def build_policy(spec: PolicySpec):
-    if spec.name == "heuristic":
+    if spec.name == HEURISTIC.name:
         from sim_harness.heuristic import HeuristicPolicy
 
         return HeuristicPolicy()
-    if spec.name == "oracle":
+    if spec.name == ORACLE.name:
         from sim_harness.oracle import OraclePolicy
 
         return OraclePolicy()
@@ -57,15 +61,36 @@ def build_policy(spec: PolicySpec):
     return RemotePolicy(spec)
 
 
-class _EvalWorker:
-    def __init__(self, spec: PolicySpec, dual_check: bool, depth_noise: bool = False):
-        from sim_harness.depth_noise import DepthNoise
-        from sim_harness.env import BimanualEnv, EnvConfig
+class EvalWorker:
+    """Per-worker state of evaluation: one environment, and each policy it was asked for,
+    built on first use (the pipeline's cells share a worker across policies and versions)."""
 
-        # Scripted policies read the simulator, not the camera: no picture to render.
-        self.env = BimanualEnv(EnvConfig(dual_check=dual_check, depth_noise=DepthNoise() if depth_noise else None,
-                                         render=spec.name not in SCRIPTED_POLICIES))
-        self.policy = build_policy(spec)
+    def __init__(self, env: EnvConfig):
+        from sim_harness.env import BimanualEnv
+
+        self.env = BimanualEnv(env)
+        self.policies: dict[PolicySpec, object] = {}
+
+    def run(self, spec: PolicySpec, episode: Episode) -> dict:
+        if spec not in self.policies:
+            self.policies[spec] = build_policy(spec)
+        return run_episode(self.env, self.policies[spec], episode)
+
+
+class EvalWorkerInit:
+    """Module-level callable (lambdas do not pickle into spawned workers)."""
+
+    def __init__(self, env: EnvConfig):
+        self.env = env
+
+    def __call__(self) -> EvalWorker:
+        return EvalWorker(self.env)
+
+
+def run_item(worker: EvalWorker, item: tuple[object, PolicySpec, Episode]) -> tuple[object, dict]:
+    """A pool's work item ``(tag, spec, episode)``: the tag comes back with the episode's row."""
+    tag, spec, episode = item
+    return tag, worker.run(spec, episode)
 
 
 def run_episode(env, policy, episode: Episode) -> dict:
@@ -79,26 +104,29 @@ def run_episode(env, policy, episode: Episode) -> dict:
     return {"index": episode.index, "instance_id": episode.instance_id, "seed": episode.seed, **info}
 
 
-def _run_in_worker(worker: _EvalWorker, episode: Episode) -> dict:
-    return run_episode(worker.env, worker.policy, episode)
-
-
 def evaluate(spec: PolicySpec, task: str, split: str, n: int, workers: int = 1, seed: int = 0,
-             progress: Callable[[int, int], None] | None = None, dual_check: bool = True,
-             backend: Backend = Backend(), depth_noise: bool = False, instances: list[str] | None = None) -> dict:
+             progress: Callable[[int, int], None] | None = None, env: EnvConfig | None = None,
+             backend: Backend = Backend(), instances: list[str] | None = None) -> dict:
+    """``spec`` on the split's seeded episode list, in ``env`` (default ``EnvConfig()``;
+    scripted policies read the simulator, not the camera, so their environment renders nothing)."""
+    from sim_harness.env import EnvConfig
+
+    env = env or EnvConfig()
+    if spec.name in SCRIPTED_POLICIES:
+        env = dataclasses.replace(env, render=False)
     episodes = plan_episodes(task, split, n, seed, instances)
-    pool = make_pool(_WorkerFactory(spec, dual_check, depth_noise), _run_in_worker, workers, backend)
+    pool = make_pool(EvalWorkerInit(env), run_item, workers, backend)
     results = []
     try:
-        for result in pool.imap_unordered(episodes):
+        for _, result in pool.imap_unordered([(None, spec, e) for e in episodes]):
             results.append(result)
             if progress:
                 progress(len(results), len(episodes))
     finally:
         pool.close()
     results.sort(key=lambda r: r["index"])
-    return summarise(results) | {"policy": spec.name, "task": task, "split": split, "seed": seed, "dual_check": dual_check,
-                                 "depth_noise": depth_noise,
+    return summarise(results) | {"policy": spec.name, "task": task, "split": split, "seed": seed, "dual_check": env.dual_check,
+                                 "depth_noise": env.depth_noise is not None,
                                  "results": results}
 
 
@@ -110,13 +138,3 @@ def summarise(results: list[dict]) -> dict:
         if r["invalid_reason"]:
             reasons[r["invalid_reason"]] = reasons.get(r["invalid_reason"], 0) + 1
     return rate_summary(successes, len(results)) | {"valid": valid, "invalid_reasons": reasons}
-
-
-class _WorkerFactory:
-    """Module-level callable (lambdas do not pickle into spawned workers)."""
-
-    def __init__(self, spec: PolicySpec, dual_check: bool, depth_noise: bool = False):
-        self.spec, self.dual_check, self.depth_noise = spec, dual_check, depth_noise
-
-    def __call__(self) -> _EvalWorker:
-        return _EvalWorker(self.spec, self.dual_check, self.depth_noise)

@@ -23,7 +23,7 @@ import numpy as np
 
 import sim_harness.primitive as primitive
 from experiments.compare import outcome_class
-from experiments.pipeline import robot_env
+from sim_harness.env import BimanualEnv, robot_env_config
 from sim_harness.evaluate import SCRIPTED_POLICIES, Episode, PolicySpec, build_policy, run_episode
 
 run, key, question = Path(sys.argv[1]), sys.argv[2], sys.argv[3]
@@ -80,7 +80,7 @@ with serving() as (url, token):
             bundles = list(run.glob(f"adapt/*/*/bundles/{version}.tar"))
             blob = bundles[0].read_bytes() if bundles else pack_checkpoint_dir(run / "models" / version)
             client.import_checkpoint(blob, version)
-    env, policy = robot_env(False), build_policy(PolicySpec(policy_name, url))
+    env, policy = BimanualEnv(robot_env_config()), build_policy(PolicySpec(policy_name, url))
     result = {"cell": key, "episodes": len(rows), wanted: len(chosen)}
     if question == "early-contact-off":
         if learned:

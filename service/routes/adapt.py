@@ -13,7 +13,7 @@ from service.routes.responses import AUTH_ERRORS, BODY_ERRORS, errors
 router = APIRouter(tags=["adaptation"])
 
 
-@router.post("/adapt", response_model=schemas.AdaptJobOut, status_code=202, responses=errors(*BODY_ERRORS, *AUTH_ERRORS, 409, 503),
+@router.post("/adapt", response_model=schemas.AdaptJobOut, status_code=202, responses=errors(*BODY_ERRORS, *AUTH_ERRORS, 404, 409, 503),
              dependencies=[Depends(require_token)], summary="Fine-tune on interaction results, in a worker process")
 def adapt(body: schemas.AdaptRequest, request: Request) -> schemas.AdaptJobOut:
     """Starts fine-tuning the task's active version on the trials; the result is stored as a

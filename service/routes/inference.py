@@ -9,7 +9,7 @@ from service import inference
 from service.routes.responses import BODY_ERRORS, errors
 
 router = APIRouter(tags=["inference"])
-ERRORS = errors(*BODY_ERRORS, 503)
+ERRORS = errors(*BODY_ERRORS, 404, 503)  # 404: a `version` the store does not hold
 
 
 @router.post("/map", response_model=schemas.MapResponse, responses=ERRORS, summary="Candidate contact pairs on a target image")

@@ -12,10 +12,11 @@ import threading
 import numpy as np
 import pytest
 
+from biadapt.tasks import TASK_NAMES
 from client import InteractionRecord
 from models.checkpoint import load_checkpoint, save_checkpoint
 from service.store import VersionStore
-from service_helpers import TASK, add_version, tiny_model
+from service_helpers import TASK, TOKEN, add_version, observation, tiny_model
 
 
 def test_activation_and_rollback(client, cloud, server):
@@ -133,3 +134,45 @@ def test_concurrent_activations_leave_a_consistent_pointer(server, client):
     on_disk = json.loads((server.settings.checkpoint_dir / "active.json").read_text())[TASK]
     assert client.checkpoints().active[TASK] == on_disk
     client.activate("v1")
+
+
+def test_requests_name_their_version_concurrently(client, cloud, server):
+    """Two users on two versions at once, through one real server: each request's version
+    answers it, whatever the other asks meanwhile, and the active version never moves."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from client import BadRequestError, BiAdaptClient, NotFoundError
+
+    def ask(version):
+        with BiAdaptClient(server.url, token=TOKEN, timeout=60) as own:
+            return own.propose(cloud, TASK, n_samples=4, top_k=2, seed=3, version=version)
+
+    alone = {v: ask(v) for v in ("v1", "v2")}
+    assert [alone[v].version for v in ("v1", "v2")] == ["v1", "v2"]
+    assert not np.array_equal(alone["v1"].actions[0].R1, alone["v2"].actions[0].R1), "two different models answer"
+    with ThreadPoolExecutor(4) as pool:
+        asked = ["v1", "v2"] * 6
+        answers = list(pool.map(ask, asked))
+    for version, answer in zip(asked, answers):
+        assert answer.version == version
+        assert np.array_equal(answer.actions[0].R1, alone[version].actions[0].R1) and np.array_equal(answer.actions[1].p2, alone[version].actions[1].p2)
+    default = client.propose(cloud, TASK, n_samples=4, top_k=2, seed=3)
+    assert default.version == "v1" and np.array_equal(default.actions[0].R1, alone["v1"].actions[0].R1)
+    assert client.checkpoints().active == {TASK: "v1"}, "naming a version activates nothing"
+    mapped = client.map_observation(observation(), TASK, k=1, version="v2")
+    assert mapped.version == "v2" and mapped.pairs
+
+    with pytest.raises(NotFoundError) as unknown:
+        client.propose(cloud, TASK, n_samples=4, top_k=1, version="no-such-version")
+    assert unknown.value.field == "version" and "no-such-version" in str(unknown.value)
+    with pytest.raises(NotFoundError) as unknown_map:
+        client.map_observation(observation(), TASK, k=1, version="no-such-version")
+    assert unknown_map.value.field == "version"
+    other_task = next(t for t in TASK_NAMES if t != TASK)
+    add_version(VersionStore(server.settings.checkpoint_dir, sweep=False), "other-task", tiny_model(task=other_task, seed=4))
+    try:
+        with pytest.raises(BadRequestError) as wrong_task:
+            client.propose(cloud, TASK, n_samples=4, top_k=1, version="other-task")
+        assert wrong_task.value.field == "version" and other_task in str(wrong_task.value)
+    finally:
+        client.delete_checkpoint("other-task")

@@ -1,0 +1,45 @@
+"""Settings that several packages spell, declared once and torch-free (LeRobot's
+``configuration_*.py`` habit): the experiment config embeds these, and the models' configs,
+the ``biadapt`` commands' options and the HTTP schemas take their defaults from here
+(``tests/test_settings_declared_once.py`` checks that none drifts).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+REGULARISERS = ("anchor", "l2", "none")  # what holds fine-tuned weights near the base (models/finetune.py)
+
+
+@dataclass(frozen=True)
+class CollectSettings:
+    """Offline collection (``biadapt collect``, the experiment's collect stage)."""
+
+    n_interactions: int = 2000  # random interactions per task on training instances
+    interactions_per_state: int = 20
+    workers: int = 1
+
+
+@dataclass(frozen=True)
+class TrainSettings:
+    """Training one task's Perception Module (``biadapt train``, the experiment's train stage)."""
+
+    epochs: int = 40  # phase 1 (backbone, M2, A1)
+    c1_steps: int = 2000  # optimizer steps of the C1 phase
+    affordance_steps: int = 2000  # optimizer steps of the affordance-head phase
+    eval_every: int = 100  # steps between held-out validations of those two phases
+    n_points: int = 1024
+    patience: int = 6  # validations without a better held-out AUC before a phase stops
+    threads: int = 2  # torch CPU threads (training, and the experiment's local server)
+
+
+@dataclass(frozen=True)
+class FinetuneRecipe:
+    """Few-shot fine-tuning (``/adapt``, ``models.finetune``, the adaptation loop's recipe)."""
+
+    steps: int = 100  # 0 keeps the base weights
+    lr: float = 1e-4
+    regulariser: str = "anchor"  # one of REGULARISERS
+    reg_weight: float = 1.0
+    invalid_negatives: bool = True  # invalid trials teach the critics as failures
+    push_weight: float = 0.0  # how hard proposals are pushed from failed orientations

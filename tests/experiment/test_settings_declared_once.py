@@ -1,0 +1,57 @@
+"""Each setting has one declaration (``biadapt.configuration``); every other place that
+spells it (a command's option, an HTTP schema, a model's config, a client method, the
+experiment config) must agree with it.  A second literal that drifts fails here."""
+
+import dataclasses
+import inspect
+
+from biadapt.configuration import CollectSettings, FinetuneRecipe, TrainSettings
+
+
+def _option_defaults(command) -> dict:
+    return {name: getattr(p.default, "default", p.default) for name, p in inspect.signature(command).parameters.items()}
+
+
+def _signature_defaults(fn) -> dict:
+    return {name: p.default for name, p in inspect.signature(fn).parameters.items() if p.default is not inspect.Parameter.empty}
+
+
+def test_training_settings_agree():
+    from experiments.config import ExperimentConfig
+    from models.cli import train_cmd
+    from models.training import TrainConfig
+
+    declared = dataclasses.asdict(TrainSettings())
+    assert ExperimentConfig("x").train == TrainSettings()
+    options = _option_defaults(train_cmd)
+    assert {k: options[k] for k in declared} == declared, "`biadapt train` options"
+    model_side = dataclasses.asdict(TrainConfig())
+    assert {k: model_side[k] for k in declared if k in model_side} == {k: v for k, v in declared.items() if k in model_side}
+
+
+def test_collection_settings_agree():
+    from sim_harness.cli import collect_command
+    from sim_harness.collect import CollectConfig
+
+    declared = CollectSettings()
+    assert CollectConfig(task="opening").n_interactions == declared.n_interactions
+    assert CollectConfig(task="opening").interactions_per_state == declared.interactions_per_state
+    options = _option_defaults(collect_command)
+    assert (options["n"], options["per_state"], options["workers"]) == (declared.n_interactions, declared.interactions_per_state,
+                                                                         declared.workers)
+
+
+def test_finetuning_settings_agree():
+    from client import BiAdaptClient
+    from contract.schemas import AdaptRequest
+    from experiments.adaptation import AdaptConfig
+    from models.finetune import finetune
+
+    declared = dataclasses.asdict(FinetuneRecipe())
+    schema = {k: AdaptRequest.model_fields[k].default for k in declared}
+    assert schema == declared, "/adapt's defaults"
+    loop = dataclasses.asdict(AdaptConfig())
+    assert {k: loop[k] for k in declared} == declared, "the adaptation loop's"
+    assert {k: v for k, v in _signature_defaults(finetune).items() if k in declared} == declared, "models.finetune's"
+    client_side = _signature_defaults(BiAdaptClient.adapt)
+    assert (client_side["steps"], client_side["lr"]) == (FinetuneRecipe.steps, FinetuneRecipe.lr), "the client's"
