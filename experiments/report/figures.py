@@ -1,0 +1,68 @@
+"""The report's figures (``table1.png``, ``efficiency.png``), drawn with matplotlib from
+``statistics``' summaries."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from experiments.cells import EFFICIENCY_METHODS
+from experiments.report.tables import LABELS
+
+
+def interval_error(summary: dict) -> list[float]:
+    """A summary's Wilson interval as matplotlib's (below, above) error bar; a bound can sit a
+    rounding error on the wrong side of the rate (at 0 or 100%), which matplotlib refuses."""
+    return [max(summary["rate"] - summary["ci95"][0], 0.0), max(summary["ci95"][1] - summary["rate"], 0.0)]
+
+
+def save_figure(fig, labelled_ax, ylabel: str, path: Path) -> None:
+    """The report's figures end alike: y label and legend on one panel, then a PNG."""
+    import matplotlib.pyplot as plt
+
+    labelled_ax.set_ylabel(ylabel)
+    labelled_ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def efficiency_figure(s: dict, exp, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    tasks, budgets = exp.config.tasks, list(exp.config.budgets)
+    fig, axes = plt.subplots(1, len(tasks), figsize=(3.4 * len(tasks), 3.2), squeeze=False)
+    for ax, task in zip(axes[0], tasks):
+        for method, colour in zip(EFFICIENCY_METHODS, ("#c44e52", "#4c72b0")):
+            points = s["efficiency"][method][task]
+            rates = [p["rate"] for p in points]
+            ax.plot(budgets, rates, "o-", color=colour, label=LABELS[method])
+            ax.fill_between(budgets, [p["ci95"][0] for p in points], [p["ci95"][1] for p in points], color=colour, alpha=0.15)
+            two_hands = [p["rate"] + 100 * p["relabelled"] / p["n"] for p in points]
+            ax.plot(budgets, two_hands, ":", color=colour, label=f"{LABELS[method]}, with dual-check relabels")
+        ax.set_title(f"{task} (n={points[0]['n']})", fontsize=10)
+        ax.set_xlabel("interaction budget")
+        ax.set_ylim(0, 100)
+    save_figure(fig, axes[0][0], "success on unseen novel instances (%)", path)
+
+
+def table1_figure(s: dict, exp, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    tasks, methods = exp.config.tasks, list(s["table1"])
+    width = 0.8 / len(methods)
+    fig, ax = plt.subplots(figsize=(1.6 * len(tasks) + 2, 3.2))
+    for k, m in enumerate(methods):
+        rates = np.array([s["table1"][m][t]["rate"] for t in tasks])
+        err = np.array([interval_error(s["table1"][m][t]) for t in tasks]).T
+        ax.bar(np.arange(len(tasks)) + k * width, rates, width, yerr=err, capsize=3, label=LABELS[m])
+    ax.set_xticks(np.arange(len(tasks)) + width * (len(methods) - 1) / 2, tasks)
+    ax.set_ylim(0, 100)
+    ax.set_title("Unseen instances of novel categories (95% CI)")
+    save_figure(fig, ax, "success rate (%)", path)
