@@ -20,7 +20,6 @@ from biadapt.configuration import CollectSettings
 from biadapt.tasks import get_task, pull_direction_world
 from sim_harness.assets.instances import file_safe
 from sim_harness.dataset import DatasetWriter
-from sim_harness.depth_noise import DepthNoise
 from sim_harness.pool import Backend, make_pool
 from sim_harness.sampling import SamplingConfig, sample_interaction
 
@@ -76,9 +75,9 @@ def _init_env():
 
 def run_state(env, job: StateJob):
     """Worker function: reset once, then ``job.n`` random interactions."""
-    import dataclasses
+    from sim_harness.env import robot_env_config
 
-    env.config = dataclasses.replace(env.config, dual_check=job.dual_check, depth_noise=DepthNoise() if job.depth_noise else None)
+    env.config = robot_env_config(job.depth_noise, job.dual_check)  # the switches travel as booleans: dataset.json records them
     observation, _ = env.reset(seed=job.state_seed, options={"object": job.instance_id, "task": job.task})
     obs_id = f"{file_safe(job.instance_id)}-s{job.state_seed}"  # names a file: partnet:Box/1 -> partnet_Box_1
     records = []
