@@ -23,17 +23,18 @@ from typing import TYPE_CHECKING
 
 from biadapt.tasks import get_task
 from experiments.adaptation import ADAPTED_PARTS, CONTACT_SOURCES, adapted_name
+from sim_harness.methods import DUALAFFORD, HEURISTIC, M_WHERE2ACT, METHODS, ORACLE, OURS
 
 if TYPE_CHECKING:
     from experiments.config import ExperimentConfig
 
-TABLE1_METHODS = ("heuristic", "m-where2act", "dualafford", "ours")
+TABLE1_METHODS = tuple(m.name for m in (HEURISTIC, M_WHERE2ACT, DUALAFFORD, OURS))
 # Rows that read simulator knowledge a robot lacks: reported below a rule, never as a method.
 TABLE1_ORACLES = ("oracle-grasps",)  # each object's annotated grasps (the `oracle` policy)
 TABLE2_VARIANTS = ("ours-wo-at", "ours-wo-fa", "ours", "ours-wo-as", "ours-wo-ft")
 TABLE2_SPLITS = ("train-test", "novel-seen", "novel-unseen")
-EFFICIENCY_METHODS = ("ours", "dualafford")
-PAPER_TABLE1 = {"ours": [70.00, 67.00, 61.62, 61.12, 59.00], "dualafford": [33.50, 21.90, 19.60, 25.50, 35.00]}
+EFFICIENCY_METHODS = (OURS.name, DUALAFFORD.name)
+PAPER_TABLE1 = {OURS.name: [70.00, 67.00, 61.62, 61.12, 59.00], DUALAFFORD.name: [33.50, 21.90, 19.60, 25.50, 35.00]}
 PAPER_TASK_ORDER = ("unfolding", "opening", "uncapping", "closing", "capping")
 
 
@@ -58,25 +59,27 @@ class Cell:
 
 def table1_cell(method: str, task: str, budget: int) -> Cell:
     if method == "oracle-grasps":
-        return Cell("oracle", "none", 0, task, "novel-unseen")
-    model = {"heuristic": "none", "m-where2act": "m2a", "dualafford": "base", "ours": "mapped"}[method]
+        return Cell(ORACLE.name, "none", 0, task, "novel-unseen")
+    m = METHODS[method]  # the scripted ones answer alone; Ours is adapted on its mapped contacts; the rest is their network
+    model = "none" if m.scripted else "mapped" if m is OURS else m.network
     return Cell(method, model, budget if model == "mapped" else 0, task, "novel-unseen")
 
 
 def table2_cell(variant: str, task: str, split: str, budget: int) -> Cell:
+    ours, dualafford = OURS.name, DUALAFFORD.name
     if split == "train-test":  # before any adaptation: one cell shared by the rows
-        return Cell("ours", "base", 0, task, split)
-    return {"ours-wo-at": Cell("dualafford", "affordance", budget, task, split),
-            "ours-wo-fa": Cell("ours", "base", 0, task, split),
-            "ours": Cell("ours", "mapped", budget, task, split),
-            "ours-wo-as": Cell("ours", "mapped-weights", budget, task, split),
-            "ours-wo-ft": Cell("ours", "mapped-sources", budget, task, split)}[variant]
+        return Cell(ours, "base", 0, task, split)
+    return {"ours-wo-at": Cell(dualafford, "affordance", budget, task, split),
+            "ours-wo-fa": Cell(ours, "base", 0, task, split),
+            "ours": Cell(ours, "mapped", budget, task, split),
+            "ours-wo-as": Cell(ours, "mapped-weights", budget, task, split),
+            "ours-wo-ft": Cell(ours, "mapped-sources", budget, task, split)}[variant]
 
 
 def efficiency_cell(method: str, task: str, budget: int) -> Cell:
     if budget == 0:
         return Cell(method, "base", 0, task, "novel-unseen")
-    return Cell(method, "mapped" if method == "ours" else "affordance", budget, task, "novel-unseen")
+    return Cell(method, METHODS[method].contacts, budget, task, "novel-unseen")
 
 
 def planned_cells(config: ExperimentConfig) -> dict[Cell, int]:
