@@ -10,9 +10,9 @@ from typing import Any, Generic, TypeVar, cast
 import httpx
 import numpy as np
 
-from client import schemas
 from client.results import CandidatePair, InteractionRecord, MapResult, ProposeResult
-from client.wire import encode_array
+from contract import schemas
+from contract.wire import encode_array
 
 T = TypeVar("T")
 
@@ -65,6 +65,7 @@ def map_contacts(
     sources: Sequence[schemas.ExplicitSource] | None,
     seed: int,
     perturbations: int = 0,
+    version: str | None = None,
 ) -> Call[MapResult]:
     body = schemas.MapRequest(
         rgb=encode_array(np.asarray(rgb, dtype=np.uint8)),
@@ -78,6 +79,7 @@ def map_contacts(
         perturbations=perturbations,
         seed=seed,
         sources=None if sources is None else list(sources),
+        version=version,
     )
     def parse(r: httpx.Response) -> MapResult:
         return MapResult.from_wire(schemas.MapResponse.model_validate_json(r.content))
@@ -143,6 +145,7 @@ def propose(
     top_k: int,
     seed: int,
     orientations: int = 1,
+    version: str | None = None,
 ) -> Call[ProposeResult]:
     if candidates is not None and not isinstance(candidates, np.ndarray):
         candidates = np.array([[c.p1, c.p2] for c in candidates], dtype=np.float32).reshape(-1, 2, 3)
@@ -154,6 +157,7 @@ def propose(
         top_k=top_k,
         seed=seed,
         orientations=orientations,
+        version=version,
     )
     def parse(r: httpx.Response) -> ProposeResult:
         return ProposeResult.from_wire(schemas.ProposeResponse.model_validate_json(r.content))
@@ -173,6 +177,7 @@ def adapt(
     recipe: dict | None = None,
     validation: Sequence[InteractionRecord] | None = None,
     sources: Sequence[schemas.ExplicitSource] | None = None,
+    base: str | None = None,
 ) -> Call[schemas.AdaptJobOut]:
     def wire(records: Sequence[InteractionRecord]) -> list[schemas.InteractionIn]:
         return [
@@ -190,7 +195,8 @@ def adapt(
 
     body = schemas.AdaptRequest(
         category=category, task=_task(task), interactions=wire(interactions), steps=steps, lr=lr, seed=seed, name=name, activate=activate,
-        validation=None if validation is None else wire(validation), sources=None if not sources else list(sources), **(recipe or {}),
+        validation=None if validation is None else wire(validation), sources=None if not sources else list(sources), base=base,
+        **(recipe or {}),
     )
     return Call("POST", "/adapt", _model(schemas.AdaptJobOut), json=body.model_dump(exclude_none=True))
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
-from client import schemas
+from contract import schemas
 from service import modelapi, validation
 from service.engine import Engine, load_model, load_version_dir
 from service.errors import ApiError
@@ -80,7 +80,7 @@ def _added_sources(base, req: schemas.AdaptRequest) -> list:
 
 def start(engine: Engine, runner: JobRunner, req: schemas.AdaptRequest) -> JobState:
     task = validation.task_name(req.task)
-    base = engine.model_for(task)
+    base = engine.model_for(task, req.base, "base")
     records = _interactions(req.interactions, task)
     held_out = _interactions(req.validation, task, "validation") if req.validation else None
     sources = _added_sources(base, req)

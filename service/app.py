@@ -13,7 +13,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.routing import Match
 
 import biadapt
-from client.schemas import ErrorBody
+from contract.schemas import ErrorBody
 from service.engine import Engine
 from service.errors import ApiError
 from service.jobs import JobRecords, JobRunner, ProcessJobRunner

@@ -18,10 +18,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from biadapt.configuration import CollectSettings
 from biadapt.tasks import get_task, pull_direction_world
 from sim_harness.assets.instances import file_safe
 from sim_harness.dataset import DatasetWriter
-from sim_harness.depth_noise import DepthNoise
 from sim_harness.pool import Backend, make_pool
 from sim_harness.primitive import action_fields
 from sim_harness.sampling import SamplingConfig, sample_interaction
@@ -34,9 +34,9 @@ if TYPE_CHECKING:
 class CollectConfig:
     task: str
     split: str = "train"
-    n_interactions: int = 1000
-    interactions_per_state: int = 20
-    workers: int = 1
+    n_interactions: int = CollectSettings.n_interactions
+    interactions_per_state: int = CollectSettings.interactions_per_state
+    workers: int = CollectSettings.workers
     seed: int = 0
     dual_check: bool = True
     sampling: SamplingConfig = SamplingConfig()
@@ -82,9 +82,10 @@ def _init_env():
 
 def run_state(env, job: StateJob):
     """Worker function: reset once, then ``job.n`` random interactions."""
+    from sim_harness.env import robot_env_config
     from sim_harness.recording import caption_of, record_step
 
-    env.config = dataclasses.replace(env.config, dual_check=job.dual_check, depth_noise=DepthNoise() if job.depth_noise else None)
+    env.config = robot_env_config(job.depth_noise, job.dual_check)  # the switches travel as booleans: dataset.json records them
     observation, _ = env.reset(seed=job.state_seed, options={"object": job.instance_id, "task": job.task})
     obs_id = f"{file_safe(job.instance_id)}-s{job.state_seed}"  # names a file: partnet:Box/1 -> partnet_Box_1
     records = []

@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 
 import sim_harness.primitive as primitive
-from experiments.pipeline import robot_env
 from experiments.report import outcome_class
+from sim_harness.env import BimanualEnv, robot_env_config
 from sim_harness.evaluate import SCRIPTED_POLICIES, Episode, PolicySpec, build_policy, run_episode
 from sim_harness.jsonl import read_json_lines
 
@@ -82,14 +82,14 @@ with serving() as (url, token):
     client = None
     if learned:
         from client import BiAdaptClient
-        from client.bundle import pack_checkpoint_dir
+        from contract.bundle import pack_checkpoint_dir
 
         client = BiAdaptClient(url, token=token, timeout=300.0)
         for version in sorted({r["version"] for r in chosen}):
             bundles = list(run.glob(f"adapt/*/*/bundles/{version}.tar"))
             blob = bundles[0].read_bytes() if bundles else pack_checkpoint_dir(run / "models" / version)
             client.import_checkpoint(blob, version)
-    env, policy = robot_env(False), build_policy(PolicySpec(policy_name, url))
+    env, policy = BimanualEnv(robot_env_config()), build_policy(PolicySpec(policy_name, url))
     result = {"cell": key, "episodes": len(rows), wanted: len(chosen)}
     if question == "early-contact-off":
         if learned:

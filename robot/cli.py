@@ -36,7 +36,7 @@ def observe_command(
     seed: int = typer.Option(0, help="Seed of the cloud's resampling."),
 ) -> None:
     """Build an observation from one real RGB-D frame with Open3D (cloud, voxel grid, outlier removal, normals)."""
-    from client.camera import CloudSettings, observation_from_rgbd
+    from robot.camera import CloudSettings, observation_from_rgbd
 
     try:
         observation = observation_from_rgbd(_image(rgb, "--rgb"), _image(depth, "--depth"), _matrix(intrinsics, (3, 3), "--intrinsics"),
@@ -54,6 +54,7 @@ def propose_command(
     observation: Path = typer.Option(..., exists=True, dir_okay=False, help="Observation file (.npz, from biadapt observe)."),
     server: str = typer.Option(..., help="URL of a running Bi-Adapt server."),
     task: str = typer.Option("uncapping", help="Task whose active version answers."),
+    version: str = typer.Option(None, help="Checkpoint version that answers instead of the task's active one."),
     token: str = typer.Option(None, envvar="BIADAPT_TOKEN", help="Bearer token, if the server wants one."),
     contacts: str = typer.Option("mapped", help="mapped: contacts from /map (the supporting set); affordance: the networks' own."),
     show: Path = typer.Option(None, help="Draw the cloud with both proposed grippers into this PNG."),
@@ -62,18 +63,17 @@ def propose_command(
 ) -> None:
     """Two gripper actions for an observation from a server: /map then /propose, the best pair printed (and drawn)."""
     from biadapt.observation import Observation
-    from client import BiAdaptClient
+    from client import BiAdaptClient, map_then_propose
 
     if contacts not in ("mapped", "affordance"):
         raise typer.BadParameter(f"expected mapped or affordance, got {contacts!r}", param_hint="--contacts")
     obs = Observation.load(observation).robot_view()
     with BiAdaptClient(server, token=token) as client:
-        candidates = client.map_observation(obs, task, seed=seed).candidates() if contacts == "mapped" else None
-        best = client.propose(obs.points, task, candidates=candidates, seed=seed).actions[0]
+        best = map_then_propose(client, obs, task, contacts == "mapped", seed=seed, version=version).ranked.actions[0]
     summary = {"task": task, "p1": best.p1.tolist(), "R1": best.R1.tolist(), "p2": best.p2.tolist(), "R2": best.R2.tolist(),
                "score": float(best.score)}
     if show is not None:
-        from client.figures import draw_grippers
+        from robot.figures import draw_grippers
 
         draw_grippers(obs, [(best.p1, best.R1), (best.p2, best.R2)], show, title=f"{task}: score {best.score:.2f}")
         typer.echo(f"figure written to {show}", err=True)
@@ -89,7 +89,7 @@ def bench_cloud_command(
 ) -> None:
     """Back-projection, normals and nearest-point snapping: numpy against Open3D (medians, same run), and the whole real-frame conversion."""
     from biadapt.observation import Observation
-    from client.bench import bench_cloud
+    from robot.bench import bench_cloud
 
     result = bench_cloud(Observation.load(observation) if observation else None, repeats)
     for key, value in result.items():

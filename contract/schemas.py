@@ -1,7 +1,8 @@
 """Request and response bodies of the HTTP API, shared by the client and the server.
 
-Pydantic models only (no torch, no fastapi), so the thin client can build and check them.
-Large arrays travel as :class:`~client.wire.WireArray`; short vectors and 3x3 matrices as
+Pydantic models only (no torch, no fastapi, no httpx): the server validates with them and
+the thin client builds them, so neither owns the contract.  Large arrays travel as
+:class:`~contract.wire.WireArray`; short vectors and 3x3 matrices as
 JSON lists (Python prints floats exactly, so these round-trip too).
 """
 
@@ -11,7 +12,9 @@ from typing import Annotated, Literal, TypeVar
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
 
-from client.wire import WireArray
+from biadapt.configuration import REGULARISERS, FinetuneRecipe
+from biadapt.tasks import TASK_NAMES
+from contract.wire import WireArray
 
 VERSION_NAME_PATTERN = r"^[A-Za-z0-9](\.?[A-Za-z0-9_-])*\.?$"
 VERSION_NAME_MAX = 64
@@ -19,8 +22,17 @@ VERSION_NAME_MAX = 64
 '..'), at most VERSION_NAME_MAX characters."""
 JOB_ID_PATTERN = r"^[0-9a-f]{32}$"
 
-TaskName = Literal["unfolding", "opening", "uncapping", "closing", "capping"]
-"""The five tasks (``biadapt.tasks.TASK_NAMES``; a test keeps the two equal), exactly."""
+RequestedVersion = Annotated[
+    str | None,
+    Field(pattern=VERSION_NAME_PATTERN, max_length=VERSION_NAME_MAX,
+          description="the checkpoint version that answers (one trained for the request's task); default: the task's active "
+          "version. Unknown: 404 naming `version`; another task's: 422"),
+]
+"""Lets a request name its version, so two users (or evaluations) can use two versions at
+once without switching the server-wide active one."""
+
+TaskName = Literal[TASK_NAMES]  # type: ignore[valid-type]
+"""The five tasks, exactly: derived from the one vocabulary, ``biadapt.tasks.TASK_NAMES``."""
 
 # Limits on the work one request may ask for (documented in docs/contracts.md; 422 beyond).
 MAX_POINTS = 262_144  # rows of a point cloud
@@ -67,7 +79,7 @@ class Served(BaseModel):
     Perception checkpoints are trained per task, so each task has its own active version.
     """
 
-    version: str | None = Field(default=None, description="active version for the request's task (null: none, or no task)")
+    version: str | None = Field(default=None, description="the version that answered: the one the request named, else the task's active one (null: none, or no task)")
     active: dict[str, str] = Field(default_factory=dict, description="task -> active checkpoint version")
     backbone: str = Field(description="correspondence backbone as name@version")
 
@@ -120,6 +132,7 @@ class MapRequest(_Body):
     n_points: int = Field(default=4096, ge=16, le=65536, description="size of the target cloud built from depth")
     seed: int = Field(default=0, ge=0)
     sources: list[ExplicitSource] | None = Field(default=None, max_length=MAX_SOURCES, description="explicit sources instead of the supporting set")
+    version: RequestedVersion = None  # whose added supporting-set sources /map maps from
 
     _bounded_images = field_validator("rgb", "depth", "mask")(_image_at_most)
 
@@ -165,6 +178,7 @@ class ProposeRequest(_Body):
     top_k: int = Field(default=5, ge=1, le=MAX_TOP_K)
     seed: int = Field(default=0, ge=0)
     orientations: int = Field(default=1, ge=1, le=16, description="best first-hand orientations kept per contact (each an action)")
+    version: RequestedVersion = None
 
     @field_validator("points")
     @classmethod
@@ -226,21 +240,24 @@ class AdaptRequest(_Body):
     category: str = Field(pattern=r"^[A-Za-z0-9_-]{1,64}$")
     task: TaskName
     interactions: list[InteractionIn] = Field(min_length=1, max_length=MAX_INTERACTIONS)
-    steps: int = Field(default=100, ge=0, le=100_000, description="0 keeps the base weights (e.g. to add sources alone)")
-    lr: float = Field(default=1e-4, gt=0, le=1.0)
+    steps: int = Field(default=FinetuneRecipe.steps, ge=0, le=100_000, description="0 keeps the base weights (e.g. to add sources alone)")
+    lr: float = Field(default=FinetuneRecipe.lr, gt=0, le=1.0)
     seed: int = Field(default=0, ge=0)
     sources: list[ExplicitSource] | None = Field(
         default=None, max_length=MAX_ADAPT_SOURCES,
         description="successful contacts on the novel category (object masks only): the new version adds them, after those "
         "its base added, to the task's supporting set, so /map also maps from them while it is active",
     )
-    regulariser: Literal["anchor", "l2", "none"] = Field(default="anchor", description="what holds the weights near the base (models/finetune.py)")
-    reg_weight: float = Field(default=1.0, ge=0.0, le=1e6)
-    invalid_negatives: bool = Field(default=True, description="invalid trials teach the critics as failures (else they are left out)")
-    push_weight: float = Field(default=0.0, ge=0.0, le=1e6, description="how hard the proposals are pushed away from failed orientations")
+    regulariser: Literal[REGULARISERS] = Field(default=FinetuneRecipe.regulariser,  # type: ignore[valid-type]
+                                               description="what holds the weights near the base (models/finetune.py)")
+    reg_weight: float = Field(default=FinetuneRecipe.reg_weight, ge=0.0, le=1e6)
+    invalid_negatives: bool = Field(default=FinetuneRecipe.invalid_negatives, description="invalid trials teach the critics as failures (else they are left out)")
+    push_weight: float = Field(default=FinetuneRecipe.push_weight, ge=0.0, le=1e6, description="how hard the proposals are pushed away from failed orientations")
     validation: list[InteractionIn] | None = Field(default=None, max_length=4096, description="held-out trials: the critics' AUC on them, before and after, goes into the result's meta")
     name: str | None = Field(default=None, pattern=VERSION_NAME_PATTERN, max_length=VERSION_NAME_MAX, description="version name of the result")
     activate: bool = Field(default=True, description="make the result active when training ends")
+    base: str | None = Field(default=None, pattern=VERSION_NAME_PATTERN, max_length=VERSION_NAME_MAX,
+                             description="the version to fine-tune (one trained for the task); default: the task's active version")
 
 
 JobStatus = Literal["queued", "running", "succeeded", "failed", "interrupted"]
