@@ -62,6 +62,18 @@ def steps_per_240hz_step(timestep: float) -> int:
     return k
 
 
+def approach_gap(step: int, config: PrimitiveConfig) -> float:
+    """Metres the fingertip centre's target is short of the contact point after approach step
+    ``step`` (0-based): ``standoff`` less one step's travel at first, ``-insertion`` at the end."""
+    return config.standoff - (config.standoff + config.insertion) * (step + 1) / config.approach_steps
+
+
+def contact_is_early(gap: float, config: PrimitiveConfig) -> bool:
+    """A touch ``gap`` metres short of the contact point is early (the trial is invalid) unless
+    the fingertips are within the last ``contact_margin`` of the approach."""
+    return gap > config.contact_margin
+
+
 @dataclass(frozen=True)
 class GripperAction:
     point: np.ndarray  # (3,) contact point, world
@@ -91,12 +103,11 @@ def run_primitive(sim: SimScene, task: str, actions: list[GripperAction | None],
     probe = StateProbe(sim)
     guard = _ContactGuard(sim, config)  # contacts exist only after a step: checked from step 1
 
-    free_steps = int(round(config.approach_steps * (config.standoff - config.contact_margin) / (config.standoff + config.insertion)))
     for i in range(config.approach_steps):
         for plan in plans:
             plan.move(plan.start, plan.grasp, (i + 1) / config.approach_steps, config.approach_steps * sim.physics.timestep)
         sim.step()
-        if i % config.contact_check_every == 0 and not guard.check(early=i < free_steps):
+        if i % config.contact_check_every == 0 and not guard.check(early=contact_is_early(approach_gap(i, config), config)):
             return guard.outcome(probe)
 
     for plan in plans:

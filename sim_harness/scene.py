@@ -18,6 +18,7 @@ from sim_harness.gripper import FlyingGripper
 
 TIMESTEP = 1.0 / 240.0
 PARKED = (np.array([0.0, 3.0, 1.5]), np.array([0.0, -3.0, 1.5]))  # hands out of the way
+OBJECT_LINK_DAMPING = 0.5  # linear and angular, on every link of the object
 
 
 @dataclass(frozen=True)
@@ -63,8 +64,8 @@ class SimScene:
         articulation = load_articulation(self.scene, asset)
         self._apply_solver(articulation)
         for link in articulation.get_links():
-            link.set_linear_damping(0.5)
-            link.set_angular_damping(0.5)
+            link.set_linear_damping(OBJECT_LINK_DAMPING)
+            link.set_angular_damping(OBJECT_LINK_DAMPING)
         (self.joint,) = articulation.get_active_joints()  # load_articulation allows exactly one
         if self.joint.name != asset.joint.name:
             raise ValueError(f"{asset.instance_id}: meta names joint {asset.joint.name!r}, the URDF {self.joint.name!r}")

@@ -148,6 +148,10 @@ def test_a_run_folder_is_not_resumed_on_another_harness(tmp_path):
     claim_run_dir(tmp_path / "new", config)
     claim_run_dir(tmp_path / "new", config)  # resumes
     assert json.loads((tmp_path / "new" / "harness.json").read_text()) == {"version": HARNESS_VERSION}
+    (tmp_path / "new" / "harness.json").write_text(json.dumps({"version": HARNESS_VERSION - 1}))
+    with pytest.raises(ValueError, match=f"started on harness {HARNESS_VERSION - 1}, this code is harness {HARNESS_VERSION}"):
+        claim_run_dir(tmp_path / "new", config)
     (tmp_path / "new" / "harness.json").unlink()
     with pytest.raises(ValueError, match=f"started on harness 1, this code is harness {HARNESS_VERSION}"):
         claim_run_dir(tmp_path / "new", config)
+    assert not (tmp_path / "new" / "harness.json").exists()  # a refusal does not rewrite the folder's harness
