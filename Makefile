@@ -3,7 +3,7 @@
 VENV := .venv
 PY := $(VENV)/bin/python
 
-.PHONY: demo test setup clean-cache wheelhouse docker-smoke
+.PHONY: demo test test-fast mutation setup clean-cache wheelhouse docker-smoke
 
 $(VENV)/.installed: pyproject.toml scripts/setup.sh scripts/setup_vulkan.sh
 	bash scripts/setup.sh
@@ -18,6 +18,17 @@ demo: $(VENV)/.installed
 
 test: $(VENV)/.installed
 	$(PY) -m pytest -q tests
+
+# The tests that build no SAPIEN scene and start no server or subprocess (docs/testing.md):
+# under two minutes. `make test` (what CI runs) is the whole suite.
+FAST := not scene and not server and not subprocess
+test-fast: $(VENV)/.installed
+	$(PY) -m pytest -q -m "$(FAST)" tests
+
+# Mutation testing of the success criteria and the primitive with the fast tier's harness
+# tests (docs/testing.md; tens of minutes on 2 cores, not part of `make test`).
+mutation: $(VENV)/.installed
+	PY=$(PY) bash scripts/mutation.sh
 
 clean-cache:
 	rm -rf cache

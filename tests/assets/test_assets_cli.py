@@ -1,6 +1,7 @@
 import json
 
 import numpy as np
+import pytest
 import typer
 from PIL import Image
 from typer.testing import CliRunner
@@ -27,6 +28,7 @@ def test_list_json_is_last_line():
     assert data["splits"]["unfolding"]["novel-seen"] == 3
 
 
+@pytest.mark.scene
 def test_build_and_show_render_a_png(tmp_path):
     runner = CliRunner()
     result = runner.invoke(make_app(), ["assets", "build", "--category", "scissors", "--cache-dir", str(tmp_path)])

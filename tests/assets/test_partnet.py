@@ -208,6 +208,7 @@ def test_real_folders_import_or_are_refused_with_a_reason(cache, env):
     assert np.isfinite(step["joint_delta"])
 
 
+@pytest.mark.scene
 def test_cli_imports_with_json_and_shows_the_grasps(tmp_path, cache):
     from typer.testing import CliRunner
 
@@ -247,6 +248,7 @@ def test_a_split_file_mixes_real_and_procedural_instances(tmp_path, cache, monke
     assert [e.instance_id for e in mixed] == ["laptop-2", "partnet:Box/101"]
 
 
+@pytest.mark.scene
 def test_collection_on_an_imported_object_writes_its_dataset(tmp_path, cache):
     from sim_harness.collect import CollectConfig, collect
 

@@ -7,6 +7,8 @@ from sim_harness.assets import CATEGORIES, build_instance, get_category
 from sim_harness.assets.checks import pull, rest_drift
 from sim_harness.assets.sapien_io import load_articulation, physics_scene
 
+pytestmark = pytest.mark.scene
+
 
 @pytest.mark.parametrize("category", CATEGORIES)
 def test_loads_with_declared_limits_and_rests(category, cache):

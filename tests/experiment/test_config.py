@@ -116,6 +116,7 @@ def test_exploration_rule():
         AdaptConfig(temperature=0.0)
 
 
+@pytest.mark.subprocess
 def test_harness_side_never_imports_torch():
     import subprocess
     import sys

@@ -2,9 +2,13 @@
 
 import json
 
+import pytest
+
 from experiments.config import load_config
 from experiments.replicates import Replicates, seed_config
 from sim_harness import HARNESS_VERSION
+
+pytestmark = pytest.mark.scene
 
 EPISODES = 3
 

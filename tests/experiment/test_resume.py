@@ -7,6 +7,10 @@ import subprocess
 import sys
 import time
 
+import pytest
+
+pytestmark = [pytest.mark.scene, pytest.mark.subprocess]
+
 RUN = """
 import sys, typer
 from experiments.cli import register

@@ -18,6 +18,7 @@ def test_one_id_per_task():
     assert all(env_id in gym.registry for env_id in ENV_IDS)
 
 
+@pytest.mark.scene
 def test_uncapping_passes_the_env_checker_and_scores_a_good_action():
     from gymnasium.utils.env_checker import check_env
 

@@ -19,6 +19,7 @@ EPISODES = 16
 FLOOR = {"opening": 0.05}
 
 
+@pytest.mark.scene
 @pytest.mark.parametrize("task", TASK_NAMES)
 def test_oracle_succeeds_on_training_categories(task):
     result = evaluate(PolicySpec("oracle"), task, "train-test", EPISODES, workers=1, seed=7)
@@ -26,6 +27,7 @@ def test_oracle_succeeds_on_training_categories(task):
     assert result["success_rate"] > FLOOR.get(task, 0.40), f"{task}: {result['successes']}/{EPISODES}, invalid {result['invalid_reasons']}"
 
 
+@pytest.mark.scene
 @pytest.mark.parametrize("instance_id, task", [("scissors-1", "unfolding"), ("laptop-3", "opening"), ("marker-1", "capping")])
 def test_heuristic_reads_part_geometry_not_the_annotated_grasps(instance_id, task):
     """Same actions with the annotations scrambled; each hand's pull moves its part the way
@@ -54,6 +56,8 @@ def test_heuristic_reads_part_geometry_not_the_annotated_grasps(instance_id, tas
     assert moving[0][0] > 5 and base[0][0] > 5  # clear grasps exist on both parts
 
 
+@pytest.mark.scene
+@pytest.mark.subprocess
 def test_eval_cli_prints_json_last():
     out = subprocess.run([sys.executable, "-m", "biadapt.cli", "eval", "--policy", "heuristic", "--task", "capping",
                           "--split", "novel-unseen", "--episodes", "3", "--json"], capture_output=True, text=True, timeout=600)
@@ -64,6 +68,7 @@ def test_eval_cli_prints_json_last():
     assert 0 <= lo <= result["success_rate"] <= hi <= 1
 
 
+@pytest.mark.subprocess
 @pytest.mark.parametrize("args, field", [
     (["--policy", "foo", "--task", "unfolding"], "--policy"),
     (["--policy", "ours", "--task", "unfolding"], "--policy"),  # neither --server nor --checkpoint
@@ -75,6 +80,8 @@ def test_eval_cli_refuses_bad_input_naming_the_option(args, field):
     assert out.returncode == 2 and field in out.stderr and "Traceback" not in out.stderr
 
 
+@pytest.mark.scene
+@pytest.mark.subprocess
 def test_collect_refuses_to_append_another_tasks_dataset(tmp_path):
     from sim_harness.collect import CollectConfig, collect
 
@@ -86,6 +93,7 @@ def test_collect_refuses_to_append_another_tasks_dataset(tmp_path):
     assert (tmp_path / "interactions.jsonl").read_text() == before  # nothing lost or added
 
 
+@pytest.mark.scene
 def test_resumed_collection_starts_its_progress_where_it_stopped(tmp_path):
     from sim_harness.collect import CollectConfig, collect
 

@@ -50,6 +50,7 @@ def test_observation_shapes_labels_and_keypoints(env):
     assert np.all((uv >= 0) & (uv < 448))
 
 
+@pytest.mark.subprocess
 def test_a_missing_renderer_says_how_to_fix_it(monkeypatch):
     import subprocess
     import sys

@@ -9,6 +9,8 @@ import pytest
 from sim_harness.physics_check import check_episodes, outcome
 
 
+@pytest.mark.scene
+@pytest.mark.subprocess
 def test_check_physics_cli_prints_agreement_per_task_computed_from_the_episodes(tmp_path):
     out = subprocess.run([sys.executable, "-m", "biadapt.cli", "check", "physics", "--episodes", "2", "--tasks", "uncapping",
                           "--out", str(tmp_path / "report.json"), "--json"], capture_output=True, text=True, timeout=600)
@@ -38,6 +40,7 @@ def test_check_episodes_cycle_the_three_evaluation_splits():
     assert categories[1] == categories[2] == "marker" and categories[0] in ("pen", "usb")  # train-test, then the novel ones
 
 
+@pytest.mark.subprocess
 def test_check_physics_cli_refuses_an_unknown_task():
     out = subprocess.run([sys.executable, "-m", "biadapt.cli", "check", "physics", "--tasks", "bogus"], capture_output=True,
                          text=True, timeout=300)
@@ -58,6 +61,8 @@ def test_a_finer_time_step_keeps_the_motion_in_time():
     assert refined(PhysicsConfig(), 2, "timestep").solver_position_iterations == PhysicsConfig().solver_position_iterations
 
 
+@pytest.mark.scene
+@pytest.mark.subprocess
 def test_check_physics_refines_the_time_step_on_request(tmp_path):
     out = subprocess.run([sys.executable, "-m", "biadapt.cli", "check", "physics", "--episodes", "1", "--tasks", "uncapping",
                           "--refine", "timestep", "--factor", "2", "--json"], capture_output=True, text=True, timeout=600)
@@ -66,6 +71,7 @@ def test_check_physics_refines_the_time_step_on_request(tmp_path):
     assert brief["refine"] == "timestep" and brief["physics"]["more"]["timestep"] == brief["physics"]["chosen"]["timestep"] / 2
 
 
+@pytest.mark.subprocess
 def test_check_physics_refuses_a_rate_the_primitive_cannot_keep():
     out = subprocess.run([sys.executable, "-m", "biadapt.cli", "check", "physics", "--rate", "300"], capture_output=True, text=True, timeout=120)
     assert out.returncode == 2 and "multiple of 240" in out.stderr

@@ -3,11 +3,14 @@
 import dataclasses
 
 import numpy as np
+import pytest
 
 from biadapt.rotations import gripper_rotation
 from sim_harness.env import BimanualEnv, EnvConfig
 from sim_harness.oracle import oracle_actions
 from sim_harness.primitive import GripperAction
+
+pytestmark = pytest.mark.scene
 
 
 def _reset(env, obj="pen-0", task="uncapping", seed=3):

@@ -15,6 +15,8 @@ from sim_harness.collect import CollectConfig, collect  # noqa: E402
 from sim_harness.evaluate import PolicySpec, evaluate  # noqa: E402
 from sim_harness.pool import Backend  # noqa: E402
 
+pytestmark = [pytest.mark.scene, pytest.mark.subprocess]
+
 RAY = Backend("ray")
 
 

@@ -12,6 +12,8 @@ from models.ranking import ranking_metrics, trial_scores
 from models.training import TrainConfig, evaluate, m2_step, train
 from models_synthetic import small_config
 
+pytestmark = pytest.mark.scene
+
 TASK = "uncapping"
 
 

@@ -36,6 +36,7 @@ def test_reads_need_no_token(anonymous):
     assert anonymous.propose(observation().points, TASK, n_samples=2, top_k=1).version == "v1"
 
 
+@pytest.mark.server
 def test_without_a_configured_token_changes_are_refused(tmp_path):
     settings = ServiceSettings(port=0, checkpoint_dir=tmp_path)
     assert settings.host == "127.0.0.1"

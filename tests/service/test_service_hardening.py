@@ -73,6 +73,7 @@ def test_import_refuses_a_task_that_is_not_the_checkpoints_own(server, tmp_path,
     assert_store_untouched(server, "forged")
 
 
+@pytest.mark.server
 def test_unreadable_active_entries_are_skipped_logged_and_shown_in_readyz(tmp_path):
     store = VersionStore(tmp_path)
     add_version(store, "good", tiny_model(seed=1), activate=True)
@@ -93,6 +94,7 @@ def test_unreadable_active_entries_are_skipped_logged_and_shown_in_readyz(tmp_pa
         assert propose.status_code == 503
 
 
+@pytest.mark.server
 def test_a_pointer_that_is_not_json_does_not_stop_the_server(tmp_path):
     store = VersionStore(tmp_path)
     add_version(store, "good", tiny_model(seed=1))
@@ -189,6 +191,7 @@ def test_an_empty_or_short_token_is_refused_at_start(token, monkeypatch):
         ServiceSettings()
 
 
+@pytest.mark.subprocess
 def test_the_server_refuses_to_start_with_a_short_token_and_does_not_echo_it():
     env = {**os.environ, "BIADAPT_TOKEN": "too-short-secre", "BIADAPT_PORT": "0"}
     run = subprocess.run([sys.executable, "-m", "service"], env=env, capture_output=True, text=True, timeout=120)

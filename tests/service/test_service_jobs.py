@@ -7,6 +7,7 @@ import signal
 import time
 
 import numpy as np
+import pytest
 
 from client import BiAdaptClient, InteractionRecord
 from service.local import ServerProcess
@@ -49,6 +50,7 @@ def alive(pid: int) -> bool:
     return True
 
 
+@pytest.mark.subprocess
 def test_job_records_survive_a_crash_and_say_how_each_job_ended(tmp_path):
     store = VersionStore(tmp_path)
     add_version(store, "v1", tiny_model(seed=1), activate=True)

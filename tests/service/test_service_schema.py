@@ -35,6 +35,8 @@ def schema_server(tmp_path):
         yield running
 
 
+@pytest.mark.server
+@pytest.mark.subprocess
 @pytest.mark.timeout(300)
 def test_schemathesis_finds_no_server_error_and_no_schema_violation(schema_server, tmp_path):
     command = [sys.executable, "-m", "schemathesis.cli", "run", schema_server.url + "/openapi.json",

@@ -84,6 +84,7 @@ WRITER = textwrap.dedent("""
 """)
 
 
+@pytest.mark.subprocess
 def test_interrupted_checkpoint_write_leaves_earlier_versions_loadable(tmp_path):
     store = VersionStore(tmp_path)
     add_version(store, "v1", tiny_model(seed=1), activate=True)
