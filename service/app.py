@@ -101,6 +101,9 @@ def create_app(settings: ServiceSettings | None = None, runner: JobRunner | None
     @app.exception_handler(RequestValidationError)
     async def invalid_request(request: Request, err: RequestValidationError):
         first = err.errors()[0] if err.errors() else {"loc": ("body",), "msg": "invalid request"}
+        if first.get("type") == "json_invalid":  # its loc holds the character offset, not a field
+            offset = first.get("loc", ("body", "?"))[-1]
+            return error_response(request, 422, f"body: not valid JSON (at character {offset})", "body")
         field = _field_of(tuple(first.get("loc", ())))
         return error_response(request, 422, f"{field}: {first.get('msg', 'invalid')}", field)
 

@@ -102,7 +102,10 @@ def test_several_joints_choose_the_lid_and_fix_the_handle(tmp_path, cache, env):
     lid_centre = env.sim.moving_link.entity_pose.p
     assert first.point[2] > 0.15 and np.linalg.norm(first.point[:2]) > np.linalg.norm(np.asarray(lid_centre)[:2]) - 0.05
     _, _, _, _, step = env.step((first, heuristic_actions(env)[1]))
-    assert step["valid"] in (True, False) and np.isfinite(step["joint_delta"])
+    # Both hands hold it, the lid turns the opening way and the box stays put (it turns 0.08 rad:
+    # short of 0.10 of the 1.9 rad range, so not a success; what matters is that the import acts).
+    assert step["valid"] and step["grasped"] == [True, True] and step["joint_delta"] > 0.04
+    assert step["object_shift"] < 0.05 and step["tilt_deg"] < 30
     assert "box_body" not in json.dumps(observation.meta.get("keypoints_px", {}))  # keypoints are named by role
 
 

@@ -43,13 +43,15 @@ def test_build_map_and_show(tmp_path):
     assert img.shape[0] > 300 and img.std() > 10  # a real drawing, not a blank canvas
 
 
-def test_eval_and_bench_print_one_json_object_last():
+def test_eval_and_bench_print_one_json_object_last(tmp_path, monkeypatch):
+    """A backbone without weights here is skipped with the reason, and the others still run."""
+    monkeypatch.setenv("BIADAPT_DIFT_PATH", str(tmp_path / "no-weights"))
     runner = CliRunner()
     res = runner.invoke(_app(), ["eval-correspondence", "--synthetic", "--targets", "3", "--backbone", "geometric", "--backbone", "dift", "--json"])
     assert res.exit_code == 0, res.output
     out = _last_json(res.stdout)
     assert set(out["families"]["revolute"]) == {"geometric", "random", "normalized-coords"}
-    assert "dift" in out["skipped"] or "dift" in out["backbones"]
+    assert "dift" not in out["backbones"] and "no-weights" in out["skipped"]["dift"] and "does not exist" in out["skipped"]["dift"]
     res = runner.invoke(_app(), ["bench", "map", "--repeats", "2", "--n-sources", "4", "--json"])
     assert res.exit_code == 0, res.output
     out = _last_json(res.stdout)

@@ -5,8 +5,9 @@ import json
 import pytest
 
 from client import BiAdaptClient
-from experiments.adaptation import AdaptConfig
+from experiments.adaptation import AdaptConfig, category_episodes
 from experiments.cli import run_adapt
+from sim_harness.evaluate import PolicySpec, build_policy, run_episode, summarise
 
 TASK, CATEGORY = "uncapping", "marker"
 
@@ -17,7 +18,16 @@ def served(tmp_path_factory, tiny_server):
         yield running
 
 
-def test_loop_adapts_and_evaluates(served, tmp_path):
+@pytest.fixture(autouse=True)
+def base_version_active_after(served):
+    """Whatever a test activated (or failed while activating), the next starts on the base."""
+    yield
+    url, token = served
+    with BiAdaptClient(url, token=token) as client:
+        client.activate("local-0")
+
+
+def test_loop_adapts_and_evaluates(served, env, tmp_path):
     url, token = served
     config = AdaptConfig(budget=3, temperature=0.5, top_k=8, k_candidates=2, perturbations=1, orientations=2, n_samples=4, steps=2)
     summary = run_adapt(url, token, TASK, CATEGORY, "mapped", config, tmp_path / "loop", episodes=2)
@@ -32,10 +42,14 @@ def test_loop_adapts_and_evaluates(served, tmp_path):
     assert summary["base"] == "local-0" and summary["adapted"] == "mapped-uncapping-marker-b3"
     assert summary["active"] == summary["adapted"]  # the active version changed
     assert (tmp_path / "loop" / "bundles" / "mapped-uncapping-marker-b3.tar").stat().st_size > 10_000
-    for key in ("base_eval", "adapted_eval"):
-        assert summary[key]["episodes"] == 2 and 0 <= summary[key]["successes"] <= 2
-    with BiAdaptClient(url) as client:
+    with BiAdaptClient(url, token=token) as client:
         meta = client.checkpoint(summary["adapted"]).checkpoint.meta
+        # Each evaluation is its version's: the same episodes, rerun with that version, score the same.
+        plan = category_episodes(TASK, "novel-unseen", CATEGORY, 2, config.seed)
+        for key, version in (("base_eval", "local-0"), ("adapted_eval", summary["adapted"])):
+            client.activate(version)
+            episode_rows = [run_episode(env, build_policy(PolicySpec("ours", url)), e) for e in plan]
+            assert summary[key] == summarise(episode_rows) and summary[key]["episodes"] == 2, key
     assert meta["adapted_on"] == CATEGORY and meta["n_interactions"] == 3 and meta["parent"] == "local-0"
     # contacts that adapt: each success's observed contacts, and only those, join the version's sources
     successes = sorted(r["index"] for r in rows if r["success"])
@@ -47,8 +61,6 @@ def test_loop_resumes_without_repeating_interactions(served, tmp_path):
     url, token = served
     out = tmp_path / "loop"
     config = AdaptConfig(budget=2, top_k=2, k_candidates=2, n_samples=4, steps=1)
-    with BiAdaptClient(url, token=token) as client:
-        client.activate("local-0")
     first = run_adapt(url, token, TASK, CATEGORY, "affordance", config, out)
     before = (out / "interactions.jsonl").read_text()
     again = run_adapt(url, token, TASK, CATEGORY, "affordance", config, out)

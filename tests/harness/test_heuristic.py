@@ -58,14 +58,17 @@ def test_heuristic_reads_part_geometry_not_the_annotated_grasps(instance_id, tas
 
 @pytest.mark.scene
 @pytest.mark.subprocess
-def test_eval_cli_prints_json_last():
+def test_eval_cli_prints_json_last(tmp_path):
+    """The command's summary and rows are those of the same evaluation run in-process."""
     out = subprocess.run([sys.executable, "-m", "biadapt.cli", "eval", "--policy", "heuristic", "--task", "capping",
-                          "--split", "novel-unseen", "--episodes", "3", "--json"], capture_output=True, text=True, timeout=600)
+                          "--split", "novel-unseen", "--episodes", "3", "--out", str(tmp_path / "eval.json"), "--json"],
+                         capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr[-2000:]
-    result = json.loads(out.stdout.strip().splitlines()[-1])
-    assert result["episodes"] == 3 and result["valid"] <= 3 and 0 <= result["success_rate"] <= 1
-    lo, hi = result["ci95"]
-    assert 0 <= lo <= result["success_rate"] <= hi <= 1
+    brief = json.loads(out.stdout.strip().splitlines()[-1])
+    expected = evaluate(PolicySpec("heuristic"), "capping", "novel-unseen", 3)
+    assert json.loads((tmp_path / "eval.json").read_text()) == {"capping": json.loads(json.dumps(expected))}
+    assert brief == {k: v for k, v in json.loads(json.dumps(expected)).items() if k != "results"}
+    assert brief["episodes"] == 3 and brief["successes"] == sum(r["success"] for r in expected["results"])
 
 
 @pytest.mark.subprocess

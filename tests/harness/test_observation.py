@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from biadapt.observation import GROUND_TRUTH_FIELDS, Observation, backproject, project
+from biadapt.observation import BASE_PART, GROUND_TRUTH_FIELDS, MOVING_PART, Observation, backproject
 from models.correspondence.synthetic import synthetic_observation
 
 
@@ -43,11 +43,13 @@ def test_observation_shapes_labels_and_keypoints(env):
     eye = observation.cam_to_world[:3, 3]
     facing = np.sum(observation.point_normals * (eye - observation.points), axis=1)
     assert np.mean(facing > 0) > 0.99
-    # Keypoints project where the meta says, inside the image.
-    names = list(observation.meta["keypoints_world"])
-    uv = project(np.array([observation.meta["keypoints_world"][n] for n in names]), observation.intrinsics, observation.cam_to_world)
-    assert np.allclose(uv, [observation.meta["keypoints_px"][n] for n in names], atol=1e-6)
-    assert np.all((uv >= 0) & (uv < 448))
+    # Each keypoint's pixel lies on its own part in the renderer's segmentation (the pen's axis
+    # points project inside its silhouette; the joint, where cap meets body, on the object).
+    part_of = {env.asset.base_link: BASE_PART, env.asset.moving_link: MOVING_PART}
+    for name, (u, v) in observation.meta["keypoints_px"].items():
+        label = observation.part_mask[int(round(v)), int(round(u))]
+        assert label == part_of[env.asset.keypoints[name].link] if name != "joint" else label > 0, (name, label)
+    assert set(observation.meta["keypoints_px"]) == {"body_end", "body_grip", "cap_end", "cap_grip", "joint"}
 
 
 @pytest.mark.subprocess

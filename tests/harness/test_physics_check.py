@@ -6,6 +6,8 @@ import sys
 
 import pytest
 
+from sim_harness.env import BimanualEnv, EnvConfig
+from sim_harness.evaluate import PolicySpec, build_policy, run_episode
 from sim_harness.physics_check import check_episodes, outcome
 
 
@@ -17,12 +19,18 @@ def test_check_physics_cli_prints_agreement_per_task_computed_from_the_episodes(
     assert out.returncode == 0, out.stderr[-2000:]
     brief = json.loads(out.stdout.strip().splitlines()[-1])
     assert set(brief["tasks"]) == {"uncapping"} and brief["tasks"]["uncapping"]["episodes"] == 2
-    assert 0 <= brief["min_agreement"] <= 1
+    assert brief["min_agreement"] == brief["tasks"]["uncapping"]["agreement"]
     assert brief["physics"]["more"]["solver_position_iterations"] == 4 * brief["physics"]["chosen"]["solver_position_iterations"]
     rows = json.loads((tmp_path / "report.json").read_text())["episodes"]["uncapping"]
     for row in rows:  # the same flag is the comparison of the two runs' outcomes
         assert row["same"] == (outcome(row["chosen"]) == outcome(row["more"]))
     assert brief["tasks"]["uncapping"]["agreement"] == sum(r["same"] for r in rows) / len(rows)
+    # The "chosen" side is the harness as evaluations run it: the same episodes in-process agree.
+    env = BimanualEnv(EnvConfig(render=False))
+    for row, episode in zip(rows, check_episodes("uncapping", 2)):
+        info = run_episode(env, build_policy(PolicySpec("heuristic")), episode)
+        assert row["chosen"] == {"instance_id": episode.instance_id, "seed": episode.seed,
+                                 **{k: info[k] for k in row["chosen"] if k not in ("instance_id", "seed")}}
 
 
 def test_outcomes_differ_when_success_validity_or_relabel_differ():

@@ -3,9 +3,11 @@
 import pytest
 
 from client import BiAdaptClient
-from sim_harness.evaluate import PolicySpec, evaluate
+from sim_harness.evaluate import PolicySpec, evaluate, plan_episodes
+from sim_harness.primitive import GripperAction
+from sim_harness.remote_policy import RemotePolicy
 
-TASK = "uncapping"
+TASK, SPLIT = "uncapping", "novel-unseen"
 
 
 @pytest.fixture(scope="module")
@@ -15,10 +17,22 @@ def served(tmp_path_factory, tiny_server):
 
 
 @pytest.mark.parametrize("policy", ["ours", "dualafford"])
-def test_eval_runs_through_the_server(served, policy):
-    result = evaluate(PolicySpec(policy, served), TASK, "novel-unseen", 2)
-    assert result["episodes"] == 2 and len(result["results"]) == 2
-    for episode in result["results"]:
-        assert isinstance(episode["valid"], bool) and isinstance(episode["success"], bool)
+def test_eval_runs_the_servers_best_action(served, env, policy):
+    """Each episode's row is what the served model's top-ranked pair does on that reset."""
+    result = evaluate(PolicySpec(policy, served), TASK, SPLIT, 2)
+    episodes = plan_episodes(TASK, SPLIT, 2)
+    settings = RemotePolicy(PolicySpec(policy, served))  # its k and n_samples
+    settings.client.close()
+    assert [(r["instance_id"], r["seed"]) for r in result["results"]] == [(e.instance_id, e.seed) for e in episodes]
     with BiAdaptClient(served) as client:
         assert client.checkpoints().active == {TASK: "local-0"}
+        for episode, row in zip(episodes, result["results"]):
+            observation = env.reset(seed=episode.seed, options={"object": episode.instance_id, "task": TASK})[0].robot_view()
+            candidates = (client.map_observation(observation, TASK, k=settings.k_candidates, seed=episode.seed).candidates()
+                          if policy == "ours" else None)
+            best = client.propose(observation.points, TASK, candidates, n_samples=settings.n_samples, top_k=1,
+                                  seed=episode.seed).actions[0]
+            info = env.step((GripperAction(best.p1, best.R1), GripperAction(best.p2, best.R2)))[4]
+            assert row == {"index": episode.index, "instance_id": episode.instance_id, "seed": episode.seed, **info}
+    assert (result["successes"], result["valid"]) == (sum(r["success"] for r in result["results"]),
+                                                       sum(r["valid"] for r in result["results"]))

@@ -10,7 +10,8 @@ from typer.testing import CliRunner
 
 from models import load_checkpoint, load_dataset, propose
 from models.cli import register
-from models.training import TrainConfig, epoch_batches, evaluate, m2_step
+from models.ranking import ranking_metrics
+from models.training import TrainConfig, epoch_batches, evaluate, held_out_split, m2_step
 
 
 def test_networks_overfit_small_dataset(overfit_model):
@@ -66,8 +67,14 @@ def test_train_command_writes_checkpoint_and_curves(synthetic_dir, tmp_path, var
     meta = json.loads((out / "meta.json").read_text())
     assert meta["task"] == "opening" and meta["data_fingerprint"] and meta["metrics"]["m2/epochs"] == 2
     assert meta["metrics"]["affordance/steps"] == 2 and meta["validation"]["n_trials"] > 0
-    for key in ("c1_auc", "c2_auc", "affordance1_auc", "affordance2_auc"):  # on the held-out instances
-        assert 0.0 <= meta["metrics"][key] <= 1.0, (key, meta["metrics"])
     assert summary["checkpoint"] == str(out)
     model = load_checkpoint(out)
-    assert len(propose(model, load_dataset(synthetic_dir, "opening").clouds[0].numpy(), "opening", top_k=2)) == 2
+    # The ranking figures are the saved model's on the held-out instances the train config names.
+    data = load_dataset(synthetic_dir, "opening")
+    _, held_out = held_out_split(data, TrainConfig(**meta["train_config"]))
+    assert meta["validation"]["instances"] == sorted(set(held_out.group)) and meta["validation"]["n_trials"] == len(held_out)
+    recomputed = ranking_metrics(model, held_out, seed=0)
+    assert all(isinstance(recomputed[k], float) for k in recomputed), recomputed  # both outcomes held out
+    for key in ("c1_auc", "c2_auc", "affordance1_auc", "affordance2_auc"):
+        assert meta["metrics"][key] == pytest.approx(recomputed[key], abs=1e-6), key
+    assert len(propose(model, data.clouds[0].numpy(), "opening", top_k=2)) == 2

@@ -27,6 +27,25 @@ def server(tmp_path_factory) -> LocalServer:
         yield running
 
 
+@pytest.fixture(autouse=True)
+def store_as_it_was(request):
+    """A test on the shared server leaves it as it found it, pass or fail (a fixture's teardown
+    runs either way): the same active versions, and none of the versions it added."""
+    if "server" not in request.fixturenames:
+        yield
+        return
+    server = request.getfixturevalue("server")
+    with BiAdaptClient(server.url, token=TOKEN, timeout=60) as admin:
+        before = admin.checkpoints()
+        yield
+        after = admin.checkpoints()
+        for task, version in before.active.items():
+            if after.active.get(task) != version:
+                admin.activate(version)
+        for name in {v.name for v in after.versions} - {v.name for v in before.versions}:
+            admin.delete_checkpoint(name)
+
+
 @pytest.fixture()
 def client(server) -> BiAdaptClient:
     with BiAdaptClient(server.url, token=TOKEN, timeout=60) as c:

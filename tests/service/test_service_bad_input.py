@@ -70,7 +70,7 @@ CASES = [
     ("n_samples zero", "POST", "/propose", propose_body(n_samples=0), 422, "n_samples"),
     ("unknown field", "POST", "/propose", propose_body(colour="red"), 422, "colour"),
     ("missing field", "POST", "/propose", {"task": TASK}, 422, "points"),
-    ("not JSON", "POST", "/propose", b"{not json", 422, None),
+    ("not JSON", "POST", "/propose", b"{not json", 422, "body"),  # FastAPI's 422, as docs/contracts.md says
     ("depth shape mismatch", "POST", "/map", map_body(depth=wire(OBS.depth[:50])), 422, "depth"),
     ("rgb dtype", "POST", "/map", map_body(rgb=wire(OBS.rgb.astype(np.float32))), 422, "rgb"),
     ("intrinsics not pinhole", "POST", "/map", map_body(intrinsics=wire(np.zeros((3, 3), np.float32))), 422, "intrinsics"),
@@ -107,7 +107,9 @@ CASES = [
 
 
 @pytest.mark.parametrize("method, path, body, status, field", [c[1:] for c in CASES], ids=[c[0] for c in CASES])
-def test_bad_input_gets_4xx_naming_the_field(server, method, path, body, status, field):
+def test_bad_input_gets_4xx_naming_the_field(server, client, method, path, body, status, field):
+    """... and leaves the store as it was: no version added, none activated."""
+    before = client.checkpoints()
     headers = {"Authorization": f"Bearer {TOKEN}"}
     if isinstance(body, bytes):
         response = httpx.request(method, server.url + path, content=body, headers={**headers, "content-type": "application/json"}, timeout=60)
@@ -119,8 +121,5 @@ def test_bad_input_gets_4xx_naming_the_field(server, method, path, body, status,
     if field is not None:
         assert error["field"] == field and field in error["error"]
     assert httpx.get(server.url + "/healthz").status_code == 200
-
-
-def test_bad_inputs_left_the_store_as_it_was(client):
-    names = {v.name for v in client.checkpoints().versions}
-    assert "junk" not in names and client.checkpoints().active[TASK] == "v1"
+    after = client.checkpoints()
+    assert after.active == before.active and {v.name for v in after.versions} == {v.name for v in before.versions}

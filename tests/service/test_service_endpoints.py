@@ -119,8 +119,6 @@ def test_adapt_job_produces_and_activates_a_version(client, cloud):
     assert meta["parent"] == "v1" and meta["n_interactions"] == 4 and meta["adapted_on"] == "syn-pliers"
     assert meta["regulariser"] == "anchor" and set(meta["critics"]) == {"interactions_before", "interactions_after"}
     assert meta["critics"]["interactions_before"]["n"] == 4 and 0 <= meta["critics"]["interactions_after"]["c1_auc"] <= 1
-    client.activate("v1")
-    client.delete_checkpoint("adapted-small")
 
 
 def test_adapt_takes_the_recipe_invalid_trials_and_validation(client, cloud):

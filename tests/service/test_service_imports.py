@@ -19,6 +19,30 @@ def test_client_needs_only_httpx_numpy_pydantic():
     assert not loaded & {"torch", "fastapi", "starlette", "sapien", "uvicorn", "models", "service", "open3d"}
 
 
+SERVE_AND_ASK = """
+import pathlib, sys, tempfile
+sys.path.insert(0, "tests/service")
+from service_helpers import TASK, TOKEN, add_version, observation, source_of, tiny_model
+from client import BiAdaptClient
+from models.correspondence import SupportingSet
+from service.local import LocalServer
+from service.settings import ServiceSettings
+from service.store import VersionStore
+
+root = pathlib.Path(tempfile.mkdtemp())
+add_version(VersionStore(root / "store"), "v1", tiny_model(seed=1), activate=True)
+SupportingSet(TASK, [source_of(observation("syn-scissors", seed=3, angle=0.0))]).save(root / "support" / TASK)
+settings = ServiceSettings(port=0, token=TOKEN, checkpoint_dir=root / "store", supporting_set_dir=root / "support", torch_threads=1)
+with LocalServer(settings) as server, BiAdaptClient(server.url, token=TOKEN, timeout=120) as client:
+    seen = observation(seed=4).robot_view()
+    mapped = client.map_observation(seen, TASK, k=2)
+    assert client.propose(seen.points, TASK, mapped.candidates(), n_samples=4, top_k=1).actions
+    assert client.checkpoints().active == {TASK: "v1"}
+"""
+
+
 def test_server_never_imports_sapien():
-    loaded = _loaded_after("from service.app import create_app; from service.settings import ServiceSettings; create_app(ServiceSettings(checkpoint_dir='/tmp/biadapt-import-check'))")
-    assert "fastapi" in loaded and "sapien" not in loaded
+    """A fresh process (the test suite's own has SAPIEN loaded) serves /map and /propose."""
+    loaded = _loaded_after(f"exec({SERVE_AND_ASK!r})")
+    assert {"fastapi", "uvicorn", "torch", "models", "service"} <= loaded and "sapien" not in loaded
+    assert "sim_harness" not in loaded
