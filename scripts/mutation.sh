@@ -4,10 +4,11 @@
 # fails on is listed in runs/mutation/report.txt as a survivor. cosmic-ray edits the files in
 # place, so it runs in a throwaway copy of this tree (uncommitted edits included): stopping it
 # midway never leaves a mutant here. The code that only runs inside a SAPIEN scene (the trial
-# loop, the state probe, the contact guard) is left out, since no fast test can reach it (the
+# loop, the state probe, the contact guard, a hand's motion) is left out: no fast test can reach it (the
 # scene tier, tests/harness/test_primitive.py and test_tasks.py, does); MUTATE_SCENE_CODE=1
 # includes it.   Usage: bash scripts/mutation.sh [TIME_LIMIT_S (3600)]
 set -euo pipefail
+if [ "${1:-}" = "-h" ] || [ "${1:-}" = "--help" ]; then sed -n '2,9p' "$0" | sed 's/^# \{0,1\}//'; exit 0; fi
 cd "$(dirname "$0")/.."
 ROOT="$PWD"
 PY="${PY:-.venv/bin/python}"
