@@ -10,6 +10,12 @@ from sim_harness.tasks import TASK_REGISTRY, get_sim_task
 FAMILY_OBJECT = {"revolute": "scissors-0", "prismatic": "pen-0"}
 
 
+def _past(joint, factor: float) -> float:
+    """``factor`` times the paper's threshold, as literal numbers (not the code's own
+    ``required_change``): 0.10 of a revolute range, 0.05 m of a prismatic one."""
+    return factor * (0.10 * (joint.upper - joint.lower) if joint.type == "revolute" else 0.05)
+
+
 def _start(env, task):
     joint_type = get_sim_task(task).spec.joint_type
     env.reset(seed=1, options={"object": FAMILY_OBJECT[joint_type], "task": task})
@@ -25,8 +31,7 @@ def _move_joint(env, delta):
 def test_joint_moved_past_threshold_is_success(env, task):
     sim_task = get_sim_task(task)
     probe = _start(env, task)
-    needed = sim_task.required_change(env.asset.joint)
-    _move_joint(env, sim_task.spec.direction * needed * 1.5)
+    _move_joint(env, sim_task.spec.direction * _past(env.asset.joint, 1.5))
     assert sim_task.is_success(probe.measure(), env.asset.joint)
 
 
@@ -34,11 +39,10 @@ def test_joint_moved_past_threshold_is_success(env, task):
 def test_motion_below_threshold_or_wrong_way_fails(env, task):
     sim_task = get_sim_task(task)
     probe = _start(env, task)
-    needed = sim_task.required_change(env.asset.joint)
-    _move_joint(env, sim_task.spec.direction * needed * 0.5)
+    _move_joint(env, sim_task.spec.direction * _past(env.asset.joint, 0.5))
     assert not sim_task.is_success(probe.measure(), env.asset.joint)
     probe = _start(env, task)
-    _move_joint(env, -sim_task.spec.direction * needed * 1.5)
+    _move_joint(env, -sim_task.spec.direction * _past(env.asset.joint, 1.5))
     assert not sim_task.is_success(probe.measure(), env.asset.joint)
 
 
@@ -61,7 +65,7 @@ def test_toppled_object_fails_even_when_joint_moved(env, task):
     probe = _start(env, task)
     sideways = np.cross(_joint_axis_world(env), [0.0, 0.0, 1.0]) if task == "uncapping" else np.array([1.0, 0.0, 0.0])
     _turn_object(env, sideways, np.pi / 2)
-    _move_joint(env, sim_task.spec.direction * sim_task.required_change(env.asset.joint) * 1.5)
+    _move_joint(env, sim_task.spec.direction * _past(env.asset.joint, 1.5))
     outcome = probe.measure()
     assert outcome.tilt_deg > 45
     assert not sim_task.is_success(outcome, env.asset.joint)
