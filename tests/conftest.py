@@ -1,4 +1,5 @@
-"""Fixtures shared across test folders: one simulation environment, and tiny served models."""
+"""Fixtures shared across test folders: one simulation environment, and tiny served models.
+The suite's own rules (tiers by marker, no unlisted skips in CI) are in ``suite_rules.py``."""
 
 from contextlib import contextmanager
 
@@ -6,6 +7,8 @@ import numpy as np
 import pytest
 
 import sim_harness  # noqa: F401  (selects the CPU Vulkan driver before SAPIEN starts)
+
+pytest_plugins = ["pytester", "suite_rules"]
 
 
 @pytest.fixture(scope="session")
