@@ -10,7 +10,6 @@ import json
 import secrets
 import tempfile
 from pathlib import Path
-from typing import Optional
 
 import typer
 from rich.console import Console
@@ -34,7 +33,9 @@ def _fresh_store(root: Path, task: str, seed: int) -> str:
     torch.manual_seed(seed)
     model = PerceptionModel(PerceptionConfig(task=task))
     store = VersionStore(root)
-    store.create("bench-init", lambda d: save_checkpoint(model, d, {"note": "random initial weights, for benchmarking"}))
+    store.create(
+        "bench-init", lambda d: save_checkpoint(model, d, {"note": "random initial weights, for benchmarking"})
+    )
     store.set_active(task, "bench-init")
     return "bench-init"
 
@@ -60,16 +61,24 @@ def _server_model(url: str, task: str, token: str | None):
 
 
 def bench_serve(
-    url: Optional[str] = typer.Option(None, help="a running server; default: start one on loopback with a fresh model"),
+    url: str | None = typer.Option(None, help="a running server; default: start one on loopback with a fresh model"),
     task: str = typer.Option("unfolding"),
     requests: int = typer.Option(40, min=5, help="requests per endpoint and mode"),
     concurrency: int = typer.Option(4, min=1),
     image_size: int = typer.Option(224, min=32, help="side of the synthetic /map images"),
     threads: int = typer.Option(1, min=1, help="torch threads, in-process and in a local server"),
     seed: int = typer.Option(0),
-    during_adapt: bool = typer.Option(False, "--during-adapt", help="instead: /propose p50/p95/p99 idle, then while a fine-tuning job runs (goal: p99 <= 1.5x idle)"),
-    adapt_steps: int = typer.Option(3000, min=10, help="with --during-adapt: steps of the job (enough to outlast --requests calls)"),
-    token: Optional[str] = typer.Option(None, envvar="BIADAPT_TOKEN", help="bearer token of --url (export; /adapt with --during-adapt)"),
+    during_adapt: bool = typer.Option(
+        False,
+        "--during-adapt",
+        help="instead: /propose p50/p95/p99 idle, then while a fine-tuning job runs (goal: p99 <= 1.5x idle)",
+    ),
+    adapt_steps: int = typer.Option(
+        3000, min=10, help="with --during-adapt: steps of the job (enough to outlast --requests calls)"
+    ),
+    token: str | None = typer.Option(
+        None, envvar="BIADAPT_TOKEN", help="bearer token of --url (export; /adapt with --during-adapt)"
+    ),
     as_json: bool = typer.Option(False, "--json", help="print one JSON object last"),
 ) -> None:
     """Loopback throughput and latency of /propose and /map, and the added cost of HTTP and
@@ -87,10 +96,14 @@ def bench_serve(
         if url is None:  # a separate process: a server thread here would share this GIL
             _fresh_store(Path(tmp), task, seed)
             token = secrets.token_hex(16)
-            server = ServerProcess({"BIADAPT_CHECKPOINT_DIR": tmp, "BIADAPT_TORCH_THREADS": str(threads), "BIADAPT_TOKEN": token}).start()
+            server = ServerProcess(
+                {"BIADAPT_CHECKPOINT_DIR": tmp, "BIADAPT_TORCH_THREADS": str(threads), "BIADAPT_TOKEN": token}
+            ).start()
             url = server.url
         if token is None:
-            raise typer.BadParameter("a token is needed to export the model (and to adapt): set BIADAPT_TOKEN", param_hint="--token")
+            raise typer.BadParameter(
+                "a token is needed to export the model (and to adapt): set BIADAPT_TOKEN", param_hint="--token"
+            )
         try:
             with console.status(f"benchmarking {url} ({requests} requests per endpoint and mode)"):
                 if during_adapt:

@@ -28,8 +28,12 @@ class BenchConfig:
 
 def percentiles(seconds: list[float]) -> dict[str, float]:
     ms = np.asarray(seconds) * 1e3
-    return {"p50_ms": float(np.percentile(ms, 50)), "p95_ms": float(np.percentile(ms, 95)), "p99_ms": float(np.percentile(ms, 99)),
-            "mean_ms": float(ms.mean())}
+    return {
+        "p50_ms": float(np.percentile(ms, 50)),
+        "p95_ms": float(np.percentile(ms, 95)),
+        "p99_ms": float(np.percentile(ms, 99)),
+        "mean_ms": float(ms.mean()),
+    }
 
 
 def timed(fn: Callable[[], object], n: int) -> list[float]:
@@ -62,13 +66,25 @@ def run(url: str, cfg: BenchConfig, model, backbone, log: Callable[[str], None] 
     from models.correspondence.synthetic import synthetic_observation
     from models.inference import propose
 
-    target = synthetic_observation("syn-pliers", angle=0.7, size=cfg.image_size, n_points=max(2048, model.cfg.n_points), seed=cfg.seed)
+    target = synthetic_observation(
+        "syn-pliers", angle=0.7, size=cfg.image_size, n_points=max(2048, model.cfg.n_points), seed=cfg.seed
+    )
     source_obs = synthetic_observation("syn-scissors", size=cfg.image_size, seed=cfg.seed + 1)
     assert source_obs.meta is not None and source_obs.part_mask is not None  # a synthetic frame has its ground truth
     kp = source_obs.meta["keypoints_px"]
     uv1, uv2 = kp["base_grip"], kp["moving_grip"]
-    wire_source = explicit_source(source_obs.rgb, source_obs.depth, source_obs.intrinsics, source_obs.part_mask, uv1, uv2, "bench")
-    source = Source("bench", source_obs.rgb, source_obs.depth, source_obs.intrinsics, source_obs.part_mask, np.asarray(uv1, int), np.asarray(uv2, int))
+    wire_source = explicit_source(
+        source_obs.rgb, source_obs.depth, source_obs.intrinsics, source_obs.part_mask, uv1, uv2, "bench"
+    )
+    source = Source(
+        "bench",
+        source_obs.rgb,
+        source_obs.depth,
+        source_obs.intrinsics,
+        source_obs.part_mask,
+        np.asarray(uv1, int),
+        np.asarray(uv2, int),
+    )
     points = target.points
 
     direct = {
@@ -76,8 +92,10 @@ def run(url: str, cfg: BenchConfig, model, backbone, log: Callable[[str], None] 
         "map": lambda: map_contacts(backbone, target.robot_view(), [source], task=cfg.task, k=1),
     }
     over_http = {
-        "propose": lambda c: (lambda: c.propose(points, cfg.task, n_samples=cfg.n_samples, top_k=cfg.top_k, seed=cfg.seed)),
-        "map": lambda c: (lambda: c.map_observation(target, cfg.task, k=1, sources=[wire_source])),
+        "propose": lambda c: (
+            lambda: c.propose(points, cfg.task, n_samples=cfg.n_samples, top_k=cfg.top_k, seed=cfg.seed)
+        ),
+        "map": lambda c: lambda: c.map_observation(target, cfg.task, k=1, sources=[wire_source]),
     }
     report: dict = {"url": url, "config": cfg.__dict__, "endpoints": {}}
     with BiAdaptClient(url, retries=0) as client:
@@ -98,8 +116,10 @@ def run(url: str, cfg: BenchConfig, model, backbone, log: Callable[[str], None] 
                 "http_concurrent": concurrent(over_http[name], url, cfg.requests, cfg.concurrency),
             }
             report["endpoints"][name] = entry
-            log(f"{name}: in-process p50 {d * 1e3:.1f} ms, HTTP p50 {h * 1e3:.1f} ms (+{entry['added_fraction']:.1%}), "
-                f"{entry['http_concurrent']['rps']:.1f} req/s at concurrency {cfg.concurrency}")
+            log(
+                f"{name}: in-process p50 {d * 1e3:.1f} ms, HTTP p50 {h * 1e3:.1f} ms (+{entry['added_fraction']:.1%}), "
+                f"{entry['http_concurrent']['rps']:.1f} req/s at concurrency {cfg.concurrency}"
+            )
     report["propose_overhead_within_10pct"] = report["endpoints"]["propose"]["added_fraction"] <= 0.10
     return report
 
@@ -113,13 +133,16 @@ def during_adapt(url: str, token: str, cfg: BenchConfig, adapt_steps: int, log: 
 
     points = synthetic_observation("syn-pliers", angle=0.7, size=cfg.image_size, n_points=4096, seed=cfg.seed).points
     with BiAdaptClient(url, token=token, retries=0, timeout=120) as client:
+
         def call() -> ProposeResult:
             return client.propose(points, cfg.task, n_samples=cfg.n_samples, top_k=cfg.top_k, seed=cfg.seed)
 
         seeds = call().actions
         idle = timed(call, cfg.requests)
         trials = [InteractionRecord(points, a.p1, a.R1, a.p2, a.R2, i % 2 == 0) for i, a in enumerate(seeds)]
-        job = client.adapt("bench", cfg.task, trials, steps=adapt_steps, activate=False, name=f"bench-adapt-{time.time_ns()}")
+        job = client.adapt(
+            "bench", cfg.task, trials, steps=adapt_steps, activate=False, name=f"bench-adapt-{time.time_ns()}"
+        )
         deadline = time.monotonic() + 300
         while (first := client.adapt_status(job.job_id)).status in ("queued", "running") and first.progress == 0:
             if time.monotonic() > deadline:  # the worker got no CPU to take its first step
@@ -133,12 +156,22 @@ def during_adapt(url: str, token: str, cfg: BenchConfig, adapt_steps: int, log: 
         status = client.adapt_status(job.job_id)
     if len(during) < max(5, cfg.requests // 2):
         raise RuntimeError(f"the job ended ({status.status}) after {len(during)} requests; raise --adapt-steps")
-    report: dict[str, Any] = {"idle": {"requests": len(idle), **percentiles(idle)}, "during_adapt": {"requests": len(during), **percentiles(during)},
-              "adapt_job": {"job_id": job.job_id, "steps": adapt_steps, "status_after": status.status,
-                            "steps_during_window": round((status.progress - first.progress) / 0.95 * adapt_steps), "window_s": window}}
+    report: dict[str, Any] = {
+        "idle": {"requests": len(idle), **percentiles(idle)},
+        "during_adapt": {"requests": len(during), **percentiles(during)},
+        "adapt_job": {
+            "job_id": job.job_id,
+            "steps": adapt_steps,
+            "status_after": status.status,
+            "steps_during_window": round((status.progress - first.progress) / 0.95 * adapt_steps),
+            "window_s": window,
+        },
+    }
     report["p99_ratio"] = report["during_adapt"]["p99_ms"] / report["idle"]["p99_ms"]
     report["p99_within_1_5x"] = report["p99_ratio"] <= 1.5
-    log(f"propose idle p50/p95/p99 {report['idle']['p50_ms']:.1f}/{report['idle']['p95_ms']:.1f}/{report['idle']['p99_ms']:.1f} ms; "
+    log(
+        f"propose idle p50/p95/p99 {report['idle']['p50_ms']:.1f}/{report['idle']['p95_ms']:.1f}/{report['idle']['p99_ms']:.1f} ms; "
         f"during adapt {report['during_adapt']['p50_ms']:.1f}/{report['during_adapt']['p95_ms']:.1f}/{report['during_adapt']['p99_ms']:.1f} ms "
-        f"(p99 x{report['p99_ratio']:.2f})")
+        f"(p99 x{report['p99_ratio']:.2f})"
+    )
     return report

@@ -11,8 +11,15 @@ import importlib
 import sys
 
 # Packages that contribute commands, each through ``register(app, bench)``.
-COMMAND_MODULES = ("sim_harness.cli", "experiments.cli", "models.cli", "models.correspondence.cli", "service.cli",
-                   "benchmarks.cli", "robot.cli")
+COMMAND_MODULES = (
+    "sim_harness.cli",
+    "experiments.cli",
+    "models.cli",
+    "models.correspondence.cli",
+    "service.cli",
+    "benchmarks.cli",
+    "robot.cli",
+)
 
 
 def build_app():
@@ -22,7 +29,9 @@ def build_app():
         sys.exit("biadapt: the command line needs the extras: pip install 'bi-adapt[all]'")
 
     app = typer.Typer(help="Bi-Adapt: few-shot bimanual manipulation of novel object categories.", no_args_is_help=True)
-    bench = typer.Typer(help="Benchmarks: each prints figures, and one JSON object last with --json.", no_args_is_help=True)
+    bench = typer.Typer(
+        help="Benchmarks: each prints figures, and one JSON object last with --json.", no_args_is_help=True
+    )
     app.add_typer(bench, name="bench")
     for module_name in COMMAND_MODULES:
         try:

@@ -95,7 +95,9 @@ class Observation:
         return cls(meta=meta, **kwargs)
 
 
-def backproject(pixels_uv: np.ndarray, depth: np.ndarray, intrinsics: np.ndarray, cam_to_world: np.ndarray) -> np.ndarray:
+def backproject(
+    pixels_uv: np.ndarray, depth: np.ndarray, intrinsics: np.ndarray, cam_to_world: np.ndarray
+) -> np.ndarray:
     """World-frame 3D points of integer pixels (M, 2) given a depth image (OpenCV camera)."""
     uv = np.asarray(pixels_uv, dtype=np.int64).reshape(-1, 2)
     d = depth[uv[:, 1], uv[:, 0]].astype(np.float64)
@@ -129,8 +131,9 @@ def normals_at_pixels(position: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.
     return np.where(flip, -normals, normals)
 
 
-def plane_fit_normals_at_pixels(position: np.ndarray, valid: np.ndarray, u: np.ndarray, v: np.ndarray,
-                                half_window: int = 3, max_gap: float = 0.02) -> np.ndarray:
+def plane_fit_normals_at_pixels(
+    position: np.ndarray, valid: np.ndarray, u: np.ndarray, v: np.ndarray, half_window: int = 3, max_gap: float = 0.02
+) -> np.ndarray:
     """Normals at pixels (u, v) of a camera-frame position map by a least-squares plane (PCA)
     through the readable pixels of the (2k+1)^2 window within ``max_gap`` m of the centre,
     facing the camera: for noisy depth, where the difference of two neighbours is mostly
@@ -141,7 +144,9 @@ def plane_fit_normals_at_pixels(position: np.ndarray, valid: np.ndarray, u: np.n
     vv, uu = np.clip(v[:, None] + dv, 0, h - 1), np.clip(u[:, None] + du, 0, w - 1)
     centre = position[v, u]
     window = position[vv, uu]  # (M, K, 3)
-    weight = (valid[vv, uu] & (np.linalg.norm(window - centre[:, None], axis=-1) < max_gap)).astype(np.float64)[..., None]
+    weight = (valid[vv, uu] & (np.linalg.norm(window - centre[:, None], axis=-1) < max_gap)).astype(np.float64)[
+        ..., None
+    ]
     mean = (weight * window).sum(1) / weight.sum(1)
     spread = (window - mean[:, None]) * np.sqrt(weight)
     normals = np.linalg.eigh(np.einsum("mki,mkj->mij", spread, spread))[1][..., 0]  # smallest eigenvalue's axis

@@ -18,4 +18,9 @@ def wilson_interval(successes: int, trials: int, z: float = 1.959964) -> tuple[f
 
 def rate_summary(successes: int, trials: int) -> dict:
     lo, hi = wilson_interval(successes, trials)
-    return {"success_rate": successes / trials if trials else 0.0, "successes": successes, "episodes": trials, "ci95": [lo, hi]}
+    return {
+        "success_rate": successes / trials if trials else 0.0,
+        "successes": successes,
+        "episodes": trials,
+        "ci95": [lo, hi],
+    }

@@ -81,6 +81,7 @@ def map_contacts(
         sources=None if sources is None else list(sources),
         version=version,
     )
+
     def parse(r: httpx.Response) -> MapResult:
         return MapResult.from_wire(schemas.MapResponse.model_validate_json(r.content))
 
@@ -109,7 +110,13 @@ def explicit_source(
     )
 
 
-def observed_source(observation: Any, p1: Sequence[float] | np.ndarray, p2: Sequence[float] | np.ndarray, margin: int = 16, align: int = 16) -> dict[str, np.ndarray]:
+def observed_source(
+    observation: Any,
+    p1: Sequence[float] | np.ndarray,
+    p2: Sequence[float] | np.ndarray,
+    margin: int = 16,
+    align: int = 16,
+) -> dict[str, np.ndarray]:
     """A source from what the robot saw at a successful trial (an ``Observation``: rgb, depth,
     intrinsics, cam_to_world, object mask) and its two contact points (world frame): the
     points projected into the image (each snapped to the nearest object pixel) and the image
@@ -122,7 +129,9 @@ def observed_source(observation: Any, p1: Sequence[float] | np.ndarray, p2: Sequ
     vv, uu = np.nonzero(mask)
     if len(vv) == 0:
         raise ValueError("the observation's object mask is empty")
-    uv = project(np.stack([np.asarray(p1, float), np.asarray(p2, float)]), observation.intrinsics, observation.cam_to_world)
+    uv = project(
+        np.stack([np.asarray(p1, float), np.asarray(p2, float)]), observation.intrinsics, observation.cam_to_world
+    )
     on_object = np.stack([uu, vv], 1)
     uv = on_object[[int(np.argmin(((on_object - q) ** 2).sum(1))) for q in uv]]  # (2, 2) int
     h, w = mask.shape
@@ -132,9 +141,14 @@ def observed_source(observation: Any, p1: Sequence[float] | np.ndarray, p2: Sequ
     intrinsics[0, 2] -= left
     intrinsics[1, 2] -= top
     crop = (slice(top, bottom), slice(left, right))
-    return {"rgb": np.asarray(observation.rgb)[crop], "depth": np.where(mask, observation.depth, 0)[crop].astype(np.float32),
-            "intrinsics": intrinsics, "mask": mask[crop].astype(np.uint8),
-            "uv1": (uv[0] - [left, top]).astype(np.int64), "uv2": (uv[1] - [left, top]).astype(np.int64)}
+    return {
+        "rgb": np.asarray(observation.rgb)[crop],
+        "depth": np.where(mask, observation.depth, 0)[crop].astype(np.float32),
+        "intrinsics": intrinsics,
+        "mask": mask[crop].astype(np.uint8),
+        "uv1": (uv[0] - [left, top]).astype(np.int64),
+        "uv2": (uv[1] - [left, top]).astype(np.int64),
+    }
 
 
 def propose(
@@ -159,6 +173,7 @@ def propose(
         orientations=orientations,
         version=version,
     )
+
     def parse(r: httpx.Response) -> ProposeResult:
         return ProposeResult.from_wire(schemas.ProposeResponse.model_validate_json(r.content))
 
@@ -194,8 +209,17 @@ def adapt(
         ]
 
     body = schemas.AdaptRequest(
-        category=category, task=_task(task), interactions=wire(interactions), steps=steps, lr=lr, seed=seed, name=name, activate=activate,
-        validation=None if validation is None else wire(validation), sources=None if not sources else list(sources), base=base,
+        category=category,
+        task=_task(task),
+        interactions=wire(interactions),
+        steps=steps,
+        lr=lr,
+        seed=seed,
+        name=name,
+        activate=activate,
+        validation=None if validation is None else wire(validation),
+        sources=None if not sources else list(sources),
+        base=base,
         **(recipe or {}),
     )
     return Call("POST", "/adapt", _model(schemas.AdaptJobOut), json=body.model_dump(exclude_none=True))
@@ -228,9 +252,7 @@ def export_bundle(name: str) -> Call[bytes]:
 
 
 def import_bundle(bundle: bytes, name: str) -> Call[schemas.CheckpointOut]:
-    return Call(
-        "POST", "/checkpoint/import", _model(schemas.CheckpointOut), content=bundle, params={"name": name}
-    )
+    return Call("POST", "/checkpoint/import", _model(schemas.CheckpointOut), content=bundle, params={"name": name})
 
 
 def delete(name: str) -> Call[schemas.CheckpointList]:

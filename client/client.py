@@ -104,15 +104,39 @@ class _Api:
         followed by ``perturbations`` local variants.  Pass ``points`` to have the pairs
         snapped to your own cloud; otherwise the server back-projects the depth inside the mask.
         ``version``: map with the sources that version added (default: the task's active one)."""
-        return self._send(_calls.map_contacts(task, rgb, depth, intrinsics, cam_to_world, mask, points, k, sources, seed, perturbations,
-                                              version))
+        return self._send(
+            _calls.map_contacts(
+                task, rgb, depth, intrinsics, cam_to_world, mask, points, k, sources, seed, perturbations, version
+            )
+        )
 
-    def map_observation(self, observation: Any, task: str, k: int = 5, sources: Sequence[schemas.ExplicitSource] | None = None, seed: int = 0,
-                        perturbations: int = 0, version: str | None = None) -> MapResult:
+    def map_observation(
+        self,
+        observation: Any,
+        task: str,
+        k: int = 5,
+        sources: Sequence[schemas.ExplicitSource] | None = None,
+        seed: int = 0,
+        perturbations: int = 0,
+        version: str | None = None,
+    ) -> MapResult:
         """:meth:`map` on a ``biadapt.observation.Observation``: its images, object mask and
         points (never its ground truth: part labels and meta stay on this side)."""
         o = observation
-        return self.map(task, o.rgb, o.depth, o.intrinsics, o.cam_to_world, o.mask, o.points, k, sources, seed, perturbations, version)
+        return self.map(
+            task,
+            o.rgb,
+            o.depth,
+            o.intrinsics,
+            o.cam_to_world,
+            o.mask,
+            o.points,
+            k,
+            sources,
+            seed,
+            perturbations,
+            version,
+        )
 
     def propose(
         self,
@@ -152,7 +176,11 @@ class _Api:
         and after, is written into the result's meta with that on the trials themselves.
         ``sources`` (``explicit_source(**observed_source(obs, p1, p2))`` of successful
         trials) join the task's supporting set in the new version, for as long as it is active."""
-        return self._send(_calls.adapt(category, task, interactions, steps, lr, seed, name, activate, recipe, validation, sources, base))
+        return self._send(
+            _calls.adapt(
+                category, task, interactions, steps, lr, seed, name, activate, recipe, validation, sources, base
+            )
+        )
 
     def adapt_status(self, job_id: str) -> schemas.AdaptJobOut:
         return self._send(_calls.adapt_status(job_id))
@@ -186,15 +214,27 @@ class _Api:
 class BiAdaptClient(_Api):
     """Blocking client.  Use as a context manager, or call :meth:`close`."""
 
-    def __init__(self, base_url: str, token: str | None = None, timeout: float = 30.0, retries: int = 2, backoff: float = 0.1, transport: httpx.BaseTransport | None = None):
+    def __init__(
+        self,
+        base_url: str,
+        token: str | None = None,
+        timeout: float = 30.0,
+        retries: int = 2,
+        backoff: float = 0.1,
+        transport: httpx.BaseTransport | None = None,
+    ):
         super().__init__(base_url, token, timeout, retries, backoff)
-        self._http = httpx.Client(base_url=self.base_url, headers=self._headers, timeout=self._timeout, transport=transport)
+        self._http = httpx.Client(
+            base_url=self.base_url, headers=self._headers, timeout=self._timeout, transport=transport
+        )
 
     def _send(self, call: Call[T]) -> T:
         attempts = 1 + self.retries
         for attempt in range(attempts):
             try:
-                response = self._http.request(call.method, call.path, json=call.json, content=call.content, params=call.params)
+                response = self._http.request(
+                    call.method, call.path, json=call.json, content=call.content, params=call.params
+                )
             except httpx.TransportError as err:
                 if _should_retry(call, attempt, attempts, err, None):
                     time.sleep(self._delay(attempt))
@@ -229,15 +269,27 @@ class BiAdaptClient(_Api):
 class AsyncBiAdaptClient(_Api):
     """asyncio client: the same methods as :class:`BiAdaptClient`, each to be awaited."""
 
-    def __init__(self, base_url: str, token: str | None = None, timeout: float = 30.0, retries: int = 2, backoff: float = 0.1, transport: httpx.AsyncBaseTransport | None = None):
+    def __init__(
+        self,
+        base_url: str,
+        token: str | None = None,
+        timeout: float = 30.0,
+        retries: int = 2,
+        backoff: float = 0.1,
+        transport: httpx.AsyncBaseTransport | None = None,
+    ):
         super().__init__(base_url, token, timeout, retries, backoff)
-        self._http = httpx.AsyncClient(base_url=self.base_url, headers=self._headers, timeout=self._timeout, transport=transport)
+        self._http = httpx.AsyncClient(
+            base_url=self.base_url, headers=self._headers, timeout=self._timeout, transport=transport
+        )
 
     async def _send(self, call: Call[T]) -> T:
         attempts = 1 + self.retries
         for attempt in range(attempts):
             try:
-                response = await self._http.request(call.method, call.path, json=call.json, content=call.content, params=call.params)
+                response = await self._http.request(
+                    call.method, call.path, json=call.json, content=call.content, params=call.params
+                )
             except httpx.TransportError as err:
                 if _should_retry(call, attempt, attempts, err, None):
                     await asyncio.sleep(self._delay(attempt))

@@ -30,7 +30,9 @@ def bundle_members(files: dict[str, bytes] | list[str]) -> list[str]:
         raise ValueError(f"a bundle holds both of {', '.join(SUPPORT_FILES)} or neither")
     unknown = sorted(names - set(BUNDLE_FILES) - set(SUPPORT_FILES))
     if unknown:
-        raise ValueError(f"a bundle holds {', '.join(BUNDLE_FILES)} (and optionally {', '.join(SUPPORT_FILES)}); got {ascii(unknown)}")
+        raise ValueError(
+            f"a bundle holds {', '.join(BUNDLE_FILES)} (and optionally {', '.join(SUPPORT_FILES)}); got {ascii(unknown)}"
+        )
     return [*BUNDLE_FILES, *support]
 
 
@@ -41,7 +43,11 @@ def pack_bundle(files: dict[str, bytes], mtime: float | None = None) -> bytes:
     with tarfile.open(fileobj=buf, mode="w") as tar:
         for name in members:
             member = tarfile.TarInfo(name)
-            member.size, member.mtime, member.mode = len(files[name]), int(mtime if mtime is not None else time.time()), 0o644
+            member.size, member.mtime, member.mode = (
+                len(files[name]),
+                int(mtime if mtime is not None else time.time()),
+                0o644,
+            )
             tar.addfile(member, io.BytesIO(files[name]))
     return buf.getvalue()
 

@@ -24,9 +24,12 @@ JOB_ID_PATTERN = r"^[0-9a-f]{32}$"
 
 RequestedVersion = Annotated[
     str | None,
-    Field(pattern=VERSION_NAME_PATTERN, max_length=VERSION_NAME_MAX,
-          description="the checkpoint version that answers (one trained for the request's task); default: the task's active "
-          "version. Unknown: 404 naming `version`; another task's: 422"),
+    Field(
+        pattern=VERSION_NAME_PATTERN,
+        max_length=VERSION_NAME_MAX,
+        description="the checkpoint version that answers (one trained for the request's task); default: the task's active "
+        "version. Unknown: 404 naming `version`; another task's: 422",
+    ),
 ]
 """Lets a request name its version, so two users (or evaluations) can use two versions at
 once without switching the server-wide active one."""
@@ -79,7 +82,10 @@ class Served(BaseModel):
     Perception checkpoints are trained per task, so each task has its own active version.
     """
 
-    version: str | None = Field(default=None, description="the version that answered: the one the request named, else the task's active one (null: none, or no task)")
+    version: str | None = Field(
+        default=None,
+        description="the version that answered: the one the request named, else the task's active one (null: none, or no task)",
+    )
     active: dict[str, str] = Field(default_factory=dict, description="task -> active checkpoint version")
     backbone: str = Field(description="correspondence backbone as name@version")
 
@@ -90,7 +96,9 @@ class Health(Served):
 
 class Readiness(Served):
     ready: bool
-    problems: list[str] = Field(description="why not ready, and what was skipped at start (e.g. unreadable active.json entries)")
+    problems: list[str] = Field(
+        description="why not ready, and what was skipped at start (e.g. unreadable active.json entries)"
+    )
 
 
 class ErrorBody(Served):
@@ -105,7 +113,9 @@ class ExplicitSource(_Body):
     rgb: WireArray = Field(description="(H, W, 3) uint8")
     depth: WireArray = Field(description="(H, W) float, metres")
     intrinsics: WireArray = Field(description="(3, 3) float")
-    mask: WireArray = Field(description="(H, W) uint8 part mask of the demonstration (0 background, 1 base, 2 moving) or bool object mask")
+    mask: WireArray = Field(
+        description="(H, W) uint8 part mask of the demonstration (0 background, 1 base, 2 moving) or bool object mask"
+    )
     uv1: Vec2 = Field(description="first gripper's contact pixel (u, v)")
     uv2: Vec2 = Field(description="second gripper's contact pixel (u, v)")
     source_id: str = Field(default="explicit", max_length=128)
@@ -123,15 +133,32 @@ class MapRequest(_Body):
         description="(H, W) object mask, bool or uint8 0/1 (what a segmenter gives); a part-labelled mask (any value > 1) is "
         "refused with 422: the mapper infers parts itself. Default: every pixel with depth",
     )
-    points: WireArray | None = Field(default=None, description=f"(N, 3) float target cloud, N <= {MAX_POINTS}; default: back-projected from depth inside the mask")
+    points: WireArray | None = Field(
+        default=None,
+        description=f"(N, 3) float target cloud, N <= {MAX_POINTS}; default: back-projected from depth inside the mask",
+    )
     task: TaskName
-    k: int = Field(default=5, ge=1, le=64, description="distinct mapped pairs at most (one per source image, suppressed when both contacts lie within nms_radius of a kept pair's)")
-    perturbations: int = Field(default=0, ge=0, le=8, description="local variants added per mapped pair (on the same surface region); k * (1 + perturbations) <= 64")
+    k: int = Field(
+        default=5,
+        ge=1,
+        le=64,
+        description="distinct mapped pairs at most (one per source image, suppressed when both contacts lie within nms_radius of a kept pair's)",
+    )
+    perturbations: int = Field(
+        default=0,
+        ge=0,
+        le=8,
+        description="local variants added per mapped pair (on the same surface region); k * (1 + perturbations) <= 64",
+    )
     nms_radius: float = Field(default=0.03, ge=0.0, le=0.5, description="metres; 0 keeps every image's pair")
-    distinct_by: Literal["image", "instance"] = Field(default="image", description="at most one mapped pair per source image or per source instance")
+    distinct_by: Literal["image", "instance"] = Field(
+        default="image", description="at most one mapped pair per source image or per source instance"
+    )
     n_points: int = Field(default=4096, ge=16, le=65536, description="size of the target cloud built from depth")
     seed: int = Field(default=0, ge=0)
-    sources: list[ExplicitSource] | None = Field(default=None, max_length=MAX_SOURCES, description="explicit sources instead of the supporting set")
+    sources: list[ExplicitSource] | None = Field(
+        default=None, max_length=MAX_SOURCES, description="explicit sources instead of the supporting set"
+    )
     version: RequestedVersion = None  # whose added supporting-set sources /map maps from
 
     _bounded_images = field_validator("rgb", "depth", "mask")(_image_at_most)
@@ -158,26 +185,38 @@ class CandidatePairOut(BaseModel):
 class CandidateSpread(BaseModel):
     n_candidates: int
     n_sources: int = Field(description="distinct sources the candidates come from")
-    median_distance_m: float | None = Field(description="median over candidate pairs of the larger of the two contacts' distances")
+    median_distance_m: float | None = Field(
+        description="median over candidate pairs of the larger of the two contacts' distances"
+    )
     min_distance_m: float | None
 
 
 class MapResponse(Served):
     pairs: list[CandidatePairOut]
     spread: CandidateSpread | None = None
-    points: WireArray | None = Field(default=None, description="(N, 3) float32 cloud the pairs index into, when the server built it from depth")
+    points: WireArray | None = Field(
+        default=None, description="(N, 3) float32 cloud the pairs index into, when the server built it from depth"
+    )
 
 
 # ---------------------------------------------------------------- /propose
 class ProposeRequest(_Body):
     points: WireArray = Field(description=f"(N, 3) float world-frame point cloud, N <= {MAX_POINTS}")
     task: TaskName
-    candidates: WireArray | None = Field(default=None, description=f"(K, 2, 3) float contact pairs, e.g. from /map; K <= {MAX_CANDIDATES}")
-    n_samples: int = Field(default=32, ge=1, le=MAX_N_SAMPLES,
-                           description=f"orientations sampled per contact; with candidates, K * n_samples <= {MAX_PROPOSE_SAMPLES}")
+    candidates: WireArray | None = Field(
+        default=None, description=f"(K, 2, 3) float contact pairs, e.g. from /map; K <= {MAX_CANDIDATES}"
+    )
+    n_samples: int = Field(
+        default=32,
+        ge=1,
+        le=MAX_N_SAMPLES,
+        description=f"orientations sampled per contact; with candidates, K * n_samples <= {MAX_PROPOSE_SAMPLES}",
+    )
     top_k: int = Field(default=5, ge=1, le=MAX_TOP_K)
     seed: int = Field(default=0, ge=0)
-    orientations: int = Field(default=1, ge=1, le=16, description="best first-hand orientations kept per contact (each an action)")
+    orientations: int = Field(
+        default=1, ge=1, le=16, description="best first-hand orientations kept per contact (each an action)"
+    )
     version: RequestedVersion = None
 
     @field_validator("points")
@@ -195,7 +234,9 @@ class ProposeRequest(_Body):
     def _bounded_work(cls, n_samples: int, info: ValidationInfo) -> int:
         candidates = info.data.get("candidates")
         if candidates is not None and candidates.shape and candidates.shape[0] * n_samples > MAX_PROPOSE_SAMPLES:
-            raise ValueError(f"{candidates.shape[0]} candidates x {n_samples} samples exceeds {MAX_PROPOSE_SAMPLES}; send fewer of either")
+            raise ValueError(
+                f"{candidates.shape[0]} candidates x {n_samples} samples exceeds {MAX_PROPOSE_SAMPLES}; send fewer of either"
+            )
         return n_samples
 
 
@@ -228,7 +269,9 @@ class InteractionIn(_Body):
     p2: Vec3
     R2: Mat3
     success: bool
-    valid: bool = Field(default=True, description="false: an invalid trial (collision before the pull); it is a failure")
+    valid: bool = Field(
+        default=True, description="false: an invalid trial (collision before the pull); it is a failure"
+    )
 
     @field_validator("points")
     @classmethod
@@ -240,24 +283,53 @@ class AdaptRequest(_Body):
     category: str = Field(pattern=r"^[A-Za-z0-9_-]{1,64}$")
     task: TaskName
     interactions: list[InteractionIn] = Field(min_length=1, max_length=MAX_INTERACTIONS)
-    steps: int = Field(default=FinetuneRecipe.steps, ge=0, le=100_000, description="0 keeps the base weights (e.g. to add sources alone)")
+    steps: int = Field(
+        default=FinetuneRecipe.steps,
+        ge=0,
+        le=100_000,
+        description="0 keeps the base weights (e.g. to add sources alone)",
+    )
     lr: float = Field(default=FinetuneRecipe.lr, gt=0, le=1.0)
     seed: int = Field(default=0, ge=0)
     sources: list[ExplicitSource] | None = Field(
-        default=None, max_length=MAX_ADAPT_SOURCES,
+        default=None,
+        max_length=MAX_ADAPT_SOURCES,
         description="successful contacts on the novel category (object masks only): the new version adds them, after those "
         "its base added, to the task's supporting set, so /map also maps from them while it is active",
     )
-    regulariser: Literal[REGULARISERS] = Field(default=FinetuneRecipe.regulariser,  # type: ignore[valid-type]
-                                               description="what holds the weights near the base (models/finetune.py)")
+    regulariser: Literal[REGULARISERS] = Field(  # type: ignore[valid-type]
+        default=FinetuneRecipe.regulariser,
+        description="what holds the weights near the base (models/finetune.py)",
+    )
     reg_weight: float = Field(default=FinetuneRecipe.reg_weight, ge=0.0, le=1e6)
-    invalid_negatives: bool = Field(default=FinetuneRecipe.invalid_negatives, description="invalid trials teach the critics as failures (else they are left out)")
-    push_weight: float = Field(default=FinetuneRecipe.push_weight, ge=0.0, le=1e6, description="how hard the proposals are pushed away from failed orientations")
-    validation: list[InteractionIn] | None = Field(default=None, max_length=4096, description="held-out trials: the critics' AUC on them, before and after, goes into the result's meta")
-    name: str | None = Field(default=None, pattern=VERSION_NAME_PATTERN, max_length=VERSION_NAME_MAX, description="version name of the result")
+    invalid_negatives: bool = Field(
+        default=FinetuneRecipe.invalid_negatives,
+        description="invalid trials teach the critics as failures (else they are left out)",
+    )
+    push_weight: float = Field(
+        default=FinetuneRecipe.push_weight,
+        ge=0.0,
+        le=1e6,
+        description="how hard the proposals are pushed away from failed orientations",
+    )
+    validation: list[InteractionIn] | None = Field(
+        default=None,
+        max_length=4096,
+        description="held-out trials: the critics' AUC on them, before and after, goes into the result's meta",
+    )
+    name: str | None = Field(
+        default=None,
+        pattern=VERSION_NAME_PATTERN,
+        max_length=VERSION_NAME_MAX,
+        description="version name of the result",
+    )
     activate: bool = Field(default=True, description="make the result active when training ends")
-    base: str | None = Field(default=None, pattern=VERSION_NAME_PATTERN, max_length=VERSION_NAME_MAX,
-                             description="the version to fine-tune (one trained for the task); default: the task's active version")
+    base: str | None = Field(
+        default=None,
+        pattern=VERSION_NAME_PATTERN,
+        max_length=VERSION_NAME_MAX,
+        description="the version to fine-tune (one trained for the task); default: the task's active version",
+    )
 
 
 JobStatus = Literal["queued", "running", "succeeded", "failed", "interrupted"]
@@ -280,7 +352,9 @@ class AdaptJobOut(Served):
 # ---------------------------------------------------------------- /checkpoint
 class CheckpointInfo(BaseModel):
     name: str
-    task: TaskName | None = Field(description="the task the checkpoint was trained for (from its meta.json; null: unreadable)")
+    task: TaskName | None = Field(
+        description="the task the checkpoint was trained for (from its meta.json; null: unreadable)"
+    )
     is_active: bool
     created: float = Field(description="unix time the version was written")
     meta: dict

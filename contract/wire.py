@@ -67,7 +67,9 @@ def decode_array(
         raise WireError(field, f"negative dimension in shape {wire.shape}")
     if shape is not None:
         pattern = "(" + ", ".join("N" if n is None else str(n) for n in shape) + ")"
-        if len(wire.shape) != len(shape) or any(p is not None and p != n for p, n in zip(shape, wire.shape, strict=True)):
+        if len(wire.shape) != len(shape) or any(
+            p is not None and p != n for p, n in zip(shape, wire.shape, strict=True)
+        ):
             raise WireError(field, f"shape {tuple(wire.shape)} does not match {pattern}")
     if wire.shape and wire.shape[0] < min_rows:
         raise WireError(field, f"has {wire.shape[0]} rows; at least {min_rows} required")

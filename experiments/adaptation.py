@@ -76,7 +76,9 @@ class AdaptConfig:
         if self.budget < 1:
             raise ValueError(f"adapt.budget must be at least 1, got {self.budget}")
         if self.exploration not in EXPLORATION_RULES:
-            raise ValueError(f"adapt.exploration must be one of {', '.join(EXPLORATION_RULES)}, got {self.exploration!r}")
+            raise ValueError(
+                f"adapt.exploration must be one of {', '.join(EXPLORATION_RULES)}, got {self.exploration!r}"
+            )
         if not 0.0 <= self.epsilon <= 1.0:
             raise ValueError(f"adapt.epsilon must be in [0, 1], got {self.epsilon}")
         if self.temperature <= 0:
@@ -93,8 +95,12 @@ class AdaptConfig:
     @property
     def recipe(self) -> dict:
         """The fine-tuning options /adapt takes besides steps, lr and seed."""
-        return {"regulariser": self.regulariser, "reg_weight": self.reg_weight, "invalid_negatives": self.invalid_negatives,
-                "push_weight": self.push_weight}
+        return {
+            "regulariser": self.regulariser,
+            "reg_weight": self.reg_weight,
+            "invalid_negatives": self.invalid_negatives,
+            "push_weight": self.push_weight,
+        }
 
 
 def _derive_seed(*parts: int | str) -> int:
@@ -111,10 +117,15 @@ def plan_interactions(task: str, budget: int, seed: int = 0, category: str | Non
 
     instances = [i for i in instance_ids_for(task, "novel-seen") if category in (None, category_of(i))]
     if not instances:
-        raise ValueError(f"{category!r} has no novel-seen instances for task {task!r} (is it one of its novel categories?)")
+        raise ValueError(
+            f"{category!r} has no novel-seen instances for task {task!r} (is it one of its novel categories?)"
+        )
     scope = category or "all"
     order = np.random.default_rng(_derive_seed(seed, task, scope)).permutation(len(instances))
-    return [Episode(i, instances[int(order[i % len(instances)])], task, _derive_seed(seed, task, scope, i)) for i in range(budget)]
+    return [
+        Episode(i, instances[int(order[i % len(instances)])], task, _derive_seed(seed, task, scope, i))
+        for i in range(budget)
+    ]
 
 
 def choose_action(scores: list[float], config: AdaptConfig, rng: np.random.Generator) -> int:
@@ -132,10 +143,14 @@ def choose_action(scores: list[float], config: AdaptConfig, rng: np.random.Gener
 def exploration_summary(rows: list[dict]) -> dict:
     """What a loop tried: how many trials were explored (not the best-ranked action), how
     many distinct contact sources and candidates it executed, and the outcomes."""
-    return {"n": len(rows), "explored": sum(r["rank"] > 0 for r in rows),
-            "distinct_sources": len({r.get("source_id") for r in rows if r.get("source_id") is not None}),
-            "perturbed": sum(bool(r.get("perturbation")) for r in rows),
-            "successes": sum(bool(r["success"]) for r in rows), "invalid": sum(not r["valid"] for r in rows)}
+    return {
+        "n": len(rows),
+        "explored": sum(r["rank"] > 0 for r in rows),
+        "distinct_sources": len({r.get("source_id") for r in rows if r.get("source_id") is not None}),
+        "perturbed": sum(bool(r.get("perturbation")) for r in rows),
+        "successes": sum(bool(r["success"]) for r in rows),
+        "invalid": sum(not r["valid"] for r in rows),
+    }
 
 
 class InteractionLog:
@@ -155,7 +170,9 @@ class InteractionLog:
     def rows(self) -> dict[int, dict]:
         return {int(row["index"]): row for row in read_json_lines(self.path)}
 
-    def append(self, row: dict, points: np.ndarray, source: dict[str, Any] | None = None) -> None:  # source: arrays by name
+    def append(
+        self, row: dict, points: np.ndarray, source: dict[str, Any] | None = None
+    ) -> None:  # source: arrays by name
         np.savez(self.dir / "points" / f"{row['index']}.npz", points=np.asarray(points, np.float32))
         if source is not None:
             (self.dir / "sources").mkdir(exist_ok=True)
@@ -184,13 +201,31 @@ class InteractionLog:
             r = rows[i]
             with np.load(self.dir / "points" / f"{i}.npz", allow_pickle=False) as z:
                 points = z["points"]
-            out.append(InteractionRecord(points, np.array(r["p1"]), np.array(r["R1"]), np.array(r["p2"]), np.array(r["R2"]), bool(r["success"]),
-                                         bool(r.get("valid", True))))
+            out.append(
+                InteractionRecord(
+                    points,
+                    np.array(r["p1"]),
+                    np.array(r["R1"]),
+                    np.array(r["p2"]),
+                    np.array(r["R2"]),
+                    bool(r["success"]),
+                    bool(r.get("valid", True)),
+                )
+            )
         return out
 
 
-def explore(client: BiAdaptClient, env, task: str, contacts: str, config: AdaptConfig, log: InteractionLog,
-            category: str | None = None, progress: Callable[[int, int], None] | None = None, version: str | None = None) -> list[dict]:
+def explore(
+    client: BiAdaptClient,
+    env,
+    task: str,
+    contacts: str,
+    config: AdaptConfig,
+    log: InteractionLog,
+    category: str | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    version: str | None = None,
+) -> list[dict]:
     """Run (or finish) the loop's interactions with ``version`` (default: the task's active
     one) answering; returns the rows."""
     if contacts not in CONTACT_SOURCES:
@@ -202,20 +237,44 @@ def explore(client: BiAdaptClient, env, task: str, contacts: str, config: AdaptC
             continue
         observation = env.reset(seed=episode.seed, options={"object": episode.instance_id, "task": task})[0]
         assert observation is not None  # the evaluation environment renders
-        proposal = map_then_propose(client, observation.robot_view(), task, contacts == "mapped", k=config.k_candidates,
-                                    perturbations=config.perturbations, n_samples=config.n_samples, top_k=config.top_k,
-                                    orientations=config.orientations, seed=episode.seed, version=version)
+        proposal = map_then_propose(
+            client,
+            observation.robot_view(),
+            task,
+            contacts == "mapped",
+            k=config.k_candidates,
+            perturbations=config.perturbations,
+            n_samples=config.n_samples,
+            top_k=config.top_k,
+            orientations=config.orientations,
+            seed=episode.seed,
+            version=version,
+        )
         ranked = proposal.ranked
         rank = choose_action([a.score for a in ranked.actions], config, np.random.default_rng([episode.seed, 1]))
         chosen = ranked.actions[rank]
         pair = proposal.pair_of(chosen)
         _, _, _, _, info = env.step((GripperAction(chosen.p1, chosen.R1), GripperAction(chosen.p2, chosen.R2)))
-        row = {"index": episode.index, "instance_id": episode.instance_id, "seed": episode.seed, "contacts": contacts,
-               "version": ranked.version, "rank": rank, "score": chosen.score, "n_actions": len(ranked.actions),
-               "source_id": None if pair is None else pair.source_id, "perturbation": None if pair is None else pair.perturbation,
-               "p1": chosen.p1.tolist(), "R1": chosen.R1.tolist(), "p2": chosen.p2.tolist(), "R2": chosen.R2.tolist(),
-               **{k: info[k] for k in ("success", "valid", "invalid_reason", "joint_delta", "object_shift")}}
-        source = observed_source(observation, chosen.p1, chosen.p2) if info["success"] and contacts == "mapped" else None
+        row = {
+            "index": episode.index,
+            "instance_id": episode.instance_id,
+            "seed": episode.seed,
+            "contacts": contacts,
+            "version": ranked.version,
+            "rank": rank,
+            "score": chosen.score,
+            "n_actions": len(ranked.actions),
+            "source_id": None if pair is None else pair.source_id,
+            "perturbation": None if pair is None else pair.perturbation,
+            "p1": chosen.p1.tolist(),
+            "R1": chosen.R1.tolist(),
+            "p2": chosen.p2.tolist(),
+            "R2": chosen.R2.tolist(),
+            **{k: info[k] for k in ("success", "valid", "invalid_reason", "joint_delta", "object_shift")},
+        }
+        source = (
+            observed_source(observation, chosen.p1, chosen.p2) if info["success"] and contacts == "mapped" else None
+        )
         log.append(row, observation.points, source)
         rows[episode.index] = row
         if progress:
@@ -241,8 +300,19 @@ def adapted_on(task: str, category: str | None = None) -> str:
     return (category or "_".join(load_splits().tasks[task].novel)).replace(":", "_")
 
 
-def adapt_version(client: BiAdaptClient, base: str, task: str, category: str, log: InteractionLog, budget: int, name: str,
-                  config: AdaptConfig, contacts: str, part: str = "all", validation: list[InteractionRecord] | None = None) -> str:
+def adapt_version(
+    client: BiAdaptClient,
+    base: str,
+    task: str,
+    category: str,
+    log: InteractionLog,
+    budget: int,
+    name: str,
+    config: AdaptConfig,
+    contacts: str,
+    part: str = "all",
+    validation: list[InteractionRecord] | None = None,
+) -> str:
     """/adapt ``base`` on the log's first ``budget`` interactions with the config's recipe,
     keep the result as a bundle in the log's ``bundles/``, and return its version name.
     With mapped contacts and ``add_sources``, the successes' observed contacts join the
@@ -259,9 +329,20 @@ def adapt_version(client: BiAdaptClient, base: str, task: str, category: str, lo
     adds_sources = contacts == "mapped" and config.add_sources and part != "weights"
     if part == "sources" and not adds_sources:
         raise ValueError(f"{name}: a sources-only version needs mapped contacts and adapt.add_sources")
-    job = client.adapt(category, task, log.records(budget), steps=0 if part == "sources" else config.steps, lr=config.lr, seed=config.seed,
-                       name=name, activate=False, recipe=config.recipe, validation=validation,
-                       sources=log.sources(budget) if adds_sources else None, base=base)
+    job = client.adapt(
+        category,
+        task,
+        log.records(budget),
+        steps=0 if part == "sources" else config.steps,
+        lr=config.lr,
+        seed=config.seed,
+        name=name,
+        activate=False,
+        recipe=config.recipe,
+        validation=validation,
+        sources=log.sources(budget) if adds_sources else None,
+        base=base,
+    )
     client.wait_adapt(job.job_id, timeout=config.timeout_s)
     bundle_path.parent.mkdir(parents=True, exist_ok=True)
     partial = bundle_path.with_suffix(".partial")

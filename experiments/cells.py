@@ -60,7 +60,8 @@ class Cell:
 def table1_cell(method: str, task: str, budget: int) -> Cell:
     if method == "oracle-grasps":
         return Cell(ORACLE.name, "none", 0, task, "novel-unseen")
-    m = METHODS[method]  # the scripted ones answer alone; Ours is adapted on its mapped contacts; the rest is their network
+    # The scripted ones answer alone; Ours is adapted on its mapped contacts; the rest is their network.
+    m = METHODS[method]
     model = "none" if m.scripted else "mapped" if m is OURS else m.network
     return Cell(method, model, budget if model == "mapped" else 0, task, "novel-unseen")
 
@@ -69,17 +70,22 @@ def table2_cell(variant: str, task: str, split: str, budget: int) -> Cell:
     ours, dualafford = OURS.name, DUALAFFORD.name
     if split == "train-test":  # before any adaptation: one cell shared by the rows
         return Cell(ours, "base", 0, task, split)
-    return {"ours-wo-at": Cell(dualafford, "affordance", budget, task, split),
-            "ours-wo-fa": Cell(ours, "base", 0, task, split),
-            "ours": Cell(ours, "mapped", budget, task, split),
-            "ours-wo-as": Cell(ours, "mapped-weights", budget, task, split),
-            "ours-wo-ft": Cell(ours, "mapped-sources", budget, task, split)}[variant]
+    return {
+        "ours-wo-at": Cell(dualafford, "affordance", budget, task, split),
+        "ours-wo-fa": Cell(ours, "base", 0, task, split),
+        "ours": Cell(ours, "mapped", budget, task, split),
+        "ours-wo-as": Cell(ours, "mapped-weights", budget, task, split),
+        "ours-wo-ft": Cell(ours, "mapped-sources", budget, task, split),
+    }[variant]
 
 
 def efficiency_cell(method: str, task: str, budget: int) -> Cell:
     if budget == 0:
         return Cell(method, "base", 0, task, "novel-unseen")
-    return Cell(method, METHODS[method].contacts, budget, task, "novel-unseen")
+    contacts = METHODS[method].contacts
+    if contacts is None:
+        raise ValueError(f"{method} is scripted: it has no efficiency curve (no interactions to adapt on)")
+    return Cell(method, contacts, budget, task, "novel-unseen")
 
 
 def planned_cells(config: ExperimentConfig) -> dict[Cell, int]:

@@ -21,13 +21,22 @@ def register(app: typer.Typer, bench: typer.Typer) -> None:
 
 def experiment_command(
     config: Path = typer.Option(..., help="Experiment config (JSON), e.g. configs/smoke.json or configs/paper.json."),
-    run_dir: Path = typer.Option(None, help="Run folder (default runs/<config name>); rerun the same command to resume."),
+    run_dir: Path = typer.Option(
+        None, help="Run folder (default runs/<config name>); rerun the same command to resume."
+    ),
     backend: BackendName = backend_option(),
     ray_address: str = ray_address_option(),
-    stop_after: str = typer.Option(None, help="Run the stages up to this one and stop, without a report: assets | collect | "
-                                   "train | supporting-set | adapt | evaluate (rerun without it to go on)."),
-    report_only: bool = typer.Option(False, "--report-only", help="Only rewrite <run>/results/ from the episodes on disk "
-                                     "(runs no stage, so it also serves folders from an earlier harness)."),
+    stop_after: str = typer.Option(
+        None,
+        help="Run the stages up to this one and stop, without a report: assets | collect | "
+        "train | supporting-set | adapt | evaluate (rerun without it to go on).",
+    ),
+    report_only: bool = typer.Option(
+        False,
+        "--report-only",
+        help="Only rewrite <run>/results/ from the episodes on disk "
+        "(runs no stage, so it also serves folders from an earlier harness).",
+    ),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object (Table I, n, goals, paths) last."),
 ) -> None:
     """Assets, collection, training, supporting sets, adaptation and evaluation; tables with
@@ -45,7 +54,9 @@ def experiment_command(
     if stop_after is not None and stop_after not in STAGES:
         raise typer.BadParameter(f"one of {', '.join(STAGES)}", param_hint="--stop-after")
     if stop_after is not None and report_only:
-        raise typer.BadParameter("--report-only runs no stage, so there is none to stop after", param_hint="--stop-after")
+        raise typer.BadParameter(
+            "--report-only runs no stage, so there is none to stop after", param_hint="--stop-after"
+        )
     run_dir = run_dir or Path("runs") / cfg.name
     started = time.perf_counter()
     experiment = open_experiment(cfg, run_dir, make_backend(backend, ray_address))
@@ -57,7 +68,9 @@ def experiment_command(
     else:
         summary = experiment.run(stop_after)
     if summary is None:
-        stderr.print(f"stopped after {stop_after} in {run_dir} ({time.perf_counter() - started:.0f} s); rerun without --stop-after to go on")
+        stderr.print(
+            f"stopped after {stop_after} in {run_dir} ({time.perf_counter() - started:.0f} s); rerun without --stop-after to go on"
+        )
         return
     summary["wall_seconds"] = time.perf_counter() - started
     stderr.print((Path(summary["results"]) / "tables.md").read_text())
@@ -93,30 +106,54 @@ def compare_command(
 
 def adapt_command(
     task: str = typer.Option(..., help="Task to adapt."),
-    category: str = typer.Option(None, help="Only this novel category of the task (default: all of them share the budget)."),
+    category: str = typer.Option(
+        None, help="Only this novel category of the task (default: all of them share the budget)."
+    ),
     out: Path = typer.Option(..., help="Folder for the interaction log and the adapted bundle (resumable)."),
     server: str = typer.Option(None, help="URL of a running server (its active version for TASK is the base)."),
     token: str = typer.Option(None, envvar="BIADAPT_TOKEN", help="Bearer token of --server (needed by /adapt)."),
     checkpoint: Path = typer.Option(None, help="Base checkpoint to serve locally when no --server is given."),
     supporting_set: Path = typer.Option(None, help="Supporting-set folder (<dir>/<task>/) for a local server."),
-    contacts: str = typer.Option("mapped", help="mapped (/map candidates: Ours) | affordance (affordance heads: DualAfford)."),
-    budget: int = typer.Option(50, min=1, help="Interactions before /adapt, in all (over the task's novel categories)."),
-    exploration: str = typer.Option("softmax", help="softmax (P proportional to score ** (1/temperature)) | epsilon (a random one of the top-k with chance epsilon)."),
-    temperature: float = typer.Option(1.0, min=1e-6, help="softmax: 1 matches the critics' probabilities, towards 0 greedy."),
-    epsilon: float = typer.Option(0.2, min=0.0, max=1.0, help="epsilon: chance of executing a random one of the top-k instead of the best."),
+    contacts: str = typer.Option(
+        "mapped", help="mapped (/map candidates: Ours) | affordance (affordance heads: DualAfford)."
+    ),
+    budget: int = typer.Option(
+        50, min=1, help="Interactions before /adapt, in all (over the task's novel categories)."
+    ),
+    exploration: str = typer.Option(
+        "softmax",
+        help="softmax (P proportional to score ** (1/temperature)) | epsilon (a random one of the top-k with chance epsilon).",
+    ),
+    temperature: float = typer.Option(
+        1.0, min=1e-6, help="softmax: 1 matches the critics' probabilities, towards 0 greedy."
+    ),
+    epsilon: float = typer.Option(
+        0.2, min=0.0, max=1.0, help="epsilon: chance of executing a random one of the top-k instead of the best."
+    ),
     top_k: int = typer.Option(16, min=1, help="Ranked actions the exploration rule chooses among."),
     perturbations: int = typer.Option(1, min=0, help="Local variants of each mapped pair asked of /map."),
     orientations: int = typer.Option(2, min=1, help="Orientations per contact asked of /propose."),
     steps: int = typer.Option(100, min=1, help="Fine-tuning steps."),
     lr: float = typer.Option(1e-4),
-    regulariser: str = typer.Option("anchor", help="What holds the fine-tuned weights near the base: anchor | l2 | none."),
+    regulariser: str = typer.Option(
+        "anchor", help="What holds the fine-tuned weights near the base: anchor | l2 | none."
+    ),
     reg_weight: float = typer.Option(1.0, min=0.0, help="Weight of the regulariser."),
-    invalid_negatives: bool = typer.Option(True, help="Invalid trials teach the critics as failures (--no-invalid-negatives: left out)."),
-    push_weight: float = typer.Option(0.0, min=0.0, help="How hard the proposals are pushed away from failed orientations."),
-    add_sources: bool = typer.Option(True, help="With mapped contacts, the successes' observed contacts join the supporting set in the "
-                                     "adapted version (--no-add-sources: only the networks adapt)."),
+    invalid_negatives: bool = typer.Option(
+        True, help="Invalid trials teach the critics as failures (--no-invalid-negatives: left out)."
+    ),
+    push_weight: float = typer.Option(
+        0.0, min=0.0, help="How hard the proposals are pushed away from failed orientations."
+    ),
+    add_sources: bool = typer.Option(
+        True,
+        help="With mapped contacts, the successes' observed contacts join the supporting set in the "
+        "adapted version (--no-add-sources: only the networks adapt).",
+    ),
     seed: int = typer.Option(0),
-    episodes: int = typer.Option(0, min=0, help="Then evaluate base and adapted versions on this many novel-unseen episodes."),
+    episodes: int = typer.Option(
+        0, min=0, help="Then evaluate base and adapted versions on this many novel-unseen episodes."
+    ),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object last."),
 ) -> None:
     """The few-shot loop (observe, /map, /propose, act by the exploration rule, record), then
@@ -129,9 +166,23 @@ def adapt_command(
     if not server and not checkpoint:
         raise typer.BadParameter("give --server URL (with --token) or --checkpoint DIR", param_hint="--server")
     try:
-        config = AdaptConfig(budget=budget, exploration=exploration, temperature=temperature, epsilon=epsilon, top_k=top_k,
-                             perturbations=perturbations, orientations=orientations, steps=steps, lr=lr, regulariser=regulariser,
-                             reg_weight=reg_weight, invalid_negatives=invalid_negatives, push_weight=push_weight, add_sources=add_sources, seed=seed)
+        config = AdaptConfig(
+            budget=budget,
+            exploration=exploration,
+            temperature=temperature,
+            epsilon=epsilon,
+            top_k=top_k,
+            perturbations=perturbations,
+            orientations=orientations,
+            steps=steps,
+            lr=lr,
+            regulariser=regulariser,
+            reg_weight=reg_weight,
+            invalid_negatives=invalid_negatives,
+            push_weight=push_weight,
+            add_sources=add_sources,
+            seed=seed,
+        )
     except ValueError as err:
         raise typer.BadParameter(str(err), param_hint="--exploration / --regulariser") from None
     serving = nullcontext((server, token)) if server else local_server([checkpoint], supporting_set)
@@ -145,7 +196,9 @@ def adapt_command(
         print(json.dumps(summary))
 
 
-def run_adapt(url: str, token: str | None, task: str, category: str, contacts: str, config, out: Path, episodes: int = 0) -> dict:
+def run_adapt(
+    url: str, token: str | None, task: str, category: str, contacts: str, config, out: Path, episodes: int = 0
+) -> dict:
     """One (task, category) through the loop and /adapt; optionally evaluated before and after."""
     from client import BiAdaptClient
     from experiments.adaptation import (
@@ -169,14 +222,24 @@ def run_adapt(url: str, token: str | None, task: str, category: str, contacts: s
         if base is None:
             raise typer.BadParameter(f"the server has no active version for {task!r}")
         with progress_bar(f"adapt {contacts} {task}/{category or 'all'}", total=config.budget) as update:
-            rows = explore(client, env, task, contacts, config, log, category, progress=lambda d, t: update(d), version=base)
+            rows = explore(
+                client, env, task, contacts, config, log, category, progress=lambda d, t: update(d), version=base
+            )
         name = adapted_name(contacts, task, config.budget, category)
         with stderr.status(f"/adapt {name}"):
             adapt_version(client, base, task, adapted_on(task, category), log, config.budget, name, config, contacts)
-        summary = {"task": task, "category": category, "contacts": contacts, "base": base, "adapted": name,
-                   "interactions": len(rows), "successes": sum(r["success"] for r in rows), "valid": sum(r["valid"] for r in rows),
-                   "exploration": exploration_summary(rows),
-                   "bundle": str(log.dir / "bundles" / f"{name}.tar")}
+        summary = {
+            "task": task,
+            "category": category,
+            "contacts": contacts,
+            "base": base,
+            "adapted": name,
+            "interactions": len(rows),
+            "successes": sum(r["success"] for r in rows),
+            "valid": sum(r["valid"] for r in rows),
+            "exploration": exploration_summary(rows),
+            "bundle": str(log.dir / "bundles" / f"{name}.tar"),
+        }
         if episodes:
             policy = method_for_contacts(contacts).name
             plan = category_episodes(task, "novel-unseen", category, episodes, config.seed)

@@ -20,7 +20,9 @@ class EvalSettings:
     episodes: int = 100  # per cell of Tables I and II
     efficiency_episodes: int = 100  # per point of the efficiency curves
     workers: int = 1
-    record_every: int = 0  # film every k-th episode of each cell to <run>/videos/<cell>/ (sim_harness/recording.py); 0: none
+    record_every: int = (
+        0  # film every k-th episode of each cell to <run>/videos/<cell>/ (sim_harness/recording.py); 0: none
+    )
 
     def __post_init__(self) -> None:
         if self.record_every < 0:
@@ -51,17 +53,26 @@ class ExperimentConfig:
         for task in self.tasks:
             get_task(task)
         for k, spec in enumerate(self.imports):
-            if not isinstance(spec, dict) or not {"paths", "category"} <= set(spec) or set(spec) - {"paths", "category", "task", "scale"}:
-                raise ValueError(f"imports[{k}]: expected {{\"paths\": [...], \"category\": NAME, \"task\"?, \"scale\"?}}, got {spec!r}")
+            if (
+                not isinstance(spec, dict)
+                or not {"paths", "category"} <= set(spec)
+                or set(spec) - {"paths", "category", "task", "scale"}
+            ):
+                raise ValueError(
+                    f'imports[{k}]: expected {{"paths": [...], "category": NAME, "task"?, "scale"?}}, got {spec!r}'
+                )
         _check_names("table1", self.table1, TABLE1_METHODS + TABLE1_ORACLES)
-        if self.seeds is not None and (not self.seeds or len(set(self.seeds)) != len(self.seeds)
-                                       or not all(isinstance(x, int) for x in self.seeds)):
+        if self.seeds is not None and (
+            not self.seeds or len(set(self.seeds)) != len(self.seeds) or not all(isinstance(x, int) for x in self.seeds)
+        ):
             raise ValueError(f"seeds must be a non-empty list of distinct integers, got {list(self.seeds)}")
         _check_names("table2", self.table2, TABLE2_VARIANTS)
         parts = [v for v in ("ours-wo-as", "ours-wo-ft") if v in self.table2]
         if parts and not self.adapt.add_sources:
-            raise ValueError(f"table2: {', '.join(parts)} take a part away from adaptation with added sources; "
-                             "with adapt.add_sources false there is none (ours is already ours-wo-as)")
+            raise ValueError(
+                f"table2: {', '.join(parts)} take a part away from adaptation with added sources; "
+                "with adapt.add_sources false there is none (ours is already ours-wo-as)"
+            )
         bad = [b for b in self.budgets if not 0 <= b <= self.adapt.budget]
         if bad:
             raise ValueError(f"budgets {bad} must lie in [0, adapt.budget={self.adapt.budget}]")
@@ -158,8 +169,10 @@ def claim_run_dir(run_dir: Path, config: ExperimentConfig) -> None:
         check_run_config(run_dir, config)
         started_on = run_harness(run_dir)
         if started_on != HARNESS_VERSION:
-            raise ValueError(f"{run_dir} was started on harness {started_on}, this code is harness {HARNESS_VERSION} "
-                             "(sim_harness.HARNESS_VERSION: its trials' outcomes differ); use another --run-dir")
+            raise ValueError(
+                f"{run_dir} was started on harness {started_on}, this code is harness {HARNESS_VERSION} "
+                "(sim_harness.HARNESS_VERSION: its trials' outcomes differ); use another --run-dir"
+            )
     else:
         run_dir.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps(config.to_json(), indent=2))

@@ -35,10 +35,18 @@ def gallery_markdown(exp, out_dir: Path, instances: dict) -> str:
             lines += [f"### {task}", ""] + block + [""]
     if not lines:
         return ""
-    return "\n".join(["", "## Gallery", "",
-                      "Ours' best and worst Table I objects with both hands closed at their contact points (a logged "
-                      "episode re-run to the grasp: the episode's camera, left; a side view, right; the aimed points "
-                      "crossed in each hand's colour, the touching ones dotted), and the recorded episodes.", ""] + lines)
+    return "\n".join(
+        [
+            "",
+            "## Gallery",
+            "",
+            "Ours' best and worst Table I objects with both hands closed at their contact points (a logged "
+            "episode re-run to the grasp: the episode's camera, left; a side view, right; the aimed points "
+            "crossed in each hand's colour, the touching ones dotted), and the recorded episodes.",
+            "",
+        ]
+        + lines
+    )
 
 
 def _strip(exp, task: str, per_object: dict[str, list[int]], out_dir: Path) -> list[str]:
@@ -52,11 +60,22 @@ def _strip(exp, task: str, per_object: dict[str, list[int]], out_dir: Path) -> l
         mine = [r for r in rows if r["instance_id"] == instance]
         row = next((r for r in mine if bool(r["success"]) == want), mine[0])
         if "p1" not in row:
-            return [f"No stills: Ours' {task} episodes were logged without their actions (rerun the evaluation to log them)."]
+            return [
+                f"No stills: Ours' {task} episodes were logged without their actions (rerun the evaluation to log them)."
+            ]
         successes, n = per_object[instance]
         try:
-            stills.append(_still(out_dir, task, kind, instance, row, f"{task} | {kind}: {instance}, {successes}/{n} | seed {row['seed']}"))
-        except Exception as err:  # no renderer, an object no longer loadable: the report is still written
+            stills.append(
+                _still(
+                    out_dir,
+                    task,
+                    kind,
+                    instance,
+                    row,
+                    f"{task} | {kind}: {instance}, {successes}/{n} | seed {row['seed']}",
+                )
+            )
+        except Exception as err:  # noqa: BLE001  (no renderer, an object no longer loadable: the report is still written)
             return [f"No stills: {type(err).__name__}: {err}"]
         labels.append(f"{kind} {instance} ({successes}/{n} successes)")
     strip = out_dir / "gallery" / f"{task}.png"
@@ -96,7 +115,10 @@ def _video_links(exp, task: str, out_dir: Path) -> list[str]:
             videos = sorted(cell_dir.glob("*.mp4"))
             if not videos:
                 continue
-            links = [f"[{v.stem.removeprefix(task + '_')}]({Path(os.path.relpath(v, out_dir)).as_posix()})" for v in videos[:MAX_LINKS]]
+            links = [
+                f"[{v.stem.removeprefix(task + '_')}]({Path(os.path.relpath(v, out_dir)).as_posix()})"
+                for v in videos[:MAX_LINKS]
+            ]
             more = f" and {len(videos) - MAX_LINKS} more" if len(videos) > MAX_LINKS else ""
             where = os.path.relpath(cell_dir, exp.dir)
             lines.append(f"- `{where}`: " + ", ".join(links) + more)

@@ -10,7 +10,6 @@ server and the client.  What the cells are: ``experiments.cells``.
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import os
 import subprocess
@@ -28,7 +27,9 @@ from sim_harness.progress import progress_bar, stderr
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 STAGES = ("assets", "collect", "train", "supporting-set", "adapt", "evaluate")
-NETWORK_VARIANTS = {m.network: m.variant for m in METHODS.values() if not m.scripted}  # "base" -> dualafford, "m2a" -> m-where2act
+NETWORK_VARIANTS = {
+    m.network: m.variant for m in METHODS.values() if not m.scripted
+}  # "base" -> dualafford, "m2a" -> m-where2act
 """In the order they run (the learned methods' stages are skipped by a rule-only config)."""
 
 
@@ -111,7 +112,11 @@ class Experiment:
         if not self.config.learned and stop_after in ("collect", "train", "supporting-set", "adapt"):
             return  # a rule-only run has none of these
         if self.config.learned:
-            for stage, fn in (("collect", self.collect), ("train", self.train), ("supporting-set", self.supporting_sets)):
+            for stage, fn in (
+                ("collect", self.collect),
+                ("train", self.train),
+                ("supporting-set", self.supporting_sets),
+            ):
                 self._stage(stage, fn)
                 if stage == stop_after:
                     return
@@ -140,7 +145,9 @@ class Experiment:
         from sim_harness.assets.splits import load_splits
 
         for spec in self.config.imports:  # cached by content: a rerun converts nothing
-            result = import_folders([_repo_path(p) for p in spec["paths"]], spec["category"], spec.get("task"), spec.get("scale", "auto"))
+            result = import_folders(
+                [_repo_path(p) for p in spec["paths"]], spec["category"], spec.get("task"), spec.get("scale", "auto")
+            )
             for error in result["errors"]:
                 stderr.print(f"[yellow]not imported[/] {error['path']}: {error['error']}")
         instances = load_splits().all_instance_ids(self.categories())
@@ -154,11 +161,20 @@ class Experiment:
 
         c = self.config.collect
         for task in self.config.tasks:
-            config = CollectConfig(task=task, n_interactions=c.n_interactions, interactions_per_state=c.interactions_per_state,
-                                   workers=c.workers, seed=self.config.seed)
+            config = CollectConfig(
+                task=task,
+                n_interactions=c.n_interactions,
+                interactions_per_state=c.interactions_per_state,
+                workers=c.workers,
+                seed=self.config.seed,
+            )
             with progress_bar(f"collect {task}", total=-(-c.n_interactions // c.interactions_per_state)) as update:
-                collect(config, self.dir / "data" / task, progress=lambda done, total, n, valid: update(done, f"{valid} valid"),
-                        backend=self.backend)
+                collect(
+                    config,
+                    self.dir / "data" / task,
+                    progress=lambda done, total, n, valid: update(done, f"{valid} valid"),
+                    backend=self.backend,
+                )
 
     def _biadapt(self, *args: str) -> None:
         """A ``biadapt`` subcommand in a child process (the models live there, not here)."""
@@ -185,11 +201,33 @@ class Experiment:
                 update(done - 1, f"{model}-{task}")
                 if not (out / "model.safetensors").exists():
                     variant = NETWORK_VARIANTS[model]
-                    self._biadapt("train", "--task", task, "--data", str(self.dir / "data" / task), "--out", str(out),
-                                  "--variant", variant, "--epochs", str(t.epochs), "--c1-steps", str(t.c1_steps),
-                                  "--affordance-steps", str(t.affordance_steps), "--eval-every", str(t.eval_every),
-                                  "--n-points", str(t.n_points), "--patience", str(t.patience), "--seed", str(self.config.seed),
-                                  "--threads", str(t.threads))
+                    self._biadapt(
+                        "train",
+                        "--task",
+                        task,
+                        "--data",
+                        str(self.dir / "data" / task),
+                        "--out",
+                        str(out),
+                        "--variant",
+                        variant,
+                        "--epochs",
+                        str(t.epochs),
+                        "--c1-steps",
+                        str(t.c1_steps),
+                        "--affordance-steps",
+                        str(t.affordance_steps),
+                        "--eval-every",
+                        str(t.eval_every),
+                        "--n-points",
+                        str(t.n_points),
+                        "--patience",
+                        str(t.patience),
+                        "--seed",
+                        str(self.config.seed),
+                        "--threads",
+                        str(t.threads),
+                    )
                 update(done, f"{model}-{task}")
 
     def supporting_sets(self) -> None:
@@ -197,8 +235,18 @@ class Experiment:
             out = self.dir / "support" / task
             if (out / "supporting_set.json").exists():
                 continue
-            args = ["supporting-set", "build", "--task", task, "--data", str(self.dir / "data" / task), "--out", str(out),
-                    "--seed", str(self.config.seed)]
+            args = [
+                "supporting-set",
+                "build",
+                "--task",
+                task,
+                "--data",
+                str(self.dir / "data" / task),
+                "--out",
+                str(out),
+                "--seed",
+                str(self.config.seed),
+            ]
             if self.config.max_sources:
                 args += ["--max-sources", str(self.config.max_sources)]
             with stderr.status(f"supporting set {task}"):
@@ -241,11 +289,24 @@ class Experiment:
                 base = f"base-{task}"
                 log = InteractionLog(self.dir / "adapt" / contacts / task)
                 with progress_bar(f"adapt {contacts} {task}", total=self.config.adapt.budget) as update:
-                    rows = explore(client, env, task, contacts, self.config.adapt, log, progress=lambda d, t: update(d), version=base)
+                    rows = explore(
+                        client,
+                        env,
+                        task,
+                        contacts,
+                        self.config.adapt,
+                        log,
+                        progress=lambda d, t: update(d),
+                        version=base,
+                    )
                 for budget, part in sorted((b, p) for b, p in versions if b > 0):
                     name = adapted_name(contacts, task, budget, part=part)
-                    with stderr.status(f"/adapt {name} ({sum(r['success'] for r in rows[:budget])}/{budget} successes)"):
-                        adapt_version(client, base, task, adapted_on(task), log, budget, name, self.config.adapt, contacts, part)
+                    with stderr.status(
+                        f"/adapt {name} ({sum(r['success'] for r in rows[:budget])}/{budget} successes)"
+                    ):
+                        adapt_version(
+                            client, base, task, adapted_on(task), log, budget, name, self.config.adapt, contacts, part
+                        )
 
     def evaluate_all(self, url: str | None, token: str | None) -> None:
         """Every planned cell's missing episodes; each request names the version that answers
@@ -260,7 +321,9 @@ class Experiment:
 
         every = self.config.eval.record_every
         record = RecordConfig(str(self.dir / "videos"), every) if every else None
-        pool = make_pool(EvalWorkerInit(self.config.robot_env, record), run_item, self.config.eval.workers, self.backend)
+        pool = make_pool(
+            EvalWorkerInit(self.config.robot_env, record), run_item, self.config.eval.workers, self.backend
+        )
         try:
             total = sum(cells.values())
             done_total = sum(min(n, len(EpisodeLog(self.episode_path(c)).done())) for c, n in cells.items())
@@ -269,7 +332,9 @@ class Experiment:
                 for cell, n in cells.items():
                     log = EpisodeLog(self.episode_path(cell))
                     finished = log.done()
-                    todo = [e for e in plan_episodes(cell.task, cell.split, n, self.config.seed) if e.index not in finished]
+                    todo = [
+                        e for e in plan_episodes(cell.task, cell.split, n, self.config.seed) if e.index not in finished
+                    ]
                     items = []
                     for episode in todo:
                         version = version_for(cell, episode)

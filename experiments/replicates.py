@@ -65,5 +65,7 @@ class Replicates:
         return [row | {"replicate": run.config.seed} for run in self.runs for row in run.cell_results(cell, n)]
 
 
-def open_experiment(config: ExperimentConfig, run_dir: str | Path, backend: Backend = Backend()) -> Experiment | Replicates:
+def open_experiment(
+    config: ExperimentConfig, run_dir: str | Path, backend: Backend = Backend()
+) -> Experiment | Replicates:
     return Replicates(config, run_dir, backend) if config.seeds else Experiment(config, run_dir, backend)

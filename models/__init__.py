@@ -14,6 +14,15 @@ from models.networks import VARIANTS, PerceptionConfig, PerceptionModel
 from models.pointnet2 import PointNet2Config
 
 __all__ = [
-    "Interaction", "PerceptionConfig", "PerceptionModel", "PointNet2Config", "ProposedAction", "VARIANTS",
-    "finetune", "load_checkpoint", "load_dataset", "propose", "save_checkpoint",
+    "Interaction",
+    "PerceptionConfig",
+    "PerceptionModel",
+    "PointNet2Config",
+    "ProposedAction",
+    "VARIANTS",
+    "finetune",
+    "load_checkpoint",
+    "load_dataset",
+    "propose",
+    "save_checkpoint",
 ]

@@ -37,7 +37,9 @@ class Encoded:
     ctx2: torch.Tensor  # (M, D2) f_in of M2 (conditioned on the trial's u1)
 
 
-def normalise_clouds(model: PerceptionModel, clouds: torch.Tensor, generator: torch.Generator | None) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+def normalise_clouds(
+    model: PerceptionModel, clouds: torch.Tensor, generator: torch.Generator | None
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """(xyz, centre, scale): the network's subsampled, normalised view of full clouds."""
     centre, scale = model.normaliser(clouds)
     return subsample((clouds - centre) / scale, model.cfg.n_points, generator), centre, scale
@@ -55,7 +57,9 @@ class FeatureCache:
 
     @classmethod
     @torch.no_grad()
-    def build(cls, model: PerceptionModel, clouds: torch.Tensor, generator: torch.Generator | None, chunk: int = 16) -> FeatureCache:
+    def build(
+        cls, model: PerceptionModel, clouds: torch.Tensor, generator: torch.Generator | None, chunk: int = 16
+    ) -> FeatureCache:
         model.eval()
         parts = []
         for start in range(0, clouds.shape[0], chunk):
@@ -64,8 +68,13 @@ class FeatureCache:
         return cls(*(torch.cat(p) for p in zip(*parts, strict=True)))
 
 
-def encode_trials(model: PerceptionModel, data: InteractionSet, trials: torch.Tensor, generator: torch.Generator | None,
-                  cache: FeatureCache | None = None) -> Encoded:
+def encode_trials(
+    model: PerceptionModel,
+    data: InteractionSet,
+    trials: torch.Tensor,
+    generator: torch.Generator | None,
+    cache: FeatureCache | None = None,
+) -> Encoded:
     """Run the backbone once per distinct observation of ``trials`` (or read its outputs
     from ``cache``, built on ``data.clouds``) and build f_in of both grippers for each trial
     (gradients flow wherever the model's parameters allow)."""

@@ -27,7 +27,9 @@ def peak_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
-def bench_propose(model: PerceptionModel, n_points: int, n_candidates: int, n_samples: int, repeats: int, seed: int = 0) -> dict:
+def bench_propose(
+    model: PerceptionModel, n_points: int, n_candidates: int, n_samples: int, repeats: int, seed: int = 0
+) -> dict:
     """Latency of one batched ``propose`` call, and throughput (scored actions per second)
     batched vs. one candidate per call."""
     rng = np.random.default_rng(seed)
@@ -47,27 +49,47 @@ def bench_propose(model: PerceptionModel, n_points: int, n_candidates: int, n_sa
     actions = 2 * n_candidates * n_samples
     p50 = float(np.percentile(times, 50))
     return {
-        "p50_ms": 1000 * p50, "p95_ms": 1000 * float(np.percentile(times, 95)), "peak_rss_mb": peak_rss_mb(),
-        "n_points": n_points, "n_candidates": n_candidates, "n_samples": n_samples, "network_points": model.cfg.n_points,
-        "threads": torch.get_num_threads(), "repeats": repeats,
-        "batched_actions_per_s": actions / p50, "unbatched_actions_per_s": actions / unbatched,
+        "p50_ms": 1000 * p50,
+        "p95_ms": 1000 * float(np.percentile(times, 95)),
+        "peak_rss_mb": peak_rss_mb(),
+        "n_points": n_points,
+        "n_candidates": n_candidates,
+        "n_samples": n_samples,
+        "network_points": model.cfg.n_points,
+        "threads": torch.get_num_threads(),
+        "repeats": repeats,
+        "batched_actions_per_s": actions / p50,
+        "unbatched_actions_per_s": actions / unbatched,
     }
 
 
-def bench_train(cfg: PerceptionConfig, train_cfg: TrainConfig, n_obs: int, trials_per_obs: int, steps: int, seed: int = 0) -> dict:
+def bench_train(
+    cfg: PerceptionConfig, train_cfg: TrainConfig, n_obs: int, trials_per_obs: int, steps: int, seed: int = 0
+) -> dict:
     """Phase-1 training throughput (the costly phase: backbone forward and backward)."""
     rng = np.random.default_rng(seed)
     torch.manual_seed(seed)
     n = n_obs * trials_per_obs
     clouds = torch.from_numpy(np.stack([_random_cloud(rng, 8192) for _ in range(n_obs)]))
     obs_index = torch.arange(n_obs).repeat_interleave(trials_per_obs)
+
     def pick() -> torch.Tensor:
         return clouds[obs_index, torch.from_numpy(rng.integers(0, 8192, n))]
 
     rots = torch.linalg.qr(torch.randn(n, 3, 3))[0]
     rots = rots * torch.linalg.det(rots)[:, None, None]
-    data = InteractionSet(cfg.task, clouds, obs_index, pick(), rots, pick(), rots.flip(0),
-                          torch.from_numpy((rng.random(n) < 0.5).astype(np.float32)), ["x"] * n, "bench")
+    data = InteractionSet(
+        cfg.task,
+        clouds,
+        obs_index,
+        pick(),
+        rots,
+        pick(),
+        rots.flip(0),
+        torch.from_numpy((rng.random(n) < 0.5).astype(np.float32)),
+        ["x"] * n,
+        "bench",
+    )
     model = PerceptionModel(cfg).train()
     opt = torch.optim.Adam(model.parameters(), lr=train_cfg.lr)
     gen = torch.Generator().manual_seed(seed)
@@ -81,6 +103,12 @@ def bench_train(cfg: PerceptionConfig, train_cfg: TrainConfig, n_obs: int, trial
         opt.step()
         seen += len(trials)
     elapsed = time.perf_counter() - t
-    return {"train_samples_per_s": seen / elapsed, "obs_per_s": steps * train_cfg.batch_obs / elapsed, "steps": steps,
-            "batch_obs": train_cfg.batch_obs, "trials_per_obs": min(trials_per_obs, train_cfg.max_trials_per_obs),
-            "threads": torch.get_num_threads(), "peak_rss_mb": peak_rss_mb()}
+    return {
+        "train_samples_per_s": seen / elapsed,
+        "obs_per_s": steps * train_cfg.batch_obs / elapsed,
+        "steps": steps,
+        "batch_obs": train_cfg.batch_obs,
+        "trials_per_obs": min(trials_per_obs, train_cfg.max_trials_per_obs),
+        "threads": torch.get_num_threads(),
+        "peak_rss_mb": peak_rss_mb(),
+    }

@@ -59,14 +59,23 @@ def load_checkpoint(path: str | Path, expected: PerceptionConfig | None = None) 
     cfg = PerceptionConfig.from_dict(meta["config"])
     if expected is not None and cfg != expected:
         diff = {k: (v, getattr(expected, k)) for k, v in cfg.to_dict().items() if expected.to_dict()[k] != v}
-        raise ValueError(f"checkpoint {path} config does not match the expected one: " + "; ".join(f"{k}: stored {a!r}, expected {b!r}" for k, (a, b) in diff.items()))
+        raise ValueError(
+            f"checkpoint {path} config does not match the expected one: "
+            + "; ".join(f"{k}: stored {a!r}, expected {b!r}" for k, (a, b) in diff.items())
+        )
     model = PerceptionModel(cfg)
     tensors = load_file(str(path / "model.safetensors"))
     own = model.state_dict()
     missing, unexpected = sorted(set(own) - set(tensors)), sorted(set(tensors) - set(own))
-    wrong = [f"{k}: stored {tuple(tensors[k].shape)}, config gives {tuple(v.shape)}" for k, v in own.items() if k in tensors and tensors[k].shape != v.shape]
+    wrong = [
+        f"{k}: stored {tuple(tensors[k].shape)}, config gives {tuple(v.shape)}"
+        for k, v in own.items()
+        if k in tensors and tensors[k].shape != v.shape
+    ]
     if missing or unexpected or wrong:
-        raise ValueError(f"checkpoint {path}: weights do not match its config (missing {missing[:3]}, unexpected {unexpected[:3]}, shape {wrong[:3]})")
+        raise ValueError(
+            f"checkpoint {path}: weights do not match its config (missing {missing[:3]}, unexpected {unexpected[:3]}, shape {wrong[:3]})"
+        )
     model.load_state_dict(tensors)
     model.eval()
     model.meta = meta

@@ -26,13 +26,27 @@ def train_cmd(
     data: list[Path] = typer.Option(..., help="offline dataset folder(s) written by `biadapt collect`"),
     out: Path = typer.Option(..., help="checkpoint folder to write"),
     variant: str = typer.Option("ours", help="ours | dualafford | m-where2act"),
-    epochs: int = typer.Option(TrainSettings.epochs, min=1, help="phase-1 epochs (backbone, M2, A1) before early stopping"),
-    c1_steps: int = typer.Option(TrainSettings.c1_steps, min=1, help="optimizer steps of the C1 phase (frozen backbone)"),
-    affordance_steps: int = typer.Option(TrainSettings.affordance_steps, min=1, help="optimizer steps of the affordance-head phase"),
-    eval_every: int = typer.Option(TrainSettings.eval_every, min=1, help="steps between validations in the C1 and affordance phases"),
+    epochs: int = typer.Option(
+        TrainSettings.epochs, min=1, help="phase-1 epochs (backbone, M2, A1) before early stopping"
+    ),
+    c1_steps: int = typer.Option(
+        TrainSettings.c1_steps, min=1, help="optimizer steps of the C1 phase (frozen backbone)"
+    ),
+    affordance_steps: int = typer.Option(
+        TrainSettings.affordance_steps, min=1, help="optimizer steps of the affordance-head phase"
+    ),
+    eval_every: int = typer.Option(
+        TrainSettings.eval_every, min=1, help="steps between validations in the C1 and affordance phases"
+    ),
     n_points: int = typer.Option(TrainSettings.n_points, help="points per cloud the network sees"),
-    patience: int = typer.Option(TrainSettings.patience, min=1, help="validations without a better held-out score (loss in phase 1, AUC after) before a phase stops"),
-    val_fraction: float = typer.Option(0.15, min=0.0, max=0.9, help="share of the training instances held out for checkpoint selection"),
+    patience: int = typer.Option(
+        TrainSettings.patience,
+        min=1,
+        help="validations without a better held-out score (loss in phase 1, AUC after) before a phase stops",
+    ),
+    val_fraction: float = typer.Option(
+        0.15, min=0.0, max=0.9, help="share of the training instances held out for checkpoint selection"
+    ),
     seed: int = typer.Option(0),
     threads: int = typer.Option(TrainSettings.threads, help="torch CPU threads"),
     json_out: bool = typer.Option(False, "--json", help="print one JSON object (the metrics) last"),
@@ -52,12 +66,21 @@ def train_cmd(
     torch.set_num_threads(threads)
     dataset = load_dataset(list(data), task)
     cfg = PerceptionConfig(task=task, variant=variant, n_points=n_points)
-    tcfg = TrainConfig(epochs=epochs, c1_steps=c1_steps, affordance_steps=affordance_steps, eval_every=eval_every,
-                       patience=patience, val_fraction=val_fraction, seed=seed)
+    tcfg = TrainConfig(
+        epochs=epochs,
+        c1_steps=c1_steps,
+        affordance_steps=affordance_steps,
+        eval_every=eval_every,
+        patience=patience,
+        val_fraction=val_fraction,
+        seed=seed,
+    )
     n_ok = int(dataset.success.sum())
     console.print(f"{task}: {len(dataset)} valid trials ({n_ok} successes) on {dataset.clouds.shape[0]} observations")
     start = time.perf_counter()
-    with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), console=console) as bar:
+    with Progress(
+        TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), console=console
+    ) as bar:
         job = bar.add_task("training", total=None)
 
         def progress(phase: str, step: int, steps: int) -> None:
@@ -68,12 +91,28 @@ def train_cmd(
     _, held_out = held_out_split(dataset, tcfg)
     if not len(held_out):  # nothing held out (one instance, or --val-fraction 0): the figures are on training data
         held_out = dataset
-    metrics = ranking_metrics(model, held_out, seed) | summarise(history) | {
-        "train_seconds": train_seconds, "n_trials": len(dataset), "n_successes": n_ok}
-    validation = {"data": "held-out training instances" if held_out is not dataset else "the training data (nothing held out)",
-                  "instances": sorted(set(held_out.group)), "n_trials": len(held_out), "n_successes": int(held_out.success.sum())}
-    save_checkpoint(model, out, {"data_fingerprint": dataset.fingerprint, "metrics": metrics, "validation": validation,
-                                 "train_config": tcfg.__dict__, "data": [str(d) for d in data]})
+    metrics = (
+        ranking_metrics(model, held_out, seed)
+        | summarise(history)
+        | {"train_seconds": train_seconds, "n_trials": len(dataset), "n_successes": n_ok}
+    )
+    validation = {
+        "data": "held-out training instances" if held_out is not dataset else "the training data (nothing held out)",
+        "instances": sorted(set(held_out.group)),
+        "n_trials": len(held_out),
+        "n_successes": int(held_out.success.sum()),
+    }
+    save_checkpoint(
+        model,
+        out,
+        {
+            "data_fingerprint": dataset.fingerprint,
+            "metrics": metrics,
+            "validation": validation,
+            "train_config": tcfg.__dict__,
+            "data": [str(d) for d in data],
+        },
+    )
     (out / "history.json").write_text(json.dumps(history, indent=1))
     plot_curves(history, out / "curves.png")
     for k, v in metrics.items():
@@ -84,7 +123,9 @@ def train_cmd(
 
 
 def bench_propose_cmd(
-    checkpoint: Path | None = typer.Option(None, help="a checkpoint (default: untrained weights of the default config)"),
+    checkpoint: Path | None = typer.Option(
+        None, help="a checkpoint (default: untrained weights of the default config)"
+    ),
     points: int = typer.Option(8192),
     candidates: int = typer.Option(16),
     samples: int = typer.Option(32),
@@ -102,8 +143,10 @@ def bench_propose_cmd(
     torch.set_num_threads(threads)
     model = load_checkpoint(checkpoint) if checkpoint else PerceptionModel(PerceptionConfig(task="opening")).eval()
     result = bench_propose(model, points, candidates, samples, repeats)
-    console.print(f"propose: p50 {result['p50_ms']:.1f} ms, p95 {result['p95_ms']:.1f} ms, peak RSS {result['peak_rss_mb']:.0f} MB; "
-                  f"throughput {result['batched_actions_per_s']:.0f} actions/s batched vs {result['unbatched_actions_per_s']:.0f} unbatched")
+    console.print(
+        f"propose: p50 {result['p50_ms']:.1f} ms, p95 {result['p95_ms']:.1f} ms, peak RSS {result['peak_rss_mb']:.0f} MB; "
+        f"throughput {result['batched_actions_per_s']:.0f} actions/s batched vs {result['unbatched_actions_per_s']:.0f} unbatched"
+    )
     if json_out:
         print(json.dumps(result))
 

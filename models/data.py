@@ -53,15 +53,33 @@ class InteractionSet:
     def subset(self, idx: np.ndarray | torch.Tensor) -> InteractionSet:
         idx = torch.as_tensor(idx, dtype=torch.long)
         return InteractionSet(
-            self.task, self.clouds, self.obs_index[idx], self.p1[idx], self.r1[idx], self.p2[idx], self.r2[idx],
-            self.success[idx], [self.group[i] for i in idx.tolist()], self.fingerprint,
+            self.task,
+            self.clouds,
+            self.obs_index[idx],
+            self.p1[idx],
+            self.r1[idx],
+            self.p2[idx],
+            self.r2[idx],
+            self.success[idx],
+            [self.group[i] for i in idx.tolist()],
+            self.fingerprint,
         )
 
     def compact(self) -> InteractionSet:
         """The same trials with only the clouds they use (a subset shares all of them)."""
         used, index = torch.unique(self.obs_index, return_inverse=True)
-        return InteractionSet(self.task, self.clouds[used], index, self.p1, self.r1, self.p2, self.r2, self.success,
-                              self.group, self.fingerprint)
+        return InteractionSet(
+            self.task,
+            self.clouds[used],
+            index,
+            self.p1,
+            self.r1,
+            self.p2,
+            self.r2,
+            self.success,
+            self.group,
+            self.fingerprint,
+        )
 
     def split(self, val_fraction: float, seed: int) -> tuple[InteractionSet, InteractionSet]:
         """Train / validation split by group (unseen instances in validation); a fraction of 0
@@ -87,7 +105,9 @@ def check_cloud(points: np.ndarray, name: str = "points") -> np.ndarray:
     return arr.astype(np.float32, copy=False)
 
 
-def _rows_to_set(task: str, clouds: list[np.ndarray], rows: list[dict], obs_index: list[int], fingerprint: str) -> InteractionSet:
+def _rows_to_set(
+    task: str, clouds: list[np.ndarray], rows: list[dict], obs_index: list[int], fingerprint: str
+) -> InteractionSet:
     sizes = {c.shape[0] for c in clouds}
     if len(sizes) != 1:
         raise ValueError(f"observations must share one point count, got {sorted(sizes)}")
@@ -102,7 +122,10 @@ def _rows_to_set(task: str, clouds: list[np.ndarray], rows: list[dict], obs_inde
         task=task,
         clouds=torch.from_numpy(np.stack(clouds)),
         obs_index=torch.tensor(obs_index, dtype=torch.long),
-        p1=stack("p1", (3,)), r1=stack("R1", (3, 3)), p2=stack("p2", (3,)), r2=stack("R2", (3, 3)),
+        p1=stack("p1", (3,)),
+        r1=stack("R1", (3, 3)),
+        p2=stack("p2", (3,)),
+        r2=stack("R2", (3, 3)),
         success=torch.tensor([float(bool(r["success"])) for r in rows]),
         group=[str(r.get("instance_id", r.get("obs_id", i))) for i, r in enumerate(rows)],
         fingerprint=fingerprint,
@@ -169,7 +192,12 @@ def interactions_to_set(interactions: list[Interaction], task: str) -> Interacti
             keep = np.sort(np.random.default_rng(0).permutation(len(cloud))[:n_min])
             clouds.append(cloud[keep])
         row = {"p1": it.p1, "R1": it.R1, "p2": it.p2, "R2": it.R2, "success": it.success, "instance_id": key.hex()}
-        digest.update(key + np.asarray([*np.ravel(it.p1), *np.ravel(it.R1), *np.ravel(it.p2), *np.ravel(it.R2), float(it.success)], np.float64).tobytes())
+        digest.update(
+            key
+            + np.asarray(
+                [*np.ravel(it.p1), *np.ravel(it.R1), *np.ravel(it.p2), *np.ravel(it.R2), float(it.success)], np.float64
+            ).tobytes()
+        )
         rows.append(row)
         obs_index.append(seen[key])
     return _rows_to_set(task, clouds, rows, obs_index, digest.hexdigest()[:16])

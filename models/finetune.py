@@ -38,10 +38,19 @@ ANCHOR_SAMPLES = 16  # base-proposal orientations per trial and gripper that anc
 PUSH_SAMPLES = 8  # proposal samples per failed trial and gripper that are pushed away from it
 
 
-def finetune(model: PerceptionModel, interactions: list[Interaction], steps: int = FinetuneRecipe.steps, lr: float = FinetuneRecipe.lr,
-             seed: int = 0, progress: Callable[[int, int, float], None] | None = None, regulariser: str = FinetuneRecipe.regulariser,
-             reg_weight: float = FinetuneRecipe.reg_weight, invalid_negatives: bool = FinetuneRecipe.invalid_negatives,
-             push_weight: float = FinetuneRecipe.push_weight, push_margin: float = 0.5) -> PerceptionModel:
+def finetune(
+    model: PerceptionModel,
+    interactions: list[Interaction],
+    steps: int = FinetuneRecipe.steps,
+    lr: float = FinetuneRecipe.lr,
+    seed: int = 0,
+    progress: Callable[[int, int, float], None] | None = None,
+    regulariser: str = FinetuneRecipe.regulariser,
+    reg_weight: float = FinetuneRecipe.reg_weight,
+    invalid_negatives: bool = FinetuneRecipe.invalid_negatives,
+    push_weight: float = FinetuneRecipe.push_weight,
+    push_margin: float = 0.5,
+) -> PerceptionModel:
     """A new model adapted on ``interactions`` (successes and failures); ``model`` is not
     modified. ``progress(step, steps, loss)`` is called after each step; the other options
     are the recipe's (see the module docstring)."""
@@ -73,19 +82,24 @@ def finetune(model: PerceptionModel, interactions: list[Interaction], steps: int
     ok = base.success > 0.5
     for step in range(steps):
         ctx1, ctx2 = _contexts(new, base)  # the encoders are trainable: f_in rebuilt each step
-        loss = (critic_loss(m1.score_logit(ctx1, base.r1), base.success, weight)
-                + critic_loss(m2.score_logit(ctx2, base.r2), base.success, weight))
+        loss = critic_loss(m1.score_logit(ctx1, base.r1), base.success, weight) + critic_loss(
+            m2.score_logit(ctx2, base.r2), base.success, weight
+        )
         if anchors is not None:
             (r1a, t1), (r2a, t2) = anchors
-            loss = loss + reg_weight * (critic_loss(_scores_at(m1, ctx1, r1a), t1) + critic_loss(_scores_at(m2, ctx2, r2a), t2))
+            loss = loss + reg_weight * (
+                critic_loss(_scores_at(m1, ctx1, r1a), t1) + critic_loss(_scores_at(m2, ctx2, r2a), t2)
+            )
         if regulariser == "l2" and reg_weight > 0:
             loss = loss + reg_weight * sum((p - p0).square().sum() for p, p0 in zip(params, start, strict=True))
         if ok.any():
             loss = loss + proposal_loss(m1, ctx1[ok], base.r1[ok], new.cfg.kl_weight, gen)[0]
             loss = loss + proposal_loss(m2, ctx2[ok], base.r2[ok], new.cfg.kl_weight, gen)[0]
         if push_weight > 0 and (~ok).any():
-            loss = loss + push_weight * (_push_loss(m1, ctx1[~ok], base.r1[~ok], push_margin, gen)
-                                         + _push_loss(m2, ctx2[~ok], base.r2[~ok], push_margin, gen))
+            loss = loss + push_weight * (
+                _push_loss(m1, ctx1[~ok], base.r1[~ok], push_margin, gen)
+                + _push_loss(m2, ctx2[~ok], base.r2[~ok], push_margin, gen)
+            )
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
@@ -111,8 +125,7 @@ def _scores_at(module, ctx: torch.Tensor, rotations: torch.Tensor) -> torch.Tens
 def _contexts(model: PerceptionModel, base) -> tuple[torch.Tensor, torch.Tensor]:
     """f_in of both grippers at the executed trials (M2 conditioned on the executed u1)."""
     m1, m2 = model.m1, model.m2
-    return (m1.context(base.f1, base.p1, None),
-            m2.context(base.f2, base.p2, m2.condition(base.f1, base.p1, base.r1)))
+    return (m1.context(base.f1, base.p1, None), m2.context(base.f2, base.p2, m2.condition(base.f1, base.p1, base.r1)))
 
 
 def _critic_anchors(model: PerceptionModel, base, gen: torch.Generator):
@@ -132,4 +145,3 @@ def _balance_weights(success: torch.Tensor) -> torch.Tensor:
     if pos == 0 or neg == 0:
         return torch.ones_like(success)
     return torch.where(success > 0.5, len(success) / (2 * pos), len(success) / (2 * neg))
-

@@ -41,7 +41,9 @@ def _check_candidates(candidates) -> np.ndarray:
     return arr.astype(np.float32)
 
 
-def _best_orientations(module, ctx: torch.Tensor, n: int, keep: int, gen: torch.Generator) -> tuple[torch.Tensor, torch.Tensor]:
+def _best_orientations(
+    module, ctx: torch.Tensor, n: int, keep: int, gen: torch.Generator
+) -> tuple[torch.Tensor, torch.Tensor]:
     """Sample n orientations per row of ctx (K, D), score them, keep the ``keep`` best:
     (K, keep, 3, 3), (K, keep), best first."""
     rots = module.sample(ctx, n, gen)
@@ -57,9 +59,17 @@ MIN_PAIR_DISTANCE = 0.12
 
 
 @torch.no_grad()
-def propose(model: PerceptionModel, points: np.ndarray, task: str, candidates: np.ndarray | None = None,
-            n_samples: int = 32, top_k: int = 5, seed: int = 0, min_pair_distance: float = MIN_PAIR_DISTANCE,
-            orientations: int = 1) -> list[ProposedAction]:
+def propose(
+    model: PerceptionModel,
+    points: np.ndarray,
+    task: str,
+    candidates: np.ndarray | None = None,
+    n_samples: int = 32,
+    top_k: int = 5,
+    seed: int = 0,
+    min_pair_distance: float = MIN_PAIR_DISTANCE,
+    orientations: int = 1,
+) -> list[ProposedAction]:
     """Up to ``top_k`` action pairs, best first (see the Perception API in docs/contracts.md).
     Each contact gets its ``orientations`` best-scored first-hand orientations (each with
     the second hand's best given it), so an exploring caller can also try other directions."""
@@ -97,10 +107,14 @@ def propose(model: PerceptionModel, points: np.ndarray, task: str, candidates: n
         p2 = pairs[contact, 1]
         f2 = model.features_at(xyz, feats, rows, p2[:, None])[:, 0]
     else:  # the best second contact given each u1, over all network points
-        ctx_all = m2.context(feats[0][None].expand(k, -1, -1), xyz[0][None].expand(k, -1, -1), None if cond is None else cond[:, None])
+        ctx_all = m2.context(
+            feats[0][None].expand(k, -1, -1), xyz[0][None].expand(k, -1, -1), None if cond is None else cond[:, None]
+        )
         affordance = m2.affordance(ctx_all)[..., 0]
         too_close = torch.cdist(p1, xyz[0]) * scale[0] < min_pair_distance  # (k, N), in metres
-        best = torch.where(too_close.all(-1), affordance.argmax(-1), affordance.masked_fill(too_close, float("-inf")).argmax(-1))
+        best = torch.where(
+            too_close.all(-1), affordance.argmax(-1), affordance.masked_fill(too_close, float("-inf")).argmax(-1)
+        )
         p2, f2 = xyz[0, best], feats[0, best]
     r2, s2 = (x[:, 0] for x in _best_orientations(m2, m2.context(f2, p2, cond), n_samples, 1, gen))
 
@@ -113,10 +127,18 @@ def propose(model: PerceptionModel, points: np.ndarray, task: str, candidates: n
     out = []
     for i in order:
         rot1, rot2 = r1[i].double().numpy(), r2[i].double().numpy()
-        out.append(ProposedAction(
-            p1=world1[i], R1=rot1, p2=world2[i], R2=rot2,
-            pull1=pull_direction_world(task, rot1), pull2=pull_direction_world(task, rot2),
-            score1=float(s1[i]), score2=float(s2[i]), score=float(score[i]),
-            candidate_index=int(contact[i]) if candidates is not None else None,
-        ))
+        out.append(
+            ProposedAction(
+                p1=world1[i],
+                R1=rot1,
+                p2=world2[i],
+                R2=rot2,
+                pull1=pull_direction_world(task, rot1),
+                pull2=pull_direction_world(task, rot2),
+                score1=float(s1[i]),
+                score2=float(s2[i]),
+                score=float(score[i]),
+                candidate_index=int(contact[i]) if candidates is not None else None,
+            )
+        )
     return out

@@ -9,8 +9,13 @@ from models.networks import GripperModule
 from models.rotations import geodesic_distance
 
 
-def proposal_loss(module: GripperModule, ctx: torch.Tensor, rotation: torch.Tensor, kl_weight: float,
-                  generator: torch.Generator | None) -> tuple[torch.Tensor, torch.Tensor]:
+def proposal_loss(
+    module: GripperModule,
+    ctx: torch.Tensor,
+    rotation: torch.Tensor,
+    kl_weight: float,
+    generator: torch.Generator | None,
+) -> tuple[torch.Tensor, torch.Tensor]:
     """(loss, per-sample geodesic error in radians) of reconstructing ``rotation`` through
     the cVAE with a reparameterised posterior sample."""
     mu, logvar = module.proposal.encode(ctx, module.encode_rot(rotation))

@@ -48,7 +48,9 @@ class PerceptionConfig:
         if self.variant not in VARIANTS:
             raise ValueError(f"unknown variant {self.variant!r}; expected one of {', '.join(VARIANTS)}")
         if self.n_points < self.backbone.npoints[0]:
-            raise ValueError(f"n_points={self.n_points} is below the first set-abstraction size {self.backbone.npoints[0]}")
+            raise ValueError(
+                f"n_points={self.n_points} is below the first set-abstraction size {self.backbone.npoints[0]}"
+            )
 
     @property
     def conditioned(self) -> bool:
@@ -65,7 +67,10 @@ class PerceptionConfig:
         if unknown:
             raise ValueError(f"unknown PerceptionConfig fields {sorted(unknown)}")
         bb = data.pop("backbone", {})
-        bb = {k: tuple(tuple(x) if isinstance(x, list) else x for x in v) if isinstance(v, list) else v for k, v in bb.items()}
+        bb = {
+            k: tuple(tuple(x) if isinstance(x, list) else x for x in v) if isinstance(v, list) else v
+            for k, v in bb.items()
+        }
         return cls(backbone=PointNet2Config(**bb), **data)
 
 

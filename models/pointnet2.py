@@ -118,7 +118,9 @@ class FeaturePropagation(nn.Module):
         super().__init__()
         self.mlp = _mlp2d(channels)
 
-    def forward(self, xyz: torch.Tensor, coarse_xyz: torch.Tensor, feats: torch.Tensor | None, coarse_feats: torch.Tensor) -> torch.Tensor:
+    def forward(
+        self, xyz: torch.Tensor, coarse_xyz: torch.Tensor, feats: torch.Tensor | None, coarse_feats: torch.Tensor
+    ) -> torch.Tensor:
         up = three_nn_interpolate(xyz, coarse_xyz, coarse_feats)
         if feats is not None:
             up = torch.cat([up, feats], dim=-1)

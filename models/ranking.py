@@ -43,8 +43,14 @@ def expected_score(module, ctx: torch.Tensor, n: int, gen: torch.Generator) -> t
 
 
 @torch.no_grad()
-def trial_scores(model: PerceptionModel, data: InteractionSet, seed: int = 0, batch_obs: int = 16,
-                 cache: FeatureCache | None = None, target_samples: int = 0) -> dict[str, np.ndarray]:
+def trial_scores(
+    model: PerceptionModel,
+    data: InteractionSet,
+    seed: int = 0,
+    batch_obs: int = 16,
+    cache: FeatureCache | None = None,
+    target_samples: int = 0,
+) -> dict[str, np.ndarray]:
     """Per trial of ``data`` (every trial, in order): C1 of u1, C2 of the pair, affordance 1 at
     p1 and affordance 2 at p2 (given u1 where M2 is conditioned), as probabilities.  With
     ``target_samples``, also what each affordance head was trained to output there
@@ -62,8 +68,12 @@ def trial_scores(model: PerceptionModel, data: InteractionSet, seed: int = 0, ba
         trials = torch.tensor([t for o in observations[start : start + batch_obs] for t in by_obs[o]], dtype=torch.long)
         e = encode_trials(model, data, trials, gen, cache)
         m1, m2 = model.m1, model.m2
-        logits = {"c1": m1.score_logit(e.ctx1, e.r1), "c2": m2.score_logit(e.ctx2, e.r2),
-                  "affordance1": m1.affordance(e.ctx1)[:, 0], "affordance2": m2.affordance(e.ctx2)[:, 0]}
+        logits = {
+            "c1": m1.score_logit(e.ctx1, e.r1),
+            "c2": m2.score_logit(e.ctx2, e.r2),
+            "affordance1": m1.affordance(e.ctx1)[:, 0],
+            "affordance2": m2.affordance(e.ctx2)[:, 0],
+        }
         for k, v in logits.items():
             out[k][trials.numpy()] = torch.sigmoid(v).numpy()
         if target_samples:
@@ -72,7 +82,9 @@ def trial_scores(model: PerceptionModel, data: InteractionSet, seed: int = 0, ba
     return out
 
 
-def ranking_metrics(model: PerceptionModel, data: InteractionSet, seed: int = 0, cache: FeatureCache | None = None) -> dict[str, float | None]:
+def ranking_metrics(
+    model: PerceptionModel, data: InteractionSet, seed: int = 0, cache: FeatureCache | None = None
+) -> dict[str, float | None]:
     """``{"c1_auc", "c2_auc", "affordance1_auc", "affordance2_auc"}`` on ``data`` (None where
     it holds only one outcome)."""
     scores = trial_scores(model, data, seed, cache=cache)

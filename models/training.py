@@ -52,7 +52,9 @@ class TrainConfig:
     seed: int = 0
     completion_points: int = 8  # candidate p2 when scoring how well M2 completes a u1
     completion_samples: int = 8  # A2 samples per candidate p2
-    affordance_points: int = 8  # points per trial whose actionability is regressed (each costs 2 x affordance_samples decodes)
+    affordance_points: int = (
+        8  # points per trial whose actionability is regressed (each costs 2 x affordance_samples decodes)
+    )
     affordance_samples: int = 8
 
     def __post_init__(self) -> None:
@@ -61,7 +63,9 @@ class TrainConfig:
                 raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
 
 
-def epoch_batches(data: InteractionSet, cfg: TrainConfig, rng: np.random.Generator, balanced: bool) -> list[torch.Tensor]:
+def epoch_batches(
+    data: InteractionSet, cfg: TrainConfig, rng: np.random.Generator, balanced: bool
+) -> list[torch.Tensor]:
     """Trial indices grouped by observation; with ``balanced`` the minority outcome is
     resampled so successes and failures are equally frequent."""
     idx = np.arange(len(data))
@@ -70,7 +74,9 @@ def epoch_batches(data: InteractionSet, cfg: TrainConfig, rng: np.random.Generat
         pos, neg = idx[ok], idx[~ok]
         if len(pos) and len(neg):
             n = max(len(pos), len(neg))
-            idx = np.concatenate([rng.choice(pos, n) if len(pos) < n else pos, rng.choice(neg, n) if len(neg) < n else neg])
+            idx = np.concatenate(
+                [rng.choice(pos, n) if len(pos) < n else pos, rng.choice(neg, n) if len(neg) < n else neg]
+            )
     by_obs: dict[int, list[int]] = defaultdict(list)
     for i in rng.permutation(idx):
         by_obs[int(data.obs_index[i])].append(int(i))
@@ -86,8 +92,13 @@ def _accuracy(logits: torch.Tensor, target: torch.Tensor) -> float:
     return float(((logits > 0) == (target > 0.5)).float().mean())
 
 
-def m2_step(model: PerceptionModel, data: InteractionSet, trials: torch.Tensor, gen: torch.Generator,
-            cache: FeatureCache | None = None) -> tuple[torch.Tensor, dict[str, float]]:
+def m2_step(
+    model: PerceptionModel,
+    data: InteractionSet,
+    trials: torch.Tensor,
+    gen: torch.Generator,
+    cache: FeatureCache | None = None,
+) -> tuple[torch.Tensor, dict[str, float]]:
     """Phase 1 loss: C2 (+ C1 for M-Where2Act) on ground truth, A1 and A2 on successes."""
     e = encode_trials(model, data, trials, gen, cache)
     kl = model.cfg.kl_weight
@@ -131,6 +142,7 @@ def completion_target(model: PerceptionModel, e: Encoded, cfg: TrainConfig, gen:
 def make_c1_step(cfg: TrainConfig) -> StepFn:
     """Phase 2 loss: BCE of C1 against the soft completion target (its error is reported as
     an MAE; accuracy at 0.5 means nothing for soft targets, ranking is judged by AUC)."""
+
     def step(model, data, trials, gen, cache=None):
         with torch.no_grad():
             e = encode_trials(model, data, trials, gen, cache)
@@ -154,7 +166,9 @@ def make_affordance_step(cfg: TrainConfig) -> StepFn:
             t2 = expected_score(model.m2, ctx2, cfg.affordance_samples, gen)
         a1, a2 = model.m1.affordance(ctx1)[..., 0], model.m2.affordance(ctx2)[..., 0]
         loss = critic_loss(a1, t1) + critic_loss(a2, t2)
-        mae = 0.5 * float((torch.sigmoid(a1.detach()) - t1).abs().mean() + (torch.sigmoid(a2.detach()) - t2).abs().mean())
+        mae = 0.5 * float(
+            (torch.sigmoid(a1.detach()) - t1).abs().mean() + (torch.sigmoid(a2.detach()) - t2).abs().mean()
+        )
         return loss, {"aff_mae": mae}
 
     return step
@@ -189,10 +203,21 @@ def better(row: dict, best: dict | None, tol: float = 1e-4) -> bool:
     return row["selection"] >= best["selection"] - tol and row["val_loss"] < best["val_loss"] - tol
 
 
-def run_phase(name: str, model: PerceptionModel, modules: list[torch.nn.Module], step: StepFn, train: InteractionSet,
-              val: InteractionSet, cfg: TrainConfig, train_backbone: bool, select: tuple[str, ...], progress: Progress | None,
-              epochs: int | None = None, steps: int | None = None,
-              caches: tuple[FeatureCache, FeatureCache | None] | None = None) -> list[dict]:
+def run_phase(
+    name: str,
+    model: PerceptionModel,
+    modules: list[torch.nn.Module],
+    step: StepFn,
+    train: InteractionSet,
+    val: InteractionSet,
+    cfg: TrainConfig,
+    train_backbone: bool,
+    select: tuple[str, ...],
+    progress: Progress | None,
+    epochs: int | None = None,
+    steps: int | None = None,
+    caches: tuple[FeatureCache, FeatureCache | None] | None = None,
+) -> list[dict]:
     """Adam on ``modules``' parameters for ``epochs`` epochs (validated after each) or
     ``steps`` optimizer steps (validated every ``cfg.eval_every``), stopping after
     ``cfg.patience`` validations without a better ``selection_score``; the model ends at its
@@ -206,7 +231,11 @@ def run_phase(name: str, model: PerceptionModel, modules: list[torch.nn.Module],
     gen = torch.Generator().manual_seed(cfg.seed)
     train_cache, val_cache = caches or (None, None)
     best, best_state, bad, history = None, None, 0, []
-    planned = steps if steps is not None else cast(int, epochs) * len(epoch_batches(train, cfg, np.random.default_rng(0), balanced=True))
+    planned = (
+        steps
+        if steps is not None
+        else cast(int, epochs) * len(epoch_batches(train, cfg, np.random.default_rng(0), balanced=True))
+    )
     done, epoch, finished = 0, 0, False
     sums: defaultdict[str, float]
     t0, total, seen, sums = time.perf_counter(), 0.0, 0, defaultdict(float)
@@ -226,10 +255,18 @@ def run_phase(name: str, model: PerceptionModel, modules: list[torch.nn.Module],
             if progress:
                 progress(name, done, planned)
             end_of_epoch = b == len(batches) - 1
-            if (end_of_epoch if epochs is not None else (done % cfg.eval_every == 0 or done == steps)):
-                row = {"phase": name, "epoch": epoch, "step": done, "train_loss": total / max(seen, 1),
-                       "samples_per_s": seen / (time.perf_counter() - t0), **{f"train_{k}": v / seen for k, v in sums.items()}}
-                row.update(validate(model, step, val if len(val) else train, cfg, val_cache if len(val) else train_cache))
+            if end_of_epoch if epochs is not None else (done % cfg.eval_every == 0 or done == steps):
+                row = {
+                    "phase": name,
+                    "epoch": epoch,
+                    "step": done,
+                    "train_loss": total / max(seen, 1),
+                    "samples_per_s": seen / (time.perf_counter() - t0),
+                    **{f"train_{k}": v / seen for k, v in sums.items()},
+                }
+                row.update(
+                    validate(model, step, val if len(val) else train, cfg, val_cache if len(val) else train_cache)
+                )
                 row["selection"] = selection_score(row, select)
                 history.append(row)
                 if better(row, best):
@@ -253,7 +290,9 @@ def run_phase(name: str, model: PerceptionModel, modules: list[torch.nn.Module],
 
 
 @torch.no_grad()
-def validate(model: PerceptionModel, step: StepFn, data: InteractionSet, cfg: TrainConfig, cache: FeatureCache | None = None) -> dict:
+def validate(
+    model: PerceptionModel, step: StepFn, data: InteractionSet, cfg: TrainConfig, cache: FeatureCache | None = None
+) -> dict:
     """The phase's validation loss and statistics, plus the held-out AUCs (``val_c1_auc``, ...)."""
     model.eval()
     if cache is None:  # one backbone pass serves both
@@ -264,7 +303,9 @@ def validate(model: PerceptionModel, step: StepFn, data: InteractionSet, cfg: Tr
 
 
 @torch.no_grad()
-def evaluate(model: PerceptionModel, step: StepFn, data: InteractionSet, cfg: TrainConfig, cache: FeatureCache | None = None) -> dict[str, float]:
+def evaluate(
+    model: PerceptionModel, step: StepFn, data: InteractionSet, cfg: TrainConfig, cache: FeatureCache | None = None
+) -> dict[str, float]:
     """Validation loss and statistics (fixed seed, balanced, eval mode)."""
     model.eval()
     rng, gen = np.random.default_rng(cfg.seed + 1), torch.Generator().manual_seed(cfg.seed + 1)
@@ -288,7 +329,9 @@ def held_out_split(data: InteractionSet, cfg: TrainConfig) -> tuple[InteractionS
     return train_set.compact(), val_set.compact()
 
 
-def train(data: InteractionSet, model_cfg: PerceptionConfig, cfg: TrainConfig, progress: Progress | None = None) -> tuple[PerceptionModel, list[dict]]:
+def train(
+    data: InteractionSet, model_cfg: PerceptionConfig, cfg: TrainConfig, progress: Progress | None = None
+) -> tuple[PerceptionModel, list[dict]]:
     """Train a Perception Module for ``data.task`` in the reversed dataflow order."""
     if data.task != model_cfg.task:
         raise ValueError(f"data is for task {data.task!r}, the model config for {model_cfg.task!r}")
@@ -299,14 +342,43 @@ def train(data: InteractionSet, model_cfg: PerceptionConfig, cfg: TrainConfig, p
     phase1 = [model.backbone, m2.point_enc, m2.rot_enc, m2.proposal, m2.critic, m1.point_enc, m1.rot_enc, m1.proposal]
     if not model_cfg.conditioned:
         phase1.append(m1.critic)
-    history = run_phase("m2", model, phase1, m2_step, train_set, val_set, cfg, True, SELECTION["m2"], progress, epochs=cfg.epochs)
+    history = run_phase(
+        "m2", model, phase1, m2_step, train_set, val_set, cfg, True, SELECTION["m2"], progress, epochs=cfg.epochs
+    )
     gen = torch.Generator().manual_seed(cfg.seed + 2)  # the backbone is frozen from here on: features once
-    caches = (FeatureCache.build(model, train_set.clouds, gen), FeatureCache.build(model, val_set.clouds, gen) if len(val_set) else None)
+    caches = (
+        FeatureCache.build(model, train_set.clouds, gen),
+        FeatureCache.build(model, val_set.clouds, gen) if len(val_set) else None,
+    )
     if model_cfg.conditioned:
-        history += run_phase("c1", model, [m1.critic], make_c1_step(cfg), train_set, val_set, cfg, False, SELECTION["c1"],
-                             progress, steps=cfg.c1_steps, caches=caches)
-    history += run_phase("affordance", model, [m1.affordance, m2.affordance], make_affordance_step(cfg), train_set, val_set,
-                         cfg, False, SELECTION["affordance"], progress, steps=cfg.affordance_steps, caches=caches)
+        history += run_phase(
+            "c1",
+            model,
+            [m1.critic],
+            make_c1_step(cfg),
+            train_set,
+            val_set,
+            cfg,
+            False,
+            SELECTION["c1"],
+            progress,
+            steps=cfg.c1_steps,
+            caches=caches,
+        )
+    history += run_phase(
+        "affordance",
+        model,
+        [m1.affordance, m2.affordance],
+        make_affordance_step(cfg),
+        train_set,
+        val_set,
+        cfg,
+        False,
+        SELECTION["affordance"],
+        progress,
+        steps=cfg.affordance_steps,
+        caches=caches,
+    )
     return model, history
 
 
@@ -344,7 +416,9 @@ def plot_curves(history: list[dict], path) -> None:
         ax.set_title(f"{phase}: loss")
         ax.legend()
         ax = axes[1, col]
-        for k in sorted({k for r in rows for k in r if k.startswith(("val_", "train_")) and not k.endswith(("loss", "_auc"))}):
+        for k in sorted(
+            {k for r in rows for k in r if k.startswith(("val_", "train_")) and not k.endswith(("loss", "_auc"))}
+        ):
             ax.plot(x, [r.get(k, np.nan) for r in rows], label=k)
         ax.set_title(f"{phase}: accuracy / error")
         ax.legend(fontsize=7)

@@ -36,8 +36,14 @@ def synthetic_frame(size: int = 448) -> Observation:
     distance = np.where(hit, b - np.sqrt(np.clip(disc, 0, None)), 2.5 / rays[..., 2])
     depth = (distance * rays[..., 2]).astype(np.float32)
     rgb = np.where(hit[..., None], [200, 60, 40], [180, 180, 180]).astype(np.uint8)
-    return Observation(rgb=rgb, depth=depth, intrinsics=k, cam_to_world=np.eye(4, dtype=np.float32), mask=hit,
-                       points=np.zeros((0, 3), np.float32))
+    return Observation(
+        rgb=rgb,
+        depth=depth,
+        intrinsics=k,
+        cam_to_world=np.eye(4, dtype=np.float32),
+        mask=hit,
+        points=np.zeros((0, 3), np.float32),
+    )
 
 
 def _median_ms(fn, repeats: int) -> float:
@@ -67,7 +73,9 @@ def bench_cloud(frame: Observation | None = None, repeats: int = 20, seed: int =
         return backproject(np.column_stack([u, v]), depth, k, pose)
 
     def open3d_cloud():
-        return o3d.geometry.PointCloud.create_from_depth_image(masked, camera, world_to_cam, depth_scale=1.0, depth_trunc=10.0)
+        return o3d.geometry.PointCloud.create_from_depth_image(
+            masked, camera, world_to_cam, depth_scale=1.0, depth_trunc=10.0
+        )
 
     pick = rng.choice(len(u), N_POINTS, replace=len(u) < N_POINTS)
     all_v, all_u = np.mgrid[:h, :w]
@@ -93,10 +101,15 @@ def bench_cloud(frame: Observation | None = None, repeats: int = 20, seed: int =
 
     assert numpy_snap() == open3d_snap()  # the same answers, or the timing means nothing
     return {
-        "frame": f"{h}x{w}, {len(u)} object pixels", "repeats": repeats,
-        "backproject_numpy_ms": _median_ms(numpy_cloud, repeats), "backproject_open3d_ms": _median_ms(open3d_cloud, repeats),
-        "normals_numpy_ms": _median_ms(numpy_normals, repeats), "normals_open3d_ms": _median_ms(open3d_normals, repeats),
-        "snap_numpy_ms": _median_ms(numpy_snap, repeats), "snap_open3d_ms": _median_ms(open3d_snap, repeats),
+        "frame": f"{h}x{w}, {len(u)} object pixels",
+        "repeats": repeats,
+        "backproject_numpy_ms": _median_ms(numpy_cloud, repeats),
+        "backproject_open3d_ms": _median_ms(open3d_cloud, repeats),
+        "normals_numpy_ms": _median_ms(numpy_normals, repeats),
+        "normals_open3d_ms": _median_ms(open3d_normals, repeats),
+        "snap_numpy_ms": _median_ms(numpy_snap, repeats),
+        "snap_open3d_ms": _median_ms(open3d_snap, repeats),
         "observation_from_rgbd_ms": _median_ms(
-            lambda: observation_from_rgbd(frame.rgb, depth, k, pose, frame.mask, "m", seed=seed), max(3, repeats // 4)),
+            lambda: observation_from_rgbd(frame.rgb, depth, k, pose, frame.mask, "m", seed=seed), max(3, repeats // 4)
+        ),
     }

@@ -44,13 +44,24 @@ def depth_in_metres(depth: np.ndarray, unit: str = "auto") -> np.ndarray:
     return np.where(np.isfinite(metres) & (metres > 0), metres, 0.0).astype(np.float32)
 
 
-def observation_from_rgbd(rgb: np.ndarray, depth: np.ndarray, intrinsics: np.ndarray, cam_to_world: np.ndarray,
-                          mask: np.ndarray, depth_unit: str = "auto", settings: CloudSettings = CloudSettings(),
-                          seed: int = 0) -> Observation:
+def observation_from_rgbd(
+    rgb: np.ndarray,
+    depth: np.ndarray,
+    intrinsics: np.ndarray,
+    cam_to_world: np.ndarray,
+    mask: np.ndarray,
+    depth_unit: str = "auto",
+    settings: CloudSettings = CloudSettings(),
+    seed: int = 0,
+) -> Observation:
     """An ``Observation`` (no ground truth) from one frame; ``cam_to_world`` is OpenCV-convention 4x4."""
     import open3d as o3d
 
-    rgb, intrinsics, cam_to_world = np.asarray(rgb), np.asarray(intrinsics, np.float64), np.asarray(cam_to_world, np.float64)
+    rgb, intrinsics, cam_to_world = (
+        np.asarray(rgb),
+        np.asarray(intrinsics, np.float64),
+        np.asarray(cam_to_world, np.float64),
+    )
     metres = depth_in_metres(depth, depth_unit)
     mask = np.asarray(mask).astype(bool)
     h, w = metres.shape
@@ -59,26 +70,40 @@ def observation_from_rgbd(rgb: np.ndarray, depth: np.ndarray, intrinsics: np.nda
     if not np.any(masked > 0):
         raise ValueError("mask: no object pixel has a depth reading")
     rgbd = o3d.geometry.RGBDImage.create_from_color_and_depth(
-        o3d.geometry.Image(np.ascontiguousarray(rgb[..., :3].astype(np.uint8))), o3d.geometry.Image(masked),
-        depth_scale=1.0, depth_trunc=settings.max_depth, convert_rgb_to_intensity=False)
+        o3d.geometry.Image(np.ascontiguousarray(rgb[..., :3].astype(np.uint8))),
+        o3d.geometry.Image(masked),
+        depth_scale=1.0,
+        depth_trunc=settings.max_depth,
+        convert_rgb_to_intensity=False,
+    )
     # Our pixel centres sit at (u + 0.5, v + 0.5) (biadapt.observation.backproject); Open3D's at (u, v).
-    camera = o3d.camera.PinholeCameraIntrinsic(w, h, intrinsics[0, 0], intrinsics[1, 1], intrinsics[0, 2] - 0.5,
-                                               intrinsics[1, 2] - 0.5)
+    camera = o3d.camera.PinholeCameraIntrinsic(
+        w, h, intrinsics[0, 0], intrinsics[1, 1], intrinsics[0, 2] - 0.5, intrinsics[1, 2] - 0.5
+    )
     cloud = o3d.geometry.PointCloud.create_from_rgbd_image(rgbd, camera, np.linalg.inv(cam_to_world))
     if settings.voxel_size > 0:
         cloud = cloud.voxel_down_sample(settings.voxel_size)
     if len(cloud.points) > settings.outlier_neighbours:
         cloud, _ = cloud.remove_statistical_outlier(settings.outlier_neighbours, settings.outlier_std_ratio)
-    cloud.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=settings.normal_radius, max_nn=settings.normal_max_nn))
+    cloud.estimate_normals(
+        o3d.geometry.KDTreeSearchParamHybrid(radius=settings.normal_radius, max_nn=settings.normal_max_nn)
+    )
     cloud.orient_normals_towards_camera_location(cam_to_world[:3, 3])
     points, normals = np.asarray(cloud.points), np.asarray(cloud.normals)
     pick = np.random.default_rng(seed).choice(len(points), settings.n_points, replace=len(points) < settings.n_points)
     points, normals = points[pick].astype(np.float32), normals[pick].astype(np.float32)
     pixels = np.round(project(points, intrinsics, cam_to_world)).astype(np.int32)
     pixels = np.clip(pixels, 0, [w - 1, h - 1]).astype(np.int32)
-    return Observation(rgb=rgb[..., :3].astype(np.uint8), depth=metres, intrinsics=intrinsics.astype(np.float32),
-                       cam_to_world=cam_to_world.astype(np.float32), mask=mask, points=points, point_normals=normals,
-                       point_pixels=pixels)
+    return Observation(
+        rgb=rgb[..., :3].astype(np.uint8),
+        depth=metres,
+        intrinsics=intrinsics.astype(np.float32),
+        cam_to_world=cam_to_world.astype(np.float32),
+        mask=mask,
+        points=points,
+        point_normals=normals,
+        point_pixels=pixels,
+    )
 
 
 def _check_frame(rgb, depth, intrinsics, cam_to_world, mask) -> None:
@@ -88,6 +113,8 @@ def _check_frame(rgb, depth, intrinsics, cam_to_world, mask) -> None:
     if mask.shape != (h, w):
         raise ValueError(f"mask: expected ({h}, {w}) like the depth image, got {mask.shape}")
     if intrinsics.shape != (3, 3) or intrinsics[0, 0] <= 0 or intrinsics[1, 1] <= 0:
-        raise ValueError(f"intrinsics: expected a 3x3 pinhole matrix with positive focal lengths, got {intrinsics.tolist()}")
+        raise ValueError(
+            f"intrinsics: expected a 3x3 pinhole matrix with positive focal lengths, got {intrinsics.tolist()}"
+        )
     if cam_to_world.shape != (4, 4) or not np.allclose(cam_to_world[3], [0, 0, 0, 1]):
         raise ValueError("extrinsics: expected a 4x4 camera-to-world matrix with last row 0 0 0 1")

@@ -22,7 +22,9 @@ import typer
 def main(
     run: Path = typer.Argument(..., help="a seed's run folder (models/<model>-<task>/ and data/<task>/)"),
     tasks: str = typer.Option("unfolding,opening,uncapping,closing,capping", help="comma-separated tasks"),
-    models: str = typer.Option("base,m2a", help="comma-separated model names (base: Ours/DualAfford, m2a: M-Where2Act)"),
+    models: str = typer.Option(
+        "base,m2a", help="comma-separated model names (base: Ours/DualAfford, m2a: M-Where2Act)"
+    ),
     samples: int = typer.Option(32, help="orientations per contact for each target"),
     seed: int = typer.Option(1, help="seed of the point subsample and the sampled orientations"),
     threads: int = typer.Option(1, help="torch CPU threads"),
@@ -35,8 +37,12 @@ def main(
     from models.ranking import roc_auc, trial_scores
     from models.training import TrainConfig, held_out_split
 
-    missing = [str(run / d / name) for task in tasks.split(",") for d, name in
-               [("data", task), *(("models", f"{m}-{task}") for m in models.split(","))] if not (run / d / name).exists()]
+    missing = [
+        str(run / d / name)
+        for task in tasks.split(",")
+        for d, name in [("data", task), *(("models", f"{m}-{task}") for m in models.split(","))]
+        if not (run / d / name).exists()
+    ]
     if missing:
         raise typer.BadParameter(f"{run} is not a trained seed's run folder: missing {', '.join(missing)}")
     torch.set_num_threads(threads)
@@ -46,13 +52,25 @@ def main(
         for name in models.split(","):
             path = run / "models" / f"{name}-{task}"
             meta = json.loads((path / "meta.json").read_text())
-            _, held_out = held_out_split(data, TrainConfig(**{k: v for k, v in meta["train_config"].items() if k in fields}))
+            _, held_out = held_out_split(
+                data, TrainConfig(**{k: v for k, v in meta["train_config"].items() if k in fields})
+            )
             scores = trial_scores(load_checkpoint(path), held_out, seed, target_samples=samples)
             labels = held_out.success.numpy()
-            row = {"run": str(run), "model": name, "task": task, "n_trials": len(labels), "n_successes": int(labels.sum()),
-                   **{f"{k}_auc": roc_auc(v, labels) for k, v in scores.items()},
-                   **{f"affordance{g}_follows_target_r": float(np.corrcoef(scores[f"affordance{g}"], scores[f"affordance{g}_target"])[0, 1])
-                      for g in (1, 2)}}
+            row = {
+                "run": str(run),
+                "model": name,
+                "task": task,
+                "n_trials": len(labels),
+                "n_successes": int(labels.sum()),
+                **{f"{k}_auc": roc_auc(v, labels) for k, v in scores.items()},
+                **{
+                    f"affordance{g}_follows_target_r": float(
+                        np.corrcoef(scores[f"affordance{g}"], scores[f"affordance{g}_target"])[0, 1]
+                    )
+                    for g in (1, 2)
+                },
+            }
             line = json.dumps(row)
             typer.echo(line)
             if out:

@@ -23,7 +23,9 @@ from experiments.config import load_run_config
 
 def main(
     run_dir: Path = typer.Option(..., help="A run folder of `biadapt experiment` with its supporting sets built."),
-    out: Path = typer.Option(None, help="JSON file for the per-observation rows and the medians (default: print only)."),
+    out: Path = typer.Option(
+        None, help="JSON file for the per-observation rows and the medians (default: print only)."
+    ),
     tasks: str = typer.Option(None, help="Comma-separated tasks of the run (default: all of them)."),
     support: Path = typer.Option(None, help="Folder of per-task supporting sets (default: the run's support/)."),
     observations: int = typer.Option(6, min=1, help="Loop resets per (task, category)."),
@@ -51,22 +53,57 @@ def main(
                 old = []
                 for m in match_sources(backbone, obs, feats, k):
                     (p1, i1), (p2, i2) = pixel_to_point(obs, m.uv[0]), pixel_to_point(obs, m.uv[1])
-                    old.append(CandidatePair(m.uv[0], m.uv[1], p1, p2, i1, i2, *map(float, m.scores),
-                                             ss.sources[m.source_index].source_id, m.global_similarity, backbone.label))
-                new = map_contacts(backbone, obs, ss, task, k=k, nms_radius=nms_radius, perturbations=perturbations, seed=episode.seed)
+                    old.append(
+                        CandidatePair(
+                            m.uv[0],
+                            m.uv[1],
+                            p1,
+                            p2,
+                            i1,
+                            i2,
+                            *map(float, m.scores),
+                            ss.sources[m.source_index].source_id,
+                            m.global_similarity,
+                            backbone.label,
+                        )
+                    )
+                new = map_contacts(
+                    backbone, obs, ss, task, k=k, nms_radius=nms_radius, perturbations=perturbations, seed=episode.seed
+                )
                 images = {s.source_id: s.obs_key for s in ss.sources}
                 for rule, pairs in (("top-k sources", old), ("distinct", new)):
-                    rows.append({"task": task, "category": category, "instance_id": episode.instance_id, "seed": episode.seed,
-                                 "rule": rule, **candidate_spread(pairs), "n_images": len({images[p.source_id] for p in pairs})})
+                    rows.append(
+                        {
+                            "task": task,
+                            "category": category,
+                            "instance_id": episode.instance_id,
+                            "seed": episode.seed,
+                            "rule": rule,
+                            **candidate_spread(pairs),
+                            "n_images": len({images[p.source_id] for p in pairs}),
+                        }
+                    )
     summary = {}
     for rule in ("top-k sources", "distinct"):
-        values = {key: [r[key] for r in rows if r["rule"] == rule and r[key] is not None]
-                  for key in ("n_candidates", "n_images", "median_distance_m")}
-        summary[rule] = {key: [min(v), float(np.median(v)), max(v)] if v else None  # None: never two candidates to measure
-                         for key, v in values.items()}
-    result = {"run_dir": str(run_dir), "support": str(support or run_dir / "support"), "sources": {t: len(SupportingSet.load((support or run_dir / "support") / t)) for t in task_list},
-              "observations": observations, "k": k, "perturbations": perturbations, "nms_radius": nms_radius,
-              "summary (min, median, max over observations)": summary, "rows": rows}
+        values = {
+            key: [r[key] for r in rows if r["rule"] == rule and r[key] is not None]
+            for key in ("n_candidates", "n_images", "median_distance_m")
+        }
+        summary[rule] = {
+            key: [min(v), float(np.median(v)), max(v)] if v else None  # None: never two candidates to measure
+            for key, v in values.items()
+        }
+    result = {
+        "run_dir": str(run_dir),
+        "support": str(support or run_dir / "support"),
+        "sources": {t: len(SupportingSet.load((support or run_dir / "support") / t)) for t in task_list},
+        "observations": observations,
+        "k": k,
+        "perturbations": perturbations,
+        "nms_radius": nms_radius,
+        "summary (min, median, max over observations)": summary,
+        "rows": rows,
+    }
     if out:
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(json.dumps(result, indent=1))

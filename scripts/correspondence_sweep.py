@@ -30,11 +30,26 @@ VARIANTS: dict[str, tuple[str, dict]] = {
     "no parts, pose 0.5": ("geometric", {**AS_COMMITTED, "part_inference": "none", "pose_weight": 0.5}),
     "no parts, normal 0.5": ("geometric", {**AS_COMMITTED, "part_inference": "none", "normal_scale": 0.5}),
     "colour parts, part 0.3, boundary 0.5": ("geometric", {**AS_COMMITTED, "part_inference": "color"}),
-    "colour parts, part 0.3, boundary 0.2": ("geometric", {**AS_COMMITTED, "part_inference": "color", "boundary_scale": 0.2}),
-    "colour parts, part 0.3, boundary 1.0": ("geometric", {**AS_COMMITTED, "part_inference": "color", "boundary_scale": 1.0}),
-    "colour parts, part 0.6, boundary 0.5": ("geometric", {**AS_COMMITTED, "part_inference": "color", "part_scale": 0.6}),
-    "colour parts, no part cue, boundary 0.5": ("geometric", {**AS_COMMITTED, "part_inference": "color", "part_scale": None}),
-    "colour parts, part 0.3, no boundary cue": ("geometric", {**AS_COMMITTED, "part_inference": "color", "boundary_scale": None}),
+    "colour parts, part 0.3, boundary 0.2": (
+        "geometric",
+        {**AS_COMMITTED, "part_inference": "color", "boundary_scale": 0.2},
+    ),
+    "colour parts, part 0.3, boundary 1.0": (
+        "geometric",
+        {**AS_COMMITTED, "part_inference": "color", "boundary_scale": 1.0},
+    ),
+    "colour parts, part 0.6, boundary 0.5": (
+        "geometric",
+        {**AS_COMMITTED, "part_inference": "color", "part_scale": 0.6},
+    ),
+    "colour parts, no part cue, boundary 0.5": (
+        "geometric",
+        {**AS_COMMITTED, "part_inference": "color", "part_scale": None},
+    ),
+    "colour parts, part 0.3, no boundary cue": (
+        "geometric",
+        {**AS_COMMITTED, "part_inference": "color", "boundary_scale": None},
+    ),
     # what ships: the backbones' own defaults (chosen from the rows above on novel-seen)
     "default": ("geometric", {}),
     "gtparts oracle at the default scales": ("geometric-gtparts", {}),
@@ -43,7 +58,9 @@ VARIANTS: dict[str, tuple[str, dict]] = {
 
 def main(
     obs: list[Path] = typer.Option(..., "--obs", help="folders of keypoint observations (`biadapt render-views`)"),
-    target_split: str = typer.Option("novel-seen", help="novel-seen (validation: choose here) or novel-unseen (test: report only)"),
+    target_split: str = typer.Option(
+        "novel-seen", help="novel-seen (validation: choose here) or novel-unseen (test: report only)"
+    ),
     variant: list[str] = typer.Option(None, help="only these variants (default: all)"),
     targets: int = typer.Option(18, help="novel-category targets per task"),
     seed: int = typer.Option(0),
@@ -70,8 +87,18 @@ def main(
         rows[name] = {"backbone": backbone, "config": overrides, "families": result["families"], "raw": result}
         typer.echo(f"{name}: " + ", ".join(f"{f} {v[backbone]:.3f}" for f, v in result["families"].items()), err=True)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps({"target_split": target_split, "targets_per_task": targets, "seed": seed,
-                               "obs": [str(o) for o in obs], "variants": rows}, indent=1))
+    out.write_text(
+        json.dumps(
+            {
+                "target_split": target_split,
+                "targets_per_task": targets,
+                "seed": seed,
+                "obs": [str(o) for o in obs],
+                "variants": rows,
+            },
+            indent=1,
+        )
+    )
 
 
 if __name__ == "__main__":

@@ -50,7 +50,9 @@ def main() -> None:
 
         torch.manual_seed(args.seed)
         with tempfile.TemporaryDirectory() as tmp:
-            save_checkpoint(PerceptionModel(PerceptionConfig(task=TASK)), Path(tmp), {"note": "untrained, docker smoke"})
+            save_checkpoint(
+                PerceptionModel(PerceptionConfig(task=TASK)), Path(tmp), {"note": "untrained, docker smoke"}
+            )
             bundle = pack_checkpoint_dir(tmp)
         try:
             BiAdaptClient(args.url, timeout=30).import_checkpoint(bundle, "no-token")
@@ -58,32 +60,61 @@ def main() -> None:
         except AuthError as err:
             check(True, f"an import without the token is refused ({err})")
         imported = client.import_checkpoint(bundle, VERSION).checkpoint
-        check(imported.name == VERSION and imported.task == TASK, f"checkpoint imported through the client ({len(bundle)} bytes)")
+        check(
+            imported.name == VERSION and imported.task == TASK,
+            f"checkpoint imported through the client ({len(bundle)} bytes)",
+        )
         check(client.activate(VERSION).active.get(TASK) == VERSION, f"{VERSION} is the active {TASK} version")
         ready = client.readyz()
         check(ready["ready"] and ready["active"] == {TASK: VERSION}, f"/readyz ready: {ready}")
         stored = sorted(p.name for p in args.volume.rglob("*") if p.is_file())
-        check("model.safetensors" in stored and "meta.json" in stored, f"the version store is on the mounted volume ({args.volume}: {stored})")
+        check(
+            "model.safetensors" in stored and "meta.json" in stored,
+            f"the version store is on the mounted volume ({args.volume}: {stored})",
+        )
 
         target = synthetic_observation("syn-pliers", angle=0.5, n_points=2048, seed=args.seed)
         src = synthetic_observation("syn-scissors", angle=0.0, n_points=2048, seed=args.seed + 1)
         kp = src.meta["keypoints_px"]
-        source = explicit_source(src.rgb, src.depth, src.intrinsics, src.part_mask, kp["base_grip"], kp["moving_grip"], "smoke-source")
-        mapped = client.map(TASK, target.rgb, target.depth, target.intrinsics, target.cam_to_world,
-                            mask=target.mask, points=target.points, k=1, sources=[source], seed=args.seed)  # an object mask, as a robot has
+        source = explicit_source(
+            src.rgb, src.depth, src.intrinsics, src.part_mask, kp["base_grip"], kp["moving_grip"], "smoke-source"
+        )
+        mapped = client.map(
+            TASK,
+            target.rgb,
+            target.depth,
+            target.intrinsics,
+            target.cam_to_world,
+            mask=target.mask,
+            points=target.points,
+            k=1,
+            sources=[source],
+            seed=args.seed,
+        )  # an object mask, as a robot has
         pair = mapped.pairs[0]
-        check(mapped.version == VERSION and len(mapped.pairs) == 1 and pair.source_id == "smoke-source"
-              and np.allclose(pair.p1, target.points[pair.point_index1]),
-              f"/map: a candidate pair on the target cloud (backbone {mapped.backbone})")
+        check(
+            mapped.version == VERSION
+            and len(mapped.pairs) == 1
+            and pair.source_id == "smoke-source"
+            and np.allclose(pair.p1, target.points[pair.point_index1]),
+            f"/map: a candidate pair on the target cloud (backbone {mapped.backbone})",
+        )
 
-        on_pair = client.propose(target.points, TASK, candidates=mapped.pairs, n_samples=16, top_k=1, seed=args.seed).actions[0]
-        check(on_pair.candidate_index == 0 and np.allclose(on_pair.p1, pair.p1, atol=1e-6)
-              and np.allclose(on_pair.R1.T @ on_pair.R1, np.eye(3), atol=1e-5),
-              f"/propose on the mapped pair: grippers at it, score {on_pair.score:.3f}")
+        on_pair = client.propose(
+            target.points, TASK, candidates=mapped.pairs, n_samples=16, top_k=1, seed=args.seed
+        ).actions[0]
+        check(
+            on_pair.candidate_index == 0
+            and np.allclose(on_pair.p1, pair.p1, atol=1e-6)
+            and np.allclose(on_pair.R1.T @ on_pair.R1, np.eye(3), atol=1e-5),
+            f"/propose on the mapped pair: grippers at it, score {on_pair.score:.3f}",
+        )
         ranked = client.propose(target.points, TASK, n_samples=16, top_k=3, seed=args.seed)
         scores = [a.score for a in ranked.actions]
-        check(ranked.version == VERSION and len(scores) == 3 and scores == sorted(scores, reverse=True),
-              f"/propose from the affordance heads: 3 actions ranked by score {[round(x, 3) for x in scores]}")
+        check(
+            ranked.version == VERSION and len(scores) == 3 and scores == sorted(scores, reverse=True),
+            f"/propose from the affordance heads: 3 actions ranked by score {[round(x, 3) for x in scores]}",
+        )
         check('route="/propose",status="200"' in client.metrics(), "/metrics counts the /propose call")
 
 

@@ -25,8 +25,10 @@ def checkpoint_records(run: Path) -> dict[str, dict]:
     records = {}
     for meta in sorted((run / "models").glob("*/meta.json")):
         m = json.loads(meta.read_text())
-        records[meta.parent.name] = {"metrics": {k: v for k, v in m.get("metrics", {}).items() if "/" not in k},
-                                     **{k: m[k] for k in ("validation", "code_version") if k in m}}
+        records[meta.parent.name] = {
+            "metrics": {k: v for k, v in m.get("metrics", {}).items() if "/" not in k},
+            **{k: m[k] for k in ("validation", "code_version") if k in m},
+        }
     for bundle in sorted((run / "adapt").glob("*/*/bundles/*.tar")):
         with tarfile.open(bundle) as tar:
             m = json.loads(tar.extractfile("meta.json").read())
@@ -34,8 +36,10 @@ def checkpoint_records(run: Path) -> dict[str, dict]:
     return records
 
 
-def main(run: Path = typer.Argument(..., help="a finished seed's run folder (runs/<config>/seed-<s>)"),
-         out: Path = typer.Argument(..., help="the folder to write (replaced if it exists)")) -> None:
+def main(
+    run: Path = typer.Argument(..., help="a finished seed's run folder (runs/<config>/seed-<s>)"),
+    out: Path = typer.Argument(..., help="the folder to write (replaced if it exists)"),
+) -> None:
     """Writes OUT from RUN; refuses a seed whose evaluation has not finished."""
     if not (run / "stages" / "evaluate.done").exists():
         raise typer.BadParameter(f"{run} has not finished evaluating ({run / 'stages' / 'evaluate.done'} is missing)")

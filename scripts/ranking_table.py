@@ -32,9 +32,15 @@ def main(
         model = load_checkpoint(path)
         dataset = load_dataset(list(data), model.task)
         c1 = trial_scores(model, dataset, seed)["c1"]
-        row = {"checkpoint": str(path), "variant": model.cfg.variant, **ranking_metrics(model, dataset, seed),
-               "c1_mean": float(np.mean(c1)), "c1_std": float(np.std(c1)),
-               "n_trials": len(dataset), "n_successes": int(dataset.success.sum())}
+        row = {
+            "checkpoint": str(path),
+            "variant": model.cfg.variant,
+            **ranking_metrics(model, dataset, seed),
+            "c1_mean": float(np.mean(c1)),
+            "c1_std": float(np.std(c1)),
+            "n_trials": len(dataset),
+            "n_successes": int(dataset.success.sum()),
+        }
         print(json.dumps(row))
 
 

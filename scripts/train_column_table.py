@@ -1,6 +1,6 @@
 """Markdown table of the Table II "Train" column from `biadapt eval --out` files.
 
-    python scripts/train_column_table.py results/train_column > results/train_column/table.md
+python scripts/train_column_table.py results/train_column > results/train_column/table.md
 """
 
 import json
@@ -12,7 +12,9 @@ PAPER = {"unfolding": 75.50, "opening": 63.50, "uncapping": 43.22, "closing": 76
 POLICIES = ("ours", "dualafford", "m-where2act")
 
 
-def main(folder: Path = typer.Argument(..., help="folder of <policy>-<task>.json files written by `biadapt eval --out`")) -> None:
+def main(
+    folder: Path = typer.Argument(..., help="folder of <policy>-<task>.json files written by `biadapt eval --out`"),
+) -> None:
     """Prints the markdown table; a (policy, task) without its file reads "not run"."""
     print("| task | paper (Train) | " + " | ".join(POLICIES) + " |")
     print("|---|---|" + "---|" * len(POLICIES))
@@ -25,7 +27,9 @@ def main(folder: Path = typer.Argument(..., help="folder of <policy>-<task>.json
                 continue
             r = json.loads(path.read_text())[task]
             lo, hi = r["ci95"]
-            cells.append(f"{100 * r['success_rate']:.1f} ({100 * lo:.1f}-{100 * hi:.1f}), n={r['episodes']}, {r['valid']} valid")
+            cells.append(
+                f"{100 * r['success_rate']:.1f} ({100 * lo:.1f}-{100 * hi:.1f}), n={r['episodes']}, {r['valid']} valid"
+            )
         print(f"| {task} | {paper:.2f} | " + " | ".join(cells) + " |")
 
 

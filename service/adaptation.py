@@ -20,12 +20,18 @@ def _interactions(trials: list[schemas.InteractionIn], task: str, field: str = "
     out = []
     for i, rec in enumerate(trials):
         f = f"{field}.{i}."
-        out.append(interaction(
-            points=validation.cloud(rec.points, f + "points"), task=task,
-            p1=validation.point(rec.p1, f + "p1"), R1=validation.rotation(rec.R1, f + "R1"),
-            p2=validation.point(rec.p2, f + "p2"), R2=validation.rotation(rec.R2, f + "R2"),
-            success=rec.success, valid=rec.valid,
-        ))
+        out.append(
+            interaction(
+                points=validation.cloud(rec.points, f + "points"),
+                task=task,
+                p1=validation.point(rec.p1, f + "p1"),
+                R1=validation.rotation(rec.R1, f + "R1"),
+                p2=validation.point(rec.p2, f + "p2"),
+                R2=validation.rotation(rec.R2, f + "R2"),
+                success=rec.success,
+                valid=rec.valid,
+            )
+        )
     return out
 
 
@@ -51,12 +57,26 @@ class FinetuneWork:
         critic_metrics = modelapi.resolve("critic_metrics")
         store = VersionStore(self.store_root, sweep=False)
         base = load_model(store.get(self.base_version).path, f"checkpoint {self.base_version!r}", "task")
-        model = finetune(base, self.records, steps=self.steps, lr=self.lr, seed=self.seed,
-                         progress=lambda step, steps, loss: progress(0.95 * step / max(1, steps)), **self.recipe)
+        model = finetune(
+            base,
+            self.records,
+            steps=self.steps,
+            lr=self.lr,
+            seed=self.seed,
+            progress=lambda step, steps, loss: progress(0.95 * step / max(1, steps)),
+            **self.recipe,
+        )
         trials = {"interactions": self.records} | ({"validation": self.validation} if self.validation else {})
-        meta = self.meta | {"critics": {f"{key}_{when}": critic_metrics(m, its, self.seed)  # AUC before / after, per set
-                                        for key, its in trials.items() for when, m in (("before", base), ("after", model))}}
-        store.create(self.name, lambda d: self._write(model, d, meta), check=lambda d: load_version_dir(d, "the result", "task"))
+        meta = self.meta | {
+            "critics": {
+                f"{key}_{when}": critic_metrics(m, its, self.seed)  # AUC before / after, per set
+                for key, its in trials.items()
+                for when, m in (("before", base), ("after", model))
+            }
+        }
+        store.create(
+            self.name, lambda d: self._write(model, d, meta), check=lambda d: load_version_dir(d, "the result", "task")
+        )
         return {"version": self.name, "activated": False}
 
     def _write(self, model, directory, meta: dict) -> None:
@@ -74,7 +94,11 @@ def _added_sources(base, req: schemas.AdaptRequest) -> list:
         src.source_id = src.obs_key = f"{req.category}:{len(inherited) + i}:{src.source_id}"
         src.category = req.category
     if len(inherited) + len(new) > schemas.MAX_VERSION_SOURCES:
-        raise ApiError(422, f"a version adds at most {schemas.MAX_VERSION_SOURCES} sources; its base already added {len(inherited)}", "sources")
+        raise ApiError(
+            422,
+            f"a version adds at most {schemas.MAX_VERSION_SOURCES} sources; its base already added {len(inherited)}",
+            "sources",
+        )
     return inherited + new
 
 
@@ -84,18 +108,33 @@ def start(engine: Engine, runner: JobRunner, req: schemas.AdaptRequest) -> JobSt
     records = _interactions(req.interactions, task)
     held_out = _interactions(req.validation, task, "validation") if req.validation else None
     sources = _added_sources(base, req)
-    recipe = {"regulariser": req.regulariser, "reg_weight": req.reg_weight, "invalid_negatives": req.invalid_negatives,
-              "push_weight": req.push_weight}
-    name = validate_name(req.name or f"{req.category}-{task}-{time.strftime('%Y%m%d-%H%M%S')}-{time.time_ns() % 10**6:06d}", "name")
+    recipe = {
+        "regulariser": req.regulariser,
+        "reg_weight": req.reg_weight,
+        "invalid_negatives": req.invalid_negatives,
+        "push_weight": req.push_weight,
+    }
+    name = validate_name(
+        req.name or f"{req.category}-{task}-{time.strftime('%Y%m%d-%H%M%S')}-{time.time_ns() % 10**6:06d}", "name"
+    )
     if (engine.store.versions_dir / name).exists():
         raise ApiError(409, f"checkpoint version {name!r} already exists", "name")
     meta = {
-        "parent": base.name, "adapted_on": req.category, "n_interactions": len(records),
-        "n_successes": int(sum(r.success for r in records)), "n_invalid": int(sum(not r.valid for r in records)),
-        "steps": req.steps, "lr": req.lr, "seed": req.seed, **recipe,
-        "added_sources": len(sources), "sources_from_request": len(req.sources or []),
+        "parent": base.name,
+        "adapted_on": req.category,
+        "n_interactions": len(records),
+        "n_successes": int(sum(r.success for r in records)),
+        "n_invalid": int(sum(not r.valid for r in records)),
+        "steps": req.steps,
+        "lr": req.lr,
+        "seed": req.seed,
+        **recipe,
+        "added_sources": len(sources),
+        "sources_from_request": len(req.sources or []),
     }
-    work = FinetuneWork(str(engine.store.root), base.name, name, records, req.steps, req.lr, req.seed, meta, recipe, held_out, sources)
+    work = FinetuneWork(
+        str(engine.store.root), base.name, name, records, req.steps, req.lr, req.seed, meta, recipe, held_out, sources
+    )
 
     def finish(result: dict) -> dict:
         if req.activate:
@@ -108,11 +147,23 @@ def start(engine: Engine, runner: JobRunner, req: schemas.AdaptRequest) -> JobSt
 
 def job_out(engine: Engine, job: JobState) -> schemas.AdaptJobOut:
     result_version = job.result.get("version")
-    if result_version is None and job.status == "interrupted" and (engine.store.versions_dir / job.labels["version"]).is_dir():
+    if (
+        result_version is None
+        and job.status == "interrupted"
+        and (engine.store.versions_dir / job.labels["version"]).is_dir()
+    ):
         result_version = job.labels["version"]  # stored just before the interruption
     return schemas.AdaptJobOut(
-        job_id=job.job_id, status=job.status, progress=job.progress, error=job.error,
-        category=job.labels["category"], task=job.labels["task"], base_version=job.labels["base_version"],
-        result_version=result_version, activated=bool(job.result.get("activated", False)),
-        version=engine.active().get(job.labels["task"]), active=engine.active(), backbone=engine.backbone_label,
+        job_id=job.job_id,
+        status=job.status,
+        progress=job.progress,
+        error=job.error,
+        category=job.labels["category"],
+        task=job.labels["task"],
+        base_version=job.labels["base_version"],
+        result_version=result_version,
+        activated=bool(job.result.get("activated", False)),
+        version=engine.active().get(job.labels["task"]),
+        active=engine.active(),
+        backbone=engine.backbone_label,
     )

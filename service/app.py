@@ -40,8 +40,9 @@ in the `X-BiAdapt-Active` and `X-BiAdapt-Backbone` headers always).
 """
 
 
-def error_response(request: Request, status: int, message: str, field: str | None = None,
-                   headers: dict[str, str] | None = None) -> JSONResponse:
+def error_response(
+    request: Request, status: int, message: str, field: str | None = None, headers: dict[str, str] | None = None
+) -> JSONResponse:
     engine: Engine = request.app.state.engine
     if field and not message.startswith(f"{field}:"):
         message = f"{field}: {message}"
@@ -56,12 +57,17 @@ def _allowed_methods(request: Request) -> str:
     """Every method some route serves at the request's path, asked of the routes themselves
     (Starlette's own Allow names the first matching route's alone; /checkpoint/{name} has two)."""
     routes = request.app.router.routes
-    return ", ".join(m for m in HTTP_METHODS
-                     if any(route.matches({**request.scope, "method": m})[0] == Match.FULL for route in routes))
+    return ", ".join(
+        m
+        for m in HTTP_METHODS
+        if any(route.matches({**request.scope, "method": m})[0] == Match.FULL for route in routes)
+    )
 
 
 def _field_of(loc: tuple) -> str:
-    parts = [str(p) for p in loc[1:]] if loc and loc[0] in ("body", "query", "path", "header") else [str(p) for p in loc]
+    parts = (
+        [str(p) for p in loc[1:]] if loc and loc[0] in ("body", "query", "path", "header") else [str(p) for p in loc]
+    )
     return ".".join(parts) or "body"
 
 
@@ -76,8 +82,12 @@ def create_app(settings: ServiceSettings | None = None, runner: JobRunner | None
     settings = settings or ServiceSettings()
     store = VersionStore(settings.checkpoint_dir)
     engine = Engine(settings, store)
-    runner = runner or ProcessJobRunner(JobRecords(store.jobs_dir, settings.jobs_kept), settings.adapt_workers,
-                                        settings.adapt_niceness, settings.adapt_threads)
+    runner = runner or ProcessJobRunner(
+        JobRecords(store.jobs_dir, settings.jobs_kept),
+        settings.adapt_workers,
+        settings.adapt_niceness,
+        settings.adapt_threads,
+    )
     metrics = Metrics()
 
     @asynccontextmanager

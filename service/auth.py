@@ -20,7 +20,9 @@ def require_token(request: Request) -> None:
     if scheme.lower() != "bearer" or not given:
         raise ApiError(401, "this call needs 'Authorization: Bearer <token>'", "authorization")
     if configured is None:
-        raise ApiError(403, "state-changing calls are disabled: the server has no token (set BIADAPT_TOKEN)", "authorization")
+        raise ApiError(
+            403, "state-changing calls are disabled: the server has no token (set BIADAPT_TOKEN)", "authorization"
+        )
     # Header values arrive as latin-1 text; their bytes are what the client sent.
     if not hmac.compare_digest(given.encode("latin-1"), configured.get_secret_value().encode("utf-8")):
         raise ApiError(403, "wrong bearer token", "authorization")

@@ -20,7 +20,9 @@ def serve(
     port: int | None = typer.Option(None, help="port [BIADAPT_PORT, default 8000]"),
     checkpoint_dir: Path | None = typer.Option(None, help="version store [BIADAPT_CHECKPOINT_DIR]"),
     backbone: str | None = typer.Option(None, help="correspondence backbone [BIADAPT_BACKBONE]"),
-    supporting_set_dir: Path | None = typer.Option(None, help="one supporting set per task, <dir>/<task>/ [BIADAPT_SUPPORTING_SET_DIR]"),
+    supporting_set_dir: Path | None = typer.Option(
+        None, help="one supporting set per task, <dir>/<task>/ [BIADAPT_SUPPORTING_SET_DIR]"
+    ),
 ) -> None:
     """Run the inference service (uvicorn).  Every setting also reads BIADAPT_* variables;
     the token is only read from BIADAPT_TOKEN, so it never shows in a process list."""
@@ -30,12 +32,20 @@ def serve(
     from service.app import create_app
     from service.settings import ServiceSettings
 
-    given: dict[str, Any] = {"host": host, "port": port, "checkpoint_dir": checkpoint_dir, "backbone": backbone, "supporting_set_dir": supporting_set_dir}
+    given: dict[str, Any] = {
+        "host": host,
+        "port": port,
+        "checkpoint_dir": checkpoint_dir,
+        "backbone": backbone,
+        "supporting_set_dir": supporting_set_dir,
+    }
     try:
         settings = ServiceSettings(**{k: v for k, v in given.items() if v is not None})
     except ValidationError as err:  # e.g. an empty or short BIADAPT_TOKEN: refuse to start
         for problem in err.errors():
             console.print(f"[red]invalid setting {'.'.join(map(str, problem['loc']))}: {problem['msg']}[/red]")
         raise typer.Exit(2) from None
-    console.print(f"serving on http://{settings.host}:{settings.port} (store {settings.checkpoint_dir}, backbone {settings.backbone})")
+    console.print(
+        f"serving on http://{settings.host}:{settings.port} (store {settings.checkpoint_dir}, backbone {settings.backbone})"
+    )
     uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level="info")

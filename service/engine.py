@@ -52,7 +52,9 @@ def load_version_dir(path: Path, what: str, field: str) -> tuple[Any, Any]:
         raise
     except Exception as err:  # a broken supporting set must not take the server down (logged with its traceback)
         log.warning("%s: its support/ cannot be loaded", what, exc_info=True)
-        raise ApiError(422, f"{what}: its added supporting-set sources cannot be loaded ({type(err).__name__})", field) from None
+        raise ApiError(
+            422, f"{what}: its added supporting-set sources cannot be loaded ({type(err).__name__})", field
+        ) from None
     if added.task != model.task:
         raise ApiError(422, f"{what}: its added sources are for {added.task!r}, its weights for {model.task!r}", field)
     added.root = None  # a committed version is not written to: their features stay in memory
@@ -78,7 +80,9 @@ class Engine:
         self._supporting: dict[str, Any] = {}
         self._supporting_lock = threading.Lock()
         self._extended: dict[tuple[str, str], Any] = {}  # (task, version) -> supporting set + the version's sources
-        self._named: OrderedDict[tuple[str, float], Loaded] = OrderedDict()  # (name, created) -> a named, inactive version
+        self._named: OrderedDict[tuple[str, float], Loaded] = (
+            OrderedDict()
+        )  # (name, created) -> a named, inactive version
         self._named_lock = threading.Lock()
         self.start_problems: list[str] = []  # what start() skipped, shown by /readyz
 
@@ -119,16 +123,24 @@ class Engine:
         (errors about the named one name the request's ``field``)."""
         loaded = self.answering(task, version, field)
         if loaded is None:
-            raise ApiError(503, f"not available: no active checkpoint for task {task!r}; import or adapt one, then POST /checkpoint/{{name}}/activate", "task")
+            raise ApiError(
+                503,
+                f"not available: no active checkpoint for task {task!r}; import or adapt one, then POST /checkpoint/{{name}}/activate",
+                "task",
+            )
         return loaded
 
     def answering(self, task: str, version: str | None = None, field: str = "version") -> Loaded | None:
         """As ``model_for``, but None when no version is named and the task has none active."""
         if version is None:
             return self._loaded.get(task)
-        loaded = next((active for active in self._loaded.values() if active.name == version), None) or self._named_version(version, field)
+        loaded = next(
+            (active for active in self._loaded.values() if active.name == version), None
+        ) or self._named_version(version, field)
         if loaded.task != task:
-            raise ApiError(422, f"{field}: version {version!r} is a {loaded.task} checkpoint; the request is for {task}", field)
+            raise ApiError(
+                422, f"{field}: version {version!r} is a {loaded.task} checkpoint; the request is for {task}", field
+            )
         return loaded
 
     def _named_version(self, name: str, field: str) -> Loaded:
@@ -154,7 +166,9 @@ class Engine:
             raise ApiError(422, f"checkpoint {name!r} names no valid task in its meta.json", "name")
         model, added = load_version_dir(info.path, f"checkpoint {name!r}", "name")
         if model.task != info.task:
-            raise ApiError(422, f"checkpoint {name!r} says task {info.task!r} but its weights are for {model.task!r}", "name")
+            raise ApiError(
+                422, f"checkpoint {name!r} says task {info.task!r} but its weights are for {model.task!r}", "name"
+            )
         return Loaded(name, info.task, model, added)
 
     def activate(self, name: str) -> Loaded:
@@ -181,7 +195,9 @@ class Engine:
             key = (task, loaded.name)
             if key not in self._extended:
                 kept = set(self.active().values()) | {name for name, _ in self._named}
-                for stale in [k for k in self._extended if k[1] not in kept]:  # versions no longer active or named lately
+                for stale in [
+                    k for k in self._extended if k[1] not in kept
+                ]:  # versions no longer active or named lately
                     del self._extended[stale]
                 self._extended[key] = base.extended(loaded.added_sources)
             return self._extended[key]
@@ -191,11 +207,15 @@ class Engine:
             if task not in self._supporting:
                 root = self.settings.supporting_set_dir
                 if root is None or not (root / task).is_dir():
-                    raise unavailable(f"no supporting set for task {task!r} (set BIADAPT_SUPPORTING_SET_DIR to a folder holding {task}/); or send explicit sources")
+                    raise unavailable(
+                        f"no supporting set for task {task!r} (set BIADAPT_SUPPORTING_SET_DIR to a folder holding {task}/); or send explicit sources"
+                    )
                 cls = modelapi.resolve("SupportingSet")
                 try:
                     self._supporting[task] = cls.load(root / task)
                 except (OSError, ValueError, KeyError):
                     log.exception("the supporting set in %s cannot be loaded", root / task)
-                    raise unavailable(f"the supporting set for task {task!r} cannot be loaded (see the server log)") from None
+                    raise unavailable(
+                        f"the supporting set for task {task!r} cannot be loaded (see the server log)"
+                    ) from None
             return self._supporting[task]

@@ -29,8 +29,17 @@ def propose(engine: Engine, req: schemas.ProposeRequest) -> schemas.ProposeRespo
         candidates = validation.float_array(req.candidates, "candidates", shape=(None, 2, 3), min_rows=1)
     loaded = engine.model_for(task, req.version)
     fn = modelapi.resolve("propose")
-    actions = _call_model(fn, loaded.model, points, task, candidates=candidates, n_samples=req.n_samples, top_k=req.top_k, seed=req.seed,
-                          orientations=req.orientations)
+    actions = _call_model(
+        fn,
+        loaded.model,
+        points,
+        task,
+        candidates=candidates,
+        n_samples=req.n_samples,
+        top_k=req.top_k,
+        seed=req.seed,
+        orientations=req.orientations,
+    )
     return schemas.ProposeResponse(
         version=loaded.name,
         active=engine.active(),
@@ -46,10 +55,17 @@ def _vec(x) -> list[float]:
 def _action_out(a) -> schemas.ActionOut:
     r1, r2 = np.asarray(a.R1, np.float64), np.asarray(a.R2, np.float64)
     return schemas.ActionOut(
-        p1=_vec(a.p1), R1=r1.tolist(), q1=_vec(matrix_to_quat(r1)),
-        p2=_vec(a.p2), R2=r2.tolist(), q2=_vec(matrix_to_quat(r2)),
-        pull1=_vec(a.pull1), pull2=_vec(a.pull2),
-        score1=float(a.score1), score2=float(a.score2), score=float(a.score),
+        p1=_vec(a.p1),
+        R1=r1.tolist(),
+        q1=_vec(matrix_to_quat(r1)),
+        p2=_vec(a.p2),
+        R2=r2.tolist(),
+        q2=_vec(matrix_to_quat(r2)),
+        pull1=_vec(a.pull1),
+        pull2=_vec(a.pull2),
+        score1=float(a.score1),
+        score2=float(a.score2),
+        score=float(a.score),
         candidate_index=None if a.candidate_index is None else int(a.candidate_index),
     )
 
@@ -73,8 +89,13 @@ def target_observation(req: schemas.MapRequest) -> tuple[Observation, bool]:
         points = backproject(pixels, depth, images["intrinsics"], cam_to_world).astype(np.float32)
         built = True
     target = Observation(
-        rgb=images["rgb"], depth=depth, intrinsics=images["intrinsics"], cam_to_world=cam_to_world,
-        mask=mask, points=points, point_pixels=pixels,
+        rgb=images["rgb"],
+        depth=depth,
+        intrinsics=images["intrinsics"],
+        cam_to_world=cam_to_world,
+        mask=mask,
+        points=points,
+        point_pixels=pixels,
     )
     return target, built
 
@@ -91,8 +112,18 @@ def explicit_sources(sources: list[schemas.ExplicitSource], field: str, object_m
         uv1, uv2 = validation.pixel(s.uv1, hw, prefix + "uv1"), validation.pixel(s.uv2, hw, prefix + "uv2")
         if object_masks_only:
             validation.object_mask(images["mask"], prefix + "mask")
-        out.append(source_cls(s.source_id, images["rgb"], images["depth"], images["intrinsics"], images["mask"], uv1.astype(int), uv2.astype(int),
-                              obs_key=f"{field}.{i}"))  # each its own image (features are computed once per key)
+        out.append(
+            source_cls(
+                s.source_id,
+                images["rgb"],
+                images["depth"],
+                images["intrinsics"],
+                images["mask"],
+                uv1.astype(int),
+                uv2.astype(int),
+                obs_key=f"{field}.{i}",
+            )
+        )  # each its own image (features are computed once per key)
     return out
 
 
@@ -100,22 +131,42 @@ def map_contacts(engine: Engine, req: schemas.MapRequest) -> schemas.MapResponse
     task = validation.task_name(req.task)
     target, built = target_observation(req)
     if req.k * (1 + req.perturbations) > 64:
-        raise bad_input("perturbations", f"k * (1 + perturbations) is at most 64; got {req.k} * {1 + req.perturbations}")
+        raise bad_input(
+            "perturbations", f"k * (1 + perturbations) is at most 64; got {req.k} * {1 + req.perturbations}"
+        )
     answering = engine.answering(task, req.version)
     # the request's sources, else the supporting set with what the answering version added
-    sources = explicit_sources(req.sources, "sources") if req.sources is not None else engine.sources_for(task, answering)
+    sources = (
+        explicit_sources(req.sources, "sources") if req.sources is not None else engine.sources_for(task, answering)
+    )
     fn, spread = modelapi.resolve("map_contacts"), modelapi.resolve("candidate_spread")
-    pairs = _call_model(fn, engine.backbone, target, sources, task=task, k=req.k, distinct_by=req.distinct_by,
-                        nms_radius=req.nms_radius, perturbations=req.perturbations, seed=req.seed)
+    pairs = _call_model(
+        fn,
+        engine.backbone,
+        target,
+        sources,
+        task=task,
+        k=req.k,
+        distinct_by=req.distinct_by,
+        nms_radius=req.nms_radius,
+        perturbations=req.perturbations,
+        seed=req.seed,
+    )
     return schemas.MapResponse(
         version=None if answering is None else answering.name,
         active=engine.active(),
         backbone=engine.backbone_label,
         pairs=[
             schemas.CandidatePairOut(
-                uv1=_vec(p.uv1), uv2=_vec(p.uv2), p1=_vec(p.p1), p2=_vec(p.p2),
-                point_index1=int(p.point_index1), point_index2=int(p.point_index2),
-                similarity1=float(p.similarity1), similarity2=float(p.similarity2), source_id=str(p.source_id),
+                uv1=_vec(p.uv1),
+                uv2=_vec(p.uv2),
+                p1=_vec(p.p1),
+                p2=_vec(p.p2),
+                point_index1=int(p.point_index1),
+                point_index2=int(p.point_index2),
+                similarity1=float(p.similarity1),
+                similarity2=float(p.similarity2),
+                source_id=str(p.source_id),
                 perturbation=int(p.perturbation),
             )
             for p in pairs

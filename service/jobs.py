@@ -162,8 +162,12 @@ class ProcessJobRunner:
     def _executor(self) -> ProcessPoolExecutor:
         with self._lock:
             if self._pool is None:
-                self._pool = ProcessPoolExecutor(self._workers, mp_context=multiprocessing.get_context("spawn"),
-                                                 initializer=_start_worker, initargs=(self._niceness, self._threads, os.getpid()))
+                self._pool = ProcessPoolExecutor(
+                    self._workers,
+                    mp_context=multiprocessing.get_context("spawn"),
+                    initializer=_start_worker,
+                    initargs=(self._niceness, self._threads, os.getpid()),
+                )
             return self._pool
 
     def submit(self, work: Work, labels: dict, finish: Finish | None = None) -> JobState:

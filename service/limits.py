@@ -49,9 +49,20 @@ class BodySizeLimit:
 
     async def _reject(self, scope: Scope, send: Send) -> None:
         state = scope["app"].state
-        payload = json.dumps({
-            "error": f"body: the request body exceeds the limit of {self.max_bytes} bytes (BIADAPT_MAX_BODY_BYTES)",
-            "field": "body", "version": None, "active": state.engine.active(), "backbone": state.engine.backbone_label,
-        }).encode()
-        await send({"type": "http.response.start", "status": 413, "headers": [(b"content-type", b"application/json"), (b"content-length", str(len(payload)).encode())]})
+        payload = json.dumps(
+            {
+                "error": f"body: the request body exceeds the limit of {self.max_bytes} bytes (BIADAPT_MAX_BODY_BYTES)",
+                "field": "body",
+                "version": None,
+                "active": state.engine.active(),
+                "backbone": state.engine.backbone_label,
+            }
+        ).encode()
+        await send(
+            {
+                "type": "http.response.start",
+                "status": 413,
+                "headers": [(b"content-type", b"application/json"), (b"content-length", str(len(payload)).encode())],
+            }
+        )
         await send({"type": "http.response.body", "body": payload})

@@ -48,7 +48,9 @@ class ServerProcess:
         self._startup_timeout = startup_timeout
 
     def start(self) -> ServerProcess:
-        self._proc = subprocess.Popen([sys.executable, "-m", "service"], env=self._env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        self._proc = subprocess.Popen(
+            [sys.executable, "-m", "service"], env=self._env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+        )
         try:
             wait_healthy(self.url, self._startup_timeout, lambda: self._proc.poll() is None)
         except Exception:

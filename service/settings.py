@@ -11,21 +11,38 @@ MIN_TOKEN_LENGTH = 16
 
 
 class ServiceSettings(BaseSettings):
-    model_config = SettingsConfigDict(env_prefix="BIADAPT_", extra="ignore", hide_input_in_errors=True)  # no token in a log
+    model_config = SettingsConfigDict(
+        env_prefix="BIADAPT_", extra="ignore", hide_input_in_errors=True
+    )  # no token in a log
 
     host: str = Field(default="127.0.0.1", description="listen address; loopback unless you mean otherwise")
     port: int = Field(default=8000, ge=0, le=65535)
-    token: SecretStr | None = Field(default=None, description=f"bearer token for /adapt, checkpoint changes and export; unset = those are refused; at least {MIN_TOKEN_LENGTH} printable ASCII characters")
-    open_export: bool = Field(default=False, description="let GET /checkpoint/{name}/export answer without the token (a trusted network only)")
+    token: SecretStr | None = Field(
+        default=None,
+        description=f"bearer token for /adapt, checkpoint changes and export; unset = those are refused; at least {MIN_TOKEN_LENGTH} printable ASCII characters",
+    )
+    open_export: bool = Field(
+        default=False, description="let GET /checkpoint/{name}/export answer without the token (a trusted network only)"
+    )
     checkpoint_dir: Path = Field(default=Path("runs/checkpoints"), description="the version store")
-    backbone: str = Field(default="geometric", pattern=r"^[A-Za-z0-9_./:@-]{1,128}$", description="correspondence backbone for /map")
-    supporting_set_dir: Path | None = Field(default=None, description="holds one saved SupportingSet per task, as <dir>/<task>/")
+    backbone: str = Field(
+        default="geometric", pattern=r"^[A-Za-z0-9_./:@-]{1,128}$", description="correspondence backbone for /map"
+    )
+    supporting_set_dir: Path | None = Field(
+        default=None, description="holds one saved SupportingSet per task, as <dir>/<task>/"
+    )
     max_body_bytes: int = Field(default=64 * 2**20, ge=1024, description="larger requests get 413")
-    adapt_workers: int = Field(default=1, ge=1, le=8, description="concurrent fine-tuning jobs, each in a worker process")
-    adapt_niceness: int = Field(default=10, ge=0, le=19, description="os.nice of the worker processes, so /map and /propose keep the CPU")
+    adapt_workers: int = Field(
+        default=1, ge=1, le=8, description="concurrent fine-tuning jobs, each in a worker process"
+    )
+    adapt_niceness: int = Field(
+        default=10, ge=0, le=19, description="os.nice of the worker processes, so /map and /propose keep the CPU"
+    )
     adapt_threads: int = Field(default=1, ge=1, description="torch threads of each worker process")
     jobs_kept: int = Field(default=200, ge=1, description="finished jobs remembered for GET /adapt/{id}")
-    torch_threads: int | None = Field(default=None, ge=1, description="torch.set_num_threads at start (unset: torch's default)")
+    torch_threads: int | None = Field(
+        default=None, ge=1, description="torch.set_num_threads at start (unset: torch's default)"
+    )
 
     @field_validator("token")
     @classmethod
@@ -35,5 +52,7 @@ class ServiceSettings(BaseSettings):
             return None
         value = token.get_secret_value()
         if len(value) < MIN_TOKEN_LENGTH or not all(33 <= ord(c) <= 126 for c in value):
-            raise ValueError(f"BIADAPT_TOKEN must be at least {MIN_TOKEN_LENGTH} printable ASCII characters without spaces (unset it to refuse state changes)")
+            raise ValueError(
+                f"BIADAPT_TOKEN must be at least {MIN_TOKEN_LENGTH} printable ASCII characters without spaces (unset it to refuse state changes)"
+            )
         return token

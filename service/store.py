@@ -73,7 +73,10 @@ class VersionInfo:
 def validate_name(name: str, field: str = "name") -> str:
     """A version name is a plain file name; anything path-like is refused."""
     if not is_version_name(name):
-        raise bad_input(field, f"invalid checkpoint name {name!r}: use 1-64 of [A-Za-z0-9_.-], starting with a letter or digit, no '..'")
+        raise bad_input(
+            field,
+            f"invalid checkpoint name {name!r}: use 1-64 of [A-Za-z0-9_.-], starting with a letter or digit, no '..'",
+        )
     return name
 
 
@@ -173,7 +176,9 @@ class VersionStore:
         return VersionInfo(name, path, (path / MODEL_FILE).stat().st_mtime, meta if isinstance(meta, dict) else {})
 
     def list(self) -> list[VersionInfo]:
-        names = sorted(p.name for p in self.versions_dir.iterdir() if is_version_name(p.name) and (p / MODEL_FILE).is_file())
+        names = sorted(
+            p.name for p in self.versions_dir.iterdir() if is_version_name(p.name) and (p / MODEL_FILE).is_file()
+        )
         return sorted((self.get(n) for n in names), key=lambda v: (v.created, v.name))
 
     def read_pointer(self) -> tuple[dict[str, str], builtins.list[str]]:  # builtins: `list` is a method here
@@ -198,7 +203,9 @@ class VersionStore:
             elif not (self.versions_dir / name / MODEL_FILE).is_file():
                 skipped.append(f"active.json: skipped entry for {task}: version {name} is gone")
             elif self.get(name).task != task:
-                skipped.append(f"active.json: skipped entry for {task}: version {name} is not a valid {task} checkpoint")
+                skipped.append(
+                    f"active.json: skipped entry for {task}: version {name} is not a valid {task} checkpoint"
+                )
             else:
                 usable[task] = name
         return usable, skipped
@@ -216,7 +223,9 @@ class VersionStore:
             atomic_write_text(self.pointer, json.dumps(pointer, indent=1, sort_keys=True))
             return pointer
 
-    def create(self, name: str, write: Callable[[Path], object], check: Callable[[Path], object] | None = None) -> VersionInfo:
+    def create(
+        self, name: str, write: Callable[[Path], object], check: Callable[[Path], object] | None = None
+    ) -> VersionInfo:
         """Commit a new version: ``write`` fills a private directory, ``check`` may reject it
         (raise), and only then does it appear under its name."""
         validate_name(name)
@@ -248,7 +257,11 @@ class VersionStore:
             info = self.get(name)
             holders = sorted(t for t, n in self.active().items() if n == name)
             if holders:
-                raise ApiError(409, f"checkpoint {name!r} is active for {', '.join(holders)}; activate another version first", "name")
+                raise ApiError(
+                    409,
+                    f"checkpoint {name!r} is active for {', '.join(holders)}; activate another version first",
+                    "name",
+                )
             trash = self.root / f".tmp-deleted-{uuid.uuid4().hex}"
             os.replace(info.path, trash)
             shutil.rmtree(trash, ignore_errors=True)

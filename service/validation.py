@@ -60,7 +60,9 @@ def rotation(matrix: list[list[float]], field: str, tol: float = 1e-3) -> np.nda
     return r
 
 
-def image_set(rgb: WireArray, depth: WireArray | None, intrinsics: WireArray | None, mask: WireArray | None, prefix: str) -> dict:
+def image_set(
+    rgb: WireArray, depth: WireArray | None, intrinsics: WireArray | None, mask: WireArray | None, prefix: str
+) -> dict:
     """RGB (H, W, 3) uint8 with a matching depth (H, W), intrinsics (3, 3) and mask (H, W)."""
     out = {"rgb": array(rgb, f"{prefix}rgb", dtypes=("uint8",), shape=(None, None, 3))}
     h, w = out["rgb"].shape[:2]
@@ -86,8 +88,11 @@ def object_mask(mask: np.ndarray, field: str) -> np.ndarray:
     """A target's mask must be an object mask (0/1): part labels are simulator ground truth,
     and accepting them would let a caller hand the mapper what a robot does not have."""
     if mask.size and int(mask.max()) > 1:
-        raise bad_input(field, f"must be an object mask (bool, or uint8 0/1); it has value {int(mask.max())}: part labels are "
-                               "not accepted at test time (send mask > 0)")
+        raise bad_input(
+            field,
+            f"must be an object mask (bool, or uint8 0/1); it has value {int(mask.max())}: part labels are "
+            "not accepted at test time (send mask > 0)",
+        )
     return mask.astype(bool)
 
 

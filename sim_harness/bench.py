@@ -28,8 +28,14 @@ def timed_collection(interactions: int, workers: int, backend: Backend) -> dict:
     """One benchmark collection: valid interactions, wall time, start-up and both rates."""
     from sim_harness.collect import CollectConfig, collect
 
-    config = CollectConfig(task=BENCH_TASK, split="train", n_interactions=interactions, interactions_per_state=20,
-                           workers=workers, seed=123)
+    config = CollectConfig(
+        task=BENCH_TASK,
+        split="train",
+        n_interactions=interactions,
+        interactions_per_state=20,
+        workers=workers,
+        seed=123,
+    )
     first_state: dict = {}  # when the first state came back: start-up (imports, shader compilation) is behind us
 
     def note_first(done, total, n, valid):
@@ -41,20 +47,28 @@ def timed_collection(interactions: int, workers: int, backend: Backend) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         counts = collect(config, tmp, progress=note_first, backend=backend)
     finished = time.perf_counter()
-    return {"interactions": counts["interactions"], "valid": counts["valid"], "seconds": finished - started,
-            "per_s": counts["valid"] / (finished - started),
-            "steady_per_s": (counts["valid"] - first_state["valid"]) / max(finished - first_state["t"], 1e-9),
-            "startup_seconds": first_state["t"] - started}
+    return {
+        "interactions": counts["interactions"],
+        "valid": counts["valid"],
+        "seconds": finished - started,
+        "per_s": counts["valid"] / (finished - started),
+        "steady_per_s": (counts["valid"] - first_state["valid"]) / max(finished - first_state["t"], 1e-9),
+        "startup_seconds": first_state["t"] - started,
+    }
 
 
-def bench_collect(interactions: int = 1000, baseline_trials: int = 4, workers: int = 1, backend: Backend = Backend()) -> dict:
+def bench_collect(
+    interactions: int = 1000, baseline_trials: int = 4, workers: int = 1, backend: Backend = Backend()
+) -> dict:
     process = timed_collection(interactions, workers, Backend())
     ours = process["per_s"] / workers
 
     started = time.perf_counter()
     valid = 0
     for trial in range(baseline_trials):
-        out = subprocess.run([sys.executable, "-m", "sim_harness.bench", str(trial)], capture_output=True, text=True, check=True)
+        out = subprocess.run(
+            [sys.executable, "-m", "sim_harness.bench", str(trial)], capture_output=True, text=True, check=True
+        )
         valid += json.loads(out.stdout.strip().splitlines()[-1])["valid"]
     baseline_seconds = time.perf_counter() - started
     theirs = max(valid, 1) / baseline_seconds  # at least one, so the ratio stays finite
@@ -65,7 +79,9 @@ def bench_collect(interactions: int = 1000, baseline_trials: int = 4, workers: i
         "valid": process["valid"],
         "seconds": round(process["seconds"], 3),
         "interactions_per_s_per_core": round(ours, 2),  # valid ones, start-up included
-        "steady_state_per_s_per_core": round(process["steady_per_s"] / workers, 2),  # after the first state (renderer warm)
+        "steady_state_per_s_per_core": round(
+            process["steady_per_s"] / workers, 2
+        ),  # after the first state (renderer warm)
         "startup_seconds": round(process["startup_seconds"], 2),
         "dualafford_protocol_trials": baseline_trials,
         "dualafford_protocol_valid": valid,
@@ -78,11 +94,13 @@ def bench_collect(interactions: int = 1000, baseline_trials: int = 4, workers: i
         ray = timed_collection(interactions, workers, backend)
         if ray["valid"] != process["valid"]:
             raise RuntimeError(f"Ray collected {ray['valid']} valid interactions, the process pool {process['valid']}")
-        result |= {"ray_seconds": round(ray["seconds"], 3),
-                   "ray_interactions_per_s_per_core": round(ray["per_s"] / workers, 2),
-                   "ray_steady_state_per_s_per_core": round(ray["steady_per_s"] / workers, 2),
-                   "ray_startup_seconds": round(ray["startup_seconds"], 2),
-                   "ray_vs_process_pool": round(ray["per_s"] / process["per_s"], 2)}
+        result |= {
+            "ray_seconds": round(ray["seconds"], 3),
+            "ray_interactions_per_s_per_core": round(ray["per_s"] / workers, 2),
+            "ray_steady_state_per_s_per_core": round(ray["steady_per_s"] / workers, 2),
+            "ray_startup_seconds": round(ray["startup_seconds"], 2),
+            "ray_vs_process_pool": round(ray["per_s"] / process["per_s"], 2),
+        }
     return result
 
 

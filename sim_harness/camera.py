@@ -49,7 +49,9 @@ class CameraPlacement:
         object.__setattr__(self, "target", tuple(float(x) for x in self.target))
 
     @classmethod
-    def sample(cls, rng: np.random.Generator, config: CameraConfig, target: np.ndarray, object_size: float) -> CameraPlacement:
+    def sample(
+        cls, rng: np.random.Generator, config: CameraConfig, target: np.ndarray, object_size: float
+    ) -> CameraPlacement:
         base = object_size / (2 * np.tan(np.deg2rad(config.fovy_deg) / 2) * config.fill)
         distance = base * rng.uniform(1 - config.distance_jitter, 1 + config.distance_jitter)
         return cls(
@@ -62,7 +64,11 @@ class CameraPlacement:
     def pose(self) -> sapien.Pose:
         """SAPIEN camera pose: its local x looks at the target, z is up."""
         direction = np.array(
-            [np.cos(self.azimuth) * np.cos(self.elevation), np.sin(self.azimuth) * np.cos(self.elevation), np.sin(self.elevation)]
+            [
+                np.cos(self.azimuth) * np.cos(self.elevation),
+                np.sin(self.azimuth) * np.cos(self.elevation),
+                np.sin(self.elevation),
+            ]
         )
         eye = np.asarray(self.target) + self.distance * direction
         forward = -direction
@@ -75,7 +81,12 @@ class CameraPlacement:
         return sapien.Pose(matrix)
 
     def to_dict(self) -> dict:
-        return {"azimuth": self.azimuth, "elevation": self.elevation, "distance": self.distance, "target": list(self.target)}
+        return {
+            "azimuth": self.azimuth,
+            "elevation": self.elevation,
+            "distance": self.distance,
+            "target": list(self.target),
+        }
 
 
 class RGBDCamera:
@@ -92,8 +103,13 @@ class RGBDCamera:
         self.camera.take_picture()
         return (np.clip(self.camera.get_picture("Color")[..., :3], 0, 1) * 255).astype(np.uint8)
 
-    def capture(self, placement: CameraPlacement, part_ids: dict[int, int], rng: np.random.Generator,
-                depth_noise: DepthNoise | None = None) -> Observation:
+    def capture(
+        self,
+        placement: CameraPlacement,
+        part_ids: dict[int, int],
+        rng: np.random.Generator,
+        depth_noise: DepthNoise | None = None,
+    ) -> Observation:
         """Render RGB, depth and segmentation; back-project the object's pixels to a cloud.
 
         ``part_ids`` maps SAPIEN per-scene entity ids to part labels (1 base, 2 moving).

@@ -24,34 +24,52 @@ ALL_TASKS = ", ".join(TASK_NAMES)  # for help texts
 
 
 def backend_option() -> BackendName:
-    return typer.Option(BackendName["process"], help="Where the workers run: process (local worker processes) or ray "
-                                                  "(one Ray actor per worker, each with its own scene and renderer).")
+    return typer.Option(
+        BackendName["process"],
+        help="Where the workers run: process (local worker processes) or ray "
+        "(one Ray actor per worker, each with its own scene and renderer).",
+    )
 
 
 def ray_address_option() -> str:
-    return typer.Option(None, envvar="RAY_ADDRESS", help="Ray cluster to join with --backend ray (e.g. auto, or "
-                                                        "ray://HEAD:10001); none: start a local Ray.")
+    return typer.Option(
+        None,
+        envvar="RAY_ADDRESS",
+        help="Ray cluster to join with --backend ray (e.g. auto, or ray://HEAD:10001); none: start a local Ray.",
+    )
 
 
 def depth_noise_option() -> bool:
-    return typer.Option(False, "--depth-noise", help="Observe with a structured-light sensor's depth (noise growing with "
-                                                     "distance squared, no reading at depth edges; sim_harness/depth_noise.py).")
+    return typer.Option(
+        False,
+        "--depth-noise",
+        help="Observe with a structured-light sensor's depth (noise growing with "
+        "distance squared, no reading at depth edges; sim_harness/depth_noise.py).",
+    )
 
 
 # Measured on this project's 2-core CPU machine, lavapipe rendering (docs/recording.md).
-RECORD_COST = ("A recorded episode costs about 0.08 s a frame (two 256 px views): 13-17 s for a dual-checked success "
-               "(3 trials, 167 frames), about 5 s for a valid failure, about 1 s for a trial stopped early (8 heuristic "
-               "episodes), plus once per worker the renderer's start-up (up to 25 s on a loaded machine); unrecorded, a "
-               "scripted episode takes 1-3 s.")
+RECORD_COST = (
+    "A recorded episode costs about 0.08 s a frame (two 256 px views): 13-17 s for a dual-checked success "
+    "(3 trials, 167 frames), about 5 s for a valid failure, about 1 s for a trial stopped early (8 heuristic "
+    "episodes), plus once per worker the renderer's start-up (up to 25 s on a loaded machine); unrecorded, a "
+    "scripted episode takes 1-3 s."
+)
 
 
 def record_option() -> Path:
-    return typer.Option(None, "--record", help="Write one MP4 per episode here (<task>_<object>_s<seed>_<method>.mp4): "
-                                               "the episode's camera and a side view, contacts marked. " + RECORD_COST)
+    return typer.Option(
+        None,
+        "--record",
+        help="Write one MP4 per episode here (<task>_<object>_s<seed>_<method>.mp4): "
+        "the episode's camera and a side view, contacts marked. " + RECORD_COST,
+    )
 
 
 def record_every_option() -> int:
-    return typer.Option(1, "--record-every", min=1, help="With --record, film only every K-th episode (index 0, K, 2K, ...).")
+    return typer.Option(
+        1, "--record-every", min=1, help="With --record, film only every K-th episode (index 0, K, 2K, ...)."
+    )
 
 
 def record_config(record: Path | None, every: int):
@@ -84,15 +102,23 @@ def collect_command(
     out: Path = typer.Option(..., help="Dataset directory (created, or resumed/appended)."),
     split: Split = typer.Option(Split["train"], help="Which instances to use."),
     n: int = typer.Option(CollectSettings.n_interactions, min=1, help="Total interactions wanted in the dataset."),
-    workers: int = typer.Option(CollectSettings.workers, min=1, help="Workers (processes or Ray actors; each keeps its own scene)."),
+    workers: int = typer.Option(
+        CollectSettings.workers, min=1, help="Workers (processes or Ray actors; each keeps its own scene)."
+    ),
     backend: BackendName = backend_option(),
     ray_address: str = ray_address_option(),
-    per_state: int = typer.Option(CollectSettings.interactions_per_state, min=1, help="Interactions per rendered object state."),
+    per_state: int = typer.Option(
+        CollectSettings.interactions_per_state, min=1, help="Interactions per rendered object state."
+    ),
     seed: int = typer.Option(0, help="Seed of the whole collection."),
     dual_check: bool = typer.Option(True, help="Relabel successes that one hand alone achieves."),
     depth_noise: bool = depth_noise_option(),
-    instances: str = typer.Option(None, help="Comma-separated instance ids (laptop-3, partnet:Box/100141) instead of the split's."),
-    splits: Path = typer.Option(None, help="Splits file (default: $BIADAPT_SPLITS, else sim_harness/assets/splits.json)."),
+    instances: str = typer.Option(
+        None, help="Comma-separated instance ids (laptop-3, partnet:Box/100141) instead of the split's."
+    ),
+    splits: Path = typer.Option(
+        None, help="Splits file (default: $BIADAPT_SPLITS, else sim_harness/assets/splits.json)."
+    ),
     record: Path = record_option(),
     record_every: int = record_every_option(),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object last."),
@@ -102,12 +128,21 @@ def collect_command(
     from sim_harness.dataset import DatasetMismatch
 
     ids = _use_instances_and_splits(instances, splits)
-    config = CollectConfig(task=task.value, split=split.value, n_interactions=n, interactions_per_state=per_state,
-                           workers=workers, seed=seed, dual_check=dual_check, depth_noise=depth_noise,
-                           instances=tuple(ids or ()))
+    config = CollectConfig(
+        task=task.value,
+        split=split.value,
+        n_interactions=n,
+        interactions_per_state=per_state,
+        workers=workers,
+        seed=seed,
+        dual_check=dual_check,
+        depth_noise=depth_noise,
+        instances=tuple(ids or ()),
+    )
     engine = make_backend(backend, ray_address)
     started = time.perf_counter()
     with progress_bar(f"collect {task.value}", total=-(-n // per_state)) as update:
+
         def report(done, total, n_done, n_valid):
             rate = n_valid / max(time.perf_counter() - started, 1e-9)
             update(done, f"{n_done} interactions, {n_valid} valid, {rate:.1f} valid/s")
@@ -117,13 +152,18 @@ def collect_command(
         except DatasetMismatch as err:  # appending to another task's dataset: refuse, lose nothing
             raise typer.BadParameter(str(err), param_hint="--out") from None
     summary = {"out": str(out), **counts}
-    stderr.print(f"wrote {counts['interactions']} interactions ({counts['valid']} valid, {counts['successes']} successes) to {out}")
+    stderr.print(
+        f"wrote {counts['interactions']} interactions ({counts['valid']} valid, {counts['successes']} successes) to {out}"
+    )
     if json_out:
         print(json.dumps(summary))
 
 
 def eval_command(
-    policy: str = typer.Option("heuristic", help="heuristic (rules on ground-truth part poses) | oracle (each object's annotated grasps) | ours | dualafford | m-where2act (learned ones need --server or --checkpoint)."),
+    policy: str = typer.Option(
+        "heuristic",
+        help="heuristic (rules on ground-truth part poses) | oracle (each object's annotated grasps) | ours | dualafford | m-where2act (learned ones need --server or --checkpoint).",
+    ),
     task: str = typer.Option(..., help=f"One of {ALL_TASKS}, or 'all'."),
     split: Split = typer.Option(Split["train_test"], help="train-test is the paper's Table II 'Train' column."),
     episodes: int = typer.Option(100, min=1, help="Episodes per task (a fixed, seeded list)."),
@@ -132,13 +172,23 @@ def eval_command(
     ray_address: str = ray_address_option(),
     seed: int = typer.Option(0, help="Seed of the episode list."),
     server: str = typer.Option(None, help="URL of a running Bi-Adapt server for learned policies."),
-    checkpoint: list[Path] = typer.Option(None, help="Checkpoint folder(s) to serve locally when no --server is given."),
-    supporting_set: Path = typer.Option(None, help="Supporting-set folder (<dir>/<task>/) for --policy ours on a local server."),
+    checkpoint: list[Path] = typer.Option(
+        None, help="Checkpoint folder(s) to serve locally when no --server is given."
+    ),
+    supporting_set: Path = typer.Option(
+        None, help="Supporting-set folder (<dir>/<task>/) for --policy ours on a local server."
+    ),
     dual_check: bool = typer.Option(True, help="Relabel successes that one hand alone achieves."),
     depth_noise: bool = depth_noise_option(),
-    instances: str = typer.Option(None, help="Comma-separated instance ids (laptop-3, partnet:Box/100141) instead of the split's."),
-    splits: Path = typer.Option(None, help="Splits file (default: $BIADAPT_SPLITS, else sim_harness/assets/splits.json)."),
-    out: Path = typer.Option(None, help="Write the raw per-episode results here (JSON; `biadapt replay` re-runs them)."),
+    instances: str = typer.Option(
+        None, help="Comma-separated instance ids (laptop-3, partnet:Box/100141) instead of the split's."
+    ),
+    splits: Path = typer.Option(
+        None, help="Splits file (default: $BIADAPT_SPLITS, else sim_harness/assets/splits.json)."
+    ),
+    out: Path = typer.Option(
+        None, help="Write the raw per-episode results here (JSON; `biadapt replay` re-runs them)."
+    ),
     record: Path = record_option(),
     record_every: int = record_every_option(),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object last."),
@@ -155,10 +205,14 @@ def eval_command(
     from sim_harness.serving import local_server
 
     if policy not in (*SCRIPTED_POLICIES, *LEARNED_POLICIES):
-        raise typer.BadParameter(f"unknown policy {policy!r}; expected {', '.join((*SCRIPTED_POLICIES, *LEARNED_POLICIES))}",
-                                 param_hint="--policy")
+        raise typer.BadParameter(
+            f"unknown policy {policy!r}; expected {', '.join((*SCRIPTED_POLICIES, *LEARNED_POLICIES))}",
+            param_hint="--policy",
+        )
     if task != "all" and task not in TASK_NAMES:
-        raise typer.BadParameter(f"unknown task {task!r}; expected all or one of {', '.join(TASK_NAMES)}", param_hint="--task")
+        raise typer.BadParameter(
+            f"unknown task {task!r}; expected all or one of {', '.join(TASK_NAMES)}", param_hint="--task"
+        )
     tasks = list(TASK_NAMES) if task == "all" else [task]
     engine = make_backend(backend, ray_address)
     scripted = policy in SCRIPTED_POLICIES
@@ -167,19 +221,33 @@ def eval_command(
     for folder in checkpoint or []:
         missing = [name for name in BUNDLE_FILES if not (folder / name).is_file()]
         if missing:
-            raise typer.BadParameter(f"{folder} is not a checkpoint folder (missing {', '.join(missing)})", param_hint="--checkpoint")
+            raise typer.BadParameter(
+                f"{folder} is not a checkpoint folder (missing {', '.join(missing)})", param_hint="--checkpoint"
+            )
     serving = local_server(checkpoint, supporting_set) if not scripted and not server else nullcontext((server, None))
     summaries = {}
     with serving as (url, _), engine_session(engine):
         spec = PolicySpec(name=policy, server_url=url)
         for name in tasks:
             with progress_bar(f"eval {policy} {name}/{split.value}", total=episodes) as update:
-                result = evaluate(spec, name, split.value, episodes, workers=workers, seed=seed, progress=lambda d, t: update(d),
-                                  env=robot_env_config(depth_noise, dual_check), backend=engine, instances=ids,
-                                  record=record_config(record, record_every))
+                result = evaluate(
+                    spec,
+                    name,
+                    split.value,
+                    episodes,
+                    workers=workers,
+                    seed=seed,
+                    progress=lambda d, t: update(d),
+                    env=robot_env_config(depth_noise, dual_check),
+                    backend=engine,
+                    instances=ids,
+                    record=record_config(record, record_every),
+                )
             lo, hi = result["ci95"]
-            stderr.print(f"{policy} {name} {split.value}: {100 * result['success_rate']:.1f}% of {result['episodes']} "
-                         f"(95% CI {100 * lo:.1f}-{100 * hi:.1f}), {result['valid']} valid")
+            stderr.print(
+                f"{policy} {name} {split.value}: {100 * result['success_rate']:.1f}% of {result['episodes']} "
+                f"(95% CI {100 * lo:.1f}-{100 * hi:.1f}), {result['valid']} valid"
+            )
             summaries[name] = result
     if out:
         out.parent.mkdir(parents=True, exist_ok=True)
@@ -190,14 +258,22 @@ def eval_command(
 
 
 def replay_command(
-    log: Path = typer.Argument(..., help="An episode log: an experiment's episodes/<cell>.jsonl, an adaptation loop's or a "
-                                         "collection's interactions.jsonl, or a `biadapt eval --out` JSON file."),
+    log: Path = typer.Argument(
+        ...,
+        help="An episode log: an experiment's episodes/<cell>.jsonl, an adaptation loop's or a "
+        "collection's interactions.jsonl, or a `biadapt eval --out` JSON file.",
+    ),
     episode: int = typer.Option(..., "--episode", min=0, help="The episode's index (a collection's: its row, from 0)."),
     out: Path = typer.Option(Path("."), help="The MP4 to write, or a folder for <task>_<object>_s<seed>_replay.mp4."),
-    task: str = typer.Option(None, help="The task, for logs whose rows do not name it (adaptation logs; a filter for "
-                                        "`biadapt eval --out` files of several tasks)."),
-    splits: Path = typer.Option(None, help="Splits file the log's objects come from (default: $BIADAPT_SPLITS, else "
-                                           "sim_harness/assets/splits.json)."),
+    task: str = typer.Option(
+        None,
+        help="The task, for logs whose rows do not name it (adaptation logs; a filter for "
+        "`biadapt eval --out` files of several tasks).",
+    ),
+    splits: Path = typer.Option(
+        None,
+        help="Splits file the log's objects come from (default: $BIADAPT_SPLITS, else sim_harness/assets/splits.json).",
+    ),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object last."),
 ) -> None:
     """Re-run one logged episode from its seed and actions, write its video, and check that it ends as logged (exit
@@ -222,10 +298,14 @@ def replay_command(
         stderr.print(f"[red]episode {episode} of {log} did not replay as logged[/]:")
         for key, logged, replayed in result["mismatches"]:
             stderr.print(f"  {key}: logged {logged!r}, replayed {replayed!r}")
-        stderr.print(f"(this harness is {HARNESS_VERSION}: a log from another harness, or an altered one, replays differently)")
+        stderr.print(
+            f"(this harness is {HARNESS_VERSION}: a log from another harness, or an altered one, replays differently)"
+        )
         raise typer.Exit(1)
-    stderr.print(f"episode {episode} replayed as logged: success {result['replayed']['success']}, "
-                 f"valid {result['replayed']['valid']}")
+    stderr.print(
+        f"episode {episode} replayed as logged: success {result['replayed']['success']}, "
+        f"valid {result['replayed']['valid']}"
+    )
 
 
 def _use_instances_and_splits(instances: str | None, splits: Path | None) -> list[str] | None:
@@ -256,29 +336,52 @@ def demo_command(
     out: Path = typer.Option(Path("out/demo"), help="Where the table, raw results and pictures go."),
     episodes: int = typer.Option(20, min=1, help="Episodes per task."),
     workers: int = typer.Option(2, min=1),
-    policy: str = typer.Option("heuristic", help="Scripted policy: heuristic (rules on part poses) | oracle (annotated grasps)."),
+    policy: str = typer.Option(
+        "heuristic", help="Scripted policy: heuristic (rules on part poses) | oracle (annotated grasps)."
+    ),
 ) -> None:
     """A scripted policy on every task's held-out training instances: a table, a chart, and a picture of both hands at their contact points (the second half of make demo)."""
     from sim_harness.demo import run_demo
     from sim_harness.methods import SCRIPTED_POLICIES
 
     if policy not in SCRIPTED_POLICIES:
-        raise typer.BadParameter(f"unknown policy {policy!r}; expected {', '.join(SCRIPTED_POLICIES)}", param_hint="--policy")
+        raise typer.BadParameter(
+            f"unknown policy {policy!r}; expected {', '.join(SCRIPTED_POLICIES)}", param_hint="--policy"
+        )
     run_demo(out, episodes=episodes, workers=workers, policy=policy)
 
 
 def check_physics_command(
-    episodes: int = typer.Option(40, min=1, help="Seeded episodes per task (cycling train-test, novel-seen, novel-unseen)."),
-    tasks: list[str] = typer.Option(None, "--tasks", help=f"Tasks to check (repeat the option); default all: {ALL_TASKS}."),
-    factor: int = typer.Option(4, min=2, help="The reference runs this many times the chosen solver iterations (or a time step this many times shorter)."),
-    refine: str = typer.Option("iterations", help="What the reference refines: iterations (x FACTOR) | timestep (/ FACTOR, the same motion in time)."),
+    episodes: int = typer.Option(
+        40, min=1, help="Seeded episodes per task (cycling train-test, novel-seen, novel-unseen)."
+    ),
+    tasks: list[str] = typer.Option(
+        None, "--tasks", help=f"Tasks to check (repeat the option); default all: {ALL_TASKS}."
+    ),
+    factor: int = typer.Option(
+        4,
+        min=2,
+        help="The reference runs this many times the chosen solver iterations (or a time step this many times shorter).",
+    ),
+    refine: str = typer.Option(
+        "iterations",
+        help="What the reference refines: iterations (x FACTOR) | timestep (/ FACTOR, the same motion in time).",
+    ),
     policy: str = typer.Option("heuristic", help="Scripted policy that acts: heuristic | oracle."),
-    position_iterations: int = typer.Option(None, min=1, help="Solver position iterations to check (default: the harness's)."),
-    velocity_iterations: int = typer.Option(None, min=1, help="Solver velocity iterations to check (default: the harness's)."),
-    rate: int = typer.Option(None, min=240, help="Simulation rate to check, in Hz, a multiple of 240 (default: the harness's, 240)."),
+    position_iterations: int = typer.Option(
+        None, min=1, help="Solver position iterations to check (default: the harness's)."
+    ),
+    velocity_iterations: int = typer.Option(
+        None, min=1, help="Solver velocity iterations to check (default: the harness's)."
+    ),
+    rate: int = typer.Option(
+        None, min=240, help="Simulation rate to check, in Hz, a multiple of 240 (default: the harness's, 240)."
+    ),
     workers: int = typer.Option(1, min=1, help="Simulation worker processes."),
     seed: int = typer.Option(0, help="Seed of the episode lists."),
-    out: Path = typer.Option(None, help="Write the full report, every episode's outcome at both settings, here (JSON)."),
+    out: Path = typer.Option(
+        None, help="Write the full report, every episode's outcome at both settings, here (JSON)."
+    ),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object last."),
 ) -> None:
     """Rerun seeded episodes (both hands, and each hand alone) at the chosen solver settings and at FACTOR x the iterations (or the time step / FACTOR); report the share whose outcome (success, validity, dual-check relabel) is the same."""
@@ -288,22 +391,39 @@ def check_physics_command(
     tasks = list(tasks or TASK_NAMES)
     unknown = [t for t in tasks if t not in TASK_NAMES]
     if unknown:
-        raise typer.BadParameter(f"unknown task(s) {', '.join(unknown)}; expected some of {', '.join(TASK_NAMES)}", param_hint="--tasks")
+        raise typer.BadParameter(
+            f"unknown task(s) {', '.join(unknown)}; expected some of {', '.join(TASK_NAMES)}", param_hint="--tasks"
+        )
     if policy not in CHECK_POLICIES:
-        raise typer.BadParameter(f"unknown policy {policy!r}; expected {', '.join(CHECK_POLICIES)}", param_hint="--policy")
+        raise typer.BadParameter(
+            f"unknown policy {policy!r}; expected {', '.join(CHECK_POLICIES)}", param_hint="--policy"
+        )
     if refine not in REFINEMENTS:
-        raise typer.BadParameter(f"unknown refinement {refine!r}; expected {', '.join(REFINEMENTS)}", param_hint="--refine")
+        raise typer.BadParameter(
+            f"unknown refinement {refine!r}; expected {', '.join(REFINEMENTS)}", param_hint="--refine"
+        )
     if rate is not None and rate % 240:
-        raise typer.BadParameter(f"the rate must be a multiple of 240 Hz (the primitive's budgets are set at 240 Hz), got {rate}", param_hint="--rate")
+        raise typer.BadParameter(
+            f"the rate must be a multiple of 240 Hz (the primitive's budgets are set at 240 Hz), got {rate}",
+            param_hint="--rate",
+        )
     default = PhysicsConfig()
-    physics = PhysicsConfig(timestep=1.0 / rate if rate else default.timestep,
-                            solver_position_iterations=position_iterations or default.solver_position_iterations,
-                            solver_velocity_iterations=velocity_iterations or default.solver_velocity_iterations)
-    with progress_bar(f"check physics {round(1 / physics.timestep)} Hz {physics.solver_position_iterations}/{physics.solver_velocity_iterations} vs {refine} x{factor}",
-                      total=2 * episodes * len(tasks)) as update:
-        report = check_physics(tasks, episodes, physics, factor, policy, workers, seed, progress=lambda d, t: update(d), refine=refine)
+    physics = PhysicsConfig(
+        timestep=1.0 / rate if rate else default.timestep,
+        solver_position_iterations=position_iterations or default.solver_position_iterations,
+        solver_velocity_iterations=velocity_iterations or default.solver_velocity_iterations,
+    )
+    with progress_bar(
+        f"check physics {round(1 / physics.timestep)} Hz {physics.solver_position_iterations}/{physics.solver_velocity_iterations} vs {refine} x{factor}",
+        total=2 * episodes * len(tasks),
+    ) as update:
+        report = check_physics(
+            tasks, episodes, physics, factor, policy, workers, seed, progress=lambda d, t: update(d), refine=refine
+        )
     for task, row in report["tasks"].items():
-        stderr.print(f"{task}: agreement {row['agreement']:.3f} over {row['episodes']} episodes, successes {row['successes']}")
+        stderr.print(
+            f"{task}: agreement {row['agreement']:.3f} over {row['episodes']} episodes, successes {row['successes']}"
+        )
     stderr.print(f"min agreement {report['min_agreement']:.3f}")
     if out:
         out.parent.mkdir(parents=True, exist_ok=True)
@@ -313,8 +433,12 @@ def check_physics_command(
 
 
 def render_views_command(
-    out: Path = typer.Option(..., help="Folder for the observations (<category>-<index>-v<view>.npz, with ground truth)."),
-    split: list[Split] = typer.Option(..., help="Instances of these splits, over every task's categories (repeatable)."),
+    out: Path = typer.Option(
+        ..., help="Folder for the observations (<category>-<index>-v<view>.npz, with ground truth)."
+    ),
+    split: list[Split] = typer.Option(
+        ..., help="Instances of these splits, over every task's categories (repeatable)."
+    ),
     views: int = typer.Option(2, min=1, max=10, help="Camera placements per instance."),
     seed: int = typer.Option(1000, help="View v of instance i is rendered with seed SEED + 10 i + v."),
 ) -> None:
@@ -342,11 +466,15 @@ def _instances_of_split(splits, split: str) -> list[tuple[str, int]]:
 
 
 def bench_collect_command(
-    interactions: int = typer.Option(1000, min=10, help="Interactions for the batched protocol (one process, start-up included)."),
+    interactions: int = typer.Option(
+        1000, min=10, help="Interactions for the batched protocol (one process, start-up included)."
+    ),
     baseline_trials: int = typer.Option(4, min=1, help="Trials under the DualAfford-like protocol."),
     workers: int = typer.Option(1, min=1, help="Workers of the collection (rates are divided by it: per core)."),
-    backend: BackendName = typer.Option(BackendName["process"], help="ray: also run the same collection on Ray actors and "
-                                                                  "report both engines' rates from this one run."),
+    backend: BackendName = typer.Option(
+        BackendName["process"],
+        help="ray: also run the same collection on Ray actors and report both engines' rates from this one run.",
+    ),
     ray_address: str = ray_address_option(),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object last."),
 ) -> None:

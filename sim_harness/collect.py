@@ -54,7 +54,7 @@ class StateJob:
     dual_check: bool
     sampling: SamplingConfig
     depth_noise: bool = False
-    record: "RecordConfig | None" = None  # films interaction u * n + k when it wants that number
+    record: RecordConfig | None = None  # films interaction u * n + k when it wants that number
 
 
 def plan_states(config: CollectConfig) -> list[StateJob]:
@@ -68,8 +68,16 @@ def plan_states(config: CollectConfig) -> list[StateJob]:
     # not depend on how many states are asked for (so appending keeps the sequence).
     order = np.random.default_rng(config.seed).permutation(len(instances))
     return [
-        StateJob(u, instances[int(order[u % len(instances)])], config.task, int(config.seed * 1_000_003 + u), config.interactions_per_state,
-                 config.dual_check, config.sampling, config.depth_noise)
+        StateJob(
+            u,
+            instances[int(order[u % len(instances)])],
+            config.task,
+            int(config.seed * 1_000_003 + u),
+            config.interactions_per_state,
+            config.dual_check,
+            config.sampling,
+            config.depth_noise,
+        )
         for u in range(n_states)
     ]
 
@@ -85,7 +93,9 @@ def run_state(env, job: StateJob):
     from sim_harness.env import robot_env_config
     from sim_harness.recording import caption_of, record_step
 
-    env.config = robot_env_config(job.depth_noise, job.dual_check)  # the switches travel as booleans: dataset.json records them
+    env.config = robot_env_config(
+        job.depth_noise, job.dual_check
+    )  # the switches travel as booleans: dataset.json records them
     observation, _ = env.reset(seed=job.state_seed, options={"object": job.instance_id, "task": job.task})
     obs_id = f"{file_safe(job.instance_id)}-s{job.state_seed}"  # names a file: partnet:Box/1 -> partnet_Box_1
     records = []
@@ -100,7 +110,9 @@ def run_state(env, job: StateJob):
             recorder.save(job.record.video_path(*name))
         else:
             _, _, _, _, info = env.step((a1, a2))
-        records.append(interaction_record(obs_id, f"{obs_id}-{k}", job, k, observation, a1, a2, i1, i2, info) | {"sampler": how})
+        records.append(
+            interaction_record(obs_id, f"{obs_id}-{k}", job, k, observation, a1, a2, i1, i2, info) | {"sampler": how}
+        )
     return job.unit, observation, records, time.perf_counter() - started
 
 
@@ -120,13 +132,30 @@ def interaction_record(obs_id, record_id, job: StateJob, k, observation, a1, a2,
         "point_index2": i2,
         "uv1": pixels[i1].tolist(),
         "uv2": pixels[i2].tolist(),
-        **{k: info[k] for k in ("valid", "invalid_reason", "success", "raw_success", "solo1_success", "solo2_success",
-                                 "joint_delta", "object_shift", "tilt_deg")},
+        **{
+            k: info[k]
+            for k in (
+                "valid",
+                "invalid_reason",
+                "success",
+                "raw_success",
+                "solo1_success",
+                "solo2_success",
+                "joint_delta",
+                "object_shift",
+                "tilt_deg",
+            )
+        },
     }
 
 
-def collect(config: CollectConfig, out_dir: str | Path, progress: Callable[[int, int, int, int], None] | None = None,
-            backend: Backend = Backend(), record: "RecordConfig | None" = None) -> dict:
+def collect(
+    config: CollectConfig,
+    out_dir: str | Path,
+    progress: Callable[[int, int, int, int], None] | None = None,
+    backend: Backend = Backend(),
+    record: RecordConfig | None = None,
+) -> dict:
     """Run (or resume) a collection into ``out_dir``; returns counts and throughput.
 
     ``progress(done_states, total_states, n_interactions, n_valid)`` is called per state.
@@ -134,9 +163,19 @@ def collect(config: CollectConfig, out_dir: str | Path, progress: Callable[[int,
     interactions are filmed (``sim_harness.recording``); neither changes the data.
     """
     get_task(config.task)
-    writer = DatasetWriter(out_dir, {"task": config.task, "split": config.split, "n_points": 8192,
-                                     "created_by": "biadapt collect", "config": _config_json(config)})
-    jobs = [dataclasses.replace(job, record=record) for job in plan_states(config) if job.unit not in writer.done_units()]
+    writer = DatasetWriter(
+        out_dir,
+        {
+            "task": config.task,
+            "split": config.split,
+            "n_points": 8192,
+            "created_by": "biadapt collect",
+            "config": _config_json(config),
+        },
+    )
+    jobs = [
+        dataclasses.replace(job, record=record) for job in plan_states(config) if job.unit not in writer.done_units()
+    ]
     total = len(plan_states(config))
     done = total - len(jobs)
     counts = {"interactions": 0, "valid": 0, "successes": 0, "worker_seconds": 0.0}

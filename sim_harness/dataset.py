@@ -33,7 +33,9 @@ class DatasetWriter:
             existing = json.loads(header_path.read_text())
             for key in ("task", "split", "n_points"):
                 if existing.get(key) != header.get(key):
-                    raise DatasetMismatch(f"{self.root} holds a dataset with {key}={existing.get(key)!r}, not {header.get(key)!r}")
+                    raise DatasetMismatch(
+                        f"{self.root} holds a dataset with {key}={existing.get(key)!r}, not {header.get(key)!r}"
+                    )
         else:
             header_path.write_text(json.dumps(header, indent=2) + "\n")
 

@@ -31,8 +31,9 @@ def run_demo(out: Path, episodes: int = 20, workers: int = 2, seed: int = 0, pol
     results = {}
     for task in TASK_NAMES:
         with progress_bar(f"{policy} {task}", total=episodes) as update:
-            results[task] = evaluate(PolicySpec(policy), task, SPLIT, episodes, workers=workers, seed=seed,
-                                     progress=lambda d, t: update(d))
+            results[task] = evaluate(
+                PolicySpec(policy), task, SPLIT, episodes, workers=workers, seed=seed, progress=lambda d, t: update(d)
+            )
     (out / "results.json").write_text(json.dumps(results, indent=1))
     table = markdown_table(results, policy)
     (out / "table.md").write_text(table)
@@ -44,12 +45,18 @@ def run_demo(out: Path, episodes: int = 20, workers: int = 2, seed: int = 0, pol
 
 
 def markdown_table(results: dict, policy: str = "heuristic") -> str:
-    lines = [f"{policy.capitalize()} on held-out instances of training categories ({SPLIT})", "",
-             "| task | success % | successes / trials | 95% CI | valid |", "|---|---|---|---|---|"]
+    lines = [
+        f"{policy.capitalize()} on held-out instances of training categories ({SPLIT})",
+        "",
+        "| task | success % | successes / trials | 95% CI | valid |",
+        "|---|---|---|---|---|",
+    ]
     for task, r in results.items():
         lo, hi = r["ci95"]
-        lines.append(f"| {task} | {100 * r['success_rate']:.1f} | {r['successes']} / {r['episodes']} | "
-                     f"{100 * lo:.1f}-{100 * hi:.1f} | {r['valid']} |")
+        lines.append(
+            f"| {task} | {100 * r['success_rate']:.1f} | {r['successes']} / {r['episodes']} | "
+            f"{100 * lo:.1f}-{100 * hi:.1f} | {r['valid']} |"
+        )
     return "\n".join(lines) + "\n"
 
 

@@ -76,15 +76,20 @@ class BimanualEnv:
         joint_value = options.get("joint_value")
         if joint_value is None:
             joint_value = sim_task.initial_joint_value(asset.joint, rng)
-        sim.place_object_on_ground(float(joint_value), self.config.settle_steps * steps_per_240hz_step(self.config.physics.timestep))
+        sim.place_object_on_ground(
+            float(joint_value), self.config.settle_steps * steps_per_240hz_step(self.config.physics.timestep)
+        )
         self._start_state = sim.snapshot()
         bounds = sim.object_bounds()
-        self.placement = CameraPlacement.sample(rng, self.config.camera, bounds.mean(axis=0), float(np.max(bounds[1] - bounds[0])))
+        self.placement = CameraPlacement.sample(
+            rng, self.config.camera, bounds.mean(axis=0), float(np.max(bounds[1] - bounds[0]))
+        )
         self.observation = self._observe(rng, seed) if self.config.render else None
         return self.observation, {"joint_value": sim.joint_value(), "instance_id": asset.instance_id}
 
-    def step(self, action_pair: tuple[GripperAction, GripperAction],
-             recorder: "EpisodeRecorder | None" = None) -> tuple[Observation | None, float, bool, bool, dict]:
+    def step(
+        self, action_pair: tuple[GripperAction, GripperAction], recorder: EpisodeRecorder | None = None
+    ) -> tuple[Observation | None, float, bool, bool, dict]:
         """One interaction (and the dual check's one-hand re-runs); ``recorder`` films them."""
         if self._start_state is None:
             raise RuntimeError("call reset() before step()")
@@ -92,7 +97,10 @@ class BimanualEnv:
         outcome, raw_success = self._trial([first, second], recorder, "both hands")
         solo: list[bool | None] = [None, None]
         if raw_success and self.config.dual_check:
-            solo = [self._trial([first, None], recorder, "hand 1 alone")[1], self._trial([None, second], recorder, "hand 2 alone")[1]]
+            solo = [
+                self._trial([first, None], recorder, "hand 1 alone")[1],
+                self._trial([None, second], recorder, "hand 2 alone")[1],
+            ]
         success = raw_success and not any(s for s in solo if s is not None)
         info = {
             "success": bool(success),
@@ -134,8 +142,9 @@ class BimanualEnv:
             raise RuntimeError("call reset() first")
         return self.sim, self.asset, self.task
 
-    def _trial(self, actions: list[GripperAction | None], recorder: "EpisodeRecorder | None",
-               label: str) -> tuple[TrialOutcome, bool]:
+    def _trial(
+        self, actions: list[GripperAction | None], recorder: EpisodeRecorder | None, label: str
+    ) -> tuple[TrialOutcome, bool]:
         """One trial from the reset state and whether the task calls it a success."""
         sim, asset, task = self._loaded()
         if self._start_state is None:

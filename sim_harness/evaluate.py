@@ -101,7 +101,7 @@ def run_item(worker: EvalWorker, item: tuple[object, PolicySpec, Episode, str | 
     return tag, worker.run(spec, episode, folder)
 
 
-def run_episode(env, policy, episode: Episode, record: "RecordConfig | None" = None, method: str = "policy") -> dict:
+def run_episode(env, policy, episode: Episode, record: RecordConfig | None = None, method: str = "policy") -> dict:
     """One episode: reset from its seed, one action pair from ``policy``, one interaction.
     The policy gets the robot's view of the observation (no ground truth); the heuristic and
     oracle policies read the simulator through ``env`` instead, as their names say (and an
@@ -115,18 +115,35 @@ def run_episode(env, policy, episode: Episode, record: "RecordConfig | None" = N
     view = observation.robot_view() if observation is not None else None
     pair = policy.act(env, view, episode)
     if record is not None and record.wants(episode.index):
-        info, recorder = record_step(env, pair, caption_of(episode.task, episode.instance_id, episode.seed, method), record.film)
+        info, recorder = record_step(
+            env, pair, caption_of(episode.task, episode.instance_id, episode.seed, method), record.film
+        )
         recorder.save(record.video_path(episode.task, episode.instance_id, episode.seed, method))
     else:
         info = env.step(pair)[4]
-    return {"index": episode.index, "instance_id": episode.instance_id, "task": episode.task, "seed": episode.seed, **info,
-            **action_fields(pair)}
+    return {
+        "index": episode.index,
+        "instance_id": episode.instance_id,
+        "task": episode.task,
+        "seed": episode.seed,
+        **info,
+        **action_fields(pair),
+    }
 
 
-def evaluate(spec: PolicySpec, task: str, split: str, n: int, workers: int = 1, seed: int = 0,
-             progress: Callable[[int, int], None] | None = None, env: EnvConfig | None = None,
-             backend: Backend = Backend(), instances: list[str] | None = None,
-             record: RecordConfig | None = None) -> dict:
+def evaluate(
+    spec: PolicySpec,
+    task: str,
+    split: str,
+    n: int,
+    workers: int = 1,
+    seed: int = 0,
+    progress: Callable[[int, int], None] | None = None,
+    env: EnvConfig | None = None,
+    backend: Backend = Backend(),
+    instances: list[str] | None = None,
+    record: RecordConfig | None = None,
+) -> dict:
     """``spec`` on the split's seeded episode list, in ``env`` (default ``EnvConfig()``;
     scripted policies read the simulator, not the camera, so their environment renders nothing);
     ``record``: film the episodes it wants (``sim_harness.recording``) as they run."""
@@ -146,9 +163,15 @@ def evaluate(spec: PolicySpec, task: str, split: str, n: int, workers: int = 1, 
     finally:
         pool.close()
     results.sort(key=lambda r: r["index"])
-    return summarise(results) | {"policy": spec.name, "task": task, "split": split, "seed": seed, "dual_check": env.dual_check,
-                                 "depth_noise": env.depth_noise is not None,
-                                 "results": results}
+    return summarise(results) | {
+        "policy": spec.name,
+        "task": task,
+        "split": split,
+        "seed": seed,
+        "dual_check": env.dual_check,
+        "depth_noise": env.depth_noise is not None,
+        "results": results,
+    }
 
 
 def summarise(results: list[dict]) -> dict:

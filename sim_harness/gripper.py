@@ -91,7 +91,9 @@ class FlyingGripper:
 
         self.drive = scene.create_drive(None, sapien.Pose(), self.palm, sapien.Pose())
         for axis in ("x", "y", "z"):
-            getattr(self.drive, f"set_drive_property_{axis}")(drive.linear_stiffness, drive.linear_damping, drive.linear_force_limit)
+            getattr(self.drive, f"set_drive_property_{axis}")(
+                drive.linear_stiffness, drive.linear_damping, drive.linear_force_limit
+            )
         self.drive.set_drive_property_slerp(drive.angular_stiffness, drive.angular_damping, drive.angular_force_limit)
 
     # -- poses -------------------------------------------------------------------------------

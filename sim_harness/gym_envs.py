@@ -25,7 +25,6 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from biadapt.observation import Observation
 from biadapt.rotations import rot6d_to_matrix
 from biadapt.tasks import TASK_NAMES
 from sim_harness.camera import CameraConfig
@@ -51,8 +50,14 @@ class BiAdaptTaskEnv(gym.Env):
 
     metadata = {"render_modes": ["rgb_array", "rgb_array_list"], "render_fps": FilmSettings().fps}
 
-    def __init__(self, task: str, split: str = "train", config: EnvConfig = EnvConfig(), render_mode: str | None = None,
-                 film: FilmSettings = FilmSettings()):
+    def __init__(
+        self,
+        task: str,
+        split: str = "train",
+        config: EnvConfig = EnvConfig(),
+        render_mode: str | None = None,
+        film: FilmSettings = FilmSettings(),
+    ):
         from sim_harness.assets.splits import instances_for
 
         if render_mode not in (None, *self.metadata["render_modes"]):
@@ -75,7 +80,9 @@ class BiAdaptTaskEnv(gym.Env):
         inner_seed = int(self.np_random.integers(2**31))
         observation, info = self.env.reset(seed=inner_seed, options={"object": instance, "task": self.task, **options})
         if self.render_mode is not None:
-            self._recorder = EpisodeRecorder(self.env, caption_of(self.task, info["instance_id"], inner_seed, "gym"), self.film)
+            self._recorder = EpisodeRecorder(
+                self.env, caption_of(self.task, info["instance_id"], inner_seed, "gym"), self.film
+            )
             self._frames = [self._recorder.frame("start")]
         return _robot_observation(observation), info
 
@@ -87,7 +94,9 @@ class BiAdaptTaskEnv(gym.Env):
         recorder = self._recorder
         if filming and recorder is not None:
             recorder.frames = []
-        observation, reward, terminated, truncated, info = self.env.step((first, second), recorder=recorder if filming else None)
+        observation, reward, terminated, truncated, info = self.env.step(
+            (first, second), recorder=recorder if filming else None
+        )
         if recorder is not None:
             if filming:
                 self._frames += recorder.frames
@@ -118,15 +127,17 @@ def _rotation(d6: np.ndarray) -> np.ndarray:
 
 def _observation_space(camera: CameraConfig) -> spaces.Dict:
     h, w, n = camera.height, camera.width, camera.n_points
-    return spaces.Dict({
-        "rgb": spaces.Box(0, 255, (h, w, 3), np.uint8),
-        "depth": spaces.Box(0.0, MAX_DEPTH, (h, w), np.float32),
-        "mask": spaces.MultiBinary((h, w)),
-        "intrinsics": spaces.Box(0.0, MAX_FOCAL_PX, (3, 3), np.float32),
-        "cam_to_world": spaces.Box(-MAX_DEPTH, MAX_DEPTH, (4, 4), np.float32),
-        "points": spaces.Box(-MAX_DEPTH, MAX_DEPTH, (n, 3), np.float32),
-        "point_normals": spaces.Box(-1.0, 1.0, (n, 3), np.float32),
-    })
+    return spaces.Dict(
+        {
+            "rgb": spaces.Box(0, 255, (h, w, 3), np.uint8),
+            "depth": spaces.Box(0.0, MAX_DEPTH, (h, w), np.float32),
+            "mask": spaces.MultiBinary((h, w)),
+            "intrinsics": spaces.Box(0.0, MAX_FOCAL_PX, (3, 3), np.float32),
+            "cam_to_world": spaces.Box(-MAX_DEPTH, MAX_DEPTH, (4, 4), np.float32),
+            "points": spaces.Box(-MAX_DEPTH, MAX_DEPTH, (n, 3), np.float32),
+            "point_normals": spaces.Box(-1.0, 1.0, (n, 3), np.float32),
+        }
+    )
 
 
 def _robot_observation(observation) -> dict:

@@ -55,7 +55,9 @@ def part_surface(link, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np
     normals = cross / np.maximum(area[:, None], 1e-12)
     # Orient normals away from their hull's centre (convex hulls: always correct).
     hull_index = np.asarray(hull_of)
-    centres = np.array([tri[hull_index == k].reshape(-1, 3).mean(axis=0) for k in range(hull_index.max() + 1)])[hull_index]
+    centres = np.array([tri[hull_index == k].reshape(-1, 3).mean(axis=0) for k in range(hull_index.max() + 1)])[
+        hull_index
+    ]
     flip = np.einsum("ij,ij->i", normals, tri.mean(axis=1) - centres) < 0
     normals[flip] *= -1
     pick = rng.choice(len(tri), size=n, p=area / area.sum())
@@ -91,11 +93,13 @@ def hand_frame(approach: np.ndarray, pull: np.ndarray, kind: str) -> np.ndarray 
     return np.stack([x, y, z], axis=1)
 
 
-def grasp_is_clear(rotation: np.ndarray, point: np.ndarray, insertion: float, standoff: float, own: np.ndarray,
-                   other: np.ndarray) -> bool:
+def grasp_is_clear(
+    rotation: np.ndarray, point: np.ndarray, insertion: float, standoff: float, own: np.ndarray, other: np.ndarray
+) -> bool:
     """Whether the open hand, on its way in (``standoff`` back) and at its final pose, squeezes
     ``own`` points only and hits nothing."""
     tcp = point + rotation[:, 0] * insertion
+
     def to_hand(q: np.ndarray) -> np.ndarray:  # gripper-frame coordinates, TCP origin
         return (q - tcp) @ rotation
 
@@ -112,8 +116,12 @@ def grasp_is_clear(rotation: np.ndarray, point: np.ndarray, insertion: float, st
         swept = between_fingers(u, back=standoff)
         if np.any(swept & (np.abs(u[:, 1]) > gap) & (np.abs(u[:, 1]) < reach_y)):
             return False  # an open finger would land on the object
-        palm = (u[:, 0] < finger_x[0] + CLEARANCE) & (u[:, 0] > -TCP_OFFSET - standoff - CLEARANCE) & \
-               (np.abs(u[:, 1]) < PALM_HALF[1] + CLEARANCE) & (np.abs(u[:, 2]) < PALM_HALF[2] + CLEARANCE)
+        palm = (
+            (u[:, 0] < finger_x[0] + CLEARANCE)
+            & (u[:, 0] > -TCP_OFFSET - standoff - CLEARANCE)
+            & (np.abs(u[:, 1]) < PALM_HALF[1] + CLEARANCE)
+            & (np.abs(u[:, 2]) < PALM_HALF[2] + CLEARANCE)
+        )
         if np.any(palm):
             return False
     if np.any(between_fingers(u_other) & (np.abs(u_other[:, 1]) <= gap)):
@@ -158,7 +166,10 @@ def part_actions(env, rng: np.random.Generator) -> list[list[tuple[float, np.nda
     frame = sim.joint.get_global_pose().to_transformation_matrix()
     axis, origin = frame[:3, 0], frame[:3, 3]
     insertion, standoff = env.config.primitive.insertion, env.config.primitive.standoff
-    surfaces = {role: part_surface(link, SAMPLES_PER_PART, rng) for role, link in (("moving", sim.moving_link), ("base", sim.base_link))}
+    surfaces = {
+        role: part_surface(link, SAMPLES_PER_PART, rng)
+        for role, link in (("moving", sim.moving_link), ("base", sim.base_link))
+    }
     lever_scale = max(np.linalg.norm(np.cross(axis, p - origin), axis=1).max() for p, _ in surfaces.values())
     out = []
     reference = None  # the moving part's best pull, flattened: the base's fallback
@@ -179,9 +190,17 @@ def part_actions(env, rng: np.random.Generator) -> list[list[tuple[float, np.nda
                 rotation = hand_frame(approach, pull, spec.joint_type)
                 if rotation is None:
                     continue
-                lever = np.linalg.norm(np.cross(axis, point - origin)) / lever_scale if spec.joint_type == "revolute" else 0.0
+                lever = (
+                    np.linalg.norm(np.cross(axis, point - origin)) / lever_scale
+                    if spec.joint_type == "revolute"
+                    else 0.0
+                )
                 # Clear grasps first; without any, the best unclear one (the trial will show why it fails).
-                score = 10.0 * grasp_is_clear(rotation, point, insertion, standoff, own, other) - rotation[2, 0] + 0.5 * lever
+                score = (
+                    10.0 * grasp_is_clear(rotation, point, insertion, standoff, own, other)
+                    - rotation[2, 0]
+                    + 0.5 * lever
+                )
                 # The contact is the action's point: the primitive puts the fingertip centre ``insertion`` past it.
                 scored.append((score, point, GripperAction(point=point, rotation=rotation)))
         scored.sort(key=lambda item: -item[0])

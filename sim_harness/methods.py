@@ -19,8 +19,8 @@ CONTACT_SOURCES = ("mapped", "affordance")  # /map's correspondence, or the netw
 class Method:
     name: str
     contacts: str | None  # a learned method's contact source (CONTACT_SOURCES); None: scripted
-    network: str | None = None  # the trained network that answers it: "base" (collaborative) | "m2a"; None: scripted
-    variant: str | None = None  # `biadapt train --variant` of that network
+    network: str = "none"  # the trained network that answers it: "base" (collaborative) | "m2a"; "none": scripted
+    variant: str = "none"  # `biadapt train --variant` of that network ("none": scripted)
 
     @property
     def scripted(self) -> bool:

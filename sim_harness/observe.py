@@ -9,7 +9,9 @@ from __future__ import annotations
 from biadapt.observation import Observation
 
 
-def observe_instance(instance_id: str, joint_q: float | None = None, seed: int = 0, task: str | None = None, env=None) -> Observation:
+def observe_instance(
+    instance_id: str, joint_q: float | None = None, seed: int = 0, task: str | None = None, env=None
+) -> Observation:
     """Render an instance (``pen-3`` or ``partnet:Pen/102939``) at joint value ``joint_q``
     (default: the start that ``task``, or the instance's first task, samples).  Pass ``env``
     to reuse a renderer across calls."""

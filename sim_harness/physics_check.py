@@ -43,8 +43,11 @@ def refined(physics: PhysicsConfig, factor: int, refine: str = "iterations") -> 
     if refine == "timestep":
         return dataclasses.replace(physics, timestep=physics.timestep / factor)
     if refine == "iterations":
-        return dataclasses.replace(physics, solver_position_iterations=physics.solver_position_iterations * factor,
-                                   solver_velocity_iterations=physics.solver_velocity_iterations * factor)
+        return dataclasses.replace(
+            physics,
+            solver_position_iterations=physics.solver_position_iterations * factor,
+            solver_velocity_iterations=physics.solver_velocity_iterations * factor,
+        )
     raise ValueError(f"refine must be one of {', '.join(REFINEMENTS)}, got {refine!r}")
 
 
@@ -87,13 +90,35 @@ def _run_job(worker: _CheckWorker, job: _Job) -> tuple[_Job, dict]:
     episode = job.episode
     observation, _ = env.reset(seed=episode.seed, options={"object": episode.instance_id, "task": episode.task})
     info = env.step(worker.policy.act(env, observation, episode))[4]
-    return job, {"instance_id": episode.instance_id, "seed": episode.seed, **{k: info[k] for k in
-                 ("success", "raw_success", "solo1_success", "solo2_success", "valid", "invalid_reason", "joint_delta")}}
+    return job, {
+        "instance_id": episode.instance_id,
+        "seed": episode.seed,
+        **{
+            k: info[k]
+            for k in (
+                "success",
+                "raw_success",
+                "solo1_success",
+                "solo2_success",
+                "valid",
+                "invalid_reason",
+                "joint_delta",
+            )
+        },
+    }
 
 
-def check_physics(tasks: list[str], episodes: int, physics: PhysicsConfig = PhysicsConfig(), factor: int = 4,
-                  policy: str = "heuristic", workers: int = 1, seed: int = 0,
-                  progress: Callable[[int, int], None] | None = None, refine: str = "iterations") -> dict:
+def check_physics(
+    tasks: list[str],
+    episodes: int,
+    physics: PhysicsConfig = PhysicsConfig(),
+    factor: int = 4,
+    policy: str = "heuristic",
+    workers: int = 1,
+    seed: int = 0,
+    progress: Callable[[int, int], None] | None = None,
+    refine: str = "iterations",
+) -> dict:
     """Agreement per task between ``physics`` and its refinement (see ``refined``)."""
     if policy not in CHECK_POLICIES:
         raise ValueError(f"policy must be one of {', '.join(CHECK_POLICIES)}, got {policy!r}")
@@ -111,17 +136,35 @@ def check_physics(tasks: list[str], episodes: int, physics: PhysicsConfig = Phys
                 progress(len(results), len(jobs))
     finally:
         pool.close()
-    report: dict = {"tasks": {}, "policy": policy, "factor": factor, "refine": refine, "seed": seed,
-                    "physics": {name: dataclasses.asdict(p) for name, p in settings.items()}, "episodes": {}}
+    report: dict = {
+        "tasks": {},
+        "policy": policy,
+        "factor": factor,
+        "refine": refine,
+        "seed": seed,
+        "physics": {name: dataclasses.asdict(p) for name, p in settings.items()},
+        "episodes": {},
+    }
     for task in tasks:
         rows = []
         for episode in plans[task]:
             chosen, more = (results[(task, episode.index, p)] for p in settings.values())
-            rows.append({"index": episode.index, "instance_id": episode.instance_id, "seed": episode.seed,
-                         "same": outcome(chosen) == outcome(more), "chosen": chosen, "more": more})
+            rows.append(
+                {
+                    "index": episode.index,
+                    "instance_id": episode.instance_id,
+                    "seed": episode.seed,
+                    "same": outcome(chosen) == outcome(more),
+                    "chosen": chosen,
+                    "more": more,
+                }
+            )
         same = sum(r["same"] for r in rows)
-        report["tasks"][task] = {"agreement": same / len(rows), "episodes": len(rows),
-                                 "successes": {name: sum(r[name]["success"] for r in rows) for name in settings}}
+        report["tasks"][task] = {
+            "agreement": same / len(rows),
+            "episodes": len(rows),
+            "successes": {name: sum(r[name]["success"] for r in rows) for name in settings},
+        }
         report["episodes"][task] = rows
     report["min_agreement"] = min(t["agreement"] for t in report["tasks"].values())
     return report

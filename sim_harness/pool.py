@@ -29,6 +29,7 @@ class Backend:
         if self.name not in BACKENDS:
             raise ValueError(f"unknown backend {self.name!r}; expected one of {', '.join(BACKENDS)}")
 
+
 _worker_state: Any = None
 _worker_fn: Callable | None = None
 
@@ -122,7 +123,9 @@ class RayPool:
     that this process already initialised is reused and left running.
     """
 
-    def __init__(self, init: Callable[[], Any], fn: Callable[[Any, Any], Any], workers: int, address: str | None = None):
+    def __init__(
+        self, init: Callable[[], Any], fn: Callable[[Any, Any], Any], workers: int, address: str | None = None
+    ):
         self.started_ray = _init_ray(address)
         import ray
         from ray.util import ActorPool
@@ -143,7 +146,9 @@ class RayPool:
             self.ray.shutdown()
 
 
-def make_pool(init: Callable[[], Any], fn: Callable[[Any, Any], Any], workers: int, backend: Backend = Backend()) -> WorkerPool:
+def make_pool(
+    init: Callable[[], Any], fn: Callable[[Any, Any], Any], workers: int, backend: Backend = Backend()
+) -> WorkerPool:
     """``init`` and ``fn`` must be module-level (picklable) callables."""
     if backend.name == "ray":
         return RayPool(init, fn, workers, backend.ray_address)

@@ -49,9 +49,14 @@ class PrimitiveConfig:
         """The same motion in time at ``timestep`` (a 240 Hz divisor, e.g. 1/480): every step
         budget times 240 Hz / the rate, so a finer time step changes the solver, not the act."""
         k = steps_per_240hz_step(timestep)
-        return dataclasses.replace(self, approach_steps=self.approach_steps * k, close_steps=self.close_steps * k,
-                                   pull_steps=self.pull_steps * k, settle_steps=self.settle_steps * k,
-                                   contact_check_every=self.contact_check_every * k)
+        return dataclasses.replace(
+            self,
+            approach_steps=self.approach_steps * k,
+            close_steps=self.close_steps * k,
+            pull_steps=self.pull_steps * k,
+            settle_steps=self.settle_steps * k,
+            contact_check_every=self.contact_check_every * k,
+        )
 
 
 def steps_per_240hz_step(timestep: float) -> int:
@@ -83,14 +88,21 @@ class GripperAction:
 def action_fields(pair: tuple[GripperAction, GripperAction]) -> dict:
     """A pair of actions as episode logs hold them (``p1``, ``R1``, ``p2``, ``R2``)."""
     first, second = pair
-    return {"p1": np.asarray(first.point).tolist(), "R1": np.asarray(first.rotation).tolist(),
-            "p2": np.asarray(second.point).tolist(), "R2": np.asarray(second.rotation).tolist()}
+    return {
+        "p1": np.asarray(first.point).tolist(),
+        "R1": np.asarray(first.rotation).tolist(),
+        "p2": np.asarray(second.point).tolist(),
+        "R2": np.asarray(second.rotation).tolist(),
+    }
 
 
 def actions_from_fields(row: dict) -> tuple[GripperAction, GripperAction]:
     """The pair of actions a log row holds (``action_fields``); KeyError when it holds none."""
-    return tuple(GripperAction(np.asarray(row[f"p{k}"], dtype=np.float64), np.asarray(row[f"R{k}"], dtype=np.float64))
-                 for k in (1, 2))
+    first, second = (
+        GripperAction(np.asarray(row[f"p{k}"], dtype=np.float64), np.asarray(row[f"R{k}"], dtype=np.float64))
+        for k in (1, 2)
+    )
+    return first, second
 
 
 @dataclass
@@ -104,15 +116,25 @@ class TrialOutcome:
     grasped: tuple[bool, ...] = field(default_factory=tuple)
 
 
-def run_primitive(sim: SimScene, task: str, actions: list[GripperAction | None], config: PrimitiveConfig = PrimitiveConfig(),
-                  stop_after_grasp: bool = False, on_step: Callable[[str], None] | None = None) -> TrialOutcome:
+def run_primitive(
+    sim: SimScene,
+    task: str,
+    actions: list[GripperAction | None],
+    config: PrimitiveConfig = PrimitiveConfig(),
+    stop_after_grasp: bool = False,
+    on_step: Callable[[str], None] | None = None,
+) -> TrialOutcome:
     """Execute one trial from the scene's current state. ``None`` parks that hand.
     ``stop_after_grasp`` ends it once the fingers have closed (for pictures); ``on_step(phase)``
     (approach, close, pull, settle) is called after every physics step (a recording's frames,
     ``sim_harness.recording``)."""
     on_step = on_step or (lambda phase: None)
     sim.park_hands()
-    plans = [_HandPlan.make(hand, action, task, config) for hand, action in zip(sim.hands, actions, strict=True) if action is not None]
+    plans = [
+        _HandPlan.make(hand, action, task, config)
+        for hand, action in zip(sim.hands, actions, strict=True)
+        if action is not None
+    ]
     for plan in plans:
         plan.hand.place_flange(plan.start, plan.quat)
 
@@ -121,10 +143,14 @@ def run_primitive(sim: SimScene, task: str, actions: list[GripperAction | None],
 
     for i in range(config.approach_steps):
         for plan in plans:
-            plan.move(plan.start, plan.grasp, (i + 1) / config.approach_steps, config.approach_steps * sim.physics.timestep)
+            plan.move(
+                plan.start, plan.grasp, (i + 1) / config.approach_steps, config.approach_steps * sim.physics.timestep
+            )
         sim.step()
         on_step("approach")
-        if i % config.contact_check_every == 0 and not guard.check(early=contact_is_early(approach_gap(i, config), config)):
+        if i % config.contact_check_every == 0 and not guard.check(
+            early=contact_is_early(approach_gap(i, config), config)
+        ):
             return guard.outcome(probe)
 
     for plan in plans:

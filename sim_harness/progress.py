@@ -13,8 +13,14 @@ stderr = Console(stderr=True)
 @contextmanager
 def progress_bar(description: str, total: int):
     """Yields ``update(done, **fields)``; extra fields show in the bar's text."""
-    columns = [TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[info]}"),
-               TimeElapsedColumn(), TimeRemainingColumn()]
+    columns = [
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("{task.fields[info]}"),
+        TimeElapsedColumn(),
+        TimeRemainingColumn(),
+    ]
     with Progress(*columns, console=stderr, transient=False) as progress:
         task = progress.add_task(description, total=total, info="")
 

@@ -31,7 +31,9 @@ HAND_COLOURS = ((230, 89, 140), (77, 178, 230))  # the hands' own colours (sim_h
 TOUCH_COLOUR = (255, 220, 0)
 CAPTION_HEIGHT = 32  # px; with 256 px views a frame is 512 x 288 (a multiple of 16 for H.264)
 SIDE_VIEW = {"azimuth": -0.25 * np.pi, "elevation": np.pi / 7}  # in front, to the right: across the episode camera's
-SIDE_MARGIN = 0.18  # metres around the object the side view keeps in frame (the hands at their 10 cm standoff, the pull)
+SIDE_MARGIN = (
+    0.18  # metres around the object the side view keeps in frame (the hands at their 10 cm standoff, the pull)
+)
 
 
 @dataclass(frozen=True)
@@ -111,10 +113,13 @@ class EpisodeRecorder:
         self.env, self.caption, self.film = env, caption, film
         self.every = film.frame_every * steps_per_240hz_step(env.sim.physics.timestep)
         scene = env.sim.scene
-        self.views = [_View(scene, "record-camera", env.placement, film.view_size),
-                      _View(scene, "record-side", side_placement(env.sim.object_bounds()), film.view_size)]
+        self.views = [
+            _View(scene, "record-camera", env.placement, film.view_size),
+            _View(scene, "record-side", side_placement(env.sim.object_bounds()), film.view_size),
+        ]
         self.frames: list[np.ndarray] = []
-        self._label, self._actions, self._steps = "", [], 0
+        self._label, self._steps = "", 0
+        self._actions: list[GripperAction | None] = []
 
     # -- the trials
     def start_trial(self, label: str, actions: Sequence[GripperAction | None]) -> Callable[[str], None]:
@@ -128,10 +133,14 @@ class EpisodeRecorder:
             self.frames.append(self.frame(f"{self._label}: {phase}"))
 
     def end_trial(self, outcome: TrialOutcome, success: bool) -> None:
-        verdict = f"invalid ({outcome.invalid_reason})" if outcome.invalid_reason else ("success" if success else "failure")
+        verdict = (
+            f"invalid ({outcome.invalid_reason})" if outcome.invalid_reason else ("success" if success else "failure")
+        )
         unit = "m" if self.env.asset.joint.type == "prismatic" else "rad"
-        self.hold(f"{self._label}: {verdict}, joint moved {outcome.joint_delta:+.3f} {unit}, "
-                  f"object {100 * outcome.object_shift:.1f} cm")
+        self.hold(
+            f"{self._label}: {verdict}, joint moved {outcome.joint_delta:+.3f} {unit}, "
+            f"object {100 * outcome.object_shift:.1f} cm"
+        )
 
     def hold(self, status: str) -> None:
         """The current state, on screen for ``film.hold`` frames."""
@@ -166,7 +175,7 @@ class EpisodeRecorder:
         for kind, marks in (("aim", aims), ("touch", touching)):
             if not marks:
                 continue
-            for (hand, _), (u, v) in zip(marks, view.pixels(np.array([p for _, p in marks]))):
+            for (hand, _), (u, v) in zip(marks, view.pixels(np.array([p for _, p in marks])), strict=True):
                 if not (0 <= u < size and 0 <= v < size):
                     continue
                 x, y = u + offset[0], v + offset[1]
@@ -189,10 +198,11 @@ def write_video(path: str | Path, frames: list[np.ndarray], fps: int) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     partial = path.with_name(path.stem + ".partial.mp4")
-    with imageio.get_writer(partial, fps=fps, codec="libx264", pixelformat="yuv420p", macro_block_size=16,
-                            ffmpeg_log_level="error") as writer:
+    with imageio.get_writer(
+        partial, fps=fps, codec="libx264", pixelformat="yuv420p", macro_block_size=16, ffmpeg_log_level="error"
+    ) as writer:
         for frame in frames:
-            writer.append_data(frame)
+            writer.append_data(frame)  # type: ignore[attr-defined]  # typed as the base class; the ffmpeg writer has it
     partial.replace(path)
     return path
 

@@ -16,7 +16,9 @@ from sim_harness.primitive import GripperAction
 class RemotePolicy:
     def __init__(self, spec, n_samples: int = 32, k_candidates: int = 8):
         if spec.name not in LEARNED_POLICIES:
-            raise ValueError(f"unknown policy {spec.name!r}; expected heuristic or one of {', '.join(LEARNED_POLICIES)}")
+            raise ValueError(
+                f"unknown policy {spec.name!r}; expected heuristic or one of {', '.join(LEARNED_POLICIES)}"
+            )
         if not spec.server_url:
             raise ValueError(f"policy {spec.name!r} needs a server URL (or a checkpoint to serve locally)")
         self.name = spec.name
@@ -27,7 +29,16 @@ class RemotePolicy:
         self.k_candidates = k_candidates
 
     def act(self, env, observation, episode) -> tuple[GripperAction, GripperAction]:
-        plan = map_then_propose(self.client, observation, episode.task, self.method.contacts == "mapped", k=self.k_candidates,
-                                n_samples=self.n_samples, top_k=1, seed=episode.seed, version=self.version)
+        plan = map_then_propose(
+            self.client,
+            observation,
+            episode.task,
+            self.method.contacts == "mapped",
+            k=self.k_candidates,
+            n_samples=self.n_samples,
+            top_k=1,
+            seed=episode.seed,
+            version=self.version,
+        )
         best = plan.ranked.actions[0]
         return GripperAction(best.p1, best.R1), GripperAction(best.p2, best.R2)

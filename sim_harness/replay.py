@@ -14,6 +14,7 @@ and ``biadapt eval --out`` files.
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from pathlib import Path
 
 from sim_harness.jsonl import read_json_lines
@@ -46,7 +47,9 @@ def select_row(rows: list[dict], episode: int, task: str | None = None) -> dict:
     if rows and all("index" in r for r in rows):
         by_index = {int(r["index"]): r for r in rows}
         if episode not in by_index:
-            raise ReplayError(f"no episode with index {episode} (the log has {len(by_index)}: {min(by_index)}-{max(by_index)})")
+            raise ReplayError(
+                f"no episode with index {episode} (the log has {len(by_index)}: {min(by_index)}-{max(by_index)})"
+            )
         return by_index[episode]
     if not 0 <= episode < len(rows):
         raise ReplayError(f"no episode {episode}: the log has {len(rows)} rows")
@@ -75,12 +78,15 @@ def logged_with_dual_check(row: dict) -> bool:
 def mismatches(logged: dict, replayed: dict) -> list[tuple[str, object, object]]:
     """(key, logged, replayed) for every outcome the log holds that the replay does not repeat."""
     out = [(k, logged[k], replayed[k]) for k in OUTCOME_KEYS if k in logged and logged[k] != replayed[k]]
-    out += [(k, logged[k], replayed[k]) for k in MEASURE_KEYS
-            if k in logged and abs(float(logged[k]) - float(replayed[k])) > MEASURE_TOLERANCE]
+    out += [
+        (k, logged[k], replayed[k])
+        for k in MEASURE_KEYS
+        if k in logged and abs(float(logged[k]) - float(replayed[k])) > MEASURE_TOLERANCE
+    ]
     return out
 
 
-def replay_row(row: dict, task: str | None, out: str | Path | None, film=None, before: list[dict] = ()) -> dict:
+def replay_row(row: dict, task: str | None, out: str | Path | None, film=None, before: Sequence[dict] = ()) -> dict:
     """Re-run ``row`` (after the interactions ``before`` it in its scene, unfilmed), filmed to
     ``out`` (an .mp4 path, or a folder for ``video_name``'s) unless None; returns the replayed
     info, the mismatches with the log and the video's path."""
@@ -94,8 +100,9 @@ def replay_row(row: dict, task: str | None, out: str | Path | None, film=None, b
     try:
         pair, earlier = actions_from_fields(row), [actions_from_fields(r) for r in before]
     except KeyError:
-        raise ReplayError("the row holds no actions (p1, R1, p2, R2): logs written before actions were logged cannot be "
-                          "replayed") from None
+        raise ReplayError(
+            "the row holds no actions (p1, R1, p2, R2): logs written before actions were logged cannot be replayed"
+        ) from None
     if "instance_id" not in row or "seed" not in row:
         raise ReplayError("the row lacks instance_id or seed")
     seed = replay_seed(row)
@@ -108,8 +115,16 @@ def replay_row(row: dict, task: str | None, out: str | Path | None, film=None, b
     if out is None:
         info = env.step(pair)[4]
     else:
-        info, recorder = record_step(env, pair, caption_of(task, row["instance_id"], seed, method), film or FilmSettings())
+        info, recorder = record_step(
+            env, pair, caption_of(task, row["instance_id"], seed, method), film or FilmSettings()
+        )
         out = Path(out)
         video = recorder.save(out if out.suffix == ".mp4" else out / video_name(task, row["instance_id"], seed, method))
-    return {"task": task, "instance_id": row["instance_id"], "seed": seed, "replayed": info,
-            "mismatches": mismatches(row, info), "video": None if video is None else str(video)}
+    return {
+        "task": task,
+        "instance_id": row["instance_id"],
+        "seed": seed,
+        "replayed": info,
+        "mismatches": mismatches(row, info),
+        "video": None if video is None else str(video),
+    }

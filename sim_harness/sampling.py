@@ -60,7 +60,9 @@ def _point_parts(observation: Observation) -> np.ndarray:
     return observation.point_parts
 
 
-def sample_gripper_action(observation: Observation, index: int, rng: np.random.Generator, config: SamplingConfig) -> GripperAction:
+def sample_gripper_action(
+    observation: Observation, index: int, rng: np.random.Generator, config: SamplingConfig
+) -> GripperAction:
     if observation.point_normals is None:
         raise ValueError("sampling needs the observation's point_normals")
     point = observation.points[index].astype(np.float64)
@@ -74,7 +76,9 @@ def sample_gripper_action(observation: Observation, index: int, rng: np.random.G
     return GripperAction(point=point, rotation=gripper_rotation(forward, left))
 
 
-def sample_contact_indices(observation: Observation, rng: np.random.Generator, config: SamplingConfig) -> tuple[int, int]:
+def sample_contact_indices(
+    observation: Observation, rng: np.random.Generator, config: SamplingConfig
+) -> tuple[int, int]:
     parts = _point_parts(observation)
     moving, base = np.flatnonzero(parts == MOVING_PART), np.flatnonzero(parts == BASE_PART)
     if rng.random() < config.part_bias and len(moving) and len(base):
@@ -86,10 +90,15 @@ def sample_contact_indices(observation: Observation, rng: np.random.Generator, c
 def sample_action_pair(observation: Observation, rng: np.random.Generator, config: SamplingConfig = SamplingConfig()):
     """A DualAfford-style random pair: ((action1, action2), (index1, index2))."""
     i1, i2 = sample_contact_indices(observation, rng, config)
-    return (sample_gripper_action(observation, i1, rng, config), sample_gripper_action(observation, i2, rng, config)), (i1, i2)
+    return (sample_gripper_action(observation, i1, rng, config), sample_gripper_action(observation, i2, rng, config)), (
+        i1,
+        i2,
+    )
 
 
-def perturb_action(observation: Observation, action: GripperAction, part: int, rng: np.random.Generator, config: SamplingConfig):
+def perturb_action(
+    observation: Observation, action: GripperAction, part: int, rng: np.random.Generator, config: SamplingConfig
+):
     """A guided sample around ``action``: a nearby observed point of ``part``, a jittered pose."""
     candidates = np.flatnonzero(_point_parts(observation) == part)
     distance = np.linalg.norm(observation.points[candidates] - action.point, axis=1)
@@ -99,10 +108,14 @@ def perturb_action(observation: Observation, action: GripperAction, part: int, r
     forward = tilt_direction(rotation[:, 0], rng, config.guided_tilt_deg)
     roll = np.deg2rad(rng.normal(0.0, config.guided_roll_deg))
     left = np.cos(roll) * rotation[:, 1] + np.sin(roll) * rotation[:, 2]
-    return GripperAction(point=observation.points[index].astype(np.float64), rotation=gripper_rotation(forward, left)), index
+    return GripperAction(
+        point=observation.points[index].astype(np.float64), rotation=gripper_rotation(forward, left)
+    ), index
 
 
-def sample_interaction(env, observation: Observation, rng: np.random.Generator, config: SamplingConfig = SamplingConfig()):
+def sample_interaction(
+    env, observation: Observation, rng: np.random.Generator, config: SamplingConfig = SamplingConfig()
+):
     """The collector's mixture: guided with probability ``guided_fraction`` (when the camera
     sees both parts), else random.  Returns ((action1, action2), (index1, index2), "guided" | "random")."""
     both_parts_seen = np.isin([MOVING_PART, BASE_PART], _point_parts(observation)).all()
@@ -110,8 +123,10 @@ def sample_interaction(env, observation: Observation, rng: np.random.Generator, 
         from sim_harness.oracle import oracle_actions
 
         first, second = oracle_actions(env)
-        (a1, i1), (a2, i2) = (perturb_action(observation, first, MOVING_PART, rng, config),
-                              perturb_action(observation, second, BASE_PART, rng, config))
+        (a1, i1), (a2, i2) = (
+            perturb_action(observation, first, MOVING_PART, rng, config),
+            perturb_action(observation, second, BASE_PART, rng, config),
+        )
         return (a1, a2), (i1, i2), "guided"
     pair, indices = sample_action_pair(observation, rng, config)
     return pair, indices, "random"

@@ -72,7 +72,9 @@ class SimScene:
             link.set_angular_damping(OBJECT_LINK_DAMPING)
         (self.joint,) = articulation.get_active_joints()  # load_articulation allows exactly one
         if self.joint.name != asset.joint.name:
-            raise ValueError(f"{asset.instance_id}: meta names joint {asset.joint.name!r}, the URDF {self.joint.name!r}")
+            raise ValueError(
+                f"{asset.instance_id}: meta names joint {asset.joint.name!r}, the URDF {self.joint.name!r}"
+            )
         self.object, self.asset = articulation, asset
         self.object_links = list(articulation.get_links())
         self.base_link = next(link for link in self.object_links if link.name == asset.base_link)

@@ -23,7 +23,9 @@ from contract.bundle import pack_checkpoint_dir
 
 
 @contextmanager
-def local_server(checkpoints: list[Path], supporting_set_dir: Path | None = None, torch_threads: int = 1) -> Iterator[tuple[str, str]]:
+def local_server(
+    checkpoints: list[Path], supporting_set_dir: Path | None = None, torch_threads: int = 1
+) -> Iterator[tuple[str, str]]:
     """Yields (url, token) of a running server with ``checkpoints`` imported and active."""
     token = secrets.token_hex(16)
     with socket.socket() as probe:
@@ -31,13 +33,21 @@ def local_server(checkpoints: list[Path], supporting_set_dir: Path | None = None
         port = probe.getsockname()[1]
     url = f"http://127.0.0.1:{port}"
     with tempfile.TemporaryDirectory(prefix="biadapt-serve-") as store:
-        env = {**os.environ, "BIADAPT_HOST": "127.0.0.1", "BIADAPT_PORT": str(port), "BIADAPT_TOKEN": token,
-               "BIADAPT_CHECKPOINT_DIR": store, "BIADAPT_TORCH_THREADS": str(torch_threads)}
+        env = {
+            **os.environ,
+            "BIADAPT_HOST": "127.0.0.1",
+            "BIADAPT_PORT": str(port),
+            "BIADAPT_TOKEN": token,
+            "BIADAPT_CHECKPOINT_DIR": store,
+            "BIADAPT_TORCH_THREADS": str(torch_threads),
+        }
         if supporting_set_dir is not None:
             env["BIADAPT_SUPPORTING_SET_DIR"] = str(Path(supporting_set_dir).resolve())
         log = Path(store) / "server.log"
         with open(log, "wb") as log_file:
-            process = subprocess.Popen([sys.executable, "-m", "service"], env=env, stdout=log_file, stderr=subprocess.STDOUT)
+            process = subprocess.Popen(
+                [sys.executable, "-m", "service"], env=env, stdout=log_file, stderr=subprocess.STDOUT
+            )
         try:
             with BiAdaptClient(url, token=token, retries=0) as client:
                 _wait_healthy(client, process, log)

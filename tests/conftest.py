@@ -36,15 +36,30 @@ def tiny_server(env):
     @contextmanager
     def serve(root, task="uncapping"):
         torch.manual_seed(0)
-        config = PerceptionConfig(task=task, n_points=256, hidden=32, z_dim=8, point_dim=16, rot_dim=16,
-                                  backbone=PointNet2Config(npoints=(128, 64, 16, 8), nsample=8,
-                                                           sa_channels=((16, 16), (16, 32), (32, 32), (32, 32)),
-                                                           fp_channels=((32,), (32,), (32,), (32,)), feat_dim=32))
+        config = PerceptionConfig(
+            task=task,
+            n_points=256,
+            hidden=32,
+            z_dim=8,
+            point_dim=16,
+            rot_dim=16,
+            backbone=PointNet2Config(
+                npoints=(128, 64, 16, 8),
+                nsample=8,
+                sa_channels=((16, 16), (16, 32), (32, 32), (32, 32)),
+                fp_channels=((32,), (32,), (32,), (32,)),
+                feat_dim=32,
+            ),
+        )
         save_checkpoint(PerceptionModel(config), root / "ckpt", {"note": "untrained, for plumbing"})
         observation, _ = env.reset(seed=5, options={"object": "pen-1", "task": task})
-        uv = [np.round(project(a.point[None], observation.intrinsics, observation.cam_to_world)[0]).astype(int)
-              for a in oracle_actions(env)]
-        SupportingSet(task, [Source.from_observation(observation, uv[0], uv[1], "pen-1-s5")]).save(root / "support" / task)
+        uv = [
+            np.round(project(a.point[None], observation.intrinsics, observation.cam_to_world)[0]).astype(int)
+            for a in oracle_actions(env)
+        ]
+        SupportingSet(task, [Source.from_observation(observation, uv[0], uv[1], "pen-1-s5")]).save(
+            root / "support" / task
+        )
         with local_server([root / "ckpt"], root / "support") as served:
             yield served
 

@@ -18,8 +18,13 @@ import sapien
 
 TIER_MARKERS = ("scene", "server", "subprocess")
 # A served store runs /adapt jobs in worker processes; tiny_server is a subprocess serving a render.
-FIXTURE_TIERS = {"env": ("scene",), "tiny_server": TIER_MARKERS, "server": ("server", "subprocess"),
-                 "client": ("server", "subprocess"), "anonymous": ("server", "subprocess")}
+FIXTURE_TIERS = {
+    "env": ("scene",),
+    "tiny_server": TIER_MARKERS,
+    "server": ("server", "subprocess"),
+    "client": ("server", "subprocess"),
+    "anonymous": ("server", "subprocess"),
+}
 # nodeid prefix -> why a skip there is expected even in CI (a CUDA-only test would go here).
 ALLOWED_SKIPS: dict[str, str] = {
     "tests/assets/test_partnet.py::test_real_folders_import_or_are_refused_with_a_reason": "PartNet-Mobility cannot be "
@@ -65,7 +70,9 @@ def _tier_guard(item):
             patch.setattr(socket.socket, "listen", _refuse("server", "starts a server (listens on a socket)"))
         if "subprocess" not in marked:
             patch.setattr(subprocess.Popen, "__init__", _refuse("subprocess", "starts a subprocess"))
-            patch.setattr(multiprocessing.process.BaseProcess, "start", _refuse("subprocess", "starts a worker process"))
+            patch.setattr(
+                multiprocessing.process.BaseProcess, "start", _refuse("subprocess", "starts a worker process")
+            )
         yield
 
 
@@ -90,5 +97,7 @@ def _fail_unlisted_skip(report, nodeid: str) -> None:
         return
     reason = report.longrepr[2] if isinstance(report.longrepr, tuple) else str(report.longrepr)
     report.outcome = "failed"
-    report.longrepr = (f"skipped in CI, and not in ALLOWED_SKIPS (tests/suite_rules.py): {reason}\n"
-                       "fix what it needs or list it there with the reason")
+    report.longrepr = (
+        f"skipped in CI, and not in ALLOWED_SKIPS (tests/suite_rules.py): {reason}\n"
+        "fix what it needs or list it there with the reason"
+    )

@@ -1,7 +1,6 @@
 """The suite's rules checked on small throwaway suites run in-process (pytester)."""
 
 import pytest
-
 import suite_rules
 
 SKIPPING = {
@@ -27,18 +26,30 @@ def test_in_ci_an_unlisted_skip_fails_the_run(pytester, monkeypatch):
 def test_in_ci_a_listed_skip_stays_a_skip(pytester, monkeypatch):
     pytester.makepyfile(**SKIPPING)
     monkeypatch.setenv("CI", "true")
-    monkeypatch.setattr(suite_rules, "ALLOWED_SKIPS", {"test_skips.py::test_skipped": "CUDA only", "test_module_skip.py": "why"})
+    monkeypatch.setattr(
+        suite_rules, "ALLOWED_SKIPS", {"test_skips.py::test_skipped": "CUDA only", "test_module_skip.py": "why"}
+    )
     pytester.runpytest("-p", "suite_rules").assert_outcomes(passed=1, skipped=2)
 
 
 # Each case is marked with what it does, so that only the inner suite's rule is at work.
-@pytest.mark.parametrize("body, marker", [
-    pytest.param("import sapien\n\ndef test_a():\n    sapien.Scene()\n", "scene", marks=pytest.mark.scene),
-    pytest.param("import subprocess, sys\n\ndef test_a():\n    subprocess.run([sys.executable, '-c', 'pass'])\n", "subprocess",
-                 marks=pytest.mark.subprocess),
-    pytest.param("import socket\n\ndef test_a():\n    with socket.socket() as s:\n        s.bind(('127.0.0.1', 0))\n        s.listen()\n",
-                 "server", marks=pytest.mark.server),
-], ids=["scene", "subprocess", "server"])
+@pytest.mark.parametrize(
+    "body, marker",
+    [
+        pytest.param("import sapien\n\ndef test_a():\n    sapien.Scene()\n", "scene", marks=pytest.mark.scene),
+        pytest.param(
+            "import subprocess, sys\n\ndef test_a():\n    subprocess.run([sys.executable, '-c', 'pass'])\n",
+            "subprocess",
+            marks=pytest.mark.subprocess,
+        ),
+        pytest.param(
+            "import socket\n\ndef test_a():\n    with socket.socket() as s:\n        s.bind(('127.0.0.1', 0))\n        s.listen()\n",
+            "server",
+            marks=pytest.mark.server,
+        ),
+    ],
+    ids=["scene", "subprocess", "server"],
+)
 def test_an_unmarked_test_that_builds_a_scene_or_starts_a_process_or_server_fails(pytester, body, marker):
     pytester.makepyfile(test_tier=body)
     result = pytester.runpytest("-p", "suite_rules")

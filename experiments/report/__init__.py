@@ -44,10 +44,31 @@ from experiments.report.statistics import (
 from experiments.report.tables import LABELS, NETWORK_USERS, markdown
 
 __all__ = [
-    "LABELS", "NETWORK_METRICS", "NETWORK_USERS", "OUTCOME_ORDER", "PAIRED", "CellSummary", "PairedTest", "against_paper",
-    "attach_seed_rates", "cell_summary", "collect_summaries", "efficiency_figure", "efficiency_steps", "goals",
-    "interval_error", "markdown", "network_metrics", "outcome_class", "outcome_counts", "paired_comparisons", "paired_test",
-    "per_instance", "save_figure", "table1_figure", "write_results",
+    "LABELS",
+    "NETWORK_METRICS",
+    "NETWORK_USERS",
+    "OUTCOME_ORDER",
+    "PAIRED",
+    "CellSummary",
+    "PairedTest",
+    "against_paper",
+    "attach_seed_rates",
+    "cell_summary",
+    "collect_summaries",
+    "efficiency_figure",
+    "efficiency_steps",
+    "goals",
+    "interval_error",
+    "markdown",
+    "network_metrics",
+    "outcome_class",
+    "outcome_counts",
+    "paired_comparisons",
+    "paired_test",
+    "per_instance",
+    "save_figure",
+    "table1_figure",
+    "write_results",
 ]
 
 
@@ -66,12 +87,17 @@ def write_results(exp, replicates: list | None = None) -> dict:
         attach_seed_rates(s, [collect_summaries(run) for run in replicates])
         per_seed_paired = {run.config.seed: paired_comparisons(run) for run in replicates}
         (out / "paired_per_seed.json").write_text(json.dumps(per_seed_paired, indent=1))
-    table1 = {"table1": {m: {t: v["rate"] for t, v in per.items()} for m, per in s["table1"].items()},
-              "n": {m: {t: v["n"] for t, v in per.items()} for m, per in s["table1"].items()}}
+    table1 = {
+        "table1": {m: {t: v["rate"] for t, v in per.items()} for m, per in s["table1"].items()},
+        "n": {m: {t: v["n"] for t, v in per.items()} for m, per in s["table1"].items()},
+    }
     (out / "table1.json").write_text(json.dumps(table1, indent=1))
     (out / "table2.json").write_text(json.dumps({"table2": s["table2"]}, indent=1))
-    (out / "efficiency.json").write_text(json.dumps({"budgets": list(exp.config.budgets), "efficiency": s["efficiency"],
-                                                      "ours_paired_steps": steps}, indent=1))
+    (out / "efficiency.json").write_text(
+        json.dumps(
+            {"budgets": list(exp.config.budgets), "efficiency": s["efficiency"], "ours_paired_steps": steps}, indent=1
+        )
+    )
     (out / "cells.json").write_text(json.dumps(s["cells"], indent=1))
     (out / "goals.json").write_text(json.dumps(checks, indent=1))
     (out / "paired.json").write_text(json.dumps(paired, indent=1))
@@ -82,8 +108,10 @@ def write_results(exp, replicates: list | None = None) -> dict:
     (out / "networks.json").write_text(json.dumps(networks, indent=1))
     instances = per_instance(exp) if s["table1"] else {}
     (out / "instances.json").write_text(json.dumps(instances, indent=1))
-    (out / "tables.md").write_text(markdown(s, exp, checks, paired, steps, per_seed_paired, networks, instances)
-                                   + gallery_markdown(exp, out, instances))
+    (out / "tables.md").write_text(
+        markdown(s, exp, checks, paired, steps, per_seed_paired, networks, instances)
+        + gallery_markdown(exp, out, instances)
+    )
     figures = []
     if s["table1"]:
         table1_figure(s, exp, out / "table1.png")

@@ -39,7 +39,9 @@ def efficiency_figure(s: dict, exp, path: Path) -> None:
             points = s["efficiency"][method][task]
             rates = [p["rate"] for p in points]
             ax.plot(budgets, rates, "o-", color=colour, label=LABELS[method])
-            ax.fill_between(budgets, [p["ci95"][0] for p in points], [p["ci95"][1] for p in points], color=colour, alpha=0.15)
+            ax.fill_between(
+                budgets, [p["ci95"][0] for p in points], [p["ci95"][1] for p in points], color=colour, alpha=0.15
+            )
             two_hands = [p["rate"] + 100 * p["relabelled"] / p["n"] for p in points]
             ax.plot(budgets, two_hands, ":", color=colour, label=f"{LABELS[method]}, with dual-check relabels")
         ax.set_title(f"{task} (n={points[0]['n']})", fontsize=10)

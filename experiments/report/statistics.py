@@ -49,9 +49,14 @@ class PairedTest(TypedDict):
 
 def cell_summary(rows: list[dict]) -> CellSummary:
     s = rate_summary(sum(bool(r["success"]) for r in rows), len(rows))
-    return {"rate": 100 * s["success_rate"], "ci95": [100 * s["ci95"][0], 100 * s["ci95"][1]], "n": s["episodes"],
-            "successes": s["successes"], "valid": sum(bool(r["valid"]) for r in rows),
-            "relabelled": sum(bool(r["raw_success"]) and not bool(r["success"]) for r in rows)}
+    return {
+        "rate": 100 * s["success_rate"],
+        "ci95": [100 * s["ci95"][0], 100 * s["ci95"][1]],
+        "n": s["episodes"],
+        "successes": s["successes"],
+        "valid": sum(bool(r["valid"]) for r in rows),
+        "relabelled": sum(bool(r["raw_success"]) and not bool(r["success"]) for r in rows),
+    }
 
 
 OUTCOME_ORDER = ("success", "relabelled", "dragged", "tilted", "short")  # then the invalid reasons
@@ -103,19 +108,38 @@ def _with_outcomes(rows: list[dict]) -> CellSummary:
 def collect_summaries(exp) -> dict:
     c = exp.config
     b, n, n_eff = c.adapt.budget, c.eval.episodes, c.eval.efficiency_episodes
-    out = {"table1": {m: {t: cell_summary(exp.cell_results(table1_cell(m, t, b), n)) for t in c.tasks} for m in c.table1},
-           "table2": {v: {s: {t: cell_summary(exp.cell_results(table2_cell(v, t, s, b), n)) for t in c.tasks} for s in TABLE2_SPLITS}
-                      for v in c.table2},
-           "efficiency": {m: {t: [_with_outcomes(exp.cell_results(efficiency_cell(m, t, budget), n_eff)) for budget in c.budgets]
-                              for t in c.tasks} for m in EFFICIENCY_METHODS} if c.budgets else {}}
+    out = {
+        "table1": {m: {t: cell_summary(exp.cell_results(table1_cell(m, t, b), n)) for t in c.tasks} for m in c.table1},
+        "table2": {
+            v: {
+                s: {t: cell_summary(exp.cell_results(table2_cell(v, t, s, b), n)) for t in c.tasks}
+                for s in TABLE2_SPLITS
+            }
+            for v in c.table2
+        },
+        "efficiency": {
+            m: {
+                t: [_with_outcomes(exp.cell_results(efficiency_cell(m, t, budget), n_eff)) for budget in c.budgets]
+                for t in c.tasks
+            }
+            for m in EFFICIENCY_METHODS
+        }
+        if c.budgets
+        else {},
+    }
     out["cells"] = {cell.key: cell_summary(exp.cell_results(cell, k)) for cell, k in planned_cells(c).items()}
     return out
 
 
-PAIRED = (("table1", "ours", "dualafford", "novel-unseen"), ("table2", "ours", "ours-wo-fa", "novel-seen"),
-          ("table2", "ours", "ours-wo-fa", "novel-unseen"), ("table2", "ours-wo-fa", "ours-wo-at", "novel-seen"),
-          ("table2", "ours-wo-fa", "ours-wo-at", "novel-unseen"), ("table2", "ours-wo-as", "ours-wo-fa", "novel-unseen"),
-          ("table2", "ours-wo-ft", "ours-wo-fa", "novel-unseen"))
+PAIRED = (
+    ("table1", "ours", "dualafford", "novel-unseen"),
+    ("table2", "ours", "ours-wo-fa", "novel-seen"),
+    ("table2", "ours", "ours-wo-fa", "novel-unseen"),
+    ("table2", "ours-wo-fa", "ours-wo-at", "novel-seen"),
+    ("table2", "ours-wo-fa", "ours-wo-at", "novel-unseen"),
+    ("table2", "ours-wo-as", "ours-wo-fa", "novel-unseen"),
+    ("table2", "ours-wo-ft", "ours-wo-fa", "novel-unseen"),
+)
 
 
 def paired_test(a: list[dict], b: list[dict]) -> PairedTest:
@@ -140,7 +164,10 @@ def paired_comparisons(exp) -> list[dict]:
         if first not in methods or second not in methods:
             continue
         for task in c.tasks:
-            cells = [table1_cell(m, task, b) if table == "table1" else table2_cell(m, task, split, b) for m in (first, second)]
+            cells = [
+                table1_cell(m, task, b) if table == "table1" else table2_cell(m, task, split, b)
+                for m in (first, second)
+            ]
             rows = [exp.cell_results(cell, n) for cell in cells]
             out.append({"a": first, "b": second, "split": split, "task": task, **paired_test(*rows)})
     return out
@@ -161,8 +188,18 @@ def against_paper(s: dict, tasks: tuple[str, ...]) -> list[dict]:
         for task in tasks:
             cell = s["table1"][method][task]
             p = binomtest(cell["successes"], cell["n"], paper[task] / 100).pvalue
-            out.append({"method": method, "task": task, "rate": cell["rate"], "ci95": cell["ci95"], "n": cell["n"],
-                        "paper": paper[task], "difference": cell["rate"] - paper[task], "p": float(p)})
+            out.append(
+                {
+                    "method": method,
+                    "task": task,
+                    "rate": cell["rate"],
+                    "ci95": cell["ci95"],
+                    "n": cell["n"],
+                    "paper": paper[task],
+                    "difference": cell["rate"] - paper[task],
+                    "p": float(p),
+                }
+            )
     return out
 
 
@@ -175,9 +212,13 @@ def efficiency_steps(exp) -> dict:
     out = {}
     for task in c.tasks:
         rows = [exp.cell_results(efficiency_cell("ours", task, b), c.eval.efficiency_episodes) for b in c.budgets]
-        out[task] = {"steps": [{"from": c.budgets[k - 1], "to": c.budgets[k], **paired_test(rows[k], rows[k - 1])}
-                               for k in range(1, len(rows))],
-                     "overall": {"from": c.budgets[0], "to": c.budgets[-1], **paired_test(rows[-1], rows[0])}}
+        out[task] = {
+            "steps": [
+                {"from": c.budgets[k - 1], "to": c.budgets[k], **paired_test(rows[k], rows[k - 1])}
+                for k in range(1, len(rows))
+            ],
+            "overall": {"from": c.budgets[0], "to": c.budgets[-1], **paired_test(rows[-1], rows[0])},
+        }
     return out
 
 
@@ -189,23 +230,32 @@ def goals(s: dict, tasks: tuple[str, ...], paired: list[dict], steps: dict) -> d
     t1, t2 = s["table1"], s["table2"]
     out = {}
     if "ours" in t1 and "dualafford" in t1:
-        out["ours_above_dualafford_no_overlap"] = {t: t1["ours"][t]["ci95"][0] > t1["dualafford"][t]["ci95"][1] for t in tasks}
+        out["ours_above_dualafford_no_overlap"] = {
+            t: t1["ours"][t]["ci95"][0] > t1["dualafford"][t]["ci95"][1] for t in tasks
+        }
     if all(v in t2 for v in ("ours", "ours-wo-fa", "ours-wo-at")):
         u = {v: t2[v]["novel-unseen"] for v in ("ours", "ours-wo-fa", "ours-wo-at")}
-        out["ablation_order_unseen"] = {t: u["ours"][t]["rate"] > u["ours-wo-fa"][t]["rate"] > u["ours-wo-at"][t]["rate"] for t in tasks}
+        out["ablation_order_unseen"] = {
+            t: u["ours"][t]["rate"] > u["ours-wo-fa"][t]["rate"] > u["ours-wo-at"][t]["rate"] for t in tasks
+        }
 
     def significant(a: str, b: str, at_least: float) -> dict[str, bool] | None:
         rows = {r["task"]: r for r in paired if (r["a"], r["b"], r["split"]) == (a, b, "novel-unseen")}
         return {t: rows[t]["difference"] >= at_least and rows[t]["p"] < 0.05 for t in tasks} if rows else None
 
-    for name, comparison in (("adaptation_gain_10_points_unseen", significant("ours", "ours-wo-fa", 10.0)),
-                             ("wo_fa_above_wo_at_unseen", significant("ours-wo-fa", "ours-wo-at", 0.0))):
+    for name, comparison in (
+        ("adaptation_gain_10_points_unseen", significant("ours", "ours-wo-fa", 10.0)),
+        ("wo_fa_above_wo_at_unseen", significant("ours-wo-fa", "ours-wo-at", 0.0)),
+    ):
         if comparison is not None:
             out[name] = comparison
     if steps:
-        out["efficiency_rises"] = {t: steps[t]["overall"]["difference"] > 0 and steps[t]["overall"]["p"] < 0.05
-                                   and not any(k["difference"] < 0 and k["p"] < 0.05 for k in steps[t]["steps"])
-                                   for t in tasks}
+        out["efficiency_rises"] = {
+            t: steps[t]["overall"]["difference"] > 0
+            and steps[t]["overall"]["p"] < 0.05
+            and not any(k["difference"] < 0 and k["p"] < 0.05 for k in steps[t]["steps"])
+            for t in tasks
+        }
     return out
 
 
@@ -223,8 +273,14 @@ def network_metrics(runs: list) -> list[dict]:
                 meta = run.checkpoint_dir(model, task) / "meta.json"
                 if meta.exists():
                     metrics = json.loads(meta.read_text()).get("metrics", {})
-                    rows.append({"seed": run.config.seed, "model": model, "task": task,
-                                 **{k: metrics.get(k) for k in NETWORK_METRICS}})
+                    rows.append(
+                        {
+                            "seed": run.config.seed,
+                            "model": model,
+                            "task": task,
+                            **{k: metrics.get(k) for k in NETWORK_METRICS},
+                        }
+                    )
     return rows
 
 

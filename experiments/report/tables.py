@@ -8,9 +8,17 @@ from experiments.cells import PAPER_TABLE1, PAPER_TASK_ORDER, TABLE1_ORACLES, TA
 from experiments.config import run_harness
 from experiments.report.statistics import NETWORK_METRICS, OUTCOME_ORDER, against_paper
 
-LABELS = {"heuristic": "Heuristic", "m-where2act": "M-Where2Act", "dualafford": "DualAfford", "ours": "Ours",
-          "ours-wo-at": "Ours w/o AT", "ours-wo-fa": "Ours w/o FA", "ours-wo-as": "Ours w/o added sources",
-          "ours-wo-ft": "Ours w/o fine-tuning", "oracle-grasps": "Oracle: annotated grasps"}
+LABELS = {
+    "heuristic": "Heuristic",
+    "m-where2act": "M-Where2Act",
+    "dualafford": "DualAfford",
+    "ours": "Ours",
+    "ours-wo-at": "Ours w/o AT",
+    "ours-wo-fa": "Ours w/o FA",
+    "ours-wo-as": "Ours w/o added sources",
+    "ours-wo-ft": "Ours w/o fine-tuning",
+    "oracle-grasps": "Oracle: annotated grasps",
+}
 NETWORK_USERS = {"base": "Ours, DualAfford and the ablations", "m2a": "M-Where2Act"}
 
 
@@ -26,75 +34,141 @@ def _exploration(adapt) -> str:
     return f"softmax, temperature {adapt.temperature}" if adapt.exploration == "softmax" else f"epsilon {adapt.epsilon}"
 
 
-def markdown(s: dict, exp, checks: dict, paired: list[dict], steps: dict, per_seed_paired: dict | None = None,
-             networks: list[dict] | None = None, instances: dict | None = None) -> str:
+def markdown(
+    s: dict,
+    exp,
+    checks: dict,
+    paired: list[dict],
+    steps: dict,
+    per_seed_paired: dict | None = None,
+    networks: list[dict] | None = None,
+    instances: dict | None = None,
+) -> str:
     c = exp.config
-    pooled = (f"Pooled over seeds {', '.join(map(str, c.seeds))} (each seed drives collection, training, adaptation and "
-              "the evaluation episodes); 'seeds a-b' is the range of the per-seed rates. ") if c.seeds else ""
-    lines = [f"# Experiment `{c.name}`", "",
-             pooled + f"Simulation harness {run_harness(exp.dir)} (`sim_harness.HARNESS_VERSION`). "
-             "Success rate % of all episodes, [Wilson 95% interval], (n episodes). "
-             f"Adaptation budget {c.adapt.budget} interactions per task (shared by its novel categories), exploration {_exploration(c.adapt)} "
-             f"over the top {c.adapt.top_k} of {c.adapt.k_candidates} distinct mapped pairs x {1 + c.adapt.perturbations} "
-             f"x {c.adapt.orientations} orientations.", ""]
+    pooled = (
+        (
+            f"Pooled over seeds {', '.join(map(str, c.seeds))} (each seed drives collection, training, adaptation and "
+            "the evaluation episodes); 'seeds a-b' is the range of the per-seed rates. "
+        )
+        if c.seeds
+        else ""
+    )
+    lines = [
+        f"# Experiment `{c.name}`",
+        "",
+        pooled + f"Simulation harness {run_harness(exp.dir)} (`sim_harness.HARNESS_VERSION`). "
+        "Success rate % of all episodes, [Wilson 95% interval], (n episodes). "
+        f"Adaptation budget {c.adapt.budget} interactions per task (shared by its novel categories), exploration {_exploration(c.adapt)} "
+        f"over the top {c.adapt.top_k} of {c.adapt.k_candidates} distinct mapped pairs x {1 + c.adapt.perturbations} "
+        f"x {c.adapt.orientations} orientations.",
+        "",
+    ]
     if s["table1"]:
-        lines += ["## Table I: unseen instances of novel categories", "", "| Method | " + " | ".join(c.tasks) + " |",
-                  "|---" * (len(c.tasks) + 1) + "|"]
+        lines += [
+            "## Table I: unseen instances of novel categories",
+            "",
+            "| Method | " + " | ".join(c.tasks) + " |",
+            "|---" * (len(c.tasks) + 1) + "|",
+        ]
         methods = [m for m in s["table1"] if m not in TABLE1_ORACLES]
-        lines += [f"| {LABELS[m]} | " + " | ".join(_fmt(s['table1'][m][t]) for t in c.tasks) + " |" for m in methods]
+        lines += [f"| {LABELS[m]} | " + " | ".join(_fmt(s["table1"][m][t]) for t in c.tasks) + " |" for m in methods]
         for m, rates in PAPER_TABLE1.items():
             paper = dict(zip(PAPER_TASK_ORDER, rates, strict=True))
             lines.append(f"| {LABELS[m]} (paper) | " + " | ".join(f"{paper[t]:.2f}" for t in c.tasks) + " |")
         oracles = [m for m in s["table1"] if m in TABLE1_ORACLES]
         if oracles:
             lines.append("| *oracles: simulator knowledge a robot lacks* |" + " |" * len(c.tasks))
-            lines += [f"| {LABELS[m]} | " + " | ".join(_fmt(s['table1'][m][t]) for t in c.tasks) + " |" for m in oracles]
+            lines += [
+                f"| {LABELS[m]} | " + " | ".join(_fmt(s["table1"][m][t]) for t in c.tasks) + " |" for m in oracles
+            ]
         lines.append("")
         versus = against_paper(s, c.tasks)
         if versus:
-            lines += ["Against the paper's Table I: ours - paper in points, and the exact binomial p of our successes "
-                      "if the paper's rate were the truth (the paper gives no n).", "",
-                      "| Method | " + " | ".join(c.tasks) + " |", "|---" * (len(c.tasks) + 1) + "|"]
+            lines += [
+                "Against the paper's Table I: ours - paper in points, and the exact binomial p of our successes "
+                "if the paper's rate were the truth (the paper gives no n).",
+                "",
+                "| Method | " + " | ".join(c.tasks) + " |",
+                "|---" * (len(c.tasks) + 1) + "|",
+            ]
             for m in dict.fromkeys(r["method"] for r in versus):
                 rows = {r["task"]: r for r in versus if r["method"] == m}
-                lines.append(f"| {LABELS[m]} | " + " | ".join(f"{rows[t]['difference']:+.1f} (p = {rows[t]['p']:.2g})" for t in c.tasks) + " |")
+                lines.append(
+                    f"| {LABELS[m]} | "
+                    + " | ".join(f"{rows[t]['difference']:+.1f} (p = {rows[t]['p']:.2g})" for t in c.tasks)
+                    + " |"
+                )
             lines.append("")
     if instances:
         lines += ["## Table I per object", "", "Successes / episodes of each Table I cell on each of its objects.", ""]
         for t, per_method in instances.items():
             objects = sorted({i for counts in per_method.values() for i in counts})
             lines += [f"**{t}**", "", "| Method | " + " | ".join(objects) + " |", "|---" * (len(objects) + 1) + "|"]
-            lines += [f"| {LABELS[m]} | " + " | ".join("{}/{}".format(*counts[i]) if i in counts else "-" for i in objects) + " |"
-                      for m, counts in per_method.items()]
+            lines += [
+                f"| {LABELS[m]} | "
+                + " | ".join("{}/{}".format(*counts[i]) if i in counts else "-" for i in objects)
+                + " |"
+                for m, counts in per_method.items()
+            ]
             lines.append("")
     if s["table2"]:
-        lines += ["## Table II: ablations", "", "Train: the base model, contacts mapped from the supporting set, on held-out instances of training categories "
-                  "(one number per task, shared by the rows as in the paper).", "",
-                  "| Method | split | " + " | ".join(c.tasks) + " |", "|---" * (len(c.tasks) + 2) + "|"]
+        lines += [
+            "## Table II: ablations",
+            "",
+            "Train: the base model, contacts mapped from the supporting set, on held-out instances of training categories "
+            "(one number per task, shared by the rows as in the paper).",
+            "",
+            "| Method | split | " + " | ".join(c.tasks) + " |",
+            "|---" * (len(c.tasks) + 2) + "|",
+        ]
         for v, per_split in s["table2"].items():
             for split in TABLE2_SPLITS:
-                lines.append(f"| {LABELS[v]} | {split} | " + " | ".join(_fmt(per_split[split][t]) for t in c.tasks) + " |")
+                lines.append(
+                    f"| {LABELS[v]} | {split} | " + " | ".join(_fmt(per_split[split][t]) for t in c.tasks) + " |"
+                )
         lines.append("")
     if s["efficiency"]:
-        lines += ["## Efficiency: unseen novel instances against the interaction budget", "",
-                  "Success %, and in brackets the dual-check relabels (% of episodes): pairs whose two hands succeeded "
-                  "but that one hand alone also completes, counted as failures.", "",
-                  "| Method | task | n | " + " | ".join(f"b={b}" for b in c.budgets) + " |", "|---" * (len(c.budgets) + 3) + "|"]
+        lines += [
+            "## Efficiency: unseen novel instances against the interaction budget",
+            "",
+            "Success %, and in brackets the dual-check relabels (% of episodes): pairs whose two hands succeeded "
+            "but that one hand alone also completes, counted as failures.",
+            "",
+            "| Method | task | n | " + " | ".join(f"b={b}" for b in c.budgets) + " |",
+            "|---" * (len(c.budgets) + 3) + "|",
+        ]
         for m, per_task in s["efficiency"].items():
             for t, points in per_task.items():
-                lines.append(f"| {LABELS[m]} | {t} | {points[0]['n']} | "
-                             + " | ".join(f"{p['rate']:.1f} (+{100 * p['relabelled'] / p['n']:.0f})" for p in points) + " |")
+                lines.append(
+                    f"| {LABELS[m]} | {t} | {points[0]['n']} | "
+                    + " | ".join(f"{p['rate']:.1f} (+{100 * p['relabelled'] / p['n']:.0f})" for p in points)
+                    + " |"
+                )
         lines.append("")
     if steps:
-        lines += ["Ours' curve, paired on its own episodes: each budget against the one before, A - B (p), "
-                  f"and b={c.budgets[-1]} against b={c.budgets[0]}.", "",
-                  "| task | " + " | ".join(f"{k['from']}->{k['to']}" for k in next(iter(steps.values()))["steps"])
-                  + f" | {c.budgets[0]}->{c.budgets[-1]} |", "|---" * (len(c.budgets) + 1) + "|"]
+        lines += [
+            "Ours' curve, paired on its own episodes: each budget against the one before, A - B (p), "
+            f"and b={c.budgets[-1]} against b={c.budgets[0]}.",
+            "",
+            "| task | "
+            + " | ".join(f"{k['from']}->{k['to']}" for k in next(iter(steps.values()))["steps"])
+            + f" | {c.budgets[0]}->{c.budgets[-1]} |",
+            "|---" * (len(c.budgets) + 1) + "|",
+        ]
         for t, per in steps.items():
-            lines.append(f"| {t} | " + " | ".join(f"{k['difference']:+.1f} ({k['p']:.2g})" for k in per["steps"] + [per["overall"]]) + " |")
-        lines += ["", "What Ours' episodes ended in at each budget (counts; valid failures: dragged, tilted, or short of the "
-                  "joint change; relabelled: one hand alone also succeeded; the rest are invalid trials' reasons):", "",
-                  "| task | outcome | " + " | ".join(f"b={b}" for b in c.budgets) + " |", "|---" * (len(c.budgets) + 2) + "|"]
+            lines.append(
+                f"| {t} | "
+                + " | ".join(f"{k['difference']:+.1f} ({k['p']:.2g})" for k in per["steps"] + [per["overall"]])
+                + " |"
+            )
+        lines += [
+            "",
+            "What Ours' episodes ended in at each budget (counts; valid failures: dragged, tilted, or short of the "
+            "joint change; relabelled: one hand alone also succeeded; the rest are invalid trials' reasons):",
+            "",
+            "| task | outcome | " + " | ".join(f"b={b}" for b in c.budgets) + " |",
+            "|---" * (len(c.budgets) + 2) + "|",
+        ]
         for t, points in s["efficiency"]["ours"].items():
             seen = {k for p in points for k in p["outcomes"]}
             for k in [k for k in OUTCOME_ORDER if k in seen] + sorted(seen - set(OUTCOME_ORDER)):
@@ -102,30 +176,62 @@ def markdown(s: dict, exp, checks: dict, paired: list[dict], steps: dict, per_se
         lines.append("")
     if paired:
         per_seed_paired = per_seed_paired or {}
-        lines += ["## Paired comparisons", "",
-                  "A and B ran the same seeded episodes: wins = A succeeded where B failed, losses = the reverse; "
-                  "p = exact two-sided McNemar test on those discordant episodes"
-                  + (" (pooled: the discordant episodes of every seed together; per seed: A - B and p of each seed)." if per_seed_paired else "."),
-                  "", "| A | B | split | task | A - B (points) | wins / losses | p |" + (" per seed: A - B (p) |" if per_seed_paired else ""),
-                  "|---|---|---|---|---|---|---|" + ("---|" if per_seed_paired else "")]
+        lines += [
+            "## Paired comparisons",
+            "",
+            "A and B ran the same seeded episodes: wins = A succeeded where B failed, losses = the reverse; "
+            "p = exact two-sided McNemar test on those discordant episodes"
+            + (
+                " (pooled: the discordant episodes of every seed together; per seed: A - B and p of each seed)."
+                if per_seed_paired
+                else "."
+            ),
+            "",
+            "| A | B | split | task | A - B (points) | wins / losses | p |"
+            + (" per seed: A - B (p) |" if per_seed_paired else ""),
+            "|---|---|---|---|---|---|---|" + ("---|" if per_seed_paired else ""),
+        ]
         for k, r in enumerate(paired):
-            line = (f"| {LABELS[r['a']]} | {LABELS[r['b']]} | {r['split']} | {r['task']} | {r['difference']:+.1f} | "
-                    f"{r['wins']} / {r['losses']} | {r['p']:.3g} |")
+            line = (
+                f"| {LABELS[r['a']]} | {LABELS[r['b']]} | {r['split']} | {r['task']} | {r['difference']:+.1f} | "
+                f"{r['wins']} / {r['losses']} | {r['p']:.3g} |"
+            )
             if per_seed_paired:
-                line += " " + ", ".join(f"{rows[k]['difference']:+.0f} ({rows[k]['p']:.2g})" for rows in per_seed_paired.values()) + " |"
+                line += (
+                    " "
+                    + ", ".join(
+                        f"{rows[k]['difference']:+.0f} ({rows[k]['p']:.2g})" for rows in per_seed_paired.values()
+                    )
+                    + " |"
+                )
             lines.append(line)
         lines.append("")
     if networks:
-        lines += ["## Networks: ranking on held-out training instances", "",
-                  "ROC AUC of each trained network's scores against the outcomes of the executed trials on held-out "
-                  "instances of the training categories (0.5: no ranking; `meta.json` of each checkpoint). "
-                  + "; ".join(f"`{m}`: {users}" for m, users in NETWORK_USERS.items()) + ".", "",
-                  "| model | task | seed | " + " | ".join(NETWORK_METRICS) + " |", "|---" * (len(NETWORK_METRICS) + 3) + "|"]
-        lines += [f"| {r['model']} | {r['task']} | {r['seed']} | "
-                  + " | ".join("-" if r[k] is None else f"{r[k]:.3f}" for k in NETWORK_METRICS) + " |"
-                  for r in sorted(networks, key=lambda r: (r["model"], PAPER_TASK_ORDER.index(r["task"]), r["seed"]))]
+        lines += [
+            "## Networks: ranking on held-out training instances",
+            "",
+            "ROC AUC of each trained network's scores against the outcomes of the executed trials on held-out "
+            "instances of the training categories (0.5: no ranking; `meta.json` of each checkpoint). "
+            + "; ".join(f"`{m}`: {users}" for m, users in NETWORK_USERS.items())
+            + ".",
+            "",
+            "| model | task | seed | " + " | ".join(NETWORK_METRICS) + " |",
+            "|---" * (len(NETWORK_METRICS) + 3) + "|",
+        ]
+        lines += [
+            f"| {r['model']} | {r['task']} | {r['seed']} | "
+            + " | ".join("-" if r[k] is None else f"{r[k]:.3f}" for k in NETWORK_METRICS)
+            + " |"
+            for r in sorted(networks, key=lambda r: (r["model"], PAPER_TASK_ORDER.index(r["task"]), r["seed"]))
+        ]
         lines.append("")
     if checks:
-        lines += ["## Goals", ""] + [f"- {goal}: " + ", ".join(f"{t} {'yes' if ok else 'no'}" for t, ok in per.items())
-                                     for goal, per in checks.items()] + [""]
+        lines += (
+            ["## Goals", ""]
+            + [
+                f"- {goal}: " + ", ".join(f"{t} {'yes' if ok else 'no'}" for t, ok in per.items())
+                for goal, per in checks.items()
+            ]
+            + [""]
+        )
     return "\n".join(lines)

@@ -10,4 +10,14 @@ from models.correspondence.backbone import BACKBONE_NAMES, Backbone, WeightsNotF
 from models.correspondence.mapping import CandidatePair, candidate_spread, map_contacts
 from models.correspondence.supporting_set import Source, SupportingSet
 
-__all__ = ["BACKBONE_NAMES", "Backbone", "CandidatePair", "Source", "candidate_spread", "SupportingSet", "WeightsNotFoundError", "get_backbone", "map_contacts"]
+__all__ = [
+    "BACKBONE_NAMES",
+    "Backbone",
+    "CandidatePair",
+    "Source",
+    "candidate_spread",
+    "SupportingSet",
+    "WeightsNotFoundError",
+    "get_backbone",
+    "map_contacts",
+]

@@ -62,7 +62,11 @@ class Backbone(ABC):
     @property
     def cache_key(self) -> str:
         """Changes whenever the name, version or any config field changes."""
-        blob = json.dumps({"name": self.name, "version": self.version, "config": dataclasses.asdict(self.config)}, sort_keys=True, default=str)
+        blob = json.dumps(
+            {"name": self.name, "version": self.version, "config": dataclasses.asdict(self.config)},
+            sort_keys=True,
+            default=str,
+        )
         return f"{self.name}-{hashlib.sha1(blob.encode()).hexdigest()[:12]}"
 
 

@@ -34,17 +34,29 @@ def synthetic_case(config: BenchConfig) -> tuple[Observation, SupportingSet]:
     rng = np.random.default_rng(config.seed)
     sources = []
     for i in range(config.n_sources):
-        obs = synthetic_observation("syn-scissors", angle=rng.uniform(0, 2 * np.pi), opening=rng.uniform(0.2, 0.8),
-                                    tilt=tuple(rng.uniform(-0.3, 0.3, 2)), seed=i)
+        obs = synthetic_observation(
+            "syn-scissors",
+            angle=rng.uniform(0, 2 * np.pi),
+            opening=rng.uniform(0.2, 0.8),
+            tilt=tuple(rng.uniform(-0.3, 0.3, 2)),
+            seed=i,
+        )
         assert obs.meta is not None  # a synthetic frame has its ground truth
         uv1, uv2 = (np.round(obs.meta["keypoints_px"][n]) for n in SYNTHETIC_CONTACTS)
         sources.append(Source.from_observation(obs, uv1, uv2, f"syn-{i}"))
-    target = synthetic_observation("syn-pliers", angle=rng.uniform(0, 2 * np.pi), opening=0.5, tilt=(0.2, -0.1), seed=99)
+    target = synthetic_observation(
+        "syn-pliers", angle=rng.uniform(0, 2 * np.pi), opening=0.5, tilt=(0.2, -0.1), seed=99
+    )
     return target, SupportingSet("unfolding", sources)
 
 
-def bench_map(backbone: Backbone, target: Observation, supporting_set: SupportingSet, config: BenchConfig,
-              contact_names: tuple[str, str] | None = None) -> dict:
+def bench_map(
+    backbone: Backbone,
+    target: Observation,
+    supporting_set: SupportingSet,
+    config: BenchConfig,
+    contact_names: tuple[str, str] | None = None,
+) -> dict:
     """p50/p90 of map_contacts over ``repeats`` runs once the source features are cached."""
     supporting_set.features(backbone)  # cache first: the benchmark times the target side
     times, pairs = [], []
@@ -73,5 +85,9 @@ def _pck(target: Observation, pairs, contact_names: tuple[str, str] | None) -> f
         return None
     vv, uu = np.nonzero(target.mask)
     tol = 0.1 * max(uu.max() - uu.min(), vv.max() - vv.min())
-    hits = [np.linalg.norm(np.asarray(kp[n]) - uv) <= tol for p in pairs for n, uv in zip(contact_names, (p.uv1, p.uv2), strict=True)]
+    hits = [
+        np.linalg.norm(np.asarray(kp[n]) - uv) <= tol
+        for p in pairs
+        for n, uv in zip(contact_names, (p.uv1, p.uv2), strict=True)
+    ]
     return round(float(np.mean(hits)), 4)

@@ -47,7 +47,9 @@ def map_command(
     task: str = typer.Option(None, help="task (checked against the set's)"),
     backbone: str = typer.Option("geometric", help=f"one of {', '.join(BACKBONE_NAMES)}"),
     k: int = typer.Option(8, min=1, help="distinct mapped pairs at most (one per source image)"),
-    nms_radius: float = typer.Option(0.03, min=0.0, help="metres: a pair whose two contacts lie this near a kept pair's is dropped"),
+    nms_radius: float = typer.Option(
+        0.03, min=0.0, help="metres: a pair whose two contacts lie this near a kept pair's is dropped"
+    ),
     perturbations: int = typer.Option(0, min=0, help="local variants added per mapped pair"),
     show: Path = typer.Option(None, help="write the correspondence figure (PNG) here"),
     as_json: bool = typer.Option(False, "--json"),
@@ -70,7 +72,14 @@ def map_command(
     pairs = map_contacts(bb, tgt, sources, task=task, k=k, nms_radius=nms_radius, perturbations=perturbations)
     table = Table("source", "global", "uv1", "sim1", "uv2", "sim2", title=f"{len(pairs)} candidate pairs ({bb.label})")
     for p in pairs:
-        table.add_row(p.source_id, f"{p.global_similarity:.3f}", str(p.uv1.tolist()), f"{p.similarity1:.3f}", str(p.uv2.tolist()), f"{p.similarity2:.3f}")
+        table.add_row(
+            p.source_id,
+            f"{p.global_similarity:.3f}",
+            str(p.uv1.tolist()),
+            f"{p.similarity1:.3f}",
+            str(p.uv2.tolist()),
+            f"{p.similarity2:.3f}",
+        )
     console.print(table)
     if show is not None:
         from models.correspondence.supporting_set import compute_source_features
@@ -79,8 +88,16 @@ def map_command(
         src_list = sources.sources if isinstance(sources, SupportingSet) else sources
         best = next(s for s in src_list if s.source_id == pairs[0].source_id)
         m = match_sources(bb, tgt, compute_source_features(bb, [best]), k=1)[0]
-        correspondence_figure(best.rgb, np.stack([best.uv1, best.uv2]), tgt.rgb, m.uv, m.maps, tgt.mask, show,
-                              title=f"{best.source_id} -> {target.stem} ({bb.label})")
+        correspondence_figure(
+            best.rgb,
+            np.stack([best.uv1, best.uv2]),
+            tgt.rgb,
+            m.uv,
+            m.maps,
+            tgt.mask,
+            show,
+            title=f"{best.source_id} -> {target.stem} ({bb.label})",
+        )
         console.print(f"figure written to {show}")
     if as_json:
         print(json.dumps({"backbone": bb.label, "pairs": [p.to_json() for p in pairs]}))
@@ -107,12 +124,20 @@ def build_set_command(
 
 
 def eval_command(
-    obs: list[Path] = typer.Option(None, "--obs", help="folders of observation .npz with keypoints (searched recursively)"),
-    splits: Path = typer.Option(DEFAULT_SPLITS, help="splits file: training/novel categories per task, instances per split"),
+    obs: list[Path] = typer.Option(
+        None, "--obs", help="folders of observation .npz with keypoints (searched recursively)"
+    ),
+    splits: Path = typer.Option(
+        DEFAULT_SPLITS, help="splits file: training/novel categories per task, instances per split"
+    ),
     synthetic: bool = typer.Option(False, help="use synthetic scissors->pliers observations instead"),
-    backbone: list[str] = typer.Option(list(BACKBONE_NAMES), help="backbones to try (those without weights are skipped)"),
+    backbone: list[str] = typer.Option(
+        list(BACKBONE_NAMES), help="backbones to try (those without weights are skipped)"
+    ),
     targets: int = typer.Option(12, help="novel-category targets per task"),
-    target_split: str = typer.Option("novel-unseen", help="targets' split: novel-unseen (the test) or novel-seen (validation: tune here)"),
+    target_split: str = typer.Option(
+        "novel-unseen", help="targets' split: novel-unseen (the test) or novel-seen (validation: tune here)"
+    ),
     candidates: int = typer.Option(8, help="training-category sources offered to retrieval per target"),
     seed: int = typer.Option(0),
     as_json: bool = typer.Option(False, "--json"),
@@ -124,9 +149,19 @@ def eval_command(
         from models.correspondence.synthetic import synthetic_observation
 
         rng = np.random.default_rng(seed)
-        by_cat = {c: [synthetic_observation(c, angle=rng.uniform(0, 2 * np.pi), opening=rng.uniform(0.2, 0.8),
-                                            tilt=tuple(rng.uniform(-0.3, 0.3, 2)), seed=i) for i in range(6)]
-                  for c in ("syn-scissors", "syn-pliers")}
+        by_cat = {
+            c: [
+                synthetic_observation(
+                    c,
+                    angle=rng.uniform(0, 2 * np.pi),
+                    opening=rng.uniform(0.2, 0.8),
+                    tilt=tuple(rng.uniform(-0.3, 0.3, 2)),
+                    seed=i,
+                )
+                for i in range(6)
+            ]
+            for c in ("syn-scissors", "syn-pliers")
+        }
         transfer, instances = {"unfolding": {"train": ["syn-scissors"], "novel": ["syn-pliers"]}}, None
     elif obs:
         by_cat = load_keypoint_observations(obs)
@@ -136,8 +171,12 @@ def eval_command(
     else:
         raise typer.BadParameter("give --obs DIR... or --synthetic")
     if target_split not in ("novel-unseen", "novel-seen"):
-        raise typer.BadParameter(f"expected novel-unseen or novel-seen, got {target_split!r}", param_hint="--target-split")
-    config = EvalConfig(transfer, instances, targets_per_task=targets, candidates=candidates, seed=seed, target_split=target_split)
+        raise typer.BadParameter(
+            f"expected novel-unseen or novel-seen, got {target_split!r}", param_hint="--target-split"
+        )
+    config = EvalConfig(
+        transfer, instances, targets_per_task=targets, candidates=candidates, seed=seed, target_split=target_split
+    )
     console.print("observations: " + ", ".join(f"{c} {len(v)}" for c, v in sorted(by_cat.items())))
     backbones, skipped = _available_backbones(backbone)
     with console.status(f"retrieving and matching for {targets} targets per task"):

@@ -51,7 +51,9 @@ class DiftBackbone(Backbone):
         except OSError as err:
             raise missing_weights(err, ENV_VAR, "DIFT", where) from None
         if not 0 <= self.config.up_block < len(self.unet.up_blocks):
-            raise ValueError(f"up_block {self.config.up_block} out of range: the U-Net has {len(self.unet.up_blocks)} up blocks")
+            raise ValueError(
+                f"up_block {self.config.up_block} out of range: the U-Net has {len(self.unet.up_blocks)} up blocks"
+            )
         self.device = pick_device(self.config.device)
         self.dtype = torch.float16 if self.device == "cuda" else torch.float32
         self.unet.eval().to(self.device, self.dtype)
@@ -63,12 +65,18 @@ class DiftBackbone(Backbone):
     def features(self, rgb, depth, intrinsics, mask) -> np.ndarray:
         torch, cfg = self._torch, self.config
         x = torch.from_numpy(np.ascontiguousarray(rgb)).permute(2, 0, 1)[None].float() / 127.5 - 1.0
-        x = torch.nn.functional.interpolate(x, size=(cfg.image_size, cfg.image_size), mode="bilinear", align_corners=False, antialias=True)
+        x = torch.nn.functional.interpolate(
+            x, size=(cfg.image_size, cfg.image_size), mode="bilinear", align_corners=False, antialias=True
+        )
         captured: dict[str, Any] = {}
-        hook = self.unet.up_blocks[cfg.up_block].register_forward_hook(lambda _m, _i, out: captured.setdefault("ft", out))
+        hook = self.unet.up_blocks[cfg.up_block].register_forward_hook(
+            lambda _m, _i, out: captured.setdefault("ft", out)
+        )
         try:
             with torch.inference_mode():
-                latent = self.vae.encode(x.to(self.device, self.dtype)).latent_dist.mode() * self.vae.config.scaling_factor
+                latent = (
+                    self.vae.encode(x.to(self.device, self.dtype)).latent_dist.mode() * self.vae.config.scaling_factor
+                )
                 latents = latent.expand(cfg.ensemble, -1, -1, -1)
                 gen = torch.Generator(device="cpu").manual_seed(cfg.seed)
                 noise = torch.randn(latents.shape, generator=gen).to(self.device, self.dtype)
@@ -91,7 +99,9 @@ def _prompt_embedding(folder: Path, prompt: str):
 
         tok = AutoTokenizer.from_pretrained(folder / "tokenizer", local_files_only=True)
         enc = CLIPTextModel.from_pretrained(folder / "text_encoder", local_files_only=True).eval()
-        ids = tok([prompt], padding="max_length", max_length=tok.model_max_length, truncation=True, return_tensors="pt").input_ids
+        ids = tok(
+            [prompt], padding="max_length", max_length=tok.model_max_length, truncation=True, return_tensors="pt"
+        ).input_ids
         with torch.inference_mode():
             return enc(ids)[0]
     if (folder / PROMPT_EMBEDDING_FILE).exists() and prompt == "":

@@ -50,7 +50,9 @@ class Dinov2Backbone(Backbone):
     def features(self, rgb, depth, intrinsics, mask) -> np.ndarray:
         torch = self._torch
         x = torch.from_numpy(np.ascontiguousarray(rgb)).permute(2, 0, 1)[None].float() / 255.0
-        x = torch.nn.functional.interpolate(x, size=(self.side, self.side), mode="bilinear", align_corners=False, antialias=True)
+        x = torch.nn.functional.interpolate(
+            x, size=(self.side, self.side), mode="bilinear", align_corners=False, antialias=True
+        )
         x = (x - torch.tensor(IMAGENET_MEAN).view(1, 3, 1, 1)) / torch.tensor(IMAGENET_STD).view(1, 3, 1, 1)
         with torch.inference_mode():
             tokens = self.model(pixel_values=x.to(self.device)).last_hidden_state[0, 1:]  # layer-normed, CLS dropped

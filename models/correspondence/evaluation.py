@@ -33,7 +33,9 @@ from models.correspondence.supporting_set import SourceFeatures
 class EvalConfig:
     transfer: dict  # task -> {"train": [categories], "novel": [categories]}
     instances: dict | None = None  # category -> {split: [indices]}: sources "train", targets ``target_split``
-    target_split: str = "novel-unseen"  # the test targets; "novel-seen" (other views) is the validation set that tunes defaults
+    target_split: str = (
+        "novel-unseen"  # the test targets; "novel-seen" (other views) is the validation set that tunes defaults
+    )
     targets_per_task: int = 12
     candidates: int = 8  # training-category sources offered to each method's retrieval
     threshold: float = 0.1
@@ -118,8 +120,11 @@ class _BackboneMethod:
     def describe(self, obs: Observation, as_target: bool) -> Description:
         key = (id(obs), as_target)
         if key not in self._described:
-            self._described[key] = (describe_target(self.backbone, obs) if as_target
-                                    else self.backbone.describe(obs.rgb, obs.depth, obs.intrinsics, obs.part_mask))
+            self._described[key] = (
+                describe_target(self.backbone, obs)
+                if as_target
+                else self.backbone.describe(obs.rgb, obs.depth, obs.intrinsics, obs.part_mask)
+            )
         return self._described[key]
 
     def retrieve(self, pool: list[Observation], tgt: Observation) -> Observation:
@@ -128,7 +133,9 @@ class _BackboneMethod:
 
     def match(self, src: Observation, src_uv: np.ndarray, tgt: Observation, rng) -> np.ndarray:
         d = self.describe(src, False)
-        sf = SourceFeatures(self.backbone.label, sample_features(d.variants[0], src_uv, src.depth.shape)[None], d.descriptors[:1])
+        sf = SourceFeatures(
+            self.backbone.label, sample_features(d.variants[0], src_uv, src.depth.shape)[None], d.descriptors[:1]
+        )
         return match_sources(self.backbone, tgt, sf, k=1, described=self.describe(tgt, True))[0].uv
 
 
@@ -164,15 +171,25 @@ def _normalized_coords(src, src_uv, tgt, rng) -> np.ndarray:
     return _snap_to_mask(target_valid_mask(tgt), t0 + rel * (t1 - t0))
 
 
-def evaluate_pck(by_cat: dict[str, list[Observation]], backbones: list[Backbone], config: EvalConfig, progress=None) -> dict:
+def evaluate_pck(
+    by_cat: dict[str, list[Observation]], backbones: list[Backbone], config: EvalConfig, progress=None
+) -> dict:
     """PCK of every method, side by side (see the module docstring)."""
-    methods = {b.name: _BackboneMethod(b) for b in backbones} | {"random": _Baseline(_random), "normalized-coords": _Baseline(_normalized_coords)}
+    methods = {b.name: _BackboneMethod(b) for b in backbones} | {
+        "random": _Baseline(_random),
+        "normalized-coords": _Baseline(_normalized_coords),
+    }
     hits: dict[tuple[str, str, str, str, str], list[bool]] = {}  # (family, task, category pair, method, keypoint)
     rng = np.random.default_rng(config.seed)
     for task in TASK_NAMES:
         split = config.transfer.get(task, {})
         pool = [o for c in split.get("train", []) for o in by_cat.get(c, []) if _in_split(o, config.instances, "train")]
-        targets = [o for c in split.get("novel", []) for o in by_cat.get(c, []) if _in_split(o, config.instances, config.target_split)]
+        targets = [
+            o
+            for c in split.get("novel", [])
+            for o in by_cat.get(c, [])
+            if _in_split(o, config.instances, config.target_split)
+        ]
         if not pool or not targets:
             continue
         fam = get_task(task).joint_type
@@ -189,7 +206,10 @@ def evaluate_pck(by_cat: dict[str, list[Observation]], backbones: list[Backbone]
                     continue
                 src_uv = _snap_to_mask(src.mask, np.array([kp_s[n] for n in names]))
                 lo, hi = _bbox(tgt.mask)
-                err = np.linalg.norm(method.match(src, src_uv, tgt, np.random.default_rng(seed)) - np.array([kp_t[n] for n in names]), axis=1)
+                err = np.linalg.norm(
+                    method.match(src, src_uv, tgt, np.random.default_rng(seed)) - np.array([kp_t[n] for n in names]),
+                    axis=1,
+                )
                 pair = f"{src.meta['category']}->{tgt.meta['category']}"
                 for n, ok in zip(names, err <= config.threshold * max(hi - lo), strict=True):
                     hits.setdefault((fam, task, pair, mname, n), []).append(bool(ok))

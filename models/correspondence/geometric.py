@@ -45,7 +45,9 @@ class GeometricConfig:
     boundary_scale: float | None = 0.5  # 0.2 and 1.0 were worse or equal
     color_scale: float | None = None  # colour differs across categories: off by default
     part_inference: str = "color"  # how the parts are found without labels: "none" | "color" (see _parts)
-    part_position_weight: float = 0.1  # weight of canonical position against colour there (segmentation accuracy on training categories)
+    part_position_weight: float = (
+        0.1  # weight of canonical position against colour there (segmentation accuracy on training categories)
+    )
     max_other_part_points: int = 1024  # subsample for the distance-to-other-part cue
     descriptor_bins: int = 8  # global shape descriptor: bins per axis
     pose_weight: float = 1.0  # weight of the viewpoint prior in the global descriptor
@@ -67,8 +69,16 @@ class _Geometry:
 
     def flipped(self, s1: int, s2: int) -> _Geometry:
         sign = np.array([s1, s2, 1.0])
-        return _Geometry(self.valid, self.coords * sign, self.normals * sign, self.parts, self.boundary, self.color,
-                         self.aspect, self.axes * sign)
+        return _Geometry(
+            self.valid,
+            self.coords * sign,
+            self.normals * sign,
+            self.parts,
+            self.boundary,
+            self.color,
+            self.aspect,
+            self.axes * sign,
+        )
 
 
 class GeometricBackbone(Backbone):
@@ -80,7 +90,9 @@ class GeometricBackbone(Backbone):
         if self.config.stride < 1:
             raise ValueError(f"stride must be >= 1, got {self.config.stride}")
         if self.config.part_inference not in PART_INFERENCE:
-            raise ValueError(f"part_inference must be one of {', '.join(PART_INFERENCE)}, got {self.config.part_inference!r}")
+            raise ValueError(
+                f"part_inference must be one of {', '.join(PART_INFERENCE)}, got {self.config.part_inference!r}"
+            )
         rng = np.random.default_rng(self.config.seed)
         self._frequencies = rng.normal(size=(self.config.n_frequencies, 12)).astype(np.float32)
 
@@ -117,8 +129,12 @@ class GeometricBackbone(Backbone):
         two in-surface axes point in the camera frame (a prior that sources and targets
         are seen from similar viewpoints)."""
         n = self.config.descriptor_bins
-        hists = [np.histogram2d(g.coords[g.parts == p, 0], g.coords[g.parts == p, 1], bins=n, range=[[-1, 1], [-1, 1]])[0].ravel()
-                 for p in (BASE_PART, MOVING_PART)]
+        hists = [
+            np.histogram2d(g.coords[g.parts == p, 0], g.coords[g.parts == p, 1], bins=n, range=[[-1, 1], [-1, 1]])[
+                0
+            ].ravel()
+            for p in (BASE_PART, MOVING_PART)
+        ]
         occupancy = np.sqrt(np.concatenate(hists) / max(len(g.parts), 1))
         centres = np.linspace(0, 1, n)
         aspect = np.exp(-((g.aspect[:, None] - centres[None]) ** 2) / (2 * (1.0 / n) ** 2)).ravel()
@@ -166,7 +182,9 @@ class GeometricBackbone(Backbone):
         "in the larger / smaller segment" and "distance to the other segment"."""
         if self.config.part_inference == "none":
             return np.full(len(labels), BASE_PART, dtype=np.uint8)
-        return _two_segments(np.concatenate([color, self.config.part_position_weight * coords[:, :2]], axis=1), self.config.seed)
+        return _two_segments(
+            np.concatenate([color, self.config.part_position_weight * coords[:, :2]], axis=1), self.config.seed
+        )
 
 
 class GeometricGtPartsBackbone(GeometricBackbone):

@@ -70,8 +70,10 @@ def describe_target(backbone: Backbone, target: Observation) -> Description:
     ``uses_part_labels``) gets the ground-truth part mask, and needs it."""
     if backbone.uses_part_labels:
         if target.part_mask is None:
-            raise ValueError(f"backbone {backbone.name!r} is an oracle that needs the target's ground-truth part mask; "
-                             "a robot's observation has none (use the default backbone)")
+            raise ValueError(
+                f"backbone {backbone.name!r} is an oracle that needs the target's ground-truth part mask; "
+                "a robot's observation has none (use the default backbone)"
+            )
         return backbone.describe(target.rgb, target.depth, target.intrinsics, target.part_mask)
     return backbone.describe(target.rgb, target.depth, target.intrinsics, target.mask.astype(np.uint8))
 
@@ -83,12 +85,16 @@ def pixel_to_point(target: Observation, uv: np.ndarray) -> tuple[np.ndarray, int
     return target.points[idx].astype(np.float64), idx
 
 
-def match_sources(backbone: Backbone, target: Observation, feats: SourceFeatures, k: int, described: Description | None = None) -> list[MatchResult]:
+def match_sources(
+    backbone: Backbone, target: Observation, feats: SourceFeatures, k: int, described: Description | None = None
+) -> list[MatchResult]:
     """The matches of the ``k`` sources most similar to the target (see ``iter_matches``)."""
     return list(islice(iter_matches(backbone, target, feats, described), max(1, k)))
 
 
-def iter_matches(backbone: Backbone, target: Observation, feats: SourceFeatures, described: Description | None = None) -> Iterator[MatchResult]:
+def iter_matches(
+    backbone: Backbone, target: Observation, feats: SourceFeatures, described: Description | None = None
+) -> Iterator[MatchResult]:
     """Match the sources' query points (``feats.contacts`` (n, M, C): the two contacts, or
     any M points) onto the target, most globally similar source first, lazily (a caller
     that stops early pays for no more maps); ``described`` is the target's description if
@@ -120,8 +126,12 @@ def candidate_spread(pairs: list[CandidatePair]) -> dict:
     they come from (one per image or instance, perturbations share their pair's), and the median and smallest pairwise ``pair_distance`` (m)."""
     xyz = np.array([[p.p1, p.p2] for p in pairs], float).reshape(-1, 2, 3)
     d = pair_distance(xyz[:, None], xyz[None])[np.triu_indices(len(xyz), 1)]
-    return {"n_candidates": len(pairs), "n_sources": len({p.source_id for p in pairs}),
-            "median_distance_m": float(np.median(d)) if len(d) else None, "min_distance_m": float(d.min()) if len(d) else None}
+    return {
+        "n_candidates": len(pairs),
+        "n_sources": len({p.source_id for p in pairs}),
+        "median_distance_m": float(np.median(d)) if len(d) else None,
+        "min_distance_m": float(d.min()) if len(d) else None,
+    }
 
 
 def map_contacts(
@@ -151,7 +161,9 @@ def map_contacts(
         if not sources:
             raise ValueError("no sources given")
         src_list, feats = sources, compute_source_features(backbone, sources)
-    group = [(s.instance_id or s.obs_key) if distinct_by == "instance" else (s.obs_key or s.source_id) for s in src_list]
+    group = [
+        (s.instance_id or s.obs_key) if distinct_by == "instance" else (s.obs_key or s.source_id) for s in src_list
+    ]
     rng = np.random.default_rng(seed)
     kept: list[tuple[MatchResult, CandidatePair]] = []
     for members in _groups_in_retrieval_order(backbone, target, feats, group):
@@ -183,16 +195,23 @@ def _groups_in_retrieval_order(backbone: Backbone, target: Observation, feats: S
             yield pending.pop(key)
 
 
-def _pair(target: Observation, m: MatchResult, source_id: str, backbone: str, uv: np.ndarray | None = None,
-          perturbation: int = 0) -> CandidatePair:
+def _pair(
+    target: Observation,
+    m: MatchResult,
+    source_id: str,
+    backbone: str,
+    uv: np.ndarray | None = None,
+    perturbation: int = 0,
+) -> CandidatePair:
     uv = m.uv if uv is None else uv
     (p1, i1), (p2, i2) = pixel_to_point(target, uv[0]), pixel_to_point(target, uv[1])
     s1, s2 = (float(m.maps[j][uv[j][1], uv[j][0]]) for j in range(2))
     return CandidatePair(uv[0], uv[1], p1, p2, i1, i2, s1, s2, source_id, m.global_similarity, backbone, perturbation)
 
 
-def _perturbed(target: Observation, m: MatchResult, pair: CandidatePair, n: int, radius: float,
-               rng: np.random.Generator) -> list[CandidatePair]:
+def _perturbed(
+    target: Observation, m: MatchResult, pair: CandidatePair, n: int, radius: float, rng: np.random.Generator
+) -> list[CandidatePair]:
     """``n`` local variants of ``pair``: each contact moved to a random pixel of its surface
     region: between a quarter of ``radius`` (so that the variant is another pair) and
     ``radius`` away in 3D, and among the more similar half of those pixels to the source

@@ -49,8 +49,18 @@ class Source:
         data); a backbone reads the labels only if it can compute the same cue on a target."""
         mask = obs.part_mask if obs.part_mask is not None else obs.mask.astype(np.uint8)
         meta = obs.meta or {}
-        return cls(source_id, obs.rgb, obs.depth, obs.intrinsics, mask, np.asarray(uv1, int), np.asarray(uv2, int),
-                   str(meta.get("category", "")), str(meta.get("instance_id", "")), obs_key or source_id)
+        return cls(
+            source_id,
+            obs.rgb,
+            obs.depth,
+            obs.intrinsics,
+            mask,
+            np.asarray(uv1, int),
+            np.asarray(uv2, int),
+            str(meta.get("category", "")),
+            str(meta.get("instance_id", "")),
+            obs_key or source_id,
+        )
 
 
 @dataclass
@@ -95,7 +105,9 @@ class SupportingSet:
         return hashlib.sha1(blob.encode()).hexdigest()[:16]
 
     @classmethod
-    def build(cls, dataset_dirs: Sequence[str | Path], task: str, max_sources: int | None = None, seed: int = 0) -> SupportingSet:
+    def build(
+        cls, dataset_dirs: Sequence[str | Path], task: str, max_sources: int | None = None, seed: int = 0
+    ) -> SupportingSet:
         """Sources from the successful, valid interactions of ``task`` in offline datasets
         (``interactions.jsonl`` + ``observations/<obs_id>.npz``); a seeded subsample over
         as many distinct images as possible if ``max_sources`` is given."""
@@ -113,7 +125,10 @@ class SupportingSet:
         if not rows:
             raise ValueError(f"no successful {task} interactions in {[str(d) for d in dataset_dirs]}")
         if max_sources is not None and len(rows) > max_sources:
-            rows = [rows[i] for i in _spread_over_images([f"{d.resolve()}::{r['obs_id']}" for d, r in rows], max_sources, seed)]
+            rows = [
+                rows[i]
+                for i in _spread_over_images([f"{d.resolve()}::{r['obs_id']}" for d, r in rows], max_sources, seed)
+            ]
         cache: dict[str, Observation] = {}
         sources = []
         for d, rec in rows:
@@ -136,16 +151,31 @@ class SupportingSet:
         np.savez_compressed(
             root / "images.npz",
             rgb=np.stack([_pad(first[k].rgb, size) for k in keys]),
-            depth=np.stack([_pad(np.where(first[k].mask > 0, first[k].depth, 0).astype(np.float32), size) for k in keys]),
+            depth=np.stack(
+                [_pad(np.where(first[k].mask > 0, first[k].depth, 0).astype(np.float32), size) for k in keys]
+            ),
             intrinsics=np.stack([first[k].intrinsics for k in keys]).astype(np.float32),
             mask=np.stack([_pad(first[k].mask, size) for k in keys]).astype(np.uint8),
         )
         records = [
-            {"source_id": s.source_id, "image": keys.index(s.obs_key), "obs_key": s.obs_key, "uv1": s.uv1.tolist(),
-             "uv2": s.uv2.tolist(), "category": s.category, "instance_id": s.instance_id}
+            {
+                "source_id": s.source_id,
+                "image": keys.index(s.obs_key),
+                "obs_key": s.obs_key,
+                "uv1": s.uv1.tolist(),
+                "uv2": s.uv2.tolist(),
+                "category": s.category,
+                "instance_id": s.instance_id,
+            }
             for s in self.sources
         ]
-        meta = {"format": FORMAT, "version": VERSION, "task": self.task, "fingerprint": self.fingerprint, "sources": records}
+        meta = {
+            "format": FORMAT,
+            "version": VERSION,
+            "task": self.task,
+            "fingerprint": self.fingerprint,
+            "sources": records,
+        }
         (root / "supporting_set.json").write_text(json.dumps(meta, indent=1))
         self.root = root
         return root
@@ -162,8 +192,18 @@ class SupportingSet:
         with np.load(root / "images.npz", allow_pickle=False) as z:
             imgs = {k: z[k] for k in z.files}
         sources = [
-            Source(r["source_id"], imgs["rgb"][r["image"]], imgs["depth"][r["image"]], imgs["intrinsics"][r["image"]],
-                   imgs["mask"][r["image"]], np.asarray(r["uv1"]), np.asarray(r["uv2"]), r["category"], r["instance_id"], r["obs_key"])
+            Source(
+                r["source_id"],
+                imgs["rgb"][r["image"]],
+                imgs["depth"][r["image"]],
+                imgs["intrinsics"][r["image"]],
+                imgs["mask"][r["image"]],
+                np.asarray(r["uv1"]),
+                np.asarray(r["uv2"]),
+                r["category"],
+                r["instance_id"],
+                r["obs_key"],
+            )
             for r in meta["sources"]
         ]
         return cls(meta["task"], sources, root)
@@ -200,8 +240,9 @@ class _ExtendedSet(SupportingSet):
         key = backbone.cache_key
         if key not in self._features:
             a, b = (part.features(backbone, progress) for part in self._parts)
-            self._features[key] = SourceFeatures(a.backbone, np.concatenate([a.contacts, b.contacts]),
-                                                 np.concatenate([a.descriptors, b.descriptors]))
+            self._features[key] = SourceFeatures(
+                a.backbone, np.concatenate([a.contacts, b.contacts]), np.concatenate([a.descriptors, b.descriptors])
+            )
         return self._features[key]
 
 

@@ -78,7 +78,9 @@ def synthetic_observation(
         arm = (s > -shape.grip_length * scale) & (s < shape.tip_length * scale) & (np.abs(t) < shape.width * scale / 2)
         if shape.ring_radius:
             ring_c = -(shape.grip_length - shape.ring_radius) * scale
-            arm |= (s - ring_c) ** 2 + (t - sign * shape.ring_radius * scale * 0.6) ** 2 < (shape.ring_radius * scale) ** 2
+            arm |= (s - ring_c) ** 2 + (t - sign * shape.ring_radius * scale * 0.6) ** 2 < (
+                shape.ring_radius * scale
+            ) ** 2
         part[arm] = label
         keypoints[f"{side}_tip"] = keypoints["pivot"] + axis * shape.tip_length * scale * 0.95
         keypoints[f"{side}_grip"] = keypoints["pivot"] - axis * shape.grip_length * scale * 0.6
@@ -91,7 +93,9 @@ def synthetic_observation(
     return observation_from_images(rgb, depth, k, CAM_TO_WORLD, part, keypoints, category, n_points, seed)
 
 
-def observation_from_images(rgb, depth, k, cam_to_world, part, keypoints_px, category, n_points: int | None = 2048, seed=0) -> Observation:
+def observation_from_images(
+    rgb, depth, k, cam_to_world, part, keypoints_px, category, n_points: int | None = 2048, seed=0
+) -> Observation:
     """Assemble an Observation from images: ``n_points`` sampled from the masked depth,
     or every object pixel once if ``n_points`` is None."""
     vv, uu = np.nonzero((part != BACKGROUND) & (depth > 0))
@@ -100,7 +104,14 @@ def observation_from_images(rgb, depth, k, cam_to_world, part, keypoints_px, cat
     pixels = np.stack([uu[pick], vv[pick]], 1).astype(np.int32)
     points = backproject(pixels, depth, k, cam_to_world).astype(np.float32)
     return Observation(
-        rgb=rgb, depth=depth, intrinsics=k, cam_to_world=cam_to_world, mask=part != BACKGROUND, points=points,
-        point_pixels=pixels, part_mask=part, point_parts=part[pixels[:, 1], pixels[:, 0]],
+        rgb=rgb,
+        depth=depth,
+        intrinsics=k,
+        cam_to_world=cam_to_world,
+        mask=part != BACKGROUND,
+        points=points,
+        point_pixels=pixels,
+        part_mask=part,
+        point_parts=part[pixels[:, 1], pixels[:, 0]],
         meta={"category": category, "keypoints_px": {n: [float(x) for x in p] for n, p in keypoints_px.items()}},
     )

@@ -10,8 +10,16 @@ import numpy as np
 STAR_COLORS = ("#ff2d55", "#34c759")
 
 
-def correspondence_figure(source_rgb, source_uv: np.ndarray, target_rgb, target_uv: np.ndarray, maps: np.ndarray,
-                          target_mask: np.ndarray, path: str | Path, title: str = "") -> Path:
+def correspondence_figure(
+    source_rgb,
+    source_uv: np.ndarray,
+    target_rgb,
+    target_uv: np.ndarray,
+    maps: np.ndarray,
+    target_mask: np.ndarray,
+    path: str | Path,
+    title: str = "",
+) -> Path:
     import matplotlib
 
     matplotlib.use("Agg")

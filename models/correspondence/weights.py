@@ -21,7 +21,9 @@ def resolve_folder(path: str | None, env_var: str, what: str, hf_id: str | None 
     chosen = path or os.environ.get(env_var)
     if chosen:
         if not Path(chosen).is_dir():
-            raise WeightsNotFoundError(f"{what} weights folder {chosen!r} does not exist (set {env_var} or the backbone's `path`)")
+            raise WeightsNotFoundError(
+                f"{what} weights folder {chosen!r} does not exist (set {env_var} or the backbone's `path`)"
+            )
         return chosen
     if hf_id:
         return hf_id

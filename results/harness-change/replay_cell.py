@@ -14,6 +14,7 @@ they reproduce.  Two questions (a diagnostic, not part of the package; README he
 
 Usage: PYTHONPATH=<checkout> python replay_cell.py RUN/seed-S CELL_KEY QUESTION
        e.g. runs/paper-cpu-harness2/seed-0 ours.mapped-b50.opening.novel-unseen early-contact-off"""
+
 import argparse
 import json
 import sys

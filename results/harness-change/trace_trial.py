@@ -5,11 +5,12 @@ the approach (step 80) and of the pull (step 240).  A diagnostic, not
 part of the package; it explains the cells that moved between harness 1 and 2 (README here).
 
 Usage: PYTHONPATH=<checkout> python trace_trial.py oracle capping marker-0 10000019"""
+
 import argparse
 
 import numpy as np
 
-from biadapt.tasks import pull_direction_world, get_task
+from biadapt.tasks import get_task, pull_direction_world
 from sim_harness.env import BimanualEnv, EnvConfig
 from sim_harness.evaluate import Episode, PolicySpec, build_policy
 from sim_harness.primitive import PrimitiveConfig, run_primitive
@@ -43,16 +44,24 @@ for label, pair in (("both", list(actions)), ("hand 1", [actions[0], None]), ("h
     env.sim.restore(env._start_state)
     sim, original, count, lags = env.sim, env.sim.step, [0], {}
 
-    def step(n=1):
+    def step(n=1, original=original, count=count, lags=lags, sim=sim, pair=pair):  # this iteration's, bound now
         original(n)
         count[0] += 1
         if count[0] in (cfg.approach_steps, cfg.approach_steps + cfg.close_steps + cfg.pull_steps):
-            lags[count[0]] = [(round(float(np.linalg.norm(h.tcp_position() - commanded(a, count[0]))) * 1000, 1),
-                               round(h.finger_opening() * 1000, 1)) for h, a in zip(sim.hands, pair) if a is not None]
+            lags[count[0]] = [
+                (
+                    round(float(np.linalg.norm(h.tcp_position() - commanded(a, count[0]))) * 1000, 1),
+                    round(h.finger_opening() * 1000, 1),
+                )
+                for h, a in zip(sim.hands, pair, strict=True)
+                if a is not None
+            ]
 
     sim.step = step
     outcome = run_primitive(sim, task, pair, env._primitive)
     sim.step = original
     ok = get_sim_task(task).is_success(outcome, env.asset.joint)
-    print(f"{label:6s} success={ok} valid={outcome.valid} reason={outcome.invalid_reason} joint_delta={outcome.joint_delta:+.3f} "
-          f"shift={outcome.object_shift * 100:.1f} cm tilt={outcome.tilt_deg:.1f} deg (lag mm, finger opening mm) per hand at steps {lags}")
+    print(
+        f"{label:6s} success={ok} valid={outcome.valid} reason={outcome.invalid_reason} joint_delta={outcome.joint_delta:+.3f} "
+        f"shift={outcome.object_shift * 100:.1f} cm tilt={outcome.tilt_deg:.1f} deg (lag mm, finger opening mm) per hand at steps {lags}"
+    )

@@ -19,15 +19,28 @@ from service.validation import task_name
 router = APIRouter(prefix="/checkpoint", tags=["checkpoints"])
 AUTH = [Depends(require_token)]
 BUNDLE_TYPE = "application/x-tar"
-BUNDLE_BODY = {"requestBody": {"required": True, "description": "the bundle: an uncompressed tar of model.safetensors and meta.json (and, for a version that added supporting-set sources, support/supporting_set.json and support/images.npz)",
-                               "content": {BUNDLE_TYPE: {"schema": {"type": "string", "format": "binary"}},
-                                           "application/octet-stream": {"schema": {"type": "string", "format": "binary"}}}}}
+BUNDLE_BODY = {
+    "requestBody": {
+        "required": True,
+        "description": "the bundle: an uncompressed tar of model.safetensors and meta.json (and, for a version that added supporting-set sources, support/supporting_set.json and support/images.npz)",
+        "content": {
+            BUNDLE_TYPE: {"schema": {"type": "string", "format": "binary"}},
+            "application/octet-stream": {"schema": {"type": "string", "format": "binary"}},
+        },
+    }
+}
 Name = Path(pattern=schemas.VERSION_NAME_PATTERN, max_length=schemas.VERSION_NAME_MAX, description="a version name")
 
 
 def _info(engine: Engine, v: VersionInfo) -> schemas.CheckpointInfo:
     # the version's validated task (a TaskName), or None for one without
-    return schemas.CheckpointInfo(name=v.name, task=cast(schemas.TaskName | None, v.task), is_active=engine.active().get(v.task or "") == v.name, created=v.created, meta=v.meta)
+    return schemas.CheckpointInfo(
+        name=v.name,
+        task=cast(schemas.TaskName | None, v.task),
+        is_active=engine.active().get(v.task or "") == v.name,
+        created=v.created,
+        meta=v.meta,
+    )
 
 
 def _listing(engine: Engine) -> schemas.CheckpointList:
@@ -36,7 +49,12 @@ def _listing(engine: Engine) -> schemas.CheckpointList:
 
 
 def _one(engine: Engine, v: VersionInfo) -> schemas.CheckpointOut:
-    return schemas.CheckpointOut(checkpoint=_info(engine, v), version=engine.active().get(v.task or ""), active=engine.active(), backbone=engine.backbone_label)
+    return schemas.CheckpointOut(
+        checkpoint=_info(engine, v),
+        version=engine.active().get(v.task or ""),
+        active=engine.active(),
+        backbone=engine.backbone_label,
+    )
 
 
 @router.get("", response_model=schemas.CheckpointList, summary="All versions with their metadata, and the active ones")
@@ -44,57 +62,106 @@ def list_versions(request: Request) -> schemas.CheckpointList:
     return _listing(request.app.state.engine)
 
 
-@router.post("/save", response_model=schemas.CheckpointOut, status_code=201, responses=errors(*BODY_ERRORS, *AUTH_ERRORS, 409, 503),
-             dependencies=AUTH, summary="Store the active model of a task again under a new name")
+@router.post(
+    "/save",
+    response_model=schemas.CheckpointOut,
+    status_code=201,
+    responses=errors(*BODY_ERRORS, *AUTH_ERRORS, 409, 503),
+    dependencies=AUTH,
+    summary="Store the active model of a task again under a new name",
+)
 def save(body: schemas.SaveRequest, request: Request) -> schemas.CheckpointOut:
     engine: Engine = request.app.state.engine
     loaded = engine.model_for(task_name(body.task))
     save_fn = modelapi.resolve("save_checkpoint")
-    meta = {**{k: v for k, v in engine.store.get(loaded.name).meta.items() if k not in ("task", "config", "format", "code_version")},
-            "saved_from": loaded.name, "note": body.note}
-    info = engine.store.create(body.name, lambda d: save_fn(loaded.model, d, meta), check=modelapi.resolve("load_checkpoint"))
+    meta = {
+        **{
+            k: v
+            for k, v in engine.store.get(loaded.name).meta.items()
+            if k not in ("task", "config", "format", "code_version")
+        },
+        "saved_from": loaded.name,
+        "note": body.note,
+    }
+    info = engine.store.create(
+        body.name, lambda d: save_fn(loaded.model, d, meta), check=modelapi.resolve("load_checkpoint")
+    )
     return _one(engine, info)
 
 
-@router.post("/import", response_model=schemas.CheckpointOut, status_code=201, responses=errors(*BODY_ERRORS, *AUTH_ERRORS, 409),
-             dependencies=AUTH, openapi_extra=BUNDLE_BODY, summary="Add a version from a bundle (tar of model.safetensors + meta.json, and support/ if it added sources)")
-async def import_bundle(request: Request, name: str = Query(pattern=schemas.VERSION_NAME_PATTERN, max_length=schemas.VERSION_NAME_MAX, description="name of the new version")) -> schemas.CheckpointOut:
+@router.post(
+    "/import",
+    response_model=schemas.CheckpointOut,
+    status_code=201,
+    responses=errors(*BODY_ERRORS, *AUTH_ERRORS, 409),
+    dependencies=AUTH,
+    openapi_extra=BUNDLE_BODY,
+    summary="Add a version from a bundle (tar of model.safetensors + meta.json, and support/ if it added sources)",
+)
+async def import_bundle(
+    request: Request,
+    name: str = Query(
+        pattern=schemas.VERSION_NAME_PATTERN, max_length=schemas.VERSION_NAME_MAX, description="name of the new version"
+    ),
+) -> schemas.CheckpointOut:
     """The bundle is checked whole (members, sizes, meta.json, loadable weights) before the
     version is committed; a refused import leaves the store as it was."""
     engine: Engine = request.app.state.engine
     files = engine.store.read_bundle(await request.body())
 
-    info = await run_in_threadpool(engine.store.create, name, lambda d: engine.store.write_bundle_files(d, files),
-                                   lambda d: load_version_dir(d, "the bundle", "body"))
+    info = await run_in_threadpool(
+        engine.store.create,
+        name,
+        lambda d: engine.store.write_bundle_files(d, files),
+        lambda d: load_version_dir(d, "the bundle", "body"),
+    )
     return _one(engine, info)
 
 
-@router.get("/{name}", response_model=schemas.CheckpointOut, responses=errors(404, 422), summary="One version's metadata")
+@router.get(
+    "/{name}", response_model=schemas.CheckpointOut, responses=errors(404, 422), summary="One version's metadata"
+)
 def show(request: Request, name: str = Name) -> schemas.CheckpointOut:
     engine: Engine = request.app.state.engine
     return _one(engine, engine.store.get(name))
 
 
-@router.post("/{name}/activate", response_model=schemas.CheckpointList, responses=errors(*AUTH_ERRORS, 404, 422, 413), dependencies=AUTH,
-             summary="Make a version active for its task (also how to roll back)")
+@router.post(
+    "/{name}/activate",
+    response_model=schemas.CheckpointList,
+    responses=errors(*AUTH_ERRORS, 404, 422, 413),
+    dependencies=AUTH,
+    summary="Make a version active for its task (also how to roll back)",
+)
 def activate(request: Request, name: str = Name) -> schemas.CheckpointList:
     engine: Engine = request.app.state.engine
     engine.activate(name)
     return _listing(engine)
 
 
-@router.get("/{name}/export", responses={200: {"content": {BUNDLE_TYPE: {"schema": {"type": "string", "format": "binary"}}}},
-                                         **errors(*AUTH_ERRORS, 404, 422)},
-            response_class=Response, dependencies=[Depends(require_export_token)],
-            summary="Download a version as a bundle (needs the token unless BIADAPT_OPEN_EXPORT)")
+@router.get(
+    "/{name}/export",
+    responses={
+        200: {"content": {BUNDLE_TYPE: {"schema": {"type": "string", "format": "binary"}}}},
+        **errors(*AUTH_ERRORS, 404, 422),
+    },
+    response_class=Response,
+    dependencies=[Depends(require_export_token)],
+    summary="Download a version as a bundle (needs the token unless BIADAPT_OPEN_EXPORT)",
+)
 def export(request: Request, name: str = Name) -> Response:
     engine: Engine = request.app.state.engine
     data = engine.store.export_bundle(name)
     return Response(data, media_type=BUNDLE_TYPE, headers={"Content-Disposition": f'attachment; filename="{name}.tar"'})
 
 
-@router.delete("/{name}", response_model=schemas.CheckpointList, responses=errors(*AUTH_ERRORS, 404, 409, 422), dependencies=AUTH,
-               summary="Delete a version that is not active")
+@router.delete(
+    "/{name}",
+    response_model=schemas.CheckpointList,
+    responses=errors(*AUTH_ERRORS, 404, 409, 422),
+    dependencies=AUTH,
+    summary="Delete a version that is not active",
+)
 def delete(request: Request, name: str = Name) -> schemas.CheckpointList:
     engine: Engine = request.app.state.engine
     engine.store.delete(name)

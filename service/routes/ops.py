@@ -17,8 +17,12 @@ def healthz(request: Request) -> schemas.Health:
     return schemas.Health(status="ok", active=engine.active(), backbone=engine.backbone_label)
 
 
-@router.get("/readyz", response_model=schemas.Readiness, responses={503: {"model": schemas.Readiness, "description": "not ready; `problems` says why"}},
-            summary="Readiness: a checkpoint is active, the backbone loaded and nothing was skipped at start (else 503)")
+@router.get(
+    "/readyz",
+    response_model=schemas.Readiness,
+    responses={503: {"model": schemas.Readiness, "description": "not ready; `problems` says why"}},
+    summary="Readiness: a checkpoint is active, the backbone loaded and nothing was skipped at start (else 503)",
+)
 def readyz(request: Request) -> JSONResponse:
     engine = request.app.state.engine
     problems = list(engine.start_problems)
@@ -26,12 +30,20 @@ def readyz(request: Request) -> JSONResponse:
         problems.append("no active checkpoint for any task")
     if engine.backbone_error:
         problems.append(f"backbone: {engine.backbone_error}")
-    body = schemas.Readiness(ready=not problems, problems=problems, active=engine.active(), backbone=engine.backbone_label)
+    body = schemas.Readiness(
+        ready=not problems, problems=problems, active=engine.active(), backbone=engine.backbone_label
+    )
     return JSONResponse(body.model_dump(), status_code=200 if not problems else 503)
 
 
-@router.get("/metrics", response_class=PlainTextResponse, summary="Prometheus metrics (text exposition)",
-            responses={200: {"content": {"text/plain": {"schema": {"type": "string"}}}, "description": "Prometheus text format 0.0.4"}})
+@router.get(
+    "/metrics",
+    response_class=PlainTextResponse,
+    summary="Prometheus metrics (text exposition)",
+    responses={
+        200: {"content": {"text/plain": {"schema": {"type": "string"}}}, "description": "Prometheus text format 0.0.4"}
+    },
+)
 def metrics(request: Request) -> PlainTextResponse:
     state = request.app.state
     for status, n in state.runner.counts().items():

@@ -88,7 +88,9 @@ def build_instance(category: str, index: int, cache_dir: str | Path | None = Non
 def _write(design: Design, category: str, index: int, directory: Path) -> ObjectAsset:
     physics = physics_for(category)
     mass = PART_DENSITY * sum(p.mesh.volume for p in design.base + design.moving)
-    urdf = write_urdf(design, directory, instance_id(category, index), PART_DENSITY, physics.joint_friction, physics.joint_damping)
+    urdf = write_urdf(
+        design, directory, instance_id(category, index), PART_DENSITY, physics.joint_friction, physics.joint_damping
+    )
     links = {"base": design.base_link, "moving": design.moving_link}
     vertices = design.vertices_at_rest()
     asset = ObjectAsset(

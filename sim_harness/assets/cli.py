@@ -21,8 +21,10 @@ from .splits import SPLIT_NAMES, load_splits
 
 def register_assets(app: typer.Typer) -> None:
     """Add the ``assets`` command group to ``app``."""
-    assets = typer.Typer(help="Articulated objects (procedural, or imported PartNet-Mobility folders): list, build, import, render.",
-                         no_args_is_help=True)
+    assets = typer.Typer(
+        help="Articulated objects (procedural, or imported PartNet-Mobility folders): list, build, import, render.",
+        no_args_is_help=True,
+    )
     app.add_typer(assets, name="assets")
     console = Console()
 
@@ -38,24 +40,47 @@ def register_assets(app: typer.Typer) -> None:
                 table.add_row(task, split, str(count))
         imported = sorted(read_index())
         console.print(f"categories: {', '.join(CATEGORIES)} ({INSTANCES_PER_CATEGORY} instances each)")
-        console.print(f"imported: {', '.join(imported) if imported else 'none (biadapt assets import FOLDER --category NAME)'}")
+        console.print(
+            f"imported: {', '.join(imported) if imported else 'none (biadapt assets import FOLDER --category NAME)'}"
+        )
         console.print(table)
         if json_out:
-            print(json.dumps({"categories": list(CATEGORIES), "instances": len(all_instances()), "imported": imported,
-                              "splits": summary}))
+            print(
+                json.dumps(
+                    {
+                        "categories": list(CATEGORIES),
+                        "instances": len(all_instances()),
+                        "imported": imported,
+                        "splits": summary,
+                    }
+                )
+            )
 
     @assets.command("import")
     def import_(
-        paths: list[Path] = typer.Argument(..., help="PartNet-Mobility object folders (<Category>/<id>/ with mobility.urdf), or category folders holding them."),
-        category: str = typer.Option(..., help="Category name of the objects (e.g. Box): their ids become partnet:Box/<folder>."),
-        task: str | None = typer.Option(None, help=f"Import for this task ({', '.join(TASK_NAMES)}): it picks the joint and is checked; default: every task the chosen joint fits."),
-        scale: str = typer.Option("auto", help="'auto' (largest extent as the harness's objects of the kind, so two Panda hands fit) or a factor."),
+        paths: list[Path] = typer.Argument(
+            ...,
+            help="PartNet-Mobility object folders (<Category>/<id>/ with mobility.urdf), or category folders holding them.",
+        ),
+        category: str = typer.Option(
+            ..., help="Category name of the objects (e.g. Box): their ids become partnet:Box/<folder>."
+        ),
+        task: str | None = typer.Option(
+            None,
+            help=f"Import for this task ({', '.join(TASK_NAMES)}): it picks the joint and is checked; default: every task the chosen joint fits.",
+        ),
+        scale: str = typer.Option(
+            "auto",
+            help="'auto' (largest extent as the harness's objects of the kind, so two Panda hands fit) or a factor.",
+        ),
         cache_dir: Path | None = typer.Option(None, help=f"Cache root (default {default_cache_dir()})."),
         json_out: bool = typer.Option(False, "--json", help="Print one JSON object last."),
     ) -> None:
         """Register real object folders in the asset registry (converted once, cached by content); a bad folder is reported and skipped."""
         if task is not None and task not in TASK_NAMES:
-            raise typer.BadParameter(f"unknown task {task!r}; expected one of {', '.join(TASK_NAMES)}", param_hint="--task")
+            raise typer.BadParameter(
+                f"unknown task {task!r}; expected one of {', '.join(TASK_NAMES)}", param_hint="--task"
+            )
         if scale != "auto":
             try:
                 value = float(scale)
@@ -67,8 +92,10 @@ def register_assets(app: typer.Typer) -> None:
             raise typer.BadParameter(f"a plain name like Box, got {category!r}", param_hint="--category")
         result = import_folders(paths, category, task, scale if scale == "auto" else float(scale), cache_dir)
         for row in result["imported"]:
-            console.print(f"{row['id']}: joint {row['task_joint']}, scale x{row['scale']:g}, {row['mass']:g} kg, "
-                          f"{row['physics_like']}'s joint physics, tasks {', '.join(row['tasks'])}")
+            console.print(
+                f"{row['id']}: joint {row['task_joint']}, scale x{row['scale']:g}, {row['mass']:g} kg, "
+                f"{row['physics_like']}'s joint physics, tasks {', '.join(row['tasks'])}"
+            )
         for row in result["errors"]:
             console.print(f"[red]refused[/] {escape(row['path'])}: {escape(row['error'])}")
         console.print(f"{len(result['imported'])} imported, {len(result['errors'])} refused")
@@ -91,13 +118,19 @@ def register_assets(app: typer.Typer) -> None:
 
     @assets.command("show")
     def show(
-        category: str = typer.Argument(..., help="A procedural category (with INDEX), or an imported id like partnet:Box/100141."),
+        category: str = typer.Argument(
+            ..., help="A procedural category (with INDEX), or an imported id like partnet:Box/100141."
+        ),
         index: int | None = typer.Argument(None, help="Instance index of a procedural category."),
         out: Path = typer.Option(Path("out/asset.png"), help="PNG to write."),
-        q: float | None = typer.Option(None, help="Joint value (clipped to the limits); default 0, or the task's start with --task."),
+        q: float | None = typer.Option(
+            None, help="Joint value (clipped to the limits); default 0, or the task's start with --task."
+        ),
         task: str | None = typer.Option(None, help="Place the object as this task starts it."),
         seed: int = typer.Option(0, help="Seed of the camera placement (as in the environment)."),
-        grasps: bool = typer.Option(False, "--grasps", help="Draw both hands closed at the oracle's grasps (check an import's approach sides)."),
+        grasps: bool = typer.Option(
+            False, "--grasps", help="Draw both hands closed at the oracle's grasps (check an import's approach sides)."
+        ),
     ) -> None:
         """Render one instance to a PNG through the environment's own camera."""
         from PIL import Image
@@ -106,9 +139,13 @@ def register_assets(app: typer.Typer) -> None:
 
         instance_id = category if is_imported(category) else f"{category}-{index}"
         if index is None and not is_imported(category):
-            raise typer.BadParameter("a procedural category needs INDEX (or give an imported id like partnet:Box/100141)")
+            raise typer.BadParameter(
+                "a procedural category needs INDEX (or give an imported id like partnet:Box/100141)"
+            )
         if task is not None and task not in TASK_NAMES:
-            raise typer.BadParameter(f"unknown task {task!r}; expected one of {', '.join(TASK_NAMES)}", param_hint="--task")
+            raise typer.BadParameter(
+                f"unknown task {task!r}; expected one of {', '.join(TASK_NAMES)}", param_hint="--task"
+            )
         try:
             asset = load_instance(instance_id)
         except ValueError as err:

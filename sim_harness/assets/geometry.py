@@ -73,11 +73,15 @@ def extrude_x(start: np.ndarray, x0: float, x1: float, end: np.ndarray | None = 
     if x1 <= x0:
         raise ValueError(f"extrusion needs x1 > x0, got {x0}, {x1}")
     end = start if end is None else end
-    points = np.vstack([np.column_stack([np.full(len(start), x0), start]), np.column_stack([np.full(len(end), x1), end])])
+    points = np.vstack(
+        [np.column_stack([np.full(len(start), x0), start]), np.column_stack([np.full(len(end), x1), end])]
+    )
     return hull(points)
 
 
-def cylinder_z(radius: float, z0: float, z1: float, center_xy: tuple[float, float] = (0.0, 0.0), n_sides: int = 16) -> trimesh.Trimesh:
+def cylinder_z(
+    radius: float, z0: float, z1: float, center_xy: tuple[float, float] = (0.0, 0.0), n_sides: int = 16
+) -> trimesh.Trimesh:
     """Polygonal cylinder with a vertical axis (pivot discs, rivets)."""
     angles = 2 * np.pi * np.arange(n_sides) / n_sides
     ring = np.column_stack([radius * np.cos(angles), radius * np.sin(angles)]) + np.asarray(center_xy, float)

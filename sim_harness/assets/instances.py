@@ -14,7 +14,7 @@ def is_imported(instance_id: str) -> bool:
 
 
 def split_instance_id(instance_id: str) -> tuple[str, int]:
-    """"scissors-7" -> ("scissors", 7)."""
+    """ "scissors-7" -> ("scissors", 7)."""
     category, _, index = str(instance_id).rpartition("-")
     if not category or not index.isdigit():
         raise ValueError(f"instance id must look like 'scissors-7' or 'partnet:Box/100141', got {instance_id!r}")
@@ -22,7 +22,7 @@ def split_instance_id(instance_id: str) -> tuple[str, int]:
 
 
 def category_of(instance_id: str) -> str:
-    """"scissors-7" -> "scissors"; "partnet:Box/100141" -> "partnet:Box"."""
+    """ "scissors-7" -> "scissors"; "partnet:Box/100141" -> "partnet:Box"."""
     if is_imported(instance_id):
         return str(instance_id).rpartition("/")[0]
     return split_instance_id(instance_id)[0]

@@ -12,7 +12,9 @@ import sapien
 from .asset import ObjectAsset
 
 
-def load_articulation(scene: sapien.Scene, asset: ObjectAsset, q: float = 0.0, xy: tuple[float, float] = (0.0, 0.0), yaw: float = 0.0) -> sapien.physx.PhysxArticulation:
+def load_articulation(
+    scene: sapien.Scene, asset: ObjectAsset, q: float = 0.0, xy: tuple[float, float] = (0.0, 0.0), yaw: float = 0.0
+) -> sapien.physx.PhysxArticulation:
     """Load the object resting on the ground (z = 0) at joint value ``q`` (clipped to the
     joint limits). ``fix_root_link`` is off: the object is free on the ground."""
     loader = scene.create_urdf_loader()

@@ -61,7 +61,12 @@ def _direction(scale: np.ndarray, d) -> np.ndarray:
 
 def _grasp(grasp: Grasp, s: np.ndarray) -> Grasp:
     finger = np.asarray(grasp.finger_axis, dtype=float)
-    return Grasp(s * np.asarray(grasp.point), _direction(s, grasp.approach), _direction(s, finger), grasp.width * float(np.linalg.norm(s * finger)))
+    return Grasp(
+        s * np.asarray(grasp.point),
+        _direction(s, grasp.approach),
+        _direction(s, finger),
+        grasp.width * float(np.linalg.norm(s * finger)),
+    )
 
 
 def scale_design(design: Design, scale: SizeScale) -> Design:
@@ -86,8 +91,15 @@ def scale_design(design: Design, scale: SizeScale) -> Design:
 # their largest extent to the size of the harness's objects of the same kind (procedural
 # laptops and boxes ~0.6 m, tools ~0.45 m, caps ~0.4 m), so two Panda hands fit on them.
 REAL_SIZES: dict[str, float] = {
-    "laptop": 0.6, "box": 0.6, "suitcase": 0.7, "stapler": 0.45, "scissors": 0.45, "pen": 0.45,
-    "bottle": 0.4, "kettle": 0.45, "kitchenpot": 0.5,
+    "laptop": 0.6,
+    "box": 0.6,
+    "suitcase": 0.7,
+    "stapler": 0.45,
+    "scissors": 0.45,
+    "pen": 0.45,
+    "bottle": 0.4,
+    "kettle": 0.45,
+    "kitchenpot": 0.5,
 }
 DEFAULT_REAL_SIZE = 0.5
 

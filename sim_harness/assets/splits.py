@@ -52,7 +52,9 @@ class Splits:
         return [i if isinstance(i, str) else f"{c}-{i}" for c, i in self.instances_for(task, split)]
 
     def all_instance_ids(self, categories) -> list[str]:
-        return [i if isinstance(i, str) else f"{c}-{i}" for c in categories for s in self.instances[c].values() for i in s]
+        return [
+            i if isinstance(i, str) else f"{c}-{i}" for c in categories for s in self.instances[c].values() for i in s
+        ]
 
 
 def parse_splits(data: dict) -> Splits:

@@ -64,7 +64,9 @@ def _link_xml(name: str, pieces: list[Piece], density: float) -> str:
     return "\n".join(lines)
 
 
-def write_urdf(design: Design, directory: Path, robot_name: str, density: float, friction: float, damping: float) -> Path:
+def write_urdf(
+    design: Design, directory: Path, robot_name: str, density: float, friction: float, damping: float
+) -> Path:
     """Write meshes and ``object.urdf`` into ``directory``; return the URDF path."""
     (directory / MESH_DIR).mkdir(parents=True, exist_ok=True)
     for name, pieces in ((design.base_link, design.base), (design.moving_link, design.moving)):

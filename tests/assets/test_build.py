@@ -100,7 +100,9 @@ def test_top_down_grasps_reach_tall_enough_parts(category, cache):
     for role, grasp in asset.grasps.items():
         if grasp.approach != [0.0, 0.0, -1.0]:
             continue
-        column = np.column_stack([np.full(800, grasp.point[0]), np.full(800, grasp.point[1]), np.linspace(-0.05, 0.35, 800)])
+        column = np.column_stack(
+            [np.full(800, grasp.point[0]), np.full(800, grasp.point[1]), np.linspace(-0.05, 0.35, 800)]
+        )
         solid = column[outside_distance(link_pieces(asset, asset.link_of(role)), column) == 0]
         assert len(solid), f"{asset.instance_id} {role}: nothing under the grasp point"
         origin_z = asset.joint.origin[2] if role == "moving" else 0.0
@@ -117,7 +119,10 @@ def test_builds_are_byte_deterministic(tmp_path):
         assert files_a == files_b
         for rel in files_a:
             if rel.name == "meta.json":
-                meta_a, meta_b = json.loads((a.directory / rel).read_text()), json.loads((b.directory / rel).read_text())
+                meta_a, meta_b = (
+                    json.loads((a.directory / rel).read_text()),
+                    json.loads((b.directory / rel).read_text()),
+                )
                 assert meta_a.pop("urdf_path") != meta_b.pop("urdf_path")
                 assert meta_a == meta_b
             else:

@@ -17,13 +17,19 @@ from sim_harness.assets.partnet import PartnetError, import_folder, import_folde
 from sim_harness.heuristic import heuristic_actions
 
 # Beside the clone, as in CI; $BIADAPT_PARTNET_DIR points elsewhere (a worktree, a user's download).
-DATASET = Path(os.environ.get("BIADAPT_PARTNET_DIR") or Path(__file__).resolve().parents[2].parent / "shared" / "data" / "partnet-mobility")
+DATASET = Path(
+    os.environ.get("BIADAPT_PARTNET_DIR")
+    or Path(__file__).resolve().parents[2].parent / "shared" / "data" / "partnet-mobility"
+)
 Y_UP = '<origin rpy="1.570796326794897 0 -1.570796326794897" xyz="0 0 0"/>'  # PartNet's base joint
 
 
 def _link(name: str, meshes: list[str]) -> str:
-    elements = "".join(f'<{tag}><origin xyz="0 0 0"/><geometry><mesh filename="textured_objs/{m}.obj"/></geometry></{tag}>'
-                       for m in meshes for tag in ("visual", "collision"))
+    elements = "".join(
+        f'<{tag}><origin xyz="0 0 0"/><geometry><mesh filename="textured_objs/{m}.obj"/></geometry></{tag}>'
+        for m in meshes
+        for tag in ("visual", "collision")
+    )
     return f'<link name="{name}">{elements}</link>'
 
 
@@ -31,7 +37,9 @@ def _write(folder: Path, meshes: dict[str, trimesh.Trimesh], links: str, joints:
     (folder / "textured_objs").mkdir(parents=True)
     for name, mesh in meshes.items():
         mesh.export(folder / "textured_objs" / f"{name}.obj")
-    (folder / "mobility.urdf").write_text(f'<?xml version="1.0"?><robot name="mini"><link name="base"/>{links}{joints}</robot>')
+    (folder / "mobility.urdf").write_text(
+        f'<?xml version="1.0"?><robot name="mini"><link name="base"/>{links}{joints}</robot>'
+    )
     (folder / "semantics.txt").write_text(semantics)
     return folder
 
@@ -53,16 +61,21 @@ def lid_box(root: Path, name="101", limit='lower="0" upper="1.9"', label=False) 
     """A box with a hinged lid and a hinged handle on its side (two moving joints), y up:
     x across, y up, z front-back in the dataset's frame; with ``label``, a flat sticker on
     the body (no volume, as some dataset pieces are)."""
-    meshes = {"body": _box([0.4, 0.2, 0.3], [0, 0.1, 0]), "lid": _box([0.4, 0.02, 0.3], [0, 0.01, 0.15]),
-              "handle": _box([0.02, 0.04, 0.12], [0.01, 0, 0])}
+    meshes = {
+        "body": _box([0.4, 0.2, 0.3], [0, 0.1, 0]),
+        "lid": _box([0.4, 0.02, 0.3], [0, 0.01, 0.15]),
+        "handle": _box([0.02, 0.04, 0.12], [0.01, 0, 0]),
+    }
     if label:
         meshes["label"] = _box([0.1, 0.0, 0.05], [0, 0.2, 0])
     links = _link("link_2", ["body"] + ["label"] * label) + _link("link_0", ["lid"]) + _link("link_1", ["handle"])
-    joints = (f'<joint name="joint_2" type="fixed">{Y_UP}<child link="link_2"/><parent link="base"/></joint>'
-              '<joint name="joint_0" type="revolute"><origin xyz="0 0.2 -0.15"/><axis xyz="-1 0 0"/>'
-              f'<child link="link_0"/><parent link="link_2"/><limit {limit}/></joint>'
-              '<joint name="joint_1" type="revolute"><origin xyz="0.2 0.1 0"/><axis xyz="0 0 1"/>'
-              '<child link="link_1"/><parent link="link_2"/><limit lower="-0.5" upper="1.5"/></joint>')
+    joints = (
+        f'<joint name="joint_2" type="fixed">{Y_UP}<child link="link_2"/><parent link="base"/></joint>'
+        '<joint name="joint_0" type="revolute"><origin xyz="0 0.2 -0.15"/><axis xyz="-1 0 0"/>'
+        f'<child link="link_0"/><parent link="link_2"/><limit {limit}/></joint>'
+        '<joint name="joint_1" type="revolute"><origin xyz="0.2 0.1 0"/><axis xyz="0 0 1"/>'
+        '<child link="link_1"/><parent link="link_2"/><limit lower="-0.5" upper="1.5"/></joint>'
+    )
     return _write(root / name, meshes, links, joints, "link_0 hinge lid\nlink_1 hinge handle\nlink_2 free box_body\n")
 
 
@@ -71,11 +84,13 @@ def slider_plus_pen(root: Path, name="202") -> Path:
     helper, then a continuous twist into the cap."""
     meshes = {"body": _box([0.03, 0.3, 0.03], [0, 0.15, 0]), "cap": _box([0.036, 0.1, 0.036], [0, 0, 0])}
     links = _link("link_1", ["body"]) + '<link name="link_0_helper"/>' + _link("link_0", ["cap"])
-    joints = (f'<joint name="joint_1" type="fixed">{Y_UP}<child link="link_1"/><parent link="base"/></joint>'
-              '<joint name="joint_0" type="prismatic"><origin xyz="0 0.27 0"/><axis xyz="0 1 0"/>'
-              '<child link="link_0_helper"/><parent link="link_1"/><limit lower="0" upper="0.2"/></joint>'
-              '<joint name="joint_0_helper" type="continuous"><origin xyz="0 0 0"/><axis xyz="0 1 0"/>'
-              '<child link="link_0"/><parent link="link_0_helper"/></joint>')
+    joints = (
+        f'<joint name="joint_1" type="fixed">{Y_UP}<child link="link_1"/><parent link="base"/></joint>'
+        '<joint name="joint_0" type="prismatic"><origin xyz="0 0.27 0"/><axis xyz="0 1 0"/>'
+        '<child link="link_0_helper"/><parent link="link_1"/><limit lower="0" upper="0.2"/></joint>'
+        '<joint name="joint_0_helper" type="continuous"><origin xyz="0 0 0"/><axis xyz="0 1 0"/>'
+        '<child link="link_0"/><parent link="link_0_helper"/></joint>'
+    )
     return _write(root / name, meshes, links, joints, "link_0 slider+ cap\nlink_1 free pen_body\n")
 
 
@@ -189,13 +204,27 @@ def test_import_is_cached_by_content(tmp_path, cache):
 
 
 # One light folder per category, and the ones refused (all 41: `biadapt assets import` by hand, ~1 min).
-REAL_SAMPLE = ["Laptop/10707", "Box/100189", "Suitcase/103755", "Stapler/103275", "Scissors/10495", "Pen/102939",
-               "Bottle/8848", "Bottle/3558", "KitchenPot/100015", "KitchenPot/100040", "Kettle/101305"]
+REAL_SAMPLE = [
+    "Laptop/10707",
+    "Box/100189",
+    "Suitcase/103755",
+    "Stapler/103275",
+    "Scissors/10495",
+    "Pen/102939",
+    "Bottle/8848",
+    "Bottle/3558",
+    "KitchenPot/100015",
+    "KitchenPot/100040",
+    "Kettle/101305",
+]
 REFUSED = {"Bottle/3558": "twist cap", "KitchenPot/100015": "larger --scale", "Kettle/101305": "larger --scale"}
 
 
-@pytest.mark.skipif(not DATASET.is_dir(), reason=f"no PartNet-Mobility copies at {DATASET} (a user brings their own download; "
-                                                  "set BIADAPT_PARTNET_DIR to point elsewhere)")
+@pytest.mark.skipif(
+    not DATASET.is_dir(),
+    reason=f"no PartNet-Mobility copies at {DATASET} (a user brings their own download; "
+    "set BIADAPT_PARTNET_DIR to point elsewhere)",
+)
 def test_real_folders_import_or_are_refused_with_a_reason(cache, env):
     for name in REAL_SAMPLE:
         category = name.split("/")[0]
@@ -219,7 +248,9 @@ def test_cli_imports_with_json_and_shows_the_grasps(tmp_path, cache):
 
     app = build_app()
     good, bad = lid_box(tmp_path), lid_box(tmp_path, "305", limit='lower="0" upper="oops"')
-    result = CliRunner().invoke(app, ["assets", "import", str(good), str(bad), "--category", "Box", "--scale", "1", "--json"])
+    result = CliRunner().invoke(
+        app, ["assets", "import", str(good), str(bad), "--category", "Box", "--scale", "1", "--json"]
+    )
     assert result.exit_code == 0, result.output
     data = json.loads(result.output.strip().splitlines()[-1])
     assert [r["id"] for r in data["imported"]] == ["partnet:Box/101"] and data["imported"][0]["task_joint"] == "joint_0"
@@ -227,7 +258,9 @@ def test_cli_imports_with_json_and_shows_the_grasps(tmp_path, cache):
     listed = CliRunner().invoke(app, ["assets", "list", "--json"])
     assert json.loads(listed.output.strip().splitlines()[-1])["imported"] == ["partnet:Box/101"]
     out = tmp_path / "box.png"
-    shown = CliRunner().invoke(app, ["assets", "show", "partnet:Box/101", "--task", "opening", "--grasps", "--out", str(out)])
+    shown = CliRunner().invoke(
+        app, ["assets", "show", "partnet:Box/101", "--task", "opening", "--grasps", "--out", str(out)]
+    )
     assert shown.exit_code == 0, shown.output
     from PIL import Image
 
@@ -240,9 +273,14 @@ def test_a_split_file_mixes_real_and_procedural_instances(tmp_path, cache, monke
     from sim_harness.evaluate import plan_episodes
 
     import_folder(lid_box(tmp_path), "Box", scale=1.0)
-    splits = {"version": 1, "tasks": {"opening": {"train": ["laptop"], "novel": ["partnet:Box"]}},
-              "instances": {"laptop": {"train": [0, 1], "train-test": [2]},
-                            "partnet:Box": {"novel-seen": [], "novel-unseen": ["partnet:Box/101"]}}}
+    splits = {
+        "version": 1,
+        "tasks": {"opening": {"train": ["laptop"], "novel": ["partnet:Box"]}},
+        "instances": {
+            "laptop": {"train": [0, 1], "train-test": [2]},
+            "partnet:Box": {"novel-seen": [], "novel-unseen": ["partnet:Box/101"]},
+        },
+    }
     (tmp_path / "splits.json").write_text(json.dumps(splits))
     monkeypatch.setenv("BIADAPT_SPLITS", str(tmp_path / "splits.json"))
     assert {e.instance_id for e in plan_episodes("opening", "novel-unseen", 3)} == {"partnet:Box/101"}
@@ -256,7 +294,10 @@ def test_collection_on_an_imported_object_writes_its_dataset(tmp_path, cache):
     from sim_harness.collect import CollectConfig, collect
 
     import_folder(lid_box(tmp_path), "Box", scale=1.0)
-    counts = collect(CollectConfig("opening", n_interactions=2, interactions_per_state=2, instances=("partnet:Box/101",)), tmp_path / "data")
+    counts = collect(
+        CollectConfig("opening", n_interactions=2, interactions_per_state=2, instances=("partnet:Box/101",)),
+        tmp_path / "data",
+    )
     assert counts["interactions"] == 2
     rows = [json.loads(line) for line in (tmp_path / "data" / "interactions.jsonl").read_text().splitlines()]
     assert {r["instance_id"] for r in rows} == {"partnet:Box/101"} and rows[0]["category"] == "partnet:Box"
@@ -264,9 +305,9 @@ def test_collection_on_an_imported_object_writes_its_dataset(tmp_path, cache):
 
 
 def test_paper_real_config_parses_and_keeps_the_split_rule():
-    from sim_harness.assets.splits import load_splits
     from experiments.config import load_config
     from experiments.pipeline import REPO_ROOT
+    from sim_harness.assets.splits import load_splits
 
     config = load_config(REPO_ROOT / "configs" / "paper-real.json")
     splits = load_splits(REPO_ROOT / config.splits)

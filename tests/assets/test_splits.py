@@ -8,7 +8,10 @@ def test_every_task_has_its_categories():
     splits = load_splits()
     assert splits.tasks["unfolding"].train == ("scissors",) and splits.tasks["unfolding"].novel == ("pliers",)
     assert splits.tasks["opening"].train == ("laptop",) and splits.tasks["opening"].novel == ("box",)
-    assert set(splits.tasks["closing"].train) == {"laptop", "scissors"} and set(splits.tasks["closing"].novel) == {"box", "pliers"}
+    assert set(splits.tasks["closing"].train) == {"laptop", "scissors"} and set(splits.tasks["closing"].novel) == {
+        "box",
+        "pliers",
+    }
     for task in ("uncapping", "capping"):
         assert set(splits.tasks[task].train) == {"pen", "usb"} and splits.tasks[task].novel == ("marker",)
 
@@ -44,6 +47,10 @@ def test_instances_for():
 
 
 def test_inconsistent_splits_are_rejected():
-    bad = {"version": 1, "tasks": {"opening": {"train": ["laptop"], "novel": ["box"]}}, "instances": {"laptop": {"train": [0]}, "box": {"novel-seen": [1], "novel-unseen": [2]}}}
+    bad = {
+        "version": 1,
+        "tasks": {"opening": {"train": ["laptop"], "novel": ["box"]}},
+        "instances": {"laptop": {"train": [0]}, "box": {"novel-seen": [1], "novel-unseen": [2]}},
+    }
     with pytest.raises(ValueError, match="laptop"):
         parse_splits(bad)

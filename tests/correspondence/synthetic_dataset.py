@@ -17,8 +17,18 @@ def write_dataset(root, task="unfolding"):
         obs.save(root / "observations" / f"o{i}.npz")
         kp = obs.meta["keypoints_px"]
         for j, ok in enumerate([True, False, True]):
-            lines.append({"id": f"o{i}-{j}", "obs_id": f"o{i}", "task": task, "category": "syn-scissors", "instance_id": f"s-{i}",
-                          "uv1": np.round(kp["base_grip"]).astype(int).tolist(), "uv2": np.round(kp["moving_grip"]).astype(int).tolist(),
-                          "valid": True, "success": ok})
+            lines.append(
+                {
+                    "id": f"o{i}-{j}",
+                    "obs_id": f"o{i}",
+                    "task": task,
+                    "category": "syn-scissors",
+                    "instance_id": f"s-{i}",
+                    "uv1": np.round(kp["base_grip"]).astype(int).tolist(),
+                    "uv2": np.round(kp["moving_grip"]).astype(int).tolist(),
+                    "valid": True,
+                    "success": ok,
+                }
+            )
     lines.append({**lines[0], "id": "other-task", "task": "opening"})
     (root / "interactions.jsonl").write_text("\n".join(json.dumps(x) for x in lines) + "\n")

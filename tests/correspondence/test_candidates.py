@@ -11,7 +11,12 @@ from models.correspondence.mapping import match_sources, pair_distance
 from models.correspondence.supporting_set import _spread_over_images, compute_source_features
 from models.correspondence.synthetic import synthetic_observation
 
-KEYPOINT_PAIRS = (("base_tip", "moving_tip"), ("base_grip", "moving_grip"), ("base_tip", "moving_grip"), ("base_grip", "moving_tip"))
+KEYPOINT_PAIRS = (
+    ("base_tip", "moving_tip"),
+    ("base_grip", "moving_grip"),
+    ("base_tip", "moving_grip"),
+    ("base_grip", "moving_tip"),
+)
 
 
 def _sources(obs, key: str, instance: str = "") -> list[Source]:
@@ -39,7 +44,9 @@ def test_sources_of_one_image_give_one_candidate(scene):
     bb = get_backbone("geometric")
     # the defect: the k most similar sources all come from the best image
     old = match_sources(bb, target, compute_source_features(bb, sources), k=4)
-    assert {sources[m.source_index].obs_key for m in old} == {"a"} or {sources[m.source_index].obs_key for m in old} == {"b"}
+    assert {sources[m.source_index].obs_key for m in old} == {"a"} or {
+        sources[m.source_index].obs_key for m in old
+    } == {"b"}
     pairs = map_contacts(bb, target, sources, k=4, nms_radius=0.0)
     assert len(pairs) == 2 and {p.source_id.split("-")[0] for p in pairs} == {"a", "b"}
     per_instance = map_contacts(bb, target, sources, k=4, nms_radius=0.0, distinct_by="instance")
@@ -50,10 +57,15 @@ def test_sources_of_one_image_give_one_candidate(scene):
 
 def test_pairs_mapped_onto_the_same_points_are_suppressed(scene):
     target, sources = scene
-    twin = [Source(s.source_id.replace("a", "c"), s.rgb, s.depth, s.intrinsics, s.mask, s.uv1, s.uv2, obs_key="c") for s in sources[:4]]
+    twin = [
+        Source(s.source_id.replace("a", "c"), s.rgb, s.depth, s.intrinsics, s.mask, s.uv1, s.uv2, obs_key="c")
+        for s in sources[:4]
+    ]
     bb = get_backbone("geometric")
     kept = map_contacts(bb, target, sources[:4] + twin, k=8, nms_radius=0.0)
-    assert len(kept) == 2 and pair_distance(np.stack([kept[0].p1, kept[0].p2]), np.stack([kept[1].p1, kept[1].p2])) < 1e-9
+    assert (
+        len(kept) == 2 and pair_distance(np.stack([kept[0].p1, kept[0].p2]), np.stack([kept[1].p1, kept[1].p2])) < 1e-9
+    )
     assert len(map_contacts(bb, target, sources[:4] + twin, k=8, nms_radius=0.03)) == 1
 
 
@@ -66,7 +78,10 @@ def test_perturbations_stay_on_the_pairs_surface_region_and_are_seeded(scene):
         for v in variants:
             assert v.source_id == mapped.source_id
             np.testing.assert_array_equal(v.p1, target.points[v.point_index1])
-            for moved, centre, uv, mapped_uv in ((v.p1, mapped.p1, v.uv1, mapped.uv1), (v.p2, mapped.p2, v.uv2, mapped.uv2)):
+            for moved, centre, uv, mapped_uv in (
+                (v.p1, mapped.p1, v.uv1, mapped.uv1),
+                (v.p2, mapped.p2, v.uv2, mapped.uv2),
+            ):
                 assert np.linalg.norm(moved - centre) < 0.03 + 0.01  # the radius, plus snapping to the sparser cloud
                 assert target.part_mask[uv[1], uv[0]] == target.part_mask[mapped_uv[1], mapped_uv[0]], "left its part"
         assert max(pair_distance(np.stack([v.p1, v.p2]), np.stack([mapped.p1, mapped.p2])) for v in variants) > 0.002
@@ -82,8 +97,12 @@ def test_spread_counts_sources_and_distances(scene):
     spread = candidate_spread(pairs)
     xyz = np.array([[p.p1, p.p2] for p in pairs])
     d = [pair_distance(xyz[i], xyz[j]) for i in range(4) for j in range(i + 1, 4)]
-    assert spread == {"n_candidates": 4, "n_sources": 2, "median_distance_m": pytest.approx(float(np.median(d))),
-                      "min_distance_m": pytest.approx(min(d))}
+    assert spread == {
+        "n_candidates": 4,
+        "n_sources": 2,
+        "median_distance_m": pytest.approx(float(np.median(d))),
+        "min_distance_m": pytest.approx(min(d)),
+    }
     assert candidate_spread(pairs[:1])["median_distance_m"] is None
 
 

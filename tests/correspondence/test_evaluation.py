@@ -16,12 +16,22 @@ def _write_observations(root):
     for cat in ("syn-scissors", "syn-shears"):
         (root / cat).mkdir(parents=True)
         for i in range(6):  # similar viewpoints, as the harness's camera gives
-            obs = synthetic_observation(cat, angle=rng.uniform(-0.4, 0.4), opening=rng.uniform(0.3, 0.7), tilt=tuple(rng.uniform(-0.2, 0.2, 2)), seed=i)
+            obs = synthetic_observation(
+                cat,
+                angle=rng.uniform(-0.4, 0.4),
+                opening=rng.uniform(0.3, 0.7),
+                tilt=tuple(rng.uniform(-0.2, 0.2, 2)),
+                seed=i,
+            )
             obs.meta["instance_id"] = f"{cat}-{i:03d}"
             obs.save(root / cat / f"{cat}-{i}.npz")
-    splits = {"tasks": {"unfolding": {"train": ["syn-scissors"], "novel": ["syn-shears"]}},
-              "instances": {"syn-scissors": {"train": [0, 1, 2, 3], "train-test": [4, 5]},
-                            "syn-shears": {"novel-seen": [0], "novel-unseen": [1, 2, 3, 4, 5]}}}
+    splits = {
+        "tasks": {"unfolding": {"train": ["syn-scissors"], "novel": ["syn-shears"]}},
+        "instances": {
+            "syn-scissors": {"train": [0, 1, 2, 3], "train-test": [4, 5]},
+            "syn-shears": {"novel-seen": [0], "novel-unseen": [1, 2, 3, 4, 5]},
+        },
+    }
     (root / "splits.json").write_text(json.dumps(splits))
 
 
@@ -30,7 +40,9 @@ def test_geometric_beats_the_random_baseline_on_files(tmp_path):
     by_cat = load_keypoint_observations([tmp_path])
     assert {c: len(v) for c, v in by_cat.items()} == {"syn-scissors": 6, "syn-shears": 6}
     transfer, instances = load_splits(tmp_path / "splits.json")
-    result = evaluate_pck(by_cat, [get_backbone("geometric")], EvalConfig(transfer, instances, targets_per_task=5, candidates=4))
+    result = evaluate_pck(
+        by_cat, [get_backbone("geometric")], EvalConfig(transfer, instances, targets_per_task=5, candidates=4)
+    )
     fam = result["families"]["revolute"]
     assert set(fam) == {"geometric", "random", "normalized-coords"}
     assert fam["geometric"] >= fam["random"] + 0.3, fam
@@ -45,7 +57,10 @@ def test_validation_targets_are_the_novel_seen_instances(tmp_path):
     _write_observations(tmp_path)
     by_cat = load_keypoint_observations([tmp_path])
     transfer, instances = load_splits(tmp_path / "splits.json")
-    result = evaluate_pck(by_cat, [get_backbone("geometric")],
-                          EvalConfig(transfer, instances, targets_per_task=5, candidates=4, target_split="novel-seen"))
+    result = evaluate_pck(
+        by_cat,
+        [get_backbone("geometric")],
+        EvalConfig(transfer, instances, targets_per_task=5, candidates=4, target_split="novel-seen"),
+    )
     assert result["target_split"] == "novel-seen"
     assert result["n_keypoints"]["geometric"]["revolute"] == 5  # the one novel-seen instance, 5 keypoints

@@ -9,7 +9,13 @@ from biadapt.observation import Observation
 from models.correspondence import Source, get_backbone, map_contacts
 from models.correspondence.mapping import match_sources, pixel_to_point
 from models.correspondence.supporting_set import compute_source_features
-from models.correspondence.synthetic import CAM_TO_WORLD, intrinsics, observation_from_images, plane_depth, synthetic_observation
+from models.correspondence.synthetic import (
+    CAM_TO_WORLD,
+    intrinsics,
+    observation_from_images,
+    plane_depth,
+    synthetic_observation,
+)
 
 
 def _pixel_sources(obs: Observation, pixels: np.ndarray) -> list[Source]:
@@ -64,7 +70,9 @@ def test_backprojection_is_exact_on_a_depth_plane():
     normal = np.array([0.3, -0.2, 1.0]) / np.linalg.norm([0.3, -0.2, 1.0])
     depth = plane_depth(k, normal, 0.8, size)
     part = np.ones((size, size), np.uint8)
-    obs = observation_from_images(np.zeros((size, size, 3), np.uint8), depth, k, CAM_TO_WORLD, part, {}, "plane", n_points=None)
+    obs = observation_from_images(
+        np.zeros((size, size, 3), np.uint8), depth, k, CAM_TO_WORLD, part, {}, "plane", n_points=None
+    )
     rng = np.random.default_rng(0)
     for uv in rng.integers(0, size, (20, 2)):
         p, idx = pixel_to_point(obs, uv)
@@ -80,9 +88,13 @@ def test_candidate_pairs_snap_to_the_cloud_and_name_the_backbone():
     src = synthetic_observation("syn-scissors", angle=0.3)
     tgt = synthetic_observation("syn-scissors", angle=0.3, opening=0.6, seed=3)
     kp = src.meta["keypoints_px"]
-    sources = [Source.from_observation(src, np.round(kp["base_tip"]), np.round(kp["moving_tip"]), f"s{i}") for i in range(3)]
+    sources = [
+        Source.from_observation(src, np.round(kp["base_tip"]), np.round(kp["moving_tip"]), f"s{i}") for i in range(3)
+    ]
     bb = get_backbone("geometric")
-    pairs = map_contacts(bb, tgt, sources, k=2, nms_radius=0.0)  # identical sources: kept apart only without suppression
+    pairs = map_contacts(
+        bb, tgt, sources, k=2, nms_radius=0.0
+    )  # identical sources: kept apart only without suppression
     assert len(pairs) == 2 and all(p.backbone == "geometric@5" for p in pairs)
     assert len(map_contacts(bb, tgt, sources, k=2)) == 1
     for p in pairs:

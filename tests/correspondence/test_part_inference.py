@@ -23,11 +23,13 @@ def test_default_backbone_ignores_part_labels_of_its_input():
     bb = get_backbone("geometric")
     labelled = bb.describe(obs.rgb, obs.depth, obs.intrinsics, obs.part_mask)
     plain = bb.describe(obs.rgb, obs.depth, obs.intrinsics, obs.mask.astype(np.uint8))
-    for a, b in zip(labelled.variants, plain.variants):
+    for a, b in zip(labelled.variants, plain.variants, strict=True):
         np.testing.assert_array_equal(a, b)
     np.testing.assert_array_equal(labelled.descriptors, plain.descriptors)
     oracle = get_backbone("geometric-gtparts", part_scale=0.3)  # the one-hot part cue of the old default
-    assert not np.array_equal(oracle.describe(obs.rgb, obs.depth, obs.intrinsics, obs.part_mask).variants[0], plain.variants[0])
+    assert not np.array_equal(
+        oracle.describe(obs.rgb, obs.depth, obs.intrinsics, obs.part_mask).variants[0], plain.variants[0]
+    )
 
 
 def test_colour_segments_recover_two_differently_coloured_parts():
@@ -37,8 +39,13 @@ def test_colour_segments_recover_two_differently_coloured_parts():
     truth = _grid_labels(obs, geometry)
     agreement = max(np.mean(geometry.parts == truth), np.mean(geometry.parts == 3 - truth))
     assert agreement > 0.95
-    assert set(np.unique(get_backbone("geometric", part_inference="none")._geometry(
-        obs.rgb, obs.depth, obs.intrinsics, obs.mask.astype(np.uint8)).parts)) == {1}
+    assert set(
+        np.unique(
+            get_backbone("geometric", part_inference="none")
+            ._geometry(obs.rgb, obs.depth, obs.intrinsics, obs.mask.astype(np.uint8))
+            .parts
+        )
+    ) == {1}
 
 
 def test_the_oracle_refuses_a_robot_view_target():

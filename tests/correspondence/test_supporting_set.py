@@ -10,6 +10,7 @@ import pytest
 from biadapt.observation import Observation
 from models.correspondence import SupportingSet, candidate_spread, get_backbone, map_contacts
 from models.correspondence.synthetic import synthetic_observation
+
 from synthetic_dataset import write_dataset
 
 

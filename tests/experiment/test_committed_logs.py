@@ -16,8 +16,14 @@ from experiments.pipeline import EpisodeLog, Experiment
 from sim_harness.jsonl import append_json_lines, compress_json_lines, read_json_lines
 
 REPO = Path(__file__).resolve().parents[2]
-CONFIG = {"name": "tiny", "tasks": ["uncapping"], "table1": ["heuristic"], "table2": [], "budgets": [],
-          "eval": {"episodes": 12, "efficiency_episodes": 1}}
+CONFIG = {
+    "name": "tiny",
+    "tasks": ["uncapping"],
+    "table1": ["heuristic"],
+    "table2": [],
+    "budgets": [],
+    "eval": {"episodes": 12, "efficiency_episodes": 1},
+}
 
 
 def _finished_run(tmp_path) -> tuple[Experiment, Path]:
@@ -30,9 +36,19 @@ def _finished_run(tmp_path) -> tuple[Experiment, Path]:
     log = EpisodeLog(exp.episode_path(table1_cell("heuristic", "uncapping", 50)))
     for i in range(12):
         success = i % 3 != 0
-        log.append({"index": i, "instance_id": f"marker-{i % 3}", "seed": 100 + i, "success": success, "raw_success": success,
-                    "valid": i != 5, "invalid_reason": "palm_collision" if i == 5 else None,
-                    "object_shift": 0.01 if success else 0.07, "tilt_deg": 0.0})
+        log.append(
+            {
+                "index": i,
+                "instance_id": f"marker-{i % 3}",
+                "seed": 100 + i,
+                "success": success,
+                "raw_success": success,
+                "valid": i != 5,
+                "invalid_reason": "palm_collision" if i == 5 else None,
+                "object_shift": 0.01 if success else 0.07,
+                "tilt_deg": 0.0,
+            }
+        )
     loop = exp.dir / "adapt" / "mapped" / "uncapping"
     loop.mkdir(parents=True)
     append_json_lines(loop / "interactions.jsonl", [{"index": i, "success": i == 1} for i in range(3)])
@@ -44,8 +60,13 @@ def _finished_run(tmp_path) -> tuple[Experiment, Path]:
 
 
 def _export(run: Path, out: Path) -> None:
-    subprocess.run([sys.executable, str(REPO / "scripts" / "export_run.py"), str(run), str(out)], check=True, cwd=REPO,
-                   capture_output=True, env={**os.environ, "PYTHONPATH": str(REPO)})
+    subprocess.run(
+        [sys.executable, str(REPO / "scripts" / "export_run.py"), str(run), str(out)],
+        check=True,
+        cwd=REPO,
+        capture_output=True,
+        env={**os.environ, "PYTHONPATH": str(REPO)},
+    )
 
 
 def test_an_exported_run_holds_compressed_logs_and_reports_as_the_live_run(tmp_path):
@@ -54,7 +75,10 @@ def test_an_exported_run_holds_compressed_logs_and_reports_as_the_live_run(tmp_p
     _export(live.dir, out)
     key = table1_cell("heuristic", "uncapping", 50).key
     assert sorted(p.name for p in (out / "episodes").iterdir()) == [f"{key}.jsonl.gz"]
-    assert sorted(p.name for p in (out / "adapt" / "mapped" / "uncapping").iterdir()) == ["interactions.jsonl.gz", "summary.json"]
+    assert sorted(p.name for p in (out / "adapt" / "mapped" / "uncapping").iterdir()) == [
+        "interactions.jsonl.gz",
+        "summary.json",
+    ]
     cell = table1_cell("heuristic", "uncapping", 50)
     assert read_json_lines(out / "episodes" / f"{key}.jsonl") == read_json_lines(live.episode_path(cell))
 
@@ -65,7 +89,9 @@ def test_an_exported_run_holds_compressed_logs_and_reports_as_the_live_run(tmp_p
 
     first = {p.name: p.read_bytes() for p in (out / "episodes").iterdir()}
     _export(live.dir, tmp_path / "again")
-    assert {p.name: p.read_bytes() for p in (tmp_path / "again" / "episodes").iterdir()} == first  # a re-export changes no byte
+    assert {
+        p.name: p.read_bytes() for p in (tmp_path / "again" / "episodes").iterdir()
+    } == first  # a re-export changes no byte
 
 
 def test_a_compressed_log_reads_as_its_plain_rows_and_is_never_extended(tmp_path):

@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 from experiments.adaptation import AdaptConfig, choose_action, plan_interactions
-from sim_harness.assets.splits import instances_for
 from experiments.cells import Cell, adaptations_needed, planned_cells, version_for
-from sim_harness.evaluate import Episode
 from experiments.config import ExperimentConfig, load_config
+from sim_harness.assets.splits import instances_for
+from sim_harness.evaluate import Episode
 
 CONFIGS = Path(__file__).resolve().parents[2] / "configs"
 
@@ -67,13 +67,19 @@ def test_cells_are_shared_and_sized_by_their_largest_use():
     assert Cell("dualafford", "base", 0, "closing", "novel-unseen") in cells
     curve = {(b, "all") for b in (1, 3, 5, 10, 20, 50)}
     # the ablation rows adapt only the weights, or only the sources, at the table's budget
-    assert adaptations_needed(config) == {("mapped", "closing"): curve | {(50, "weights"), (50, "sources")},
-                                          ("affordance", "closing"): curve}
-    assert version_for(Cell("ours", "mapped-sources", 50, "closing", "novel-unseen"), Episode(0, "box-0", "closing", 0)) == \
-        "mapped-closing-b50-sources"
+    assert adaptations_needed(config) == {
+        ("mapped", "closing"): curve | {(50, "weights"), (50, "sources")},
+        ("affordance", "closing"): curve,
+    }
+    assert (
+        version_for(Cell("ours", "mapped-sources", 50, "closing", "novel-unseen"), Episode(0, "box-0", "closing", 0))
+        == "mapped-closing-b50-sources"
+    )
     with pytest.raises(ValueError, match="add_sources"):
         ExperimentConfig(name="t", adapt=AdaptConfig(add_sources=False))
-    assert "ours-wo-ft" not in planned_keys(ExperimentConfig(name="t", table2=("ours", "ours-wo-fa"), adapt=AdaptConfig(add_sources=False)))
+    assert "ours-wo-ft" not in planned_keys(
+        ExperimentConfig(name="t", table2=("ours", "ours-wo-fa"), adapt=AdaptConfig(add_sources=False))
+    )
 
 
 def test_interaction_plan_cycles_over_seen_instances_only():
@@ -121,8 +127,10 @@ def test_harness_side_never_imports_torch():
     import subprocess
     import sys
 
-    code = ("import sys, experiments.cli, experiments.pipeline, experiments.replicates, experiments.report, "
-            "experiments.adaptation, sim_harness.cli, sim_harness.env; sys.exit('torch' in sys.modules)")
+    code = (
+        "import sys, experiments.cli, experiments.pipeline, experiments.replicates, experiments.report, "
+        "experiments.adaptation, sim_harness.cli, sim_harness.env; sys.exit('torch' in sys.modules)"
+    )
     assert subprocess.run([sys.executable, "-c", code]).returncode == 0
 
 
@@ -150,7 +158,9 @@ def test_a_run_folder_is_not_resumed_on_another_harness(tmp_path):
     claim_run_dir(tmp_path / "new", config)  # resumes
     assert json.loads((tmp_path / "new" / "harness.json").read_text()) == {"version": HARNESS_VERSION}
     (tmp_path / "new" / "harness.json").write_text(json.dumps({"version": HARNESS_VERSION - 1}))
-    with pytest.raises(ValueError, match=f"started on harness {HARNESS_VERSION - 1}, this code is harness {HARNESS_VERSION}"):
+    with pytest.raises(
+        ValueError, match=f"started on harness {HARNESS_VERSION - 1}, this code is harness {HARNESS_VERSION}"
+    ):
         claim_run_dir(tmp_path / "new", config)
     (tmp_path / "new" / "harness.json").unlink()
     with pytest.raises(ValueError, match=f"started on harness 1, this code is harness {HARNESS_VERSION}"):

@@ -17,8 +17,14 @@ pytest.importorskip("imageio")
 
 
 def test_the_evaluation_stage_records_every_kth_episode_and_the_report_links_them(tmp_path):
-    config = ExperimentConfig(name="filmed", tasks=("uncapping",), table1=("heuristic",), table2=(), budgets=(),
-                              eval=EvalSettings(episodes=2, efficiency_episodes=1, record_every=2))
+    config = ExperimentConfig(
+        name="filmed",
+        tasks=("uncapping",),
+        table1=("heuristic",),
+        table2=(),
+        budgets=(),
+        eval=EvalSettings(episodes=2, efficiency_episodes=1, record_every=2),
+    )
     exp = Experiment(config, tmp_path / "run")
     exp.run()
     cell = table1_cell("heuristic", "uncapping", config.adapt.budget)
@@ -37,8 +43,9 @@ def ours_run(tmp_path):
     from sim_harness.env import BimanualEnv, EnvConfig
     from sim_harness.evaluate import PolicySpec, build_policy, plan_episodes, run_episode
 
-    config = ExperimentConfig(name="gallery", tasks=("uncapping",), table1=("ours",), table2=(), budgets=(),
-                              eval=EvalSettings(episodes=4))
+    config = ExperimentConfig(
+        name="gallery", tasks=("uncapping",), table1=("ours",), table2=(), budgets=(), eval=EvalSettings(episodes=4)
+    )
     exp = Experiment(config, tmp_path / "run")
     cell = table1_cell("ours", "uncapping", config.adapt.budget)
     env, policy = BimanualEnv(EnvConfig(render=False)), build_policy(PolicySpec("heuristic"))

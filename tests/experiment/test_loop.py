@@ -29,15 +29,24 @@ def base_version_active_after(served):
 
 def test_loop_adapts_and_evaluates(served, env, tmp_path):
     url, token = served
-    config = AdaptConfig(budget=3, temperature=0.5, top_k=8, k_candidates=2, perturbations=1, orientations=2, n_samples=4, steps=2)
+    config = AdaptConfig(
+        budget=3, temperature=0.5, top_k=8, k_candidates=2, perturbations=1, orientations=2, n_samples=4, steps=2
+    )
     summary = run_adapt(url, token, TASK, CATEGORY, "mapped", config, tmp_path / "loop", episodes=2)
 
     rows = [json.loads(line) for line in (tmp_path / "loop" / "interactions.jsonl").read_text().splitlines()]
     assert [r["index"] for r in rows] == [0, 1, 2]
-    assert all(r["instance_id"].startswith("marker-") and r["version"] == "local-0" and 0 <= r["rank"] < r["n_actions"] for r in rows)
+    assert all(
+        r["instance_id"].startswith("marker-") and r["version"] == "local-0" and 0 <= r["rank"] < r["n_actions"]
+        for r in rows
+    )
     assert all(r["n_actions"] <= 8 and r["perturbation"] in (0, 1) and r["source_id"] for r in rows)
     written = json.loads((tmp_path / "loop" / "summary.json").read_text())
-    assert written == summary["exploration"] and written["n"] == 3 and written["explored"] == sum(r["rank"] > 0 for r in rows)
+    assert (
+        written == summary["exploration"]
+        and written["n"] == 3
+        and written["explored"] == sum(r["rank"] > 0 for r in rows)
+    )
     assert len(list((tmp_path / "loop" / "points").glob("*.npz"))) == 3
     assert summary["base"] == "local-0" and summary["adapted"] == "mapped-uncapping-marker-b3"
     assert summary["active"] == summary["adapted"]  # the active version changed

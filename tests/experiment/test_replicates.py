@@ -22,8 +22,19 @@ def test_seed_config_drives_every_stage_and_the_loop():
 
 def test_two_seeds_pool_their_episodes_and_keep_each_seeds_rate(tmp_path):
     path = tmp_path / "replicated.json"
-    path.write_text(json.dumps({"name": "replicated", "tasks": ["uncapping"], "seeds": [0, 1], "table1": ["heuristic"],
-                                "table2": [], "budgets": [], "eval": {"episodes": EPISODES, "efficiency_episodes": 1}}))
+    path.write_text(
+        json.dumps(
+            {
+                "name": "replicated",
+                "tasks": ["uncapping"],
+                "seeds": [0, 1],
+                "table1": ["heuristic"],
+                "table2": [],
+                "budgets": [],
+                "eval": {"episodes": EPISODES, "efficiency_episodes": 1},
+            }
+        )
+    )
     run_dir = tmp_path / "run"
     summary = Replicates(load_config(path), run_dir).run()
 

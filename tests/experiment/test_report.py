@@ -34,12 +34,16 @@ def _curve_run(tmp_path, successes_per_budget: dict[int, list[int]], relabelled_
 
     budgets = tuple(successes_per_budget)
     n = len(successes_per_budget[budgets[0]])
-    config = ExperimentConfig(name="curve", tasks=("unfolding",), budgets=budgets, eval=EvalSettings(efficiency_episodes=n))
+    config = ExperimentConfig(
+        name="curve", tasks=("unfolding",), budgets=budgets, eval=EvalSettings(efficiency_episodes=n)
+    )
     exp = Experiment(config, tmp_path)
     for budget, successes in successes_per_budget.items():
         log = EpisodeLog(exp.episode_path(efficiency_cell("ours", "unfolding", budget)))
         for i, s in enumerate(successes):
-            log.append({"index": i, "success": bool(s), "raw_success": bool(s) or budget == relabelled_at, "valid": True})
+            log.append(
+                {"index": i, "success": bool(s), "raw_success": bool(s) or budget == relabelled_at, "valid": True}
+            )
     return exp
 
 
@@ -54,7 +58,9 @@ def test_efficiency_steps_pair_each_budget_with_the_one_before_and_the_last_with
     summaries = {"table1": {}, "table2": {}}
     assert goals(summaries, ("unfolding",), [], efficiency_steps(rising)) == {"efficiency_rises": {"unfolding": True}}
 
-    dipping = _curve_run(tmp_path / "dipping", {0: [1] * 8 + [0] * 12, 1: [0] * 20, 3: [1] * 12 + [0] * 8}, relabelled_at=1)
+    dipping = _curve_run(
+        tmp_path / "dipping", {0: [1] * 8 + [0] * 12, 1: [0] * 20, 3: [1] * 12 + [0] * 8}, relabelled_at=1
+    )
     assert efficiency_steps(dipping)["unfolding"]["steps"][0]["losses"] == 8  # a significant dip (p = 0.008)
     dip = cell_summary(dipping.cell_results(efficiency_cell("ours", "unfolding", 1), 20))
     assert (dip["successes"], dip["relabelled"]) == (0, 20)  # every failure there was two hands one hand could replace
@@ -67,12 +73,18 @@ def test_adaptation_goals_need_the_gain_and_a_significant_paired_test():
     def row(a, b, task, difference, p):
         return {"a": a, "b": b, "split": "novel-unseen", "task": task, "difference": difference, "p": p}
 
-    paired = [row("ours", "ours-wo-fa", "unfolding", 12.0, 0.01), row("ours", "ours-wo-fa", "capping", 12.0, 0.2),
-              row("ours-wo-fa", "ours-wo-at", "unfolding", -5.0, 0.01), row("ours-wo-fa", "ours-wo-at", "capping", 3.0, 0.04),
-              row("ours", "ours-wo-fa", "unfolding", 30.0, 0.0) | {"split": "novel-seen"}]
+    paired = [
+        row("ours", "ours-wo-fa", "unfolding", 12.0, 0.01),
+        row("ours", "ours-wo-fa", "capping", 12.0, 0.2),
+        row("ours-wo-fa", "ours-wo-at", "unfolding", -5.0, 0.01),
+        row("ours-wo-fa", "ours-wo-at", "capping", 3.0, 0.04),
+        row("ours", "ours-wo-fa", "unfolding", 30.0, 0.0) | {"split": "novel-seen"},
+    ]
     checks = goals({"table1": {}, "table2": {}}, ("unfolding", "capping"), paired, {})
-    assert checks == {"adaptation_gain_10_points_unseen": {"unfolding": True, "capping": False},
-                      "wo_fa_above_wo_at_unseen": {"unfolding": False, "capping": True}}
+    assert checks == {
+        "adaptation_gain_10_points_unseen": {"unfolding": True, "capping": False},
+        "wo_fa_above_wo_at_unseen": {"unfolding": False, "capping": True},
+    }
 
 
 def test_against_paper_tests_our_successes_against_the_papers_rate():
@@ -80,8 +92,12 @@ def test_against_paper_tests_our_successes_against_the_papers_rate():
 
     from experiments.report import against_paper, cell_summary
 
-    rows = [{"success": i < 67, "raw_success": i < 67, "valid": True} for i in range(100)]  # Ours opening: the paper's 67
-    low = [{"success": i < 10, "raw_success": i < 10, "valid": True} for i in range(100)]  # DualAfford opening: 10 vs 21.9
+    rows = [
+        {"success": i < 67, "raw_success": i < 67, "valid": True} for i in range(100)
+    ]  # Ours opening: the paper's 67
+    low = [
+        {"success": i < 10, "raw_success": i < 10, "valid": True} for i in range(100)
+    ]  # DualAfford opening: 10 vs 21.9
     summaries = {"table1": {"ours": {"opening": cell_summary(rows)}, "dualafford": {"opening": cell_summary(low)}}}
     ours, dualafford = against_paper(summaries, ("opening",))
     assert (ours["method"], ours["paper"], ours["difference"]) == ("ours", 67.0, 0.0) and ours["p"] > 0.9
@@ -103,11 +119,33 @@ def test_interval_error_bars_are_never_negative_where_a_wilson_bound_rounds_past
 def test_outcome_counts_say_what_each_episode_ended_in():
     from experiments.report import outcome_counts
 
-    base = {"success": False, "raw_success": False, "valid": True, "invalid_reason": None, "object_shift": 0.0, "tilt_deg": 0.0}
-    rows = [base | {"success": True, "raw_success": True}, base | {"raw_success": True}, base | {"object_shift": 0.06},
-            base | {"tilt_deg": 40.0}, base, base | {"valid": False, "invalid_reason": "hands_collide"},
-            base | {"object_shift": 0.049}]
-    assert outcome_counts(rows) == {"success": 1, "relabelled": 1, "dragged": 1, "tilted": 1, "short": 2, "hands_collide": 1}
+    base = {
+        "success": False,
+        "raw_success": False,
+        "valid": True,
+        "invalid_reason": None,
+        "object_shift": 0.0,
+        "tilt_deg": 0.0,
+    }
+    rows = [
+        base | {"success": True, "raw_success": True},
+        base | {"raw_success": True},
+        base | {"object_shift": 0.06},
+        base | {"tilt_deg": 40.0},
+        base,
+        base | {"valid": False, "invalid_reason": "hands_collide"},
+        base | {"object_shift": 0.049},
+    ]
+    assert outcome_counts(rows) == {
+        "success": 1,
+        "relabelled": 1,
+        "dragged": 1,
+        "tilted": 1,
+        "short": 2,
+        "hands_collide": 1,
+    }
+
+
 def test_each_efficiency_point_counts_its_outcomes_and_the_report_tabulates_ours(tmp_path):
     """A dip made of drags shows as drags in the report, not as a bare lower rate."""
     from experiments.cells import efficiency_cell
@@ -115,10 +153,23 @@ def test_each_efficiency_point_counts_its_outcomes_and_the_report_tabulates_ours
     from experiments.pipeline import EpisodeLog, Experiment
     from experiments.report import collect_summaries, efficiency_steps, markdown
 
-    config = ExperimentConfig(name="curve", tasks=("unfolding",), table1=(), table2=(), budgets=(0, 1),
-                              eval=EvalSettings(efficiency_episodes=4))
+    config = ExperimentConfig(
+        name="curve",
+        tasks=("unfolding",),
+        table1=(),
+        table2=(),
+        budgets=(0, 1),
+        eval=EvalSettings(efficiency_episodes=4),
+    )
     exp = Experiment(config, tmp_path)
-    row = {"success": False, "raw_success": False, "valid": True, "invalid_reason": None, "object_shift": 0.0, "tilt_deg": 0.0}
+    row = {
+        "success": False,
+        "raw_success": False,
+        "valid": True,
+        "invalid_reason": None,
+        "object_shift": 0.0,
+        "tilt_deg": 0.0,
+    }
     won = {"success": True, "raw_success": True}
     ends = {0: [won] * 3 + [{}], 1: [won] + [{"object_shift": 0.08}] * 3}  # b = 1 dips by dragging
     for method in ("ours", "dualafford"):

@@ -26,8 +26,18 @@ def _experiment(config, run_dir):
 
 def test_killed_run_resumes_without_losing_or_repeating_episodes(tmp_path):
     config = tmp_path / "heuristic.json"
-    config.write_text(json.dumps({"name": "resume", "tasks": ["uncapping"], "table1": ["heuristic"], "table2": [], "budgets": [],
-                                  "eval": {"episodes": EPISODES, "efficiency_episodes": 1}}))
+    config.write_text(
+        json.dumps(
+            {
+                "name": "resume",
+                "tasks": ["uncapping"],
+                "table1": ["heuristic"],
+                "table2": [],
+                "budgets": [],
+                "eval": {"episodes": EPISODES, "efficiency_episodes": 1},
+            }
+        )
+    )
     run_dir = tmp_path / "run"
     log = run_dir / "episodes" / "heuristic.none-b0.uncapping.novel-unseen.jsonl"
     process = subprocess.Popen(_experiment(config, run_dir), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -60,12 +70,26 @@ def test_killed_run_resumes_without_losing_or_repeating_episodes(tmp_path):
 
 def test_stop_after_runs_the_stages_up_to_it_and_writes_no_report(tmp_path):
     config = tmp_path / "heuristic.json"
-    config.write_text(json.dumps({"name": "partial", "tasks": ["uncapping"], "table1": ["heuristic"], "table2": [], "budgets": [],
-                                  "eval": {"episodes": 2, "efficiency_episodes": 1}}))
+    config.write_text(
+        json.dumps(
+            {
+                "name": "partial",
+                "tasks": ["uncapping"],
+                "table1": ["heuristic"],
+                "table2": [],
+                "budgets": [],
+                "eval": {"episodes": 2, "efficiency_episodes": 1},
+            }
+        )
+    )
     run_dir = tmp_path / "run"
-    wrong = subprocess.run([*_experiment(config, run_dir), "--stop-after", "training"], capture_output=True, text=True, timeout=120)
+    wrong = subprocess.run(
+        [*_experiment(config, run_dir), "--stop-after", "training"], capture_output=True, text=True, timeout=120
+    )
     assert wrong.returncode == 2 and "supporting-set" in wrong.stderr and not run_dir.exists()
-    done = subprocess.run([*_experiment(config, run_dir), "--stop-after", "assets"], capture_output=True, text=True, timeout=300)
+    done = subprocess.run(
+        [*_experiment(config, run_dir), "--stop-after", "assets"], capture_output=True, text=True, timeout=300
+    )
     assert done.returncode == 0, done.stderr[-2000:]
     assert sorted(p.name for p in (run_dir / "stages").iterdir()) == ["assets.done"]
     assert not (run_dir / "episodes").exists() and not (run_dir / "results").exists()

@@ -13,7 +13,11 @@ def _option_defaults(command) -> dict:
 
 
 def _signature_defaults(fn) -> dict:
-    return {name: p.default for name, p in inspect.signature(fn).parameters.items() if p.default is not inspect.Parameter.empty}
+    return {
+        name: p.default
+        for name, p in inspect.signature(fn).parameters.items()
+        if p.default is not inspect.Parameter.empty
+    }
 
 
 def test_training_settings_agree():
@@ -26,7 +30,9 @@ def test_training_settings_agree():
     options = _option_defaults(train_cmd)
     assert {k: options[k] for k in declared} == declared, "`biadapt train` options"
     model_side = dataclasses.asdict(TrainConfig())
-    assert {k: model_side[k] for k in declared if k in model_side} == {k: v for k, v in declared.items() if k in model_side}
+    assert {k: model_side[k] for k in declared if k in model_side} == {
+        k: v for k, v in declared.items() if k in model_side
+    }
 
 
 def test_collection_settings_agree():
@@ -37,8 +43,11 @@ def test_collection_settings_agree():
     assert CollectConfig(task="opening").n_interactions == declared.n_interactions
     assert CollectConfig(task="opening").interactions_per_state == declared.interactions_per_state
     options = _option_defaults(collect_command)
-    assert (options["n"], options["per_state"], options["workers"]) == (declared.n_interactions, declared.interactions_per_state,
-                                                                         declared.workers)
+    assert (options["n"], options["per_state"], options["workers"]) == (
+        declared.n_interactions,
+        declared.interactions_per_state,
+        declared.workers,
+    )
 
 
 def test_finetuning_settings_agree():

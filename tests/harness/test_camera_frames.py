@@ -9,10 +9,10 @@ import pytest
 from typer.testing import CliRunner
 
 pytest.importorskip("open3d")
-from PIL import Image  # noqa: E402
+from PIL import Image
 
-from biadapt.cli import build_app  # noqa: E402
-from biadapt.observation import Observation  # noqa: E402
+from biadapt.cli import build_app
+from biadapt.observation import Observation
 
 
 def write_frame(observation, folder):
@@ -30,9 +30,24 @@ def test_a_rendered_frame_round_trips_through_observe_and_propose(env, tiny_serv
     rendered, _ = env.reset(seed=11, options={"object": "pen-2", "task": "uncapping"})
     files = write_frame(rendered, tmp_path / "frame")
     runner = CliRunner()
-    result = runner.invoke(build_app(), ["observe", "--rgb", files["rgb.png"], "--depth", files["depth.png"], "--intrinsics",
-                                         files["K.json"], "--extrinsics", files["cam_to_world.txt"], "--mask", files["mask.png"],
-                                         "--out", str(tmp_path / "obs.npz")])
+    result = runner.invoke(
+        build_app(),
+        [
+            "observe",
+            "--rgb",
+            files["rgb.png"],
+            "--depth",
+            files["depth.png"],
+            "--intrinsics",
+            files["K.json"],
+            "--extrinsics",
+            files["cam_to_world.txt"],
+            "--mask",
+            files["mask.png"],
+            "--out",
+            str(tmp_path / "obs.npz"),
+        ],
+    )
     assert result.exit_code == 0, result.output
     observed = Observation.load(tmp_path / "obs.npz")
     assert not observed.has_ground_truth and observed.points.shape == (8192, 3)
@@ -45,15 +60,44 @@ def test_a_rendered_frame_round_trips_through_observe_and_propose(env, tiny_serv
     agreement = np.sum(observed.point_normals[::16] * rendered.point_normals[nearest], axis=1)
     assert np.median(agreement) > 0.9
 
-    bad = runner.invoke(build_app(), ["observe", "--rgb", files["rgb.png"], "--depth", files["depth.png"], "--intrinsics",
-                                      files["cam_to_world.txt"], "--extrinsics", files["cam_to_world.txt"], "--mask",
-                                      files["mask.png"], "--out", str(tmp_path / "bad.npz")])
+    bad = runner.invoke(
+        build_app(),
+        [
+            "observe",
+            "--rgb",
+            files["rgb.png"],
+            "--depth",
+            files["depth.png"],
+            "--intrinsics",
+            files["cam_to_world.txt"],
+            "--extrinsics",
+            files["cam_to_world.txt"],
+            "--mask",
+            files["mask.png"],
+            "--out",
+            str(tmp_path / "bad.npz"),
+        ],
+    )
     assert bad.exit_code == 2 and "--intrinsics" in bad.output
 
     with tiny_server(tmp_path / "served") as (url, token):
-        shown = runner.invoke(build_app(), ["propose", "--observation", str(tmp_path / "obs.npz"), "--server", url,
-                                            "--token", token, "--task", "uncapping", "--show", str(tmp_path / "propose.png"),
-                                            "--json"])
+        shown = runner.invoke(
+            build_app(),
+            [
+                "propose",
+                "--observation",
+                str(tmp_path / "obs.npz"),
+                "--server",
+                url,
+                "--token",
+                token,
+                "--task",
+                "uncapping",
+                "--show",
+                str(tmp_path / "propose.png"),
+                "--json",
+            ],
+        )
     assert shown.exit_code == 0, shown.output
     best = json.loads(shown.stdout.strip().splitlines()[-1])
     for key in ("p1", "p2"):  # contacts lie on the observed cloud

@@ -20,14 +20,26 @@ import pytest
 from biadapt.rotations import gripper_rotation
 from sim_harness.assets.asset import JointInfo
 from sim_harness.gripper import TCP_OFFSET
-from sim_harness.primitive import (TOUCH_DISTANCE, GripperAction, PrimitiveConfig, TrialOutcome, _HandPlan, approach_gap,
-                                   contact_is_early, steps_per_240hz_step)
+from sim_harness.primitive import (
+    TOUCH_DISTANCE,
+    GripperAction,
+    PrimitiveConfig,
+    TrialOutcome,
+    _HandPlan,
+    approach_gap,
+    contact_is_early,
+    steps_per_240hz_step,
+)
 from sim_harness.tasks import TASK_REGISTRY, SuccessCriteria, get_sim_task
 
 REVOLUTE = ("unfolding", "opening", "closing")
 PRISMATIC = ("uncapping", "capping")
-HINGE = JointInfo("hinge", "revolute", [0.0, 0.0, 1.0], [0.0, 0.0, 0.0], lower=-0.5, upper=1.5, friction=0.6, damping=2.4)  # range 2 rad
-SLIDER = JointInfo("slider", "prismatic", [1.0, 0.0, 0.0], [0.0, 0.0, 0.0], lower=0.0, upper=0.2, friction=0.6, damping=60.0)
+HINGE = JointInfo(
+    "hinge", "revolute", [0.0, 0.0, 1.0], [0.0, 0.0, 0.0], lower=-0.5, upper=1.5, friction=0.6, damping=2.4
+)  # range 2 rad
+SLIDER = JointInfo(
+    "slider", "prismatic", [1.0, 0.0, 0.0], [0.0, 0.0, 0.0], lower=0.0, upper=0.2, friction=0.6, damping=60.0
+)
 
 
 def test_the_criteria_are_the_papers_and_ours():
@@ -36,7 +48,9 @@ def test_the_criteria_are_the_papers_and_ours():
     assert criteria.prismatic_distance == 0.05  # paper, Task Formulation: "separated or drawn ... by over 0.05 m"
     assert criteria.max_tilt_deg == 30.0  # ours: the number for the paper's "does not fall or flip"
     assert criteria.max_object_shift == 0.05  # ours: half of each hand's 0.10 m pull (README, Departures)
-    assert {name: task.criteria for name, task in TASK_REGISTRY.items()} == dict.fromkeys(REVOLUTE + PRISMATIC, criteria)
+    assert {name: task.criteria for name, task in TASK_REGISTRY.items()} == dict.fromkeys(
+        REVOLUTE + PRISMATIC, criteria
+    )
 
 
 def test_the_primitives_margins_are_pinned():
@@ -57,8 +71,14 @@ def test_the_settings_cannot_change_under_a_running_trial():
 
 
 def _outcome(joint_delta: float, shift: float = 0.0, tilt: float = 0.0, reason: str | None = None) -> TrialOutcome:
-    return TrialOutcome(valid=reason is None, invalid_reason=reason, joint_delta=joint_delta, object_shift=shift, tilt_deg=tilt,
-                        n_contacts=2)
+    return TrialOutcome(
+        valid=reason is None,
+        invalid_reason=reason,
+        joint_delta=joint_delta,
+        object_shift=shift,
+        tilt_deg=tilt,
+        n_contacts=2,
+    )
 
 
 def _success(task: str, moved: float, **kwargs) -> bool:
@@ -96,7 +116,11 @@ def test_a_touch_4_cm_short_of_the_contact_point_is_early_and_1_5_cm_is_not():
     config = PrimitiveConfig()
     assert contact_is_early(0.04, config) and contact_is_early(0.026, config)
     assert not contact_is_early(config.contact_margin, config)  # the last 2.5 cm begin at 2.5 cm
-    assert not contact_is_early(0.015, config) and not contact_is_early(0.024, config) and not contact_is_early(-0.005, config)
+    assert (
+        not contact_is_early(0.015, config)
+        and not contact_is_early(0.024, config)
+        and not contact_is_early(-0.005, config)
+    )
 
 
 def test_the_approach_runs_from_the_standoff_to_past_the_point():

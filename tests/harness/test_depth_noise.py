@@ -60,6 +60,10 @@ def test_the_harness_observes_through_the_noise_model(env):
     u, v = noisy.point_pixels.T
     assert (noisy.depth[v, u] > 0).all()  # points come only from pixels with a reading
     # Plane-fit normals survive the noise (central differences gave a median cosine of 0.80).
-    clean_at = {tuple(p): n for p, n in zip(clean.point_pixels.tolist(), clean.point_normals)}
-    shared = [(n, clean_at[tuple(p)]) for p, n in zip(noisy.point_pixels.tolist(), noisy.point_normals) if tuple(p) in clean_at]
+    clean_at = {tuple(p): n for p, n in zip(clean.point_pixels.tolist(), clean.point_normals, strict=True)}
+    shared = [
+        (n, clean_at[tuple(p)])
+        for p, n in zip(noisy.point_pixels.tolist(), noisy.point_normals, strict=True)
+        if tuple(p) in clean_at
+    ]
     assert len(shared) > 1000 and np.median([a @ b for a, b in shared]) > 0.95

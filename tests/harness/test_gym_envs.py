@@ -36,7 +36,11 @@ def test_uncapping_passes_the_env_checker_and_scores_a_good_action():
     _, reward, terminated, truncated, info = env.step(action)
     assert (reward, terminated, truncated, info["valid"]) == (1.0, True, False, True)
     end = env.render()  # rgb_array: one frame, the end of the step (both views under a caption)
-    assert end.dtype == np.uint8 and end.shape == (CAPTION_HEIGHT + FilmSettings().view_size, 2 * FilmSettings().view_size, 3)
+    assert end.dtype == np.uint8 and end.shape == (
+        CAPTION_HEIGHT + FilmSettings().view_size,
+        2 * FilmSettings().view_size,
+        3,
+    )
     env.close()
 
 
@@ -49,12 +53,16 @@ def _oracle_episode(env) -> dict:
 def test_record_video_writes_an_episode_from_its_start_and_end(tmp_path):
     """RecordVideo keeps one frame per render (the last of a list): under rgb_array an episode
     of one step is its start and its end, each the two views under a caption."""
-    from gymnasium.wrappers import RecordVideo
     import imageio.v2 as imageio
+    from gymnasium.wrappers import RecordVideo
 
     film = FilmSettings(view_size=128)
-    env = RecordVideo(gym.make("BiAdapt/Uncapping-v0", split="train-test", render_mode="rgb_array", film=film),
-                      str(tmp_path / "videos"), episode_trigger=lambda episode: True, disable_logger=True)
+    env = RecordVideo(
+        gym.make("BiAdapt/Uncapping-v0", split="train-test", render_mode="rgb_array", film=film),
+        str(tmp_path / "videos"),
+        episode_trigger=lambda episode: True,
+        disable_logger=True,
+    )
     assert _oracle_episode(env)["success"]
     env.close()
     (video,) = (tmp_path / "videos").glob("*.mp4")
@@ -66,15 +74,20 @@ def test_record_video_writes_an_episode_from_its_start_and_end(tmp_path):
 def test_rgb_array_list_films_every_frame_of_the_step(tmp_path):
     """rgb_array_list: the start, then every frame of the interaction (a valid trial runs all
     its steps, so the count is known), which Gymnasium's save_video writes as one MP4."""
-    from gymnasium.utils.save_video import save_video
     import imageio.v2 as imageio
+    from gymnasium.utils.save_video import save_video
 
     from sim_harness.env import EnvConfig
     from sim_harness.primitive import PrimitiveConfig
 
     film = FilmSettings(frame_every=12, view_size=128, hold=3)
-    env = gym.make("BiAdapt/Uncapping-v0", split="train-test", render_mode="rgb_array_list", film=film,
-                   config=EnvConfig(dual_check=False))
+    env = gym.make(
+        "BiAdapt/Uncapping-v0",
+        split="train-test",
+        render_mode="rgb_array_list",
+        film=film,
+        config=EnvConfig(dual_check=False),
+    )
     info = _oracle_episode(env)
     assert info["valid"] and info["success"]
     frames = env.render()

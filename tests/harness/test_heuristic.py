@@ -24,11 +24,15 @@ FLOOR = {"opening": 0.05}
 def test_oracle_succeeds_on_training_categories(task):
     result = evaluate(PolicySpec("oracle"), task, "train-test", EPISODES, workers=1, seed=7)
     assert result["episodes"] == EPISODES
-    assert result["success_rate"] > FLOOR.get(task, 0.40), f"{task}: {result['successes']}/{EPISODES}, invalid {result['invalid_reasons']}"
+    assert result["success_rate"] > FLOOR.get(task, 0.40), (
+        f"{task}: {result['successes']}/{EPISODES}, invalid {result['invalid_reasons']}"
+    )
 
 
 @pytest.mark.scene
-@pytest.mark.parametrize("instance_id, task", [("scissors-1", "unfolding"), ("laptop-3", "opening"), ("marker-1", "capping")])
+@pytest.mark.parametrize(
+    "instance_id, task", [("scissors-1", "unfolding"), ("laptop-3", "opening"), ("marker-1", "capping")]
+)
 def test_heuristic_reads_part_geometry_not_the_annotated_grasps(instance_id, task):
     """Same actions with the annotations scrambled; each hand's pull moves its part the way
     the task wants, and the grasp is a clear one (the rules found a fit on this category)."""
@@ -36,16 +40,18 @@ def test_heuristic_reads_part_geometry_not_the_annotated_grasps(instance_id, tas
 
     import numpy as np
 
+    from biadapt.tasks import get_task
     from sim_harness.env import BimanualEnv, EnvConfig
     from sim_harness.heuristic import heuristic_actions, part_actions, pull_of, wanted_motion
-    from biadapt.tasks import get_task
 
     env = BimanualEnv(EnvConfig(render=False))
     env.reset(seed=3, options={"object": instance_id, "task": task})
     actions = heuristic_actions(env)
-    env.asset = dataclasses.replace(env.asset, grasps={role: dataclasses.replace(g, point=[9.0, 9.0, 9.0]) for role, g in env.asset.grasps.items()})
+    env.asset = dataclasses.replace(
+        env.asset, grasps={role: dataclasses.replace(g, point=[9.0, 9.0, 9.0]) for role, g in env.asset.grasps.items()}
+    )
     again = heuristic_actions(env)
-    for a, b in zip(actions, again):
+    for a, b in zip(actions, again, strict=True):
         assert np.allclose(a.point, b.point) and np.allclose(a.rotation, b.rotation)
     spec = get_task(task)
     frame = env.sim.joint.get_global_pose().to_transformation_matrix()
@@ -60,9 +66,28 @@ def test_heuristic_reads_part_geometry_not_the_annotated_grasps(instance_id, tas
 @pytest.mark.subprocess
 def test_eval_cli_prints_json_last(tmp_path):
     """The command's summary and rows are those of the same evaluation run in-process."""
-    out = subprocess.run([sys.executable, "-m", "biadapt.cli", "eval", "--policy", "heuristic", "--task", "capping",
-                          "--split", "novel-unseen", "--episodes", "3", "--out", str(tmp_path / "eval.json"), "--json"],
-                         capture_output=True, text=True, timeout=600)
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "biadapt.cli",
+            "eval",
+            "--policy",
+            "heuristic",
+            "--task",
+            "capping",
+            "--split",
+            "novel-unseen",
+            "--episodes",
+            "3",
+            "--out",
+            str(tmp_path / "eval.json"),
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert out.returncode == 0, out.stderr[-2000:]
     brief = json.loads(out.stdout.strip().splitlines()[-1])
     expected = evaluate(PolicySpec("heuristic"), "capping", "novel-unseen", 3)
@@ -72,14 +97,19 @@ def test_eval_cli_prints_json_last(tmp_path):
 
 
 @pytest.mark.subprocess
-@pytest.mark.parametrize("args, field", [
-    (["--policy", "foo", "--task", "unfolding"], "--policy"),
-    (["--policy", "ours", "--task", "unfolding"], "--policy"),  # neither --server nor --checkpoint
-    (["--policy", "ours", "--task", "unfolding", "--checkpoint", "/nonexistent"], "--checkpoint"),
-    (["--policy", "heuristic", "--task", "bogus"], "--task"),
-])
+@pytest.mark.parametrize(
+    "args, field",
+    [
+        (["--policy", "foo", "--task", "unfolding"], "--policy"),
+        (["--policy", "ours", "--task", "unfolding"], "--policy"),  # neither --server nor --checkpoint
+        (["--policy", "ours", "--task", "unfolding", "--checkpoint", "/nonexistent"], "--checkpoint"),
+        (["--policy", "heuristic", "--task", "bogus"], "--task"),
+    ],
+)
 def test_eval_cli_refuses_bad_input_naming_the_option(args, field):
-    out = subprocess.run([sys.executable, "-m", "biadapt.cli", "eval", *args], capture_output=True, text=True, timeout=300)
+    out = subprocess.run(
+        [sys.executable, "-m", "biadapt.cli", "eval", *args], capture_output=True, text=True, timeout=300
+    )
     assert out.returncode == 2 and field in out.stderr and "Traceback" not in out.stderr
 
 
@@ -90,8 +120,12 @@ def test_collect_refuses_to_append_another_tasks_dataset(tmp_path):
 
     collect(CollectConfig(task="uncapping", n_interactions=2, interactions_per_state=2, seed=1), tmp_path)
     before = (tmp_path / "interactions.jsonl").read_text()
-    out = subprocess.run([sys.executable, "-m", "biadapt.cli", "collect", "--task", "opening", "--out", str(tmp_path), "--n", "2"],
-                         capture_output=True, text=True, timeout=300)
+    out = subprocess.run(
+        [sys.executable, "-m", "biadapt.cli", "collect", "--task", "opening", "--out", str(tmp_path), "--n", "2"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert out.returncode == 2 and "--out" in out.stderr and "task='uncapping'" in out.stderr
     assert (tmp_path / "interactions.jsonl").read_text() == before  # nothing lost or added
 

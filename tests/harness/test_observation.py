@@ -15,7 +15,9 @@ def _distance_to_object_surface(sim, points: np.ndarray) -> np.ndarray:
     for link in sim.object.get_links():
         for shape in link.get_collision_shapes():
             pose = (link.entity_pose * shape.get_local_pose()).to_transformation_matrix()
-            mesh = trimesh.Trimesh(shape.get_vertices() * shape.get_scale(), shape.get_triangles()).apply_transform(pose)
+            mesh = trimesh.Trimesh(shape.get_vertices() * shape.get_scale(), shape.get_triangles()).apply_transform(
+                pose
+            )
             offsets = np.einsum("fk,fk->f", mesh.face_normals, mesh.triangles[:, 0])
             signed = (points @ mesh.face_normals.T - offsets).max(axis=1)
             best = np.minimum(best, np.abs(signed))
@@ -26,10 +28,14 @@ def test_backprojected_depth_lands_on_the_surface(env):
     observation, _ = env.reset(seed=2, options={"object": "scissors-1", "task": "unfolding"})
     rng = np.random.default_rng(0)
     pick = rng.choice(len(observation.points), 400, replace=False)
-    world = backproject(observation.point_pixels[pick], observation.depth, observation.intrinsics, observation.cam_to_world)
+    world = backproject(
+        observation.point_pixels[pick], observation.depth, observation.intrinsics, observation.cam_to_world
+    )
     assert np.allclose(world, observation.points[pick], atol=1e-5)
     distance = _distance_to_object_surface(env.sim, world)
-    assert np.percentile(distance, 99) < 0.002, f"99th percentile {np.percentile(distance, 99) * 1000:.2f} mm off the mesh"
+    assert np.percentile(distance, 99) < 0.002, (
+        f"99th percentile {np.percentile(distance, 99) * 1000:.2f} mm off the mesh"
+    )
 
 
 def test_observation_shapes_labels_and_keypoints(env):
@@ -76,8 +82,13 @@ def test_robot_view_drops_ground_truth_and_npz_keeps_what_there_is(tmp_path):
         assert back.has_ground_truth == obs.has_ground_truth and back.meta == obs.meta
         assert np.array_equal(back.mask, obs.mask) and back.mask.dtype == np.bool_
     # A file written before the object mask existed: its mask comes from the part mask.
-    np.savez_compressed(tmp_path / "old.npz", **{k: getattr(full, k) for k in ("rgb", "depth", "intrinsics", "cam_to_world", "part_mask",
-                                                                               "points", "point_parts")})
+    np.savez_compressed(
+        tmp_path / "old.npz",
+        **{
+            k: getattr(full, k)
+            for k in ("rgb", "depth", "intrinsics", "cam_to_world", "part_mask", "points", "point_parts")
+        },
+    )
     old = Observation.load(tmp_path / "old.npz")
     assert np.array_equal(old.mask, full.part_mask > 0) and old.meta is None
 

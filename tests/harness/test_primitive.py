@@ -71,7 +71,9 @@ def test_fingers_driven_through_the_object_is_penetration():
     7 cm into the object sink into it (at the harness's converged 100 / 20 the contact holds)."""
     from sim_harness.scene import PhysicsConfig
 
-    env = BimanualEnv(EnvConfig(dual_check=False, physics=PhysicsConfig(solver_position_iterations=10, solver_velocity_iterations=1)))
+    env = BimanualEnv(
+        EnvConfig(dual_check=False, physics=PhysicsConfig(solver_position_iterations=10, solver_velocity_iterations=1))
+    )
     env.reset(seed=0, options={"object": "scissors-1", "task": "closing"})
     first, _ = oracle_actions(env)
     assert env.step((first, None))[4]["valid"]
@@ -107,7 +109,7 @@ def test_pull_keeps_orientation():
     _reset(env)
     actions = oracle_actions(env)
     env.step(actions)
-    for hand, action in zip(env.sim.hands, actions):
+    for hand, action in zip(env.sim.hands, actions, strict=True):
         rotation = hand.palm.entity_pose.to_transformation_matrix()[:3, :3]
         angle = np.degrees(np.arccos(np.clip((np.trace(rotation.T @ action.rotation) - 1) / 2, -1, 1)))
         assert angle < 10, f"{hand.name} turned {angle:.1f} deg while pulling"

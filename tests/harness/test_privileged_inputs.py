@@ -30,8 +30,24 @@ from sim_harness.remote_policy import LEARNED_POLICIES
 
 TASK = "uncapping"
 SPLIT, EPISODES = "novel-unseen", 2
-PRIVILEGED_KEYS = {"part_mask", "point_parts", "parts", "meta", "category", "instance", "instance_id", "joint", "joint_q",
-                   "joint_value", "keypoints", "keypoints_px", "keypoints_world", "grasps", "pose", "camera"}
+PRIVILEGED_KEYS = {
+    "part_mask",
+    "point_parts",
+    "parts",
+    "meta",
+    "category",
+    "instance",
+    "instance_id",
+    "joint",
+    "joint_q",
+    "joint_value",
+    "keypoints",
+    "keypoints_px",
+    "keypoints_world",
+    "grasps",
+    "pose",
+    "camera",
+}
 
 
 class RecordingProxy:
@@ -47,8 +63,9 @@ class RecordingProxy:
                 headers = {k: v for k, v in self.headers.items() if k.lower() in ("authorization", "content-type")}
                 answer = httpx.request(self.command, upstream + self.path, content=body, headers=headers, timeout=120)
                 is_json = answer.headers.get("content-type", "").startswith("application/json")
-                proxy.requests.append((self.command, self.path, json.loads(body) if body else None,
-                                       answer.json() if is_json else None))
+                proxy.requests.append(
+                    (self.command, self.path, json.loads(body) if body else None, answer.json() if is_json else None)
+                )
                 self.send_response(answer.status_code)
                 self.send_header("Content-Type", answer.headers.get("content-type", "application/json"))
                 self.send_header("Content-Length", str(len(answer.content)))
@@ -64,7 +81,7 @@ class RecordingProxy:
         self.url = f"http://127.0.0.1:{self.server.server_address[1]}"
         self.thread = threading.Thread(target=self.server.serve_forever, daemon=True)
 
-    def __enter__(self) -> "RecordingProxy":
+    def __enter__(self) -> RecordingProxy:
         self.thread.start()
         return self
 
@@ -84,7 +101,9 @@ def _privileged_findings(value, path: str, names: set[str]) -> list[str]:
                     found.append(f"{path}: values up to {int(mask.max())} (part labels)")
             return found
         for key, item in value.items():
-            if key.lower() in PRIVILEGED_KEYS or any(n in key.lower() for n in ("part", "joint", "instance", "category")):
+            if key.lower() in PRIVILEGED_KEYS or any(
+                n in key.lower() for n in ("part", "joint", "instance", "category")
+            ):
                 found.append(f"{path}.{key}: privileged field")
             found += _privileged_findings(item, f"{path}.{key}", names)
     elif isinstance(value, list):
@@ -109,9 +128,14 @@ def _scrambled(asset):
     """The asset's annotations, which a cheating policy could read, moved: each grasp 5 cm back
     along its approach (the fingers would close on air), keypoints 5 cm up, the names changed.
     The joint (what the physics and the score use) is the object's own."""
-    back = {role: dataclasses.replace(g, point=list(np.asarray(g.point) - 0.05 * np.asarray(g.approach)))
-            for role, g in asset.grasps.items()}
-    up = {name: dataclasses.replace(k, xyz=list(np.asarray(k.xyz) + [0.0, 0.0, 0.05])) for name, k in asset.keypoints.items()}
+    back = {
+        role: dataclasses.replace(g, point=list(np.asarray(g.point) - 0.05 * np.asarray(g.approach)))
+        for role, g in asset.grasps.items()
+    }
+    up = {
+        name: dataclasses.replace(k, xyz=list(np.asarray(k.xyz) + [0.0, 0.0, 0.05]))
+        for name, k in asset.keypoints.items()
+    }
     return dataclasses.replace(asset, grasps=back, keypoints=up, category="scrambled", instance_id="scrambled-0")
 
 
@@ -140,8 +164,14 @@ def recorded(tmp_path_factory, served, env):
         for policy in LEARNED_POLICIES:
             rows[policy] = evaluate(PolicySpec(policy, proxy.url), TASK, SPLIT, EPISODES)["results"]
         with BiAdaptClient(proxy.url, token=token, timeout=120) as client:
-            explore(client, env, TASK, "mapped", AdaptConfig(budget=2, k_candidates=2, n_samples=4),
-                    InteractionLog(tmp_path_factory.mktemp("log")))
+            explore(
+                client,
+                env,
+                TASK,
+                "mapped",
+                AdaptConfig(budget=2, k_candidates=2, n_samples=4),
+                InteractionLog(tmp_path_factory.mktemp("log")),
+            )
         yield proxy.requests, rows
 
 
@@ -149,9 +179,11 @@ def test_learned_policies_send_nothing_privileged(recorded):
     requests, _ = recorded
     sent = [(m, p, b) for m, p, b, _ in requests if p in ("/map", "/propose")]
     paths = [p for _, p, _ in sent]
-    assert paths.count("/map") == 4 and paths.count("/propose") == 8  # 2 Ours + 2 loop maps; 2 per method + 2 loop proposals
+    assert (
+        paths.count("/map") == 4 and paths.count("/propose") == 8
+    )  # 2 Ours + 2 loop maps; 2 per method + 2 loop proposals
     names = set(list_categories())
-    for method, path, body in sent:
+    for _, path, body in sent:
         assert not _privileged_findings(body, path, names), _privileged_findings(body, path, names)
     masks = [decode_array(WireArray(**b["mask"]), "mask") for _, p, b in sent if p == "/map"]
     assert all(m.dtype == np.bool_ and m.any() for m in masks)
@@ -173,7 +205,9 @@ def test_propose_gets_exactly_the_candidates_map_answered(recorded):
         assert sent.shape == mapped.shape and np.array_equal(sent, mapped)
         with_candidates += 1
     assert with_candidates == 4  # every /map was followed by its /propose
-    assert sum(1 for p, b, _ in calls if p == "/propose" and b.get("candidates") is None) == 4  # DualAfford, M-Where2Act
+    assert (
+        sum(1 for p, b, _ in calls if p == "/propose" and b.get("candidates") is None) == 4
+    )  # DualAfford, M-Where2Act
 
 
 def test_moved_annotations_change_no_learned_methods_rows(recorded, served):
@@ -188,4 +222,4 @@ def test_moved_annotations_change_no_learned_methods_rows(recorded, served):
         assert again == rows[policy], policy
     oracle = evaluate(PolicySpec("oracle"), TASK, SPLIT, EPISODES)["results"]
     fooled = [run_episode(scrambled, build_policy(PolicySpec("oracle")), e) for e in episodes]
-    assert all(a["joint_delta"] != b["joint_delta"] for a, b in zip(oracle, fooled))
+    assert all(a["joint_delta"] != b["joint_delta"] for a, b in zip(oracle, fooled, strict=True))

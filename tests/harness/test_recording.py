@@ -49,10 +49,13 @@ def test_a_recorded_evaluation_writes_one_playable_mp4_per_episode(recorded):
 
 
 def test_record_every_films_only_every_kth_episode(tmp_path):
-    result = evaluate(PolicySpec("heuristic"), "uncapping", "train-test", 4, record=RecordConfig(str(tmp_path), every=3, film=FILM))
+    result = evaluate(
+        PolicySpec("heuristic"), "uncapping", "train-test", 4, record=RecordConfig(str(tmp_path), every=3, film=FILM)
+    )
     rows = {r["index"]: r for r in result["results"]}
     assert sorted(p.name for p in tmp_path.glob("*.mp4")) == sorted(
-        video_name("uncapping", rows[i]["instance_id"], rows[i]["seed"], "heuristic") for i in (0, 3))
+        video_name("uncapping", rows[i]["instance_id"], rows[i]["seed"], "heuristic") for i in (0, 3)
+    )
 
 
 def _write_log(path, rows):
@@ -66,7 +69,9 @@ def test_replay_reproduces_a_logged_episode_and_reports_an_altered_one(recorded,
     success = next(r for r in rows if r["success"])
     log = _write_log(tmp_path / "episodes.jsonl", rows)
     runner = CliRunner()
-    result = runner.invoke(build_app(), ["replay", log, "--episode", str(success["index"]), "--out", str(tmp_path / "ep.mp4"), "--json"])
+    result = runner.invoke(
+        build_app(), ["replay", log, "--episode", str(success["index"]), "--out", str(tmp_path / "ep.mp4"), "--json"]
+    )
     assert result.exit_code == 0, result.output
     assert "replayed as logged" in " ".join(result.output.split())
     frames = decoded(tmp_path / "ep.mp4")
@@ -84,7 +89,9 @@ def test_replay_reproduces_a_logged_episode_and_reports_an_altered_one(recorded,
 
 
 def test_replay_refuses_rows_it_cannot_rerun(tmp_path):
-    log = _write_log(tmp_path / "old.jsonl", [{"index": 0, "instance_id": "pen-1", "seed": 3, "task": "uncapping", "success": True}])
+    log = _write_log(
+        tmp_path / "old.jsonl", [{"index": 0, "instance_id": "pen-1", "seed": 3, "task": "uncapping", "success": True}]
+    )
     runner = CliRunner()
     result = runner.invoke(build_app(), ["replay", log, "--episode", "0"])
     assert result.exit_code == 2 and "holds no actions" in " ".join(result.output.split())
@@ -102,7 +109,18 @@ def test_a_recorded_collection_replays_from_its_interactions(tmp_path):
     records = read_interactions(tmp_path / "data")
     (video,) = (tmp_path / "videos").glob("*.mp4")
     first = records[0]
-    assert video.name == video_name("uncapping", first["instance_id"], f"{first['seed'][0]}-0", f"collect-{first['sampler']}")
-    result = CliRunner().invoke(build_app(), ["replay", str(tmp_path / "data" / "interactions.jsonl"), "--episode", "1",
-                                              "--out", str(tmp_path / "replay.mp4")])
+    assert video.name == video_name(
+        "uncapping", first["instance_id"], f"{first['seed'][0]}-0", f"collect-{first['sampler']}"
+    )
+    result = CliRunner().invoke(
+        build_app(),
+        [
+            "replay",
+            str(tmp_path / "data" / "interactions.jsonl"),
+            "--episode",
+            "1",
+            "--out",
+            str(tmp_path / "replay.mp4"),
+        ],
+    )
     assert result.exit_code == 0, result.output

@@ -26,13 +26,21 @@ def test_eval_runs_the_servers_best_action(served, env, policy):
     assert [(r["instance_id"], r["seed"]) for r in result["results"]] == [(e.instance_id, e.seed) for e in episodes]
     with BiAdaptClient(served) as client:
         assert client.checkpoints().active == {TASK: "local-0"}
-        for episode, row in zip(episodes, result["results"]):
-            observation = env.reset(seed=episode.seed, options={"object": episode.instance_id, "task": TASK})[0].robot_view()
-            candidates = (client.map_observation(observation, TASK, k=settings.k_candidates, seed=episode.seed).candidates()
-                          if policy == "ours" else None)
-            best = client.propose(observation.points, TASK, candidates, n_samples=settings.n_samples, top_k=1,
-                                  seed=episode.seed).actions[0]
+        for episode, row in zip(episodes, result["results"], strict=True):
+            observation = env.reset(seed=episode.seed, options={"object": episode.instance_id, "task": TASK})[
+                0
+            ].robot_view()
+            candidates = (
+                client.map_observation(observation, TASK, k=settings.k_candidates, seed=episode.seed).candidates()
+                if policy == "ours"
+                else None
+            )
+            best = client.propose(
+                observation.points, TASK, candidates, n_samples=settings.n_samples, top_k=1, seed=episode.seed
+            ).actions[0]
             info = env.step((GripperAction(best.p1, best.R1), GripperAction(best.p2, best.R2)))[4]
             assert row == {"index": episode.index, "instance_id": episode.instance_id, "seed": episode.seed, **info}
-    assert (result["successes"], result["valid"]) == (sum(r["success"] for r in result["results"]),
-                                                       sum(r["valid"] for r in result["results"]))
+    assert (result["successes"], result["valid"]) == (
+        sum(r["success"] for r in result["results"]),
+        sum(r["valid"] for r in result["results"]),
+    )

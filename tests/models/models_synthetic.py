@@ -50,8 +50,9 @@ def _good_rotation(rng, yaw, noise_deg=3.0):
     return gripper_rotation(forward, across + rng.normal(0, np.deg2rad(noise_deg), 3))
 
 
-def write_synthetic_dataset(root: Path, task: str = "opening", n_obs: int = 8, trials_per_obs: int = 16,
-                            n_points: int = 1024, seed: int = 0) -> Path:
+def write_synthetic_dataset(
+    root: Path, task: str = "opening", n_obs: int = 8, trials_per_obs: int = 16, n_points: int = 1024, seed: int = 0
+) -> Path:
     rng = np.random.default_rng(seed)
     root = Path(root)
     (root / "observations").mkdir(parents=True, exist_ok=True)
@@ -69,13 +70,28 @@ def write_synthetic_dataset(root: Path, task: str = "opening", n_obs: int = 8, t
         obs_id = f"synth-{o:03d}"
         img = np.zeros((16, 16), np.float32)
         Observation(
-            rgb=np.zeros((16, 16, 3), np.uint8), depth=img, intrinsics=np.eye(3, dtype=np.float32),
-            cam_to_world=np.eye(4, dtype=np.float32), mask=img > 0, points=points,
-            part_mask=img.astype(np.uint8), point_parts=parts, meta={"category": "synthetic", "instance_id": f"box-{o:03d}"},
+            rgb=np.zeros((16, 16, 3), np.uint8),
+            depth=img,
+            intrinsics=np.eye(3, dtype=np.float32),
+            cam_to_world=np.eye(4, dtype=np.float32),
+            mask=img > 0,
+            points=points,
+            part_mask=img.astype(np.uint8),
+            point_parts=parts,
+            meta={"category": "synthetic", "instance_id": f"box-{o:03d}"},
         ).save(root / "observations" / f"{obs_id}.npz")
-        obs_lines.append({"obs_id": obs_id, "category": "synthetic", "instance_id": f"box-{o:03d}", "joint_q": 0.0,
-                          "camera": {"azimuth": 0.0, "elevation": 0.0, "distance": 1.0}, "seed": seed,
-                          "keypoints_world": {}, "keypoints_px": {}})
+        obs_lines.append(
+            {
+                "obs_id": obs_id,
+                "category": "synthetic",
+                "instance_id": f"box-{o:03d}",
+                "joint_q": 0.0,
+                "camera": {"azimuth": 0.0, "elevation": 0.0, "distance": 1.0},
+                "seed": seed,
+                "keypoints_world": {},
+                "keypoints_px": {},
+            }
+        )
         top = np.flatnonzero(points[:, 2] > points[:, 2].max() - 0.005)
         for t in range(trials_per_obs):
             success = t % 2 == 0
@@ -90,17 +106,47 @@ def write_synthetic_dataset(root: Path, task: str = "opening", n_obs: int = 8, t
                     r1 = random_rotation(rng)
                 else:
                     r2 = random_rotation(rng)
-            trial_lines.append({
-                "id": f"{obs_id}-{t:03d}", "obs_id": obs_id, "task": task, "category": "synthetic",
-                "instance_id": f"box-{o:03d}", "seed": int(seed), "p1": points[i1].tolist(), "R1": r1.tolist(),
-                "p2": points[i2].tolist(), "R2": r2.tolist(), "pull1": pull_direction_world(task, r1).tolist(),
-                "pull2": pull_direction_world(task, r2).tolist(), "point_index1": int(i1), "point_index2": int(i2),
-                "uv1": [0, 0], "uv2": [0, 0], "valid": True, "invalid_reason": None, "success": bool(success),
-                "raw_success": bool(success), "solo1_success": None, "solo2_success": None,
-                "joint_delta": 0.0, "base_shift": 0.0, "tilt_deg": 0.0,
-            })
-    (root / "dataset.json").write_text(json.dumps({"format": "biadapt-interactions", "version": 1, "task": task,
-                                                   "split": "train", "n_points": n_points, "created_by": "tests/models/synthetic.py"}))
+            trial_lines.append(
+                {
+                    "id": f"{obs_id}-{t:03d}",
+                    "obs_id": obs_id,
+                    "task": task,
+                    "category": "synthetic",
+                    "instance_id": f"box-{o:03d}",
+                    "seed": int(seed),
+                    "p1": points[i1].tolist(),
+                    "R1": r1.tolist(),
+                    "p2": points[i2].tolist(),
+                    "R2": r2.tolist(),
+                    "pull1": pull_direction_world(task, r1).tolist(),
+                    "pull2": pull_direction_world(task, r2).tolist(),
+                    "point_index1": int(i1),
+                    "point_index2": int(i2),
+                    "uv1": [0, 0],
+                    "uv2": [0, 0],
+                    "valid": True,
+                    "invalid_reason": None,
+                    "success": bool(success),
+                    "raw_success": bool(success),
+                    "solo1_success": None,
+                    "solo2_success": None,
+                    "joint_delta": 0.0,
+                    "base_shift": 0.0,
+                    "tilt_deg": 0.0,
+                }
+            )
+    (root / "dataset.json").write_text(
+        json.dumps(
+            {
+                "format": "biadapt-interactions",
+                "version": 1,
+                "task": task,
+                "split": "train",
+                "n_points": n_points,
+                "created_by": "tests/models/synthetic.py",
+            }
+        )
+    )
     (root / "observations.jsonl").write_text("".join(json.dumps(r) + "\n" for r in obs_lines))
     (root / "interactions.jsonl").write_text("".join(json.dumps(r) + "\n" for r in trial_lines))
     return root

@@ -10,6 +10,7 @@ from safetensors.torch import load_file
 from biadapt.tasks import pull_direction_world
 from models import Interaction, PerceptionConfig, finetune, load_checkpoint, propose, save_checkpoint
 from models.networks import PerceptionModel
+
 from models_synthetic import small_config
 
 
@@ -39,7 +40,9 @@ def test_checkpoint_round_trip_is_bit_exact(model, tmp_path, cloud):
 def test_checkpoint_config_mismatch_fails_clearly(model, tmp_path):
     save_checkpoint(model, tmp_path / "ck", {})
     with pytest.raises(ValueError, match="hidden: stored 64, expected 128"):
-        load_checkpoint(tmp_path / "ck", expected=PerceptionConfig(task="opening", n_points=256, backbone=small_config().backbone))
+        load_checkpoint(
+            tmp_path / "ck", expected=PerceptionConfig(task="opening", n_points=256, backbone=small_config().backbone)
+        )
     meta = json.loads((tmp_path / "ck" / "meta.json").read_text())
     meta["config"]["hidden"] = 32  # the weights say 64
     (tmp_path / "ck" / "meta.json").write_text(json.dumps(meta))
@@ -57,7 +60,10 @@ def test_several_orientations_per_contact_are_separate_actions(model, cloud):
     for i in range(3):
         mine = [a for a in three if a.candidate_index == i]
         assert all(np.array_equal(a.p1, cands[i, 0]) and np.array_equal(a.p2, cands[i, 1]) for a in mine)
-        assert len({a.R1.tobytes() for a in mine}) == 3 and max(a.score1 for a in mine) == next(a for a in one if a.candidate_index == i).score1
+        assert (
+            len({a.R1.tobytes() for a in mine}) == 3
+            and max(a.score1 for a in mine) == next(a for a in one if a.candidate_index == i).score1
+        )
     with pytest.raises(ValueError, match="orientations"):
         propose(model, cloud, "opening", cands, orientations=0)
 
@@ -68,12 +74,14 @@ def test_seeded_inference_is_deterministic_and_ranked(model, cloud):
     b = propose(model, cloud, "opening", cands, n_samples=8, top_k=6, seed=7)
     c = propose(model, cloud, "opening", cands, n_samples=8, top_k=6, seed=8)
     assert [x.candidate_index for x in a] == [x.candidate_index for x in b]
-    assert all(np.array_equal(x.R1, y.R1) and np.array_equal(x.R2, y.R2) for x, y in zip(a, b))
-    assert not all(np.array_equal(x.R1, y.R1) for x, y in zip(a, c))
+    assert all(np.array_equal(x.R1, y.R1) and np.array_equal(x.R2, y.R2) for x, y in zip(a, b, strict=True))
+    assert not all(np.array_equal(x.R1, y.R1) for x, y in zip(a, c, strict=True))
     assert [x.score for x in a] == sorted((x.score for x in a), reverse=True)
     for x in a:
         assert np.allclose(x.R1.T @ x.R1, np.eye(3), atol=1e-5) and np.isclose(np.linalg.det(x.R2), 1, atol=1e-5)
-        assert np.array_equal(x.p1, cands[x.candidate_index, 0]) and np.allclose(x.pull1, pull_direction_world("opening", x.R1))
+        assert np.array_equal(x.p1, cands[x.candidate_index, 0]) and np.allclose(
+            x.pull1, pull_direction_world("opening", x.R1)
+        )
         assert np.isclose(x.score, x.score1 * x.score2)
 
 
@@ -87,11 +95,14 @@ def test_affordance_contacts_without_candidates(model, cloud):
     assert all(np.linalg.norm(x.p1 - x.p2) >= 0.3 * extent - 1e-6 for x in spread)  # room for two hands
 
 
-@pytest.mark.parametrize("bad, message", [
-    (np.zeros((100, 2), np.float32), r"shape \(N, 3\)"),
-    (np.full((600, 3), np.nan, np.float32), "NaN"),
-    (np.zeros((100, 3), np.float32), "at least 256"),
-])
+@pytest.mark.parametrize(
+    "bad, message",
+    [
+        (np.zeros((100, 2), np.float32), r"shape \(N, 3\)"),
+        (np.full((600, 3), np.nan, np.float32), "NaN"),
+        (np.zeros((100, 3), np.float32), "at least 256"),
+    ],
+)
 def test_bad_points_raise_clear_errors(model, bad, message):
     with pytest.raises(ValueError, match=message):
         propose(model, bad, "opening")
@@ -112,8 +123,10 @@ def test_finetune_returns_new_model_and_learns(model, cloud):
     rng = np.random.default_rng(0)
     from biadapt.rotations import random_rotation
 
-    its = [Interaction(cloud, "opening", cloud[i], random_rotation(rng), cloud[j], random_rotation(rng), bool(k % 2))
-           for k, (i, j) in enumerate(rng.integers(0, len(cloud), (12, 2)))]
+    its = [
+        Interaction(cloud, "opening", cloud[i], random_rotation(rng), cloud[j], random_rotation(rng), bool(k % 2))
+        for k, (i, j) in enumerate(rng.integers(0, len(cloud), (12, 2)))
+    ]
     before = {k: v.clone() for k, v in model.state_dict().items()}
     cands = np.stack([np.stack([it.p1, it.p2]) for it in its]).astype(np.float32)
     new = finetune(model, its, steps=60, lr=3e-3, seed=0)
@@ -135,7 +148,13 @@ def test_finetune_returns_new_model_and_learns(model, cloud):
     assert np.mean((p_new > 0.5) == (y > 0.5)) >= 0.9
     assert len(propose(new, cloud, "opening", cands, top_k=2)) == 2
     with pytest.raises(ValueError, match="for task 'capping'"):
-        finetune(model, [Interaction(cloud, "capping", cloud[0], np.eye(3), cloud[1], np.eye(3), True)], steps=1, lr=1e-3, seed=0)
+        finetune(
+            model,
+            [Interaction(cloud, "capping", cloud[0], np.eye(3), cloud[1], np.eye(3), True)],
+            steps=1,
+            lr=1e-3,
+            seed=0,
+        )
 
 
 def test_finetune_on_successes_only_keeps_the_critics_ranking(overfit_model, cloud):
@@ -150,8 +169,10 @@ def test_finetune_on_successes_only_keeps_the_critics_ranking(overfit_model, clo
 
     trained = overfit_model[0]
     rng = np.random.default_rng(1)
-    its = [Interaction(cloud, "opening", cloud[i], random_rotation(rng), cloud[j], random_rotation(rng), True)
-           for i, j in rng.integers(0, len(cloud), (8, 2))]
+    its = [
+        Interaction(cloud, "opening", cloud[i], random_rotation(rng), cloud[j], random_rotation(rng), True)
+        for i, j in rng.integers(0, len(cloud), (8, 2))
+    ]
     d = interactions_to_set(its, "opening")
 
     def context(m):
@@ -163,7 +184,11 @@ def test_finetune_on_successes_only_keeps_the_critics_ranking(overfit_model, clo
 
     def c2_at_probes(m):  # probabilities, as propose() ranks them
         with torch.no_grad():
-            return torch.sigmoid(m.m2.score_logit(context(m)[:, None].expand(-1, probes.shape[1], -1), probes)).flatten().numpy()
+            return (
+                torch.sigmoid(m.m2.score_logit(context(m)[:, None].expand(-1, probes.shape[1], -1), probes))
+                .flatten()
+                .numpy()
+            )
 
     base = c2_at_probes(trained)
     anchored = c2_at_probes(finetune(trained, its, steps=100, lr=1e-3, seed=0))
@@ -182,14 +207,30 @@ def test_recipe_options_pull_push_and_leave_out_invalid_trials(model, cloud):
     from models.rotations import geodesic_distance
 
     rng = np.random.default_rng(2)
-    its = [Interaction(cloud, "opening", cloud[i], random_rotation(rng), cloud[j], random_rotation(rng), k % 3 == 0, valid=k % 3 != 1)
-           for k, (i, j) in enumerate(rng.integers(0, len(cloud), (9, 2)))]
+    its = [
+        Interaction(
+            cloud,
+            "opening",
+            cloud[i],
+            random_rotation(rng),
+            cloud[j],
+            random_rotation(rng),
+            k % 3 == 0,
+            valid=k % 3 != 1,
+        )
+        for k, (i, j) in enumerate(rng.integers(0, len(cloud), (9, 2)))
+    ]
 
     def distance(m):  # how far the trainable weights moved from the base
-        return sum(float((a - b).detach().square().sum()) for a, b in zip(m.m2.critic.parameters(), model.m2.critic.parameters()))
+        return sum(
+            float((a - b).detach().square().sum())
+            for a, b in zip(m.m2.critic.parameters(), model.m2.critic.parameters(), strict=True)
+        )
 
     free = finetune(model, its, steps=30, lr=3e-3, seed=0, regulariser="none")
-    assert distance(finetune(model, its, steps=30, lr=3e-3, seed=0, regulariser="l2", reg_weight=10.0)) < 0.5 * distance(free)
+    assert distance(
+        finetune(model, its, steps=30, lr=3e-3, seed=0, regulariser="l2", reg_weight=10.0)
+    ) < 0.5 * distance(free)
 
     failed = [it for it in its if not it.success]
     d = interactions_to_set(failed, "opening")

@@ -10,6 +10,7 @@ import torch
 from models import load_dataset
 from models.ranking import ranking_metrics, trial_scores
 from models.training import TrainConfig, evaluate, m2_step, train
+
 from models_synthetic import small_config
 
 pytestmark = pytest.mark.scene
@@ -22,7 +23,9 @@ def real_dir(tmp_path_factory):
     from sim_harness.collect import CollectConfig, collect
 
     root = tmp_path_factory.mktemp("real")
-    collect(CollectConfig(task=TASK, split="train", n_interactions=128, interactions_per_state=16, workers=1, seed=3), root)
+    collect(
+        CollectConfig(task=TASK, split="train", n_interactions=128, interactions_per_state=16, workers=1, seed=3), root
+    )
     return root
 
 
@@ -30,11 +33,22 @@ def real_dir(tmp_path_factory):
 def real_fit(real_dir):
     torch.set_num_threads(1)
     data = load_dataset(real_dir, TASK)
-    assert int(data.success.sum()) >= 5 and int((data.success < 0.5).sum()) >= 5, "the collection should hold both outcomes"
+    assert int(data.success.sum()) >= 5 and int((data.success < 0.5).sum()) >= 5, (
+        "the collection should hold both outcomes"
+    )
     # A light KL term lets the posterior carry each trial's orientation: this tests capacity to fit.
     config = dataclasses.replace(small_config(), task=TASK, kl_weight=1e-3, hidden=128)
-    cfg = TrainConfig(epochs=300, c1_steps=300, affordance_steps=100, eval_every=100, val_fraction=0.0, lr=2e-3, patience=1000,
-                      batch_obs=2, seed=0)
+    cfg = TrainConfig(
+        epochs=300,
+        c1_steps=300,
+        affordance_steps=100,
+        eval_every=100,
+        val_fraction=0.0,
+        lr=2e-3,
+        patience=1000,
+        batch_obs=2,
+        seed=0,
+    )
     model, _ = train(data, config, cfg)
     return model, data
 

@@ -46,8 +46,12 @@ def test_held_out_instances_are_whole_and_a_zero_fraction_holds_none_out(synthet
 
 def test_balanced_batches_group_by_observation(synthetic_dir):
     data = load_dataset(synthetic_dir, "opening")
-    data = data.subset(np.r_[np.flatnonzero(data.success.numpy() > 0.5), np.flatnonzero(data.success.numpy() < 0.5)[:10]])
-    batches = epoch_batches(data, TrainConfig(batch_obs=2, max_trials_per_obs=1000), np.random.default_rng(0), balanced=True)
+    data = data.subset(
+        np.r_[np.flatnonzero(data.success.numpy() > 0.5), np.flatnonzero(data.success.numpy() < 0.5)[:10]]
+    )
+    batches = epoch_batches(
+        data, TrainConfig(batch_obs=2, max_trials_per_obs=1000), np.random.default_rng(0), balanced=True
+    )
     idx = torch.cat(batches)
     assert abs(float(data.success[idx].mean()) - 0.5) < 1e-6
     assert all(len(torch.unique(data.obs_index[b])) <= 2 for b in batches)
@@ -59,8 +63,33 @@ def test_train_command_writes_checkpoint_and_curves(synthetic_dir, tmp_path, var
     app.add_typer(bench, name="bench")
     register(app, bench)
     out = tmp_path / "ckpt"
-    res = CliRunner().invoke(app, ["train", "--task", "opening", "--data", str(synthetic_dir), "--out", str(out), "--variant", variant,
-                                   "--epochs", "2", "--c1-steps", "3", "--affordance-steps", "2", "--eval-every", "2", "--n-points", "512", "--threads", "1", "--json"])
+    res = CliRunner().invoke(
+        app,
+        [
+            "train",
+            "--task",
+            "opening",
+            "--data",
+            str(synthetic_dir),
+            "--out",
+            str(out),
+            "--variant",
+            variant,
+            "--epochs",
+            "2",
+            "--c1-steps",
+            "3",
+            "--affordance-steps",
+            "2",
+            "--eval-every",
+            "2",
+            "--n-points",
+            "512",
+            "--threads",
+            "1",
+            "--json",
+        ],
+    )
     assert res.exit_code == 0, res.output
     summary = json.loads(res.stdout.strip().splitlines()[-1])
     assert (out / "curves.png").stat().st_size > 1000 and (out / "model.safetensors").is_file()
@@ -72,7 +101,9 @@ def test_train_command_writes_checkpoint_and_curves(synthetic_dir, tmp_path, var
     # The ranking figures are the saved model's on the held-out instances the train config names.
     data = load_dataset(synthetic_dir, "opening")
     _, held_out = held_out_split(data, TrainConfig(**meta["train_config"]))
-    assert meta["validation"]["instances"] == sorted(set(held_out.group)) and meta["validation"]["n_trials"] == len(held_out)
+    assert meta["validation"]["instances"] == sorted(set(held_out.group)) and meta["validation"]["n_trials"] == len(
+        held_out
+    )
     recomputed = ranking_metrics(model, held_out, seed=0)
     assert all(isinstance(recomputed[k], float) for k in recomputed), recomputed  # both outcomes held out
     for key in ("c1_auc", "c2_auc", "affordance1_auc", "affordance2_auc"):

@@ -32,8 +32,14 @@ def test_the_scripts_are_found():
 
 @pytest.mark.parametrize("script", SCRIPTS, ids=_name)
 def test_script_answers_help(script):
-    result = subprocess.run([sys.executable, str(script), "--help"], cwd=REPO, capture_output=True, text=True, timeout=600,
-                            env={**os.environ, "PYTHONPATH": str(REPO)})
+    result = subprocess.run(
+        [sys.executable, str(script), "--help"],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env={**os.environ, "PYTHONPATH": str(REPO)},
+    )
     assert result.returncode == 0, result.stderr[-3000:]
     assert "usage" in result.stdout.lower()
 
@@ -74,8 +80,10 @@ def _patches(tree: ast.Module):
                 values = [] if t is not target else [node.value]
                 if values and isinstance(node.value, ast.IfExp):
                     values = [node.value.body, node.value.orelse]
-                replacements = [v.args if isinstance(v, ast.Lambda) else defs.get(v.id) if isinstance(v, ast.Name) else None
-                                for v in values]
+                replacements = [
+                    v.args if isinstance(v, ast.Lambda) else defs.get(v.id) if isinstance(v, ast.Name) else None
+                    for v in values
+                ]
                 yield node.lineno, chain, [r for r in replacements if r is not None]
 
 
@@ -94,14 +102,20 @@ def test_monkeypatches_fit_the_code(script):
         module, below = aliases[chain[0]]
         original = importlib.import_module(module)
         for attr in [*below, *chain[1:]]:
-            assert hasattr(original, attr), f"{_name(script)}:{line} patches {'.'.join(chain)}, which {module} no longer has"
+            assert hasattr(original, attr), (
+                f"{_name(script)}:{line} patches {'.'.join(chain)}, which {module} no longer has"
+            )
             original = getattr(original, attr)
         if not callable(original):
             continue
-        params = [p for p in inspect.signature(original).parameters.values()
-                  if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)]
+        params = [
+            p
+            for p in inspect.signature(original).parameters.values()
+            if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)
+        ]
         required = sum(p.default is p.empty for p in params)
         for n, n_required, star in map(_positional, replacements):
             assert (n >= len(params) or star) and n_required <= required, (
                 f"{_name(script)}:{line} replaces {'.'.join(chain)}{inspect.signature(original)} with a function of "
-                f"{n} positional parameters ({n_required} required)")
+                f"{n} positional parameters ({n_required} required)"
+            )

@@ -11,6 +11,7 @@ from models.correspondence import SupportingSet
 from service.local import LocalServer
 from service.settings import ServiceSettings
 from service.store import VersionStore
+
 from service_helpers import TASK, TOKEN, add_version, observation, source_of, tiny_model
 
 
@@ -21,8 +22,14 @@ def server(tmp_path_factory) -> LocalServer:
     add_version(store, "v1", tiny_model(seed=1), activate=True)
     add_version(store, "v2", tiny_model(seed=2))
     SupportingSet(TASK, [source_of(observation("syn-scissors", seed=3, angle=0.0))]).save(root / "support" / TASK)
-    settings = ServiceSettings(port=0, token=TOKEN, checkpoint_dir=root / "store", supporting_set_dir=root / "support",
-                               max_body_bytes=2 * 2**20, torch_threads=1)
+    settings = ServiceSettings(
+        port=0,
+        token=TOKEN,
+        checkpoint_dir=root / "store",
+        supporting_set_dir=root / "support",
+        max_body_bytes=2 * 2**20,
+        torch_threads=1,
+    )
     with LocalServer(settings) as running:
         yield running
 

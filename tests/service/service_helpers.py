@@ -3,7 +3,6 @@ synthetic RGB-D observations."""
 
 from __future__ import annotations
 
-
 import numpy as np
 import torch
 
@@ -21,10 +20,21 @@ IMAGE = 96  # side of the synthetic test images
 
 def tiny_model(task: str = TASK, seed: int = 0) -> PerceptionModel:
     torch.manual_seed(seed)
-    cfg = PerceptionConfig(task=task, n_points=128, hidden=32, z_dim=8, point_dim=16, rot_dim=16,
-                           backbone=PointNet2Config(npoints=(64, 32, 16, 8), nsample=8,
-                                                    sa_channels=((16, 16), (16, 32), (32, 32), (32, 32)),
-                                                    fp_channels=((32,), (32,), (32,), (32,)), feat_dim=32))
+    cfg = PerceptionConfig(
+        task=task,
+        n_points=128,
+        hidden=32,
+        z_dim=8,
+        point_dim=16,
+        rot_dim=16,
+        backbone=PointNet2Config(
+            npoints=(64, 32, 16, 8),
+            nsample=8,
+            sa_channels=((16, 16), (16, 32), (32, 32), (32, 32)),
+            fp_channels=((32,), (32,), (32,), (32,)),
+            feat_dim=32,
+        ),
+    )
     return PerceptionModel(cfg)
 
 
@@ -40,5 +50,12 @@ def observation(category: str = "syn-pliers", seed: int = 0, angle: float = 0.5)
 
 def source_of(obs, source_id: str = "src") -> Source:
     kp = obs.meta["keypoints_px"]
-    return Source(source_id, obs.rgb, obs.depth, obs.intrinsics, obs.part_mask,
-                  np.asarray(kp["base_grip"], int), np.asarray(kp["moving_grip"], int))
+    return Source(
+        source_id,
+        obs.rgb,
+        obs.depth,
+        obs.intrinsics,
+        obs.part_mask,
+        np.asarray(kp["base_grip"], int),
+        np.asarray(kp["moving_grip"], int),
+    )

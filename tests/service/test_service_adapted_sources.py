@@ -8,6 +8,7 @@ from biadapt.observation import backproject
 from client import BadRequestError, InteractionRecord, explicit_source, observed_source
 from contract.bundle import SUPPORT_FILES
 from service.store import VersionStore
+
 from service_helpers import TASK, observation
 
 
@@ -49,14 +50,19 @@ def test_adapted_sources_switch_with_the_version(client, cloud, server):
     trial = [InteractionRecord(cloud, a.p1, a.R1, a.p2, a.R2, True)]
     assert _mapped_from(client, "v1") == {"src"}
     try:
-        done = client.wait_adapt(client.adapt("syn-pliers", TASK, trial, steps=0, name="contacts", sources=_sources(2)).job_id, timeout=120)
+        done = client.wait_adapt(
+            client.adapt("syn-pliers", TASK, trial, steps=0, name="contacts", sources=_sources(2)).job_id, timeout=120
+        )
         assert done.activated and client.checkpoint("contacts").checkpoint.meta["added_sources"] == 2
         added = _mapped_from(client, "contacts") - {"src"}
         assert added and all(s.startswith("syn-pliers:") for s in added), added
         assert (server.settings.checkpoint_dir / "versions" / "contacts" / "support" / "images.npz").is_file()
 
         # a further round inherits them
-        done = client.wait_adapt(client.adapt("syn-pliers", TASK, trial, steps=1, name="contacts2", sources=_sources(1, 30)).job_id, timeout=120)
+        done = client.wait_adapt(
+            client.adapt("syn-pliers", TASK, trial, steps=1, name="contacts2", sources=_sources(1, 30)).job_id,
+            timeout=120,
+        )
         assert client.checkpoint("contacts2").checkpoint.meta["added_sources"] == 3
 
         # the bundle carries them, and an import serves them
@@ -84,6 +90,13 @@ def test_adapt_refuses_part_labelled_sources_and_stores_nothing(client, cloud):
     a = client.propose(cloud, TASK, n_samples=4, top_k=1).actions[0]
     before = {v.name for v in client.checkpoints().versions}
     with pytest.raises(BadRequestError) as err:
-        client.adapt("syn-pliers", TASK, [InteractionRecord(cloud, a.p1, a.R1, a.p2, a.R2, True)], steps=0, name="labelled", sources=[labelled])
+        client.adapt(
+            "syn-pliers",
+            TASK,
+            [InteractionRecord(cloud, a.p1, a.R1, a.p2, a.R2, True)],
+            steps=0,
+            name="labelled",
+            sources=[labelled],
+        )
     assert err.value.field == "sources.0.mask"
     assert {v.name for v in client.checkpoints().versions} == before

@@ -6,6 +6,7 @@ import pytest
 from client import AuthError, BiAdaptClient, InteractionRecord
 from service.local import LocalServer
 from service.settings import ServiceSettings
+
 from service_helpers import TASK, observation
 
 CHANGES = {
@@ -14,7 +15,12 @@ CHANGES = {
     "save": lambda c: c.save_checkpoint("snap", TASK),
     "import": lambda c: c.import_checkpoint(b"", "imported"),
     "export": lambda c: c.export_checkpoint("v2"),
-    "adapt": lambda c: c.adapt("syn-pliers", TASK, [InteractionRecord(observation().points, np.zeros(3), np.eye(3), np.zeros(3), np.eye(3), True)], steps=1),
+    "adapt": lambda c: c.adapt(
+        "syn-pliers",
+        TASK,
+        [InteractionRecord(observation().points, np.zeros(3), np.eye(3), np.zeros(3), np.eye(3), True)],
+        steps=1,
+    ),
 }
 
 

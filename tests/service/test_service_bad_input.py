@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from contract.wire import encode_array
+
 from service_helpers import TASK, TOKEN, observation
 
 OBS = observation()
@@ -24,19 +25,46 @@ def propose_body(**changes) -> dict:
 
 
 def map_body(**changes) -> dict:
-    body = {"rgb": wire(OBS.rgb), "depth": wire(OBS.depth), "intrinsics": wire(OBS.intrinsics),
-            "extrinsics": wire(OBS.cam_to_world), "mask": wire(OBS.mask), "task": TASK, "k": 1}
+    body = {
+        "rgb": wire(OBS.rgb),
+        "depth": wire(OBS.depth),
+        "intrinsics": wire(OBS.intrinsics),
+        "extrinsics": wire(OBS.cam_to_world),
+        "mask": wire(OBS.mask),
+        "task": TASK,
+        "k": 1,
+    }
     return {**body, **changes}
 
 
 def source(**changes) -> dict:
-    return {"rgb": wire(OBS.rgb), "depth": wire(OBS.depth), "intrinsics": wire(OBS.intrinsics),
-            "mask": wire(OBS.part_mask), "uv1": [10, 10], "uv2": [20, 20], **changes}
+    return {
+        "rgb": wire(OBS.rgb),
+        "depth": wire(OBS.depth),
+        "intrinsics": wire(OBS.intrinsics),
+        "mask": wire(OBS.part_mask),
+        "uv1": [10, 10],
+        "uv2": [20, 20],
+        **changes,
+    }
 
 
 def adapt_body(**changes) -> dict:
-    trial = {"points": wire(OBS.points), "p1": [0, 0, 0], "R1": np.eye(3).tolist(), "p2": [0, 0, 0], "R2": np.eye(3).tolist(), "success": True}
-    return {"category": "syn-pliers", "task": TASK, "interactions": [{**trial, **changes.pop("trial", {})}], "steps": 1, **changes}
+    trial = {
+        "points": wire(OBS.points),
+        "p1": [0, 0, 0],
+        "R1": np.eye(3).tolist(),
+        "p2": [0, 0, 0],
+        "R2": np.eye(3).tolist(),
+        "success": True,
+    }
+    return {
+        "category": "syn-pliers",
+        "task": TASK,
+        "interactions": [{**trial, **changes.pop("trial", {})}],
+        "steps": 1,
+        **changes,
+    }
 
 
 def tar_of(files: dict[str, bytes]) -> bytes:
@@ -61,10 +89,31 @@ CASES = [
     ("points NaN", "POST", "/propose", propose_body(points=wire(NAN_POINTS)), 422, "points"),
     ("points empty", "POST", "/propose", propose_body(points=wire(np.zeros((0, 3), np.float32))), 422, "points"),
     ("points bad base64", "POST", "/propose", propose_body(points=BAD_B64), 422, "points"),
-    ("points byte count", "POST", "/propose", propose_body(points={**wire(OBS.points[:4]), "shape": [5, 3]}), 422, "points"),
+    (
+        "points byte count",
+        "POST",
+        "/propose",
+        propose_body(points={**wire(OBS.points[:4]), "shape": [5, 3]}),
+        422,
+        "points",
+    ),
     ("too few points for the model", "POST", "/propose", propose_body(points=wire(OBS.points[:10])), 422, None),
-    ("candidates Inf", "POST", "/propose", propose_body(candidates=wire(np.full((1, 2, 3), np.inf, np.float32))), 422, "candidates"),
-    ("candidates shape", "POST", "/propose", propose_body(candidates=wire(np.zeros((1, 3, 3), np.float32))), 422, "candidates"),
+    (
+        "candidates Inf",
+        "POST",
+        "/propose",
+        propose_body(candidates=wire(np.full((1, 2, 3), np.inf, np.float32))),
+        422,
+        "candidates",
+    ),
+    (
+        "candidates shape",
+        "POST",
+        "/propose",
+        propose_body(candidates=wire(np.zeros((1, 3, 3), np.float32))),
+        422,
+        "candidates",
+    ),
     ("unknown task", "POST", "/propose", propose_body(task="juggling"), 422, "task"),
     ("no model for task", "POST", "/propose", propose_body(task="capping"), 503, "task"),
     ("n_samples zero", "POST", "/propose", propose_body(n_samples=0), 422, "n_samples"),
@@ -73,7 +122,14 @@ CASES = [
     ("not JSON", "POST", "/propose", b"{not json", 422, "body"),  # FastAPI's 422, as docs/contracts.md says
     ("depth shape mismatch", "POST", "/map", map_body(depth=wire(OBS.depth[:50])), 422, "depth"),
     ("rgb dtype", "POST", "/map", map_body(rgb=wire(OBS.rgb.astype(np.float32))), 422, "rgb"),
-    ("intrinsics not pinhole", "POST", "/map", map_body(intrinsics=wire(np.zeros((3, 3), np.float32))), 422, "intrinsics"),
+    (
+        "intrinsics not pinhole",
+        "POST",
+        "/map",
+        map_body(intrinsics=wire(np.zeros((3, 3), np.float32))),
+        422,
+        "intrinsics",
+    ),
     ("extrinsics not rigid", "POST", "/map", map_body(extrinsics=wire(np.ones((4, 4), np.float32))), 422, "extrinsics"),
     ("empty mask", "POST", "/map", map_body(mask=wire(np.zeros_like(OBS.mask))), 422, "mask"),
     ("part-labelled mask", "POST", "/map", map_body(mask=wire(OBS.part_mask)), 422, "mask"),
@@ -82,10 +138,38 @@ CASES = [
     ("unknown distinct_by", "POST", "/map", map_body(distinct_by="category"), 422, "distinct_by"),
     ("source pixel out of range", "POST", "/map", map_body(sources=[source(uv1=[500, 3])]), 422, "sources.0.uv1"),
     ("source pixel negative", "POST", "/map", map_body(sources=[source(uv2=[3, -1])]), 422, "sources.0.uv2"),
-    ("source NaN pixel", "POST", "/map", json.dumps(map_body(sources=[source(uv1=[float("nan"), 3])])).encode(), 422, "sources.0.uv1.0"),
-    ("trial rotation invalid", "POST", "/adapt", adapt_body(trial={"R1": (2 * np.eye(3)).tolist()}), 422, "interactions.0.R1"),
-    ("trial NaN point", "POST", "/adapt", json.dumps(adapt_body(trial={"p2": [0, float("nan"), 0]})).encode(), 422, "interactions.0.p2.1"),
-    ("trial empty cloud", "POST", "/adapt", adapt_body(trial={"points": wire(np.zeros((0, 3), np.float32))}), 422, "interactions.0.points"),
+    (
+        "source NaN pixel",
+        "POST",
+        "/map",
+        json.dumps(map_body(sources=[source(uv1=[float("nan"), 3])])).encode(),
+        422,
+        "sources.0.uv1.0",
+    ),
+    (
+        "trial rotation invalid",
+        "POST",
+        "/adapt",
+        adapt_body(trial={"R1": (2 * np.eye(3)).tolist()}),
+        422,
+        "interactions.0.R1",
+    ),
+    (
+        "trial NaN point",
+        "POST",
+        "/adapt",
+        json.dumps(adapt_body(trial={"p2": [0, float("nan"), 0]})).encode(),
+        422,
+        "interactions.0.p2.1",
+    ),
+    (
+        "trial empty cloud",
+        "POST",
+        "/adapt",
+        adapt_body(trial={"points": wire(np.zeros((0, 3), np.float32))}),
+        422,
+        "interactions.0.points",
+    ),
     ("no trials", "POST", "/adapt", {**adapt_body(), "interactions": []}, 422, "interactions"),
     ("category is a path", "POST", "/adapt", adapt_body(category="../x"), 422, "category"),
     ("adapt name is a path", "POST", "/adapt", adapt_body(name="../../etc"), 422, "name"),
@@ -96,11 +180,39 @@ CASES = [
     ("malformed job id", "GET", "/adapt/0123", None, 422, "job_id"),
     ("delete active version", "DELETE", "/checkpoint/v1", None, 409, "name"),
     ("save over existing name", "POST", "/checkpoint/save", {"name": "v2", "task": TASK}, 409, "name"),
-    ("import name is a path", "POST", "/checkpoint/import?name=../x", tar_of({"model.safetensors": b"", "meta.json": META}), 422, "name"),
+    (
+        "import name is a path",
+        "POST",
+        "/checkpoint/import?name=../x",
+        tar_of({"model.safetensors": b"", "meta.json": META}),
+        422,
+        "name",
+    ),
     ("import not a tar", "POST", "/checkpoint/import?name=junk", b"hello", 422, "body"),
-    ("import extra member", "POST", "/checkpoint/import?name=junk", tar_of({"model.safetensors": b"x", "meta.json": META, "run.sh": b"rm -rf /"}), 422, "body"),
-    ("import path member", "POST", "/checkpoint/import?name=junk", tar_of({"../model.safetensors": b"x", "meta.json": META}), 422, "body"),
-    ("import pickle as weights", "POST", "/checkpoint/import?name=junk", tar_of({"model.safetensors": pickle.dumps({"w": [1, 2]}), "meta.json": META}), 422, "body"),
+    (
+        "import extra member",
+        "POST",
+        "/checkpoint/import?name=junk",
+        tar_of({"model.safetensors": b"x", "meta.json": META, "run.sh": b"rm -rf /"}),
+        422,
+        "body",
+    ),
+    (
+        "import path member",
+        "POST",
+        "/checkpoint/import?name=junk",
+        tar_of({"../model.safetensors": b"x", "meta.json": META}),
+        422,
+        "body",
+    ),
+    (
+        "import pickle as weights",
+        "POST",
+        "/checkpoint/import?name=junk",
+        tar_of({"model.safetensors": pickle.dumps({"w": [1, 2]}), "meta.json": META}),
+        422,
+        "body",
+    ),
     ("oversized body", "POST", "/propose", b"x" * (3 * 2**20), 413, "body"),
     ("unknown route", "GET", "/nowhere", None, 404, None),
 ]
@@ -112,7 +224,9 @@ def test_bad_input_gets_4xx_naming_the_field(server, client, method, path, body,
     before = client.checkpoints()
     headers = {"Authorization": f"Bearer {TOKEN}"}
     if isinstance(body, bytes):
-        response = httpx.request(method, server.url + path, content=body, headers={**headers, "content-type": "application/json"}, timeout=60)
+        response = httpx.request(
+            method, server.url + path, content=body, headers={**headers, "content-type": "application/json"}, timeout=60
+        )
     else:
         response = httpx.request(method, server.url + path, json=body, headers=headers, timeout=60)
     assert response.status_code == status, response.text
@@ -125,8 +239,10 @@ def test_bad_input_gets_4xx_naming_the_field(server, client, method, path, body,
     assert after.active == before.active and {v.name for v in after.versions} == {v.name for v in before.versions}
 
 
-@pytest.mark.parametrize("method, path, allowed", [("PUT", "/healthz", {"GET"}), ("GET", "/propose", {"POST"}),
-                                                   ("PATCH", "/checkpoint/v1", {"GET", "DELETE"})])
+@pytest.mark.parametrize(
+    "method, path, allowed",
+    [("PUT", "/healthz", {"GET"}), ("GET", "/propose", {"POST"}), ("PATCH", "/checkpoint/v1", {"GET", "DELETE"})],
+)
 def test_a_wrong_method_gets_405_with_the_allowed_ones(server, method, path, allowed):
     """RFC 9110 15.5.6: a 405 lists the target's methods in Allow (in the error body's shape)."""
     response = httpx.request(method, server.url + path, headers={"Authorization": f"Bearer {TOKEN}"}, timeout=60)

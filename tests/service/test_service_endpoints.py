@@ -8,6 +8,7 @@ import pytest
 from biadapt.rotations import quat_to_matrix
 from client import AsyncBiAdaptClient, InteractionRecord, UnavailableError, explicit_source
 from models.correspondence import get_backbone
+
 from service_helpers import TASK, TOKEN, observation
 
 BACKBONE = get_backbone("geometric").label
@@ -51,8 +52,12 @@ def test_map_then_propose_on_candidates(client):
 def test_map_builds_cloud_from_depth_and_takes_explicit_sources(client):
     target, src = observation(), observation("syn-scissors", seed=5, angle=1.0)
     kp = src.meta["keypoints_px"]
-    source = explicit_source(src.rgb, src.depth, src.intrinsics, src.part_mask, kp["base_grip"], kp["moving_grip"], "mine")
-    result = client.map(TASK, target.rgb, target.depth, target.intrinsics, target.cam_to_world, mask=target.mask, k=1, sources=[source])
+    source = explicit_source(
+        src.rgb, src.depth, src.intrinsics, src.part_mask, kp["base_grip"], kp["moving_grip"], "mine"
+    )
+    result = client.map(
+        TASK, target.rgb, target.depth, target.intrinsics, target.cam_to_world, mask=target.mask, k=1, sources=[source]
+    )
     assert result.pairs[0].source_id == "mine" and result.points.shape == (4096, 3)
     assert np.allclose(result.pairs[0].p2, result.points[result.pairs[0].point_index2])
 
@@ -63,8 +68,12 @@ def test_map_reports_its_candidates_and_their_spread(client):
     assert [p.perturbation for p in mapped.pairs] == [0, 1, 2]  # the set holds one image: one mapped pair
     assert mapped.spread["n_candidates"] == 3 and mapped.spread["n_sources"] == 1
     assert 0 < mapped.spread["min_distance_m"] <= mapped.spread["median_distance_m"]
-    assert client.map_observation(target, TASK, k=4).spread == {"n_candidates": 1, "n_sources": 1, "median_distance_m": None,
-                                                                "min_distance_m": None}
+    assert client.map_observation(target, TASK, k=4).spread == {
+        "n_candidates": 1,
+        "n_sources": 1,
+        "median_distance_m": None,
+        "min_distance_m": None,
+    }
 
 
 def test_map_without_supporting_set_is_503(client):
@@ -118,18 +127,37 @@ def test_adapt_job_produces_and_activates_a_version(client, cloud):
     meta = client.checkpoint("adapted-small").checkpoint.meta
     assert meta["parent"] == "v1" and meta["n_interactions"] == 4 and meta["adapted_on"] == "syn-pliers"
     assert meta["regulariser"] == "anchor" and set(meta["critics"]) == {"interactions_before", "interactions_after"}
-    assert meta["critics"]["interactions_before"]["n"] == 4 and 0 <= meta["critics"]["interactions_after"]["c1_auc"] <= 1
+    assert (
+        meta["critics"]["interactions_before"]["n"] == 4 and 0 <= meta["critics"]["interactions_after"]["c1_auc"] <= 1
+    )
 
 
 def test_adapt_takes_the_recipe_invalid_trials_and_validation(client, cloud):
     base = client.propose(cloud, TASK, n_samples=4, top_k=4, orientations=2)
     assert len({a.candidate_index for a in base.actions}) < len(base.actions)  # two orientations of one contact
-    trials = [InteractionRecord(cloud, a.p1, a.R1, a.p2, a.R2, success=i == 0, valid=i != 1) for i, a in enumerate(base.actions)]
-    job = client.adapt("syn-pliers", TASK, trials, steps=3, lr=1e-3, name="adapted-l2", activate=False,
-                       recipe={"regulariser": "l2", "reg_weight": 0.5, "invalid_negatives": False, "push_weight": 0.1},
-                       validation=trials[:3])
+    trials = [
+        InteractionRecord(cloud, a.p1, a.R1, a.p2, a.R2, success=i == 0, valid=i != 1)
+        for i, a in enumerate(base.actions)
+    ]
+    job = client.adapt(
+        "syn-pliers",
+        TASK,
+        trials,
+        steps=3,
+        lr=1e-3,
+        name="adapted-l2",
+        activate=False,
+        recipe={"regulariser": "l2", "reg_weight": 0.5, "invalid_negatives": False, "push_weight": 0.1},
+        validation=trials[:3],
+    )
     client.wait_adapt(job.job_id, timeout=120)
     meta = client.checkpoint("adapted-l2").checkpoint.meta
-    assert (meta["regulariser"], meta["reg_weight"], meta["invalid_negatives"], meta["push_weight"], meta["n_invalid"]) == ("l2", 0.5, False, 0.1, 1)
+    assert (
+        meta["regulariser"],
+        meta["reg_weight"],
+        meta["invalid_negatives"],
+        meta["push_weight"],
+        meta["n_invalid"],
+    ) == ("l2", 0.5, False, 0.1, 1)
     assert meta["critics"]["validation_before"]["n"] == 3 and meta["critics"]["validation_after"]["n_successes"] == 1
     client.delete_checkpoint("adapted-l2")

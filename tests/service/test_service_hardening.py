@@ -22,6 +22,7 @@ from models.checkpoint import save_checkpoint
 from service.local import LocalServer
 from service.settings import ServiceSettings
 from service.store import VersionStore
+
 from service_helpers import TASK, TOKEN, add_version, observation, tiny_model
 
 AUTH = {"Authorization": f"Bearer {TOKEN}"}
@@ -45,8 +46,12 @@ def bundle_with_meta(tmp_path, change_meta=lambda m: None, task: str = TASK, ext
 
 
 def post_import(server, bundle: bytes, name: str) -> httpx.Response:
-    return httpx.post(f"{server.url}/checkpoint/import?name={name}", content=bundle,
-                      headers={**AUTH, "content-type": "application/octet-stream"}, timeout=60)
+    return httpx.post(
+        f"{server.url}/checkpoint/import?name={name}",
+        content=bundle,
+        headers={**AUTH, "content-type": "application/octet-stream"},
+        timeout=60,
+    )
 
 
 def assert_refused(response: httpx.Response, status: int, field: str, *words: str) -> dict:
@@ -89,7 +94,9 @@ def test_unreadable_active_entries_are_skipped_logged_and_shown_in_readyz(tmp_pa
         assert ready["active"] == {TASK: "good"}
         problems = " ".join(ready["problems"])
         assert "opening" in problems and "forged" in problems and "capping" in problems
-        propose = httpx.post(server.url + "/propose", json={"points": wire(OBS.points), "task": "opening", "n_samples": 2, "top_k": 1})
+        propose = httpx.post(
+            server.url + "/propose", json={"points": wire(OBS.points), "task": "opening", "n_samples": 2, "top_k": 1}
+        )
         assert propose.status_code == 503
 
 
@@ -114,29 +121,55 @@ def test_propose_limits_are_in_the_schema_and_enforced(server):
     over = httpx.post(server.url + "/propose", json=propose_body(candidates=wire(many)), timeout=60)
     assert_refused(over, 422, "candidates", str(schemas.MAX_CANDIDATES))
     k = schemas.MAX_PROPOSE_SAMPLES // schemas.MAX_N_SAMPLES + 1
-    product = httpx.post(server.url + "/propose", json=propose_body(candidates=wire(many[:k]), n_samples=schemas.MAX_N_SAMPLES), timeout=60)
+    product = httpx.post(
+        server.url + "/propose",
+        json=propose_body(candidates=wire(many[:k]), n_samples=schemas.MAX_N_SAMPLES),
+        timeout=60,
+    )
     assert_refused(product, 422, "n_samples", str(schemas.MAX_PROPOSE_SAMPLES))
     samples = httpx.post(server.url + "/propose", json=propose_body(n_samples=schemas.MAX_N_SAMPLES + 1), timeout=60)
     assert_refused(samples, 422, "n_samples")
     spec = httpx.get(server.url + "/openapi.json").json()["components"]["schemas"]["ProposeRequest"]["properties"]
-    assert spec["n_samples"]["maximum"] == schemas.MAX_N_SAMPLES and str(schemas.MAX_PROPOSE_SAMPLES) in spec["n_samples"]["description"]
+    assert (
+        spec["n_samples"]["maximum"] == schemas.MAX_N_SAMPLES
+        and str(schemas.MAX_PROPOSE_SAMPLES) in spec["n_samples"]["description"]
+    )
 
 
 def map_body(**changes) -> dict:
-    body = {"rgb": wire(OBS.rgb), "depth": wire(OBS.depth), "intrinsics": wire(OBS.intrinsics),
-            "extrinsics": wire(OBS.cam_to_world), "mask": wire((OBS.depth > 0).astype(np.uint8)), "task": TASK, "k": 1}
+    body = {
+        "rgb": wire(OBS.rgb),
+        "depth": wire(OBS.depth),
+        "intrinsics": wire(OBS.intrinsics),
+        "extrinsics": wire(OBS.cam_to_world),
+        "mask": wire((OBS.depth > 0).astype(np.uint8)),
+        "task": TASK,
+        "k": 1,
+    }
     return {**body, **changes}
 
 
 def test_map_limits_are_enforced(server):
     side = schemas.MAX_IMAGE_SIDE + 1
-    tall = map_body(rgb=wire(np.zeros((side, 4, 3), np.uint8)), depth=wire(np.ones((side, 4), np.float32)), mask=wire(np.ones((side, 4), np.uint8)))
+    tall = map_body(
+        rgb=wire(np.zeros((side, 4, 3), np.uint8)),
+        depth=wire(np.ones((side, 4), np.float32)),
+        mask=wire(np.ones((side, 4), np.uint8)),
+    )
     assert_refused(httpx.post(server.url + "/map", json=tall, timeout=60), 422, "rgb", str(schemas.MAX_IMAGE_SIDE))
-    source = {"rgb": wire(OBS.rgb[:8, :8]), "depth": wire(OBS.depth[:8, :8]), "intrinsics": wire(OBS.intrinsics),
-              "mask": wire(np.ones((8, 8), np.uint8)), "uv1": [1, 1], "uv2": [2, 2]}
+    source = {
+        "rgb": wire(OBS.rgb[:8, :8]),
+        "depth": wire(OBS.depth[:8, :8]),
+        "intrinsics": wire(OBS.intrinsics),
+        "mask": wire(np.ones((8, 8), np.uint8)),
+        "uv1": [1, 1],
+        "uv2": [2, 2],
+    }
     sources = map_body(sources=[source] * (schemas.MAX_SOURCES + 1))
     assert_refused(httpx.post(server.url + "/map", json=sources, timeout=60), 422, "sources")
-    cloud = map_body(points={"dtype": "float32", "shape": [schemas.MAX_POINTS + 1, 3], "data": ""})  # the schema refuses it by its shape
+    cloud = map_body(
+        points={"dtype": "float32", "shape": [schemas.MAX_POINTS + 1, 3], "data": ""}
+    )  # the schema refuses it by its shape
     assert_refused(httpx.post(server.url + "/map", json=cloud, timeout=60), 422, "points", str(schemas.MAX_POINTS))
 
 
@@ -199,26 +232,49 @@ def test_the_server_refuses_to_start_with_a_short_token_and_does_not_echo_it():
 
 def test_the_header_is_compared_exactly(server):
     url = server.url + "/checkpoint/v1/activate"
-    for header in (f"Bearer {TOKEN}".encode() + b"\xa0", b"Bearer \xa0", f"Bearer  {TOKEN}".encode(), f"Bearer {TOKEN[:-1]}".encode()):
+    for header in (
+        f"Bearer {TOKEN}".encode() + b"\xa0",
+        b"Bearer \xa0",
+        f"Bearer  {TOKEN}".encode(),
+        f"Bearer {TOKEN[:-1]}".encode(),
+    ):
         response = httpx.post(url, headers={"Authorization": header})
         assert response.status_code in (401, 403), (header, response.text)
         assert response.json()["field"] == "authorization"
-    assert httpx.post(url, headers={"Authorization": f"bearer {TOKEN}"}).status_code == 200, "the scheme is case-insensitive"
+    assert httpx.post(url, headers={"Authorization": f"bearer {TOKEN}"}).status_code == 200, (
+        "the scheme is case-insensitive"
+    )
     assert httpx.post(url, headers={"Authorization": f"BEARER {TOKEN}"}).status_code == 200
 
 
 # ------------------------------------------------------------------ 6. ragged arrays
 def adapt_trial(**changes) -> dict:
-    trial = {"points": wire(OBS.points), "p1": [0, 0, 0], "R1": np.eye(3).tolist(), "p2": [0, 0, 0], "R2": np.eye(3).tolist(), "success": True}
-    return {"category": "syn-pliers", "task": TASK, "interactions": [{**trial, **changes}], "steps": 1, "activate": False}
+    trial = {
+        "points": wire(OBS.points),
+        "p1": [0, 0, 0],
+        "R1": np.eye(3).tolist(),
+        "p2": [0, 0, 0],
+        "R2": np.eye(3).tolist(),
+        "success": True,
+    }
+    return {
+        "category": "syn-pliers",
+        "task": TASK,
+        "interactions": [{**trial, **changes}],
+        "steps": 1,
+        "activate": False,
+    }
 
 
-@pytest.mark.parametrize("change, field", [
-    ({"R1": [[1, 0, 0], [0, 1], [0, 0, 1]]}, "interactions.0.R1.1"),
-    ({"R2": [[1, 0, 0, 0], [0, 1, 0], [0, 0, 1]]}, "interactions.0.R2.0"),
-    ({"R1": [[1, 0, 0], [0, 1, 0]]}, "interactions.0.R1"),
-    ({"p1": [0, 0]}, "interactions.0.p1"),
-])
+@pytest.mark.parametrize(
+    "change, field",
+    [
+        ({"R1": [[1, 0, 0], [0, 1], [0, 0, 1]]}, "interactions.0.R1.1"),
+        ({"R2": [[1, 0, 0, 0], [0, 1, 0], [0, 0, 1]]}, "interactions.0.R2.0"),
+        ({"R1": [[1, 0, 0], [0, 1, 0]]}, "interactions.0.R1"),
+        ({"p1": [0, 0]}, "interactions.0.p1"),
+    ],
+)
 def test_ragged_arrays_are_422_naming_the_field_on_a_kept_connection(server, change, field):
     with httpx.Client(base_url=server.url, headers=AUTH, timeout=60) as http:
         assert_refused(http.post("/adapt", json=adapt_trial(**change)), 422, field)

@@ -35,14 +35,37 @@ def test_contract_needs_only_pydantic_numpy():
     loaded = _loaded_after("import contract.schemas, contract.wire, contract.bundle")
     assert "pydantic" in loaded
     assert not loaded & {"torch", "fastapi", "starlette", "httpx", "sapien", "client", "service", "models"}
-    assert _imported_packages("contract") <= {"__future__", "base64", "binascii", "biadapt", "contract", "io", "math",
-                                              "numpy", "pathlib", "pydantic", "tarfile", "time", "typing"}
+    assert _imported_packages("contract") <= {
+        "__future__",
+        "base64",
+        "binascii",
+        "biadapt",
+        "contract",
+        "io",
+        "math",
+        "numpy",
+        "pathlib",
+        "pydantic",
+        "tarfile",
+        "time",
+        "typing",
+    }
 
 
 def test_client_needs_only_httpx_numpy_pydantic():
     loaded = _loaded_after("import client; from client import BiAdaptClient, AsyncBiAdaptClient")
-    assert not loaded & {"torch", "fastapi", "starlette", "sapien", "uvicorn", "models", "service", "open3d", "matplotlib",
-                         "robot"}
+    assert not loaded & {
+        "torch",
+        "fastapi",
+        "starlette",
+        "sapien",
+        "uvicorn",
+        "models",
+        "service",
+        "open3d",
+        "matplotlib",
+        "robot",
+    }
 
 
 def test_server_imports_the_contract_never_the_client():

@@ -12,6 +12,7 @@ import pytest
 from client import BiAdaptClient, InteractionRecord
 from service.local import ServerProcess
 from service.store import VersionStore
+
 from service_helpers import TASK, TOKEN, add_version, observation, tiny_model
 
 
@@ -28,7 +29,9 @@ def test_fine_tuning_runs_in_a_niced_worker_process(client, cloud, server):
     worker = record["worker_pid"]
     assert worker and worker != os.getpid(), "the job ran outside the serving process"
     ours = os.getpriority(os.PRIO_PROCESS, 0)
-    assert os.getpriority(os.PRIO_PROCESS, worker) == min(19, ours + server.settings.adapt_niceness), "the worker runs at a lower priority"
+    assert os.getpriority(os.PRIO_PROCESS, worker) == min(19, ours + server.settings.adapt_niceness), (
+        "the worker runs at a lower priority"
+    )
     client.delete_checkpoint("in-worker")
 
 
@@ -55,12 +58,20 @@ def test_job_records_survive_a_crash_and_say_how_each_job_ended(tmp_path):
     store = VersionStore(tmp_path)
     add_version(store, "v1", tiny_model(seed=1), activate=True)
     # Priority is not what this test is about: an un-niced worker keeps it short on a busy machine.
-    env = {"BIADAPT_CHECKPOINT_DIR": str(tmp_path), "BIADAPT_TOKEN": TOKEN, "BIADAPT_TORCH_THREADS": "1", "BIADAPT_ADAPT_NICENESS": "0"}
+    env = {
+        "BIADAPT_CHECKPOINT_DIR": str(tmp_path),
+        "BIADAPT_TOKEN": TOKEN,
+        "BIADAPT_TORCH_THREADS": "1",
+        "BIADAPT_ADAPT_NICENESS": "0",
+    }
     cloud = observation().points
     server = ServerProcess(env).start()
     try:
         with BiAdaptClient(server.url, token=TOKEN, timeout=60) as client:
-            finished = client.wait_adapt(client.adapt("syn-pliers", TASK, trials(client, cloud), steps=2, name="before-crash").job_id, timeout=120)
+            finished = client.wait_adapt(
+                client.adapt("syn-pliers", TASK, trials(client, cloud), steps=2, name="before-crash").job_id,
+                timeout=120,
+            )
             assert finished.status == "succeeded" and finished.activated
             long = client.adapt("syn-pliers", TASK, trials(client, cloud), steps=100_000, name="never-stored")
             wait_for(lambda: client.adapt_status(long.job_id).status == "running", 120, "the long job to run")

@@ -16,6 +16,7 @@ from biadapt.tasks import TASK_NAMES
 from client import InteractionRecord
 from models.checkpoint import load_checkpoint, save_checkpoint
 from service.store import VersionStore
+
 from service_helpers import TASK, TOKEN, add_version, observation, tiny_model
 
 
@@ -62,7 +63,14 @@ def test_propose_keeps_answering_while_adapt_trains(client, cloud):
 
 def test_adapt_without_activation_leaves_the_active_version(client, cloud):
     a = client.propose(cloud, TASK, n_samples=4, top_k=1).actions[0]
-    job = client.adapt("syn-pliers", TASK, [InteractionRecord(cloud, a.p1, a.R1, a.p2, a.R2, True)], steps=2, name="candidate", activate=False)
+    job = client.adapt(
+        "syn-pliers",
+        TASK,
+        [InteractionRecord(cloud, a.p1, a.R1, a.p2, a.R2, True)],
+        steps=2,
+        name="candidate",
+        activate=False,
+    )
     done = client.wait_adapt(job.job_id, timeout=60)
     assert done.result_version == "candidate" and not done.activated
     assert client.checkpoints().active[TASK] == "v1"
@@ -91,7 +99,9 @@ def test_interrupted_checkpoint_write_leaves_earlier_versions_loadable(tmp_path)
     add_version(store, "v1", tiny_model(seed=1), activate=True)
     add_version(store, "v2", tiny_model(seed=2))
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([os.getcwd(), os.path.dirname(__file__)])}
-    proc = subprocess.run([sys.executable, "-c", WRITER, str(tmp_path)], env=env, capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(
+        [sys.executable, "-c", WRITER, str(tmp_path)], env=env, capture_output=True, text=True, timeout=120
+    )
     assert proc.returncode == -signal.SIGKILL, proc.stderr
     assert list(tmp_path.glob(".tmp-*")), "the interrupted write left its private folder"
     # A pointer update cut off before its rename leaves only a temp file too.
@@ -154,9 +164,11 @@ def test_requests_name_their_version_concurrently(client, cloud, server):
     with ThreadPoolExecutor(4) as pool:
         asked = ["v1", "v2"] * 6
         answers = list(pool.map(ask, asked))
-    for version, answer in zip(asked, answers):
+    for version, answer in zip(asked, answers, strict=True):
         assert answer.version == version
-        assert np.array_equal(answer.actions[0].R1, alone[version].actions[0].R1) and np.array_equal(answer.actions[1].p2, alone[version].actions[1].p2)
+        assert np.array_equal(answer.actions[0].R1, alone[version].actions[0].R1) and np.array_equal(
+            answer.actions[1].p2, alone[version].actions[1].p2
+        )
     default = client.propose(cloud, TASK, n_samples=4, top_k=2, seed=3)
     assert default.version == "v1" and np.array_equal(default.actions[0].R1, alone["v1"].actions[0].R1)
     assert client.checkpoints().active == {TASK: "v1"}, "naming a version activates nothing"
@@ -170,7 +182,9 @@ def test_requests_name_their_version_concurrently(client, cloud, server):
         client.map_observation(observation(), TASK, k=1, version="no-such-version")
     assert unknown_map.value.field == "version"
     other_task = next(t for t in TASK_NAMES if t != TASK)
-    add_version(VersionStore(server.settings.checkpoint_dir, sweep=False), "other-task", tiny_model(task=other_task, seed=4))
+    add_version(
+        VersionStore(server.settings.checkpoint_dir, sweep=False), "other-task", tiny_model(task=other_task, seed=4)
+    )
     try:
         with pytest.raises(BadRequestError) as wrong_task:
             client.propose(cloud, TASK, n_samples=4, top_k=1, version="other-task")

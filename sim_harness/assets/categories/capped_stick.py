@@ -48,11 +48,23 @@ def capped_stick_design(shape: CappedStickShape, colors: CappedStickColors, name
     if s.grip_length > 0:
         base.append(Piece(extrude_x(body_poly, -s.grip_length, 0.0), colors.grip, "grip"))
     tail = s.body.polygon(s.tail_scale)
-    base.append(Piece(extrude_x(tail, barrel_end - s.tail_length, barrel_end, tail * 0.8 if s.tail_scale <= 1 else tail), shade(colors.cap, 0.9), "tail"))
+    base.append(
+        Piece(
+            extrude_x(tail, barrel_end - s.tail_length, barrel_end, tail * 0.8 if s.tail_scale <= 1 else tail),
+            shade(colors.cap, 0.9),
+            "tail",
+        )
+    )
     neck_poly = s.neck.polygon()
     base.append(Piece(extrude_x(neck_poly, -0.001, s.neck_length), colors.neck, "neck"))
     if s.tip_length > 0:
-        base.append(Piece(extrude_x(neck_poly, s.neck_length, s.neck_length + s.tip_length, neck_poly * 0.3), shade(colors.neck, 0.5), "tip"))
+        base.append(
+            Piece(
+                extrude_x(neck_poly, s.neck_length, s.neck_length + s.tip_length, neck_poly * 0.3),
+                shade(colors.neck, 0.5),
+                "tip",
+            )
+        )
 
     cap_poly = s.cap.polygon()
     cap_end = s.cap_length + s.cap_end_length
@@ -63,7 +75,13 @@ def capped_stick_design(shape: CappedStickShape, colors: CappedStickColors, name
     cap_top = float(cap_poly[:, 1].max())
     if s.clip:
         clip_len = 0.7 * s.cap_length
-        moving.append(Piece(box((clip_len, 0.004, 0.003), (s.cap_length - clip_len / 2, 0.0, cap_top + 0.0015)), shade(colors.cap, 0.7), "clip"))
+        moving.append(
+            Piece(
+                box((clip_len, 0.004, 0.003), (s.cap_length - clip_len / 2, 0.0, cap_top + 0.0015)),
+                shade(colors.cap, 0.7),
+                "clip",
+            )
+        )
 
     covered = s.neck_length + s.tip_length
     if covered >= s.cap_length:

@@ -10,7 +10,14 @@ from ..geometry import Section, pick_color, pick_color_pair, shade
 from . import register
 from .capped_stick import CappedStickColors, CappedStickShape, capped_stick_design
 
-PALETTE = [(0.10, 0.25, 0.80, 1.0), (0.85, 0.12, 0.10, 1.0), (0.08, 0.08, 0.10, 1.0), (0.15, 0.60, 0.25, 1.0), (0.95, 0.80, 0.10, 1.0), (0.92, 0.92, 0.92, 1.0)]
+PALETTE = [
+    (0.10, 0.25, 0.80, 1.0),
+    (0.85, 0.12, 0.10, 1.0),
+    (0.08, 0.08, 0.10, 1.0),
+    (0.15, 0.60, 0.25, 1.0),
+    (0.95, 0.80, 0.10, 1.0),
+    (0.92, 0.92, 0.92, 1.0),
+]
 METAL = [(0.75, 0.75, 0.70, 1.0)]
 
 

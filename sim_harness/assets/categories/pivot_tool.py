@@ -36,14 +36,22 @@ class PivotToolShape:
     sleeve: bool  # a grip sleeve over the handle (pliers) instead of a plain handle
 
 
-def _half(shape: PivotToolShape, side: float, z0: float, grip_at: float, blade_rgba: RGBA, handle_rgba: RGBA) -> tuple[list[Piece], np.ndarray, np.ndarray, np.ndarray]:
+def _half(
+    shape: PivotToolShape, side: float, z0: float, grip_at: float, blade_rgba: RGBA, handle_rgba: RGBA
+) -> tuple[list[Piece], np.ndarray, np.ndarray, np.ndarray]:
     """Pieces of one half; ``side`` = +1 (handle at +y) or -1; the grasp point sits
     ``grip_at`` of the way from the handle's start to its end. Returns the pieces, the
     handle grasp point, the handle's outward normal in xy and the blade tip."""
     s = shape
     z1, top = z0 + s.layer, 2 * s.layer
     w, tw, length = s.blade_width / 2, s.tip_width / 2, s.blade_length
-    blade = hull([[x, y, z] for x, y in ((-s.pivot_radius, -w), (-s.pivot_radius, w), (length, -tw), (length, tw)) for z in (z0, z1)])
+    blade = hull(
+        [
+            [x, y, z]
+            for x, y in ((-s.pivot_radius, -w), (-s.pivot_radius, w), (length, -tw), (length, tw))
+            for z in (z0, z1)
+        ]
+    )
     pieces = [
         Piece(blade, blade_rgba, "blade"),
         Piece(cylinder_z(s.pivot_radius, z0, z1), shade(blade_rgba, 0.8), "pivot"),
@@ -53,7 +61,9 @@ def _half(shape: PivotToolShape, side: float, z0: float, grip_at: float, blade_r
     pieces.append(Piece(bar((0.0, 0.0), tuple(start), min(s.blade_width, s.handle_width), z0, z1), blade_rgba, "neck"))
     if s.sleeve:
         cut = start + 0.25 * (end - start)
-        pieces.append(Piece(bar(tuple(start), tuple(cut), s.handle_width * 0.8, 0.0, top * 0.85), handle_rgba, "handle"))
+        pieces.append(
+            Piece(bar(tuple(start), tuple(cut), s.handle_width * 0.8, 0.0, top * 0.85), handle_rgba, "handle")
+        )
         pieces.append(Piece(bar(tuple(cut), tuple(end), s.handle_width, 0.0, top), shade(handle_rgba, 0.6), "grip"))
     else:
         pieces.append(Piece(bar(tuple(start), tuple(end), s.handle_width, 0.0, top), handle_rgba, "handle"))
@@ -66,13 +76,17 @@ def _half(shape: PivotToolShape, side: float, z0: float, grip_at: float, blade_r
     return pieces, point, outward, tip
 
 
-def pivot_tool_design(shape: PivotToolShape, blade_rgba: tuple[RGBA, RGBA], handle_rgba: tuple[RGBA, RGBA], names: tuple[str, str]) -> Design:
+def pivot_tool_design(
+    shape: PivotToolShape, blade_rgba: tuple[RGBA, RGBA], handle_rgba: tuple[RGBA, RGBA], names: tuple[str, str]
+) -> Design:
     """Build a two-half pivot tool; colours and link names are (base, moving)."""
     # One grip near the base handle's end, the other near the moving handle's start: two
     # top-down palms (0.204 m across the handles, 0.064 m along them) then sit side by side
     # along the tool instead of on top of each other.
     base, base_grip, base_out, base_tip = _half(shape, +1.0, 0.0, GRIP_FAR, blade_rgba[0], handle_rgba[0])
-    moving, moving_grip, moving_out, moving_tip = _half(shape, -1.0, shape.layer, GRIP_NEAR, blade_rgba[1], handle_rgba[1])
+    moving, moving_grip, moving_out, moving_tip = _half(
+        shape, -1.0, shape.layer, GRIP_NEAR, blade_rgba[1], handle_rgba[1]
+    )
     down = (0.0, 0.0, -1.0)
     # Base moving away from the moving handle (+y) or the moving handle moving further
     # out (-y) both open the tool: finger axes point outward.

@@ -9,7 +9,13 @@ from ..geometry import pick_color, pick_color_pair
 from . import register
 from .pivot_tool import PivotToolShape, pivot_tool_design
 
-SLEEVE_PALETTE = [(0.85, 0.10, 0.10, 1.0), (0.95, 0.75, 0.05, 1.0), (0.10, 0.30, 0.80, 1.0), (0.90, 0.40, 0.05, 1.0), (0.20, 0.55, 0.20, 1.0)]
+SLEEVE_PALETTE = [
+    (0.85, 0.10, 0.10, 1.0),
+    (0.95, 0.75, 0.05, 1.0),
+    (0.10, 0.30, 0.80, 1.0),
+    (0.90, 0.40, 0.05, 1.0),
+    (0.20, 0.55, 0.20, 1.0),
+]
 STEEL = [(0.45, 0.47, 0.50, 1.0)]
 BRIGHT_STEEL = [(0.66, 0.68, 0.72, 1.0)]
 

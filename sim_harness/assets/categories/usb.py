@@ -9,7 +9,15 @@ from ..geometry import Section, pick_color, pick_color_pair, shade
 from . import register
 from .capped_stick import CappedStickColors, CappedStickShape, capped_stick_design
 
-PALETTE = [(0.10, 0.10, 0.12, 1.0), (0.85, 0.10, 0.15, 1.0), (0.10, 0.40, 0.85, 1.0), (0.95, 0.95, 0.95, 1.0), (0.20, 0.70, 0.30, 1.0), (0.95, 0.60, 0.10, 1.0), (0.55, 0.55, 0.58, 1.0)]
+PALETTE = [
+    (0.10, 0.10, 0.12, 1.0),
+    (0.85, 0.10, 0.15, 1.0),
+    (0.10, 0.40, 0.85, 1.0),
+    (0.95, 0.95, 0.95, 1.0),
+    (0.20, 0.70, 0.30, 1.0),
+    (0.95, 0.60, 0.10, 1.0),
+    (0.55, 0.55, 0.58, 1.0),
+]
 METAL = [(0.80, 0.80, 0.82, 1.0)]
 
 

@@ -47,7 +47,25 @@ from .parts import choose_joint
 from .registry import content_key, import_folder, import_folders, imported_info, load_imported, read_index, registry_dir
 
 __all__ = [
-    "LOADER_VERSION", "PHYSICS_LIKE", "PREFIX", "WALL_THICKNESS", "Converted", "Mobility", "PartnetError", "choose_joint",
-    "content_key", "convert", "fitting_tasks", "import_folder", "import_folders", "imported_info", "load_imported",
-    "part_grasps", "physics_like", "read_index", "read_mobility", "reachable_travel", "registry_dir",
+    "LOADER_VERSION",
+    "PHYSICS_LIKE",
+    "PREFIX",
+    "WALL_THICKNESS",
+    "Converted",
+    "Mobility",
+    "PartnetError",
+    "choose_joint",
+    "content_key",
+    "convert",
+    "fitting_tasks",
+    "import_folder",
+    "import_folders",
+    "imported_info",
+    "load_imported",
+    "part_grasps",
+    "physics_like",
+    "read_index",
+    "read_mobility",
+    "reachable_travel",
+    "registry_dir",
 ]

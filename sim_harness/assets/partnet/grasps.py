@@ -65,6 +65,7 @@ def part_grasps(kind: str, axis: np.ndarray, origin: np.ndarray, base: np.ndarra
     down = np.array([0.0, 0.0, -1.0])
     rel_b, rel_m = base - origin, moving - origin
     if kind == "revolute":
+
         def radial(rel: np.ndarray) -> np.ndarray:
             return rel - np.outer(rel @ axis, axis)
 
@@ -139,6 +140,7 @@ def opens_downwards(moving: np.ndarray, axis: np.ndarray, origin: np.ndarray, lo
     """Whether the part's centre sits lower at the upper limit than at the lower one (a
     lid's closed end is where it lies lowest)."""
     centre = _centre(moving) - origin
+
     def height(q: float) -> float:
         return (trimesh.transformations.rotation_matrix(q, axis)[:3, :3] @ centre)[2]
 
@@ -165,10 +167,12 @@ def fitting_tasks(kind: str, lower: float, upper: float, tasks: list[str]) -> tu
         need = get_sim_task(task).criteria.prismatic_distance
         travel = reachable_travel(task, lower, upper)
         if kind == "prismatic" and travel <= need:
-            refused[task] = (f"its scaled prismatic range ({upper - lower:.3f} m) lets {task} move the part only "
-                             f"{travel:.3f} m from the task's start, and success needs more than {need} m; "
-                             f"import it with a larger --scale (at least x{need / max(travel, 1e-9):.2f} of this one) "
-                             "or for another task")
+            refused[task] = (
+                f"its scaled prismatic range ({upper - lower:.3f} m) lets {task} move the part only "
+                f"{travel:.3f} m from the task's start, and success needs more than {need} m; "
+                f"import it with a larger --scale (at least x{need / max(travel, 1e-9):.2f} of this one) "
+                "or for another task"
+            )
         else:
             fit.append(task)
     return fit, refused

@@ -74,8 +74,10 @@ class Mobility:
         children = {j.child for j in self.joints}
         roots = [name for name in self.links if name not in children]
         if len(roots) != 1:
-            raise PartnetError(f"{self.urdf}: expected one root link, found {roots or 'none'}; "
-                               "every link but one must be a joint's child")
+            raise PartnetError(
+                f"{self.urdf}: expected one root link, found {roots or 'none'}; "
+                "every link but one must be a joint's child"
+            )
         return roots[0]
 
     def children_of(self, name: str) -> list[UrdfJoint]:
@@ -102,8 +104,10 @@ def _numbers(text: str | None, count: int, default: str, where: str, what: str) 
     except ValueError:
         values = None
     if values is None or values.shape != (count,) or not np.all(np.isfinite(values)):
-        raise PartnetError(f"{where}: {what}={raw!r} is not {count} finite number{'s' if count > 1 else ''}; "
-                           "fix that attribute in the file (or re-download the object), then import again")
+        raise PartnetError(
+            f"{where}: {what}={raw!r} is not {count} finite number{'s' if count > 1 else ''}; "
+            "fix that attribute in the file (or re-download the object), then import again"
+        )
     return values
 
 
@@ -129,7 +133,9 @@ def _mesh_refs(link, tag: str, folder: Path, urdf: Path) -> list[MeshRef]:
             raise PartnetError(f"{where}: <mesh> has no filename attribute; name the mesh file or remove the element")
         path = (folder / filename).resolve()
         if not path.is_file():
-            raise PartnetError(f"{where}: mesh file {filename!r} not found in {folder}; restore the file or remove the element")
+            raise PartnetError(
+                f"{where}: mesh file {filename!r} not found in {folder}; restore the file or remove the element"
+            )
         scale = _numbers(mesh.get("scale"), 3, "1 1 1", where, "<mesh scale")
         refs.append(MeshRef(path, _origin(element, where), scale))
     return refs
@@ -140,7 +146,9 @@ def read_mobility(folder: str | Path) -> Mobility:
     folder = Path(folder).resolve()
     urdf = folder / "mobility.urdf"
     if not urdf.is_file():
-        raise PartnetError(f"{folder}: no mobility.urdf; point at an object folder (<Category>/<id>/) of PartNet-Mobility")
+        raise PartnetError(
+            f"{folder}: no mobility.urdf; point at an object folder (<Category>/<id>/) of PartNet-Mobility"
+        )
     try:
         robot = ET.parse(urdf).getroot()
     except ET.ParseError as err:
@@ -155,8 +163,11 @@ def read_mobility(folder: str | Path) -> Mobility:
         if not name:
             raise PartnetError(f"{urdf}: a <link> has no name; fix the file (or re-download the object)")
         collision_source, source_file = (vhacd_links[name], vhacd) if name in vhacd_links else (link, urdf)
-        links[name] = UrdfLink(name, _mesh_refs(link, "visual", folder, urdf),
-                               _mesh_refs(collision_source, "collision", folder, source_file))
+        links[name] = UrdfLink(
+            name,
+            _mesh_refs(link, "visual", folder, urdf),
+            _mesh_refs(collision_source, "collision", folder, source_file),
+        )
     joints = []
     for element in robot.findall("joint"):
         name, kind = element.get("name"), element.get("type")
@@ -179,8 +190,18 @@ def read_mobility(folder: str | Path) -> Mobility:
                 raise PartnetError(f"{where}: a {kind} joint needs <limit lower=... upper=...>; add it")
             lower = float(_numbers(limit.get("lower"), 1, "0", where, "<limit lower")[0])
             upper = float(_numbers(limit.get("upper"), 1, "0", where, "<limit upper")[0])
-        joints.append(UrdfJoint(name, kind, parent_link, child_link, _origin(element, where),
-                                axis / max(np.linalg.norm(axis), 1e-12), lower, upper))
+        joints.append(
+            UrdfJoint(
+                name,
+                kind,
+                parent_link,
+                child_link,
+                _origin(element, where),
+                axis / max(np.linalg.norm(axis), 1e-12),
+                lower,
+                upper,
+            )
+        )
     return Mobility(folder, urdf, links, joints, _semantics(folder), _model_category(folder))
 
 

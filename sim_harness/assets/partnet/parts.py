@@ -36,8 +36,10 @@ def choose_joint(mobility: Mobility, task: str | None) -> UrdfJoint:
         kinds = sorted({j.type for j in mobility.joints})
         need = f"a {wanted} joint" if wanted else "a movable joint"
         why = "with a finite range (lower < upper)" if candidates else f"(its joints are {', '.join(kinds) or 'none'})"
-        raise PartnetError(f"{mobility.urdf}: no {need} {why}{f' for task {task}' if task else ''}; "
-                           "import it for a task of another joint type, or fix the joint's <limit>")
+        raise PartnetError(
+            f"{mobility.urdf}: no {need} {why}{f' for task {task}' if task else ''}; "
+            "import it for a task of another joint type, or fix the joint's <limit>"
+        )
     return max(ranged, key=lambda j: (_part_score(mobility.label(j.child)), j.upper - j.lower))
 
 

@@ -48,15 +48,22 @@ def _write_index(index: dict, cache_dir) -> None:
     tmp.replace(path)
 
 
-def import_folder(folder: str | Path, category: str, task: str | None = None, scale: str | float = "auto",
-                  cache_dir: str | Path | None = None) -> dict:
+def import_folder(
+    folder: str | Path,
+    category: str,
+    task: str | None = None,
+    scale: str | float = "auto",
+    cache_dir: str | Path | None = None,
+) -> dict:
     """Convert one folder into the registry (reused when its content and options are cached);
     returns the import summary (id, category, joints, task_joint, scale, physics_like, mass, tasks)."""
     folder = Path(folder).resolve()
     if not folder.is_dir():
         raise PartnetError(f"{folder}: no such folder; give the path of a PartNet-Mobility object folder")
     if not (folder / "mobility.urdf").is_file():
-        raise PartnetError(f"{folder}: no mobility.urdf; point at an object folder (<Category>/<id>/) of PartNet-Mobility")
+        raise PartnetError(
+            f"{folder}: no mobility.urdf; point at an object folder (<Category>/<id>/) of PartNet-Mobility"
+        )
     key = content_key(folder, category, task, scale)
     root = registry_dir(cache_dir)
     target = root / f"{category}-{folder.name}-{key}"
@@ -78,13 +85,26 @@ def import_folder(folder: str | Path, category: str, task: str | None = None, sc
     index = read_index(cache_dir)
     index[info["id"]] = target.name
     _write_index(index, cache_dir)
-    return {"id": info["id"], "category": info["category"], "joints": info["joints"], "task_joint": info["task_joint"],
-            "scale": info["scale"], "physics_like": info["physics_like"], "mass": info["mass"], "tasks": info["tasks"],
-            "refused_tasks": info["refused_tasks"]}
+    return {
+        "id": info["id"],
+        "category": info["category"],
+        "joints": info["joints"],
+        "task_joint": info["task_joint"],
+        "scale": info["scale"],
+        "physics_like": info["physics_like"],
+        "mass": info["mass"],
+        "tasks": info["tasks"],
+        "refused_tasks": info["refused_tasks"],
+    }
 
 
-def import_folders(paths: Sequence[str | Path], category: str, task: str | None = None, scale: str | float = "auto",
-                   cache_dir: str | Path | None = None) -> dict:
+def import_folders(
+    paths: Sequence[str | Path],
+    category: str,
+    task: str | None = None,
+    scale: str | float = "auto",
+    cache_dir: str | Path | None = None,
+) -> dict:
     """Import each object folder (a category folder stands for its object folders); one bad
     folder does not stop the others. Returns {"imported": [...], "errors": [{"path", "error"}]}."""
     folders = []
@@ -106,8 +126,10 @@ def load_imported(instance_id: str, cache_dir: str | Path | None = None) -> Obje
     """The asset of an imported instance (``partnet:Box/100141``)."""
     index = read_index(cache_dir)
     if instance_id not in index:
-        raise ValueError(f"{instance_id!r} is not imported; run `biadapt assets import <folder> --category "
-                         f"{instance_id[len(PREFIX):].split('/')[0]}` first")
+        raise ValueError(
+            f"{instance_id!r} is not imported; run `biadapt assets import <folder> --category "
+            f"{instance_id[len(PREFIX) :].split('/')[0]}` first"
+        )
     directory = registry_dir(cache_dir) / index[instance_id]
     if not (directory / META_NAME).is_file():
         raise ValueError(f"{instance_id!r}: its registry folder {directory} is gone; import it again")
