@@ -15,6 +15,8 @@ from experiments.config import claim_run_dir, load_config
 from experiments.pipeline import EpisodeLog, Experiment
 from sim_harness.jsonl import append_json_lines, compress_json_lines, read_json_lines
 
+pytestmark = [pytest.mark.subprocess]
+
 REPO = Path(__file__).resolve().parents[2]
 CONFIG = {
     "name": "tiny",

@@ -13,6 +13,8 @@ from experiments.gallery import gallery_markdown
 from experiments.pipeline import EpisodeLog, Experiment
 from experiments.report import per_instance
 
+pytestmark = [pytest.mark.scene, pytest.mark.subprocess]
+
 pytest.importorskip("imageio")
 
 

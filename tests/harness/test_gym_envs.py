@@ -50,6 +50,8 @@ def _oracle_episode(env) -> dict:
     return env.step(action)[4]
 
 
+@pytest.mark.scene
+@pytest.mark.subprocess
 def test_record_video_writes_an_episode_from_its_start_and_end(tmp_path):
     """RecordVideo keeps one frame per render (the last of a list): under rgb_array an episode
     of one step is its start and its end, each the two views under a caption."""
@@ -71,6 +73,8 @@ def test_record_video_writes_an_episode_from_its_start_and_end(tmp_path):
     assert np.abs(frames[0].astype(int) - frames[1].astype(int)).mean() > 1  # the hands moved in
 
 
+@pytest.mark.scene
+@pytest.mark.subprocess
 def test_rgb_array_list_films_every_frame_of_the_step(tmp_path):
     """rgb_array_list: the start, then every frame of the interaction (a valid trial runs all
     its steps, so the count is known), which Gymnasium's save_video writes as one MP4."""

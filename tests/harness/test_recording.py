@@ -15,6 +15,8 @@ from sim_harness.evaluate import PolicySpec, evaluate  # noqa: E402
 from sim_harness.primitive import PrimitiveConfig  # noqa: E402
 from sim_harness.recording import CAPTION_HEIGHT, FilmSettings, RecordConfig, video_name  # noqa: E402
 
+pytestmark = [pytest.mark.scene, pytest.mark.subprocess]
+
 FILM = FilmSettings(frame_every=24, view_size=128, hold=2)  # cheap: 11 frames of a full trial, 128 px views
 FULL_TRIAL = FILM.frames_of_full_trial(PrimitiveConfig().total_steps)
 

@@ -4,7 +4,7 @@ import pytest
 
 from client import BiAdaptClient
 from sim_harness.evaluate import PolicySpec, evaluate, plan_episodes
-from sim_harness.primitive import GripperAction
+from sim_harness.primitive import GripperAction, action_fields
 from sim_harness.remote_policy import RemotePolicy
 
 TASK, SPLIT = "uncapping", "novel-unseen"
@@ -38,8 +38,16 @@ def test_eval_runs_the_servers_best_action(served, env, policy):
             best = client.propose(
                 observation.points, TASK, candidates, n_samples=settings.n_samples, top_k=1, seed=episode.seed
             ).actions[0]
-            info = env.step((GripperAction(best.p1, best.R1), GripperAction(best.p2, best.R2)))[4]
-            assert row == {"index": episode.index, "instance_id": episode.instance_id, "seed": episode.seed, **info}
+            pair = (GripperAction(best.p1, best.R1), GripperAction(best.p2, best.R2))
+            info = env.step(pair)[4]
+            assert row == {
+                "index": episode.index,
+                "instance_id": episode.instance_id,
+                "task": TASK,
+                "seed": episode.seed,
+                **info,
+                **action_fields(pair),
+            }
     assert (result["successes"], result["valid"]) == (
         sum(r["success"] for r in result["results"]),
         sum(r["valid"] for r in result["results"]),

@@ -16,6 +16,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = [pytest.mark.subprocess]
+
 REPO = Path(__file__).resolve().parents[2]
 PACKAGES = ("biadapt", "client", "service", "models", "sim_harness", "experiments")
 SCRIPTS = sorted([*REPO.glob("scripts/*.py"), *REPO.glob("results/**/*.py")])
