@@ -42,6 +42,12 @@ class PrimitiveConfig:
     contact_check_every: int = 2  # steps between contact checks (4 ms of motion at 240 Hz)
 
     @property
+    def early_contact_steps(self) -> int:
+        """The approach's first steps, in which any touch of the object is an early contact:
+        those before the hand is within ``contact_margin`` of its contact point."""
+        return int(round(self.approach_steps * (self.standoff - self.contact_margin) / (self.standoff + self.insertion)))
+
+    @property
     def total_steps(self) -> int:
         return self.approach_steps + self.close_steps + self.pull_steps + self.settle_steps
 
@@ -91,7 +97,7 @@ def run_primitive(sim: SimScene, task: str, actions: list[GripperAction | None],
     probe = StateProbe(sim)
     guard = _ContactGuard(sim, config)  # contacts exist only after a step: checked from step 1
 
-    free_steps = int(round(config.approach_steps * (config.standoff - config.contact_margin) / (config.standoff + config.insertion)))
+    free_steps = config.early_contact_steps
     for i in range(config.approach_steps):
         for plan in plans:
             plan.move(plan.start, plan.grasp, (i + 1) / config.approach_steps, config.approach_steps * sim.physics.timestep)
@@ -132,17 +138,24 @@ class _HandPlan:
 
     @classmethod
     def make(cls, hand, action: GripperAction, task: str, config: PrimitiveConfig) -> "_HandPlan":
-        rotation = np.asarray(action.rotation, dtype=np.float64)
-        forward = rotation[:, 0]
-        flange_point = np.asarray(action.point, dtype=np.float64) - forward * TCP_OFFSET
-        grasp = flange_point + forward * config.insertion
-        pull = grasp + pull_direction_world(task, rotation) * _pull_distance(task)
-        return cls(hand, matrix_to_quat(rotation), flange_point - forward * config.standoff, grasp, pull)
+        start, grasp, pull = flange_waypoints(action, task, config)
+        return cls(hand, matrix_to_quat(np.asarray(action.rotation, dtype=np.float64)), start, grasp, pull)
 
     def move(self, frm: np.ndarray, to: np.ndarray, fraction: float, duration: float) -> None:
         """Target the waypoint ``fraction`` of the way, moving at the segment's speed until its end."""
         velocity = (to - frm) / duration if fraction < 1.0 else np.zeros(3)
         self.hand.set_flange_target(frm + (to - frm) * fraction, self.quat, velocity)
+
+
+def flange_waypoints(action: GripperAction, task: str, config: PrimitiveConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Where the palm (flange) starts, grasps and ends its pull, in world coordinates: the hand
+    moves in straight lines between them with its orientation ``action.rotation`` throughout."""
+    rotation = np.asarray(action.rotation, dtype=np.float64)
+    forward = rotation[:, 0]
+    flange_point = np.asarray(action.point, dtype=np.float64) - forward * TCP_OFFSET
+    grasp = flange_point + forward * config.insertion
+    pull = grasp + pull_direction_world(task, rotation) * _pull_distance(task)
+    return flange_point - forward * config.standoff, grasp, pull
 
 
 def _pull_distance(task: str) -> float:
