@@ -54,7 +54,7 @@ HANDS = (1, 2)  # hand 1 grasps the moving part, hand 2 the base (sim_harness.or
 class Blocker:
     hand: str  # "1", "2", or "1+2" for the hands touching each other
     phase: str  # one of PHASES
-    hand_link: str  # palm | finger_left | finger_right | fingers
+    hand_link: str  # palm | finger_left | finger_right | fingers (closing on nothing) | joint (its limit comes first)
     link: str | None  # the object link (or "hand1"/"hand2") in the way; None: the fingers close on nothing
     step: int  # sample index within the phase where it starts (approach: 240 Hz steps from its start)
     depth: float  # metres of overlap (0 for a touch within TOUCH_DISTANCE, or no shape)
@@ -85,19 +85,19 @@ def _box_corners(half: np.ndarray) -> np.ndarray:
     return signs * half
 
 
-def _shape_geometry(shape, inflate: float = 0.0):
+def _shape_geometry(shape):
     """An FCL geometry and its hull points for a SAPIEN collision shape (in the shape's frame)."""
     import sapien
 
     fcl = _fcl()
     if isinstance(shape, sapien.physx.PhysxCollisionShapeBox):
-        half = np.asarray(shape.half_size, dtype=float) + inflate
+        half = np.asarray(shape.half_size, dtype=float)
         return fcl.Box(*(2 * half)), _box_corners(half)
     if isinstance(shape, sapien.physx.PhysxCollisionShapeConvexMesh):
         vertices = np.asarray(shape.get_vertices(), dtype=float) * np.asarray(shape.get_scale(), dtype=float)
         return _convex(vertices, np.asarray(shape.get_triangles())), vertices
     if isinstance(shape, sapien.physx.PhysxCollisionShapeSphere):
-        r = float(shape.radius) + inflate
+        r = float(shape.radius)
         return fcl.Sphere(r), _box_corners(np.full(3, r))
     raise ValueError(f"check solvable does not handle {type(shape).__name__} collision shapes")
 
@@ -107,24 +107,24 @@ def object_shapes(sim) -> list[_Shape]:
     return _link_shapes(sim.object_links, lambda link: link.name)
 
 
-def _link_shapes(links, name_of: Callable, inflate: float = 0.0) -> list[_Shape]:
+def _link_shapes(links, name_of: Callable) -> list[_Shape]:
     out = []
     for link in links:
         pose = link.entity_pose.to_transformation_matrix()
         for shape in link.get_collision_shapes():
-            geometry, corners = _shape_geometry(shape, inflate)
+            geometry, corners = _shape_geometry(shape)
             out.append(_Shape(name_of(link), geometry, pose @ shape.get_local_pose().to_transformation_matrix(), corners))
     return out
 
 
-def hand_shapes(hand, openings: tuple[float, float], inflate: float = 0.0) -> list[_Shape]:
+def hand_shapes(hand, openings: tuple[float, float]) -> list[_Shape]:
     """The hand's collision boxes in its palm (flange) frame with the fingers at ``openings``
     (left, right), read from the hand as built; moves the hand (park it afterwards)."""
     import sapien
 
     hand.articulation.set_root_pose(sapien.Pose())
     hand.articulation.set_qpos(np.asarray(openings, dtype=np.float32))
-    return _link_shapes(hand.links, lambda link: link.name.removeprefix(f"{hand.name}_"), inflate)
+    return _link_shapes(hand.links, lambda link: link.name.removeprefix(f"{hand.name}_"))
 
 
 def _world_aabb(shape: _Shape, pose: np.ndarray) -> np.ndarray:
@@ -163,7 +163,8 @@ class _Sweeper:
                 for other, box, obj in zip(others, boxes, objects):
                     if np.any(aabb[0] > box[1] + self.touch) or np.any(box[0] > aabb[1] + self.touch):
                         continue
-                    mine = mine or self._object(shape, pose)
+                    if mine is None:
+                        mine = self._object(shape, pose)
                     distance = self.fcl.distance(mine, obj, self.fcl.DistanceRequest(enable_signed_distance=True),
                                                  self.fcl.DistanceResult())
                     if distance >= self.touch:
@@ -175,6 +176,12 @@ class _Sweeper:
 
 
 # -- the check --------------------------------------------------------------------------------
+def _deep_or_palm(tolerance: float) -> Callable[[str, float], bool]:
+    """Where contact is allowed (late approach, pull), what still blocks: a palm touching, or a
+    finger deeper than ``tolerance`` (the primitive's palm_collision and penetration)."""
+    return lambda hand_link, depth: hand_link == "palm" or depth > tolerance
+
+
 def _palm_pose(rotation: np.ndarray, flange: np.ndarray) -> np.ndarray:
     pose = np.eye(4)
     pose[:3, :3], pose[:3, 3] = rotation, flange
@@ -204,8 +211,6 @@ def check_state(env) -> dict:
             if deep_enough(hand_link, depth):
                 blockers.append(Blocker(str(hand), phase, hand_link, link, step, round(depth, 4)))
 
-    palm_or_deep = lambda hand_link, depth: hand_link == "palm" or depth > config.penetration_tolerance  # noqa: E731
-
     # Approach: both hands move in the same steps, target k / approach_steps of the way.
     early = config.early_contact_steps
     approach = {h: [_palm_pose(rotations[h], waypoints[h][0] + (waypoints[h][1] - waypoints[h][0]) * k / config.approach_steps)
@@ -213,7 +218,8 @@ def check_state(env) -> dict:
     for h in HANDS:
         add(h, "approach-early", sweeper.first_hits(open_shapes[h], approach[h][:early + 1], world))
         late = sweeper.first_hits(open_shapes[h], approach[h][early + 1:], world, depth=True)
-        add(h, "approach-late", {key: (early + 1 + step, depth) for key, (step, depth) in late.items()}, palm_or_deep)
+        add(h, "approach-late", {key: (early + 1 + step, depth) for key, (step, depth) in late.items()},
+            _deep_or_palm(config.penetration_tolerance))
     hand_hits = sweeper.first_hits(open_shapes[1], approach[1], open_shapes[2], other_poses=approach[2])
     for (hand_link, other), (step, _) in sorted(hand_hits.items()):
         phase = "approach-early" if step <= early else "approach-late"
@@ -226,8 +232,8 @@ def check_state(env) -> dict:
     for h in HANDS:
         grasp = _palm_pose(rotations[h], waypoints[h][1])
         met, stops = {}, []
-        for side, finger in ((0, "finger_left"), (1, "finger_right")):
-            sweep = [hand_shapes(sim.hands[h - 1], (q, q)) for q in openings]
+        sweep = [hand_shapes(sim.hands[h - 1], (q, q)) for q in openings]
+        for finger in ("finger_left", "finger_right"):
             first = None
             for k, shapes in enumerate(sweep):
                 hits = sweeper.first_hits([s for s in shapes if s.name == finger], [grasp], world)
@@ -247,7 +253,7 @@ def check_state(env) -> dict:
     blockers += _pull_blockers(env, sweeper, {h: hand_shapes(sim.hands[h - 1], closed[h]) for h in HANDS},
                                {h: _palm_pose(rotations[h], waypoints[h][1]) for h in HANDS}, own, get_sim_task(env.task))
     sim.park_hands()
-    return {"joint_value": sim.joint_value(), "closes_on": {str(h): list(closed[h]) for h in HANDS},
+    return {"joint_value": sim.joint_value(), "finger_stops": {str(h): list(closed[h]) for h in HANDS},
             "clear": not blockers, "blocked": [dataclasses.asdict(b) for b in blockers]}
 
 
@@ -258,7 +264,7 @@ def _pull_blockers(env, sweeper: _Sweeper, closed_shapes: dict, grasps: dict, ow
     target = q0 + sim_task.spec.direction * sim_task.required_change(joint)
     blockers = []
     if not joint.lower - 1e-9 <= target <= joint.upper + 1e-9:
-        blockers.append(Blocker("1", "pull", "fingers", sim.asset.moving_link, 0, 0.0))  # the joint stops first
+        blockers.append(Blocker("1", "pull", "joint", sim.asset.moving_link, 0, 0.0))  # the joint stops first
         target = float(np.clip(target, joint.lower, joint.upper))
     base0 = sim.base_link.entity_pose.to_transformation_matrix()
     moving0 = sim.moving_link.entity_pose.to_transformation_matrix()
@@ -269,7 +275,9 @@ def _pull_blockers(env, sweeper: _Sweeper, closed_shapes: dict, grasps: dict, ow
         base, moving = (link.entity_pose.to_transformation_matrix() for link in (sim.base_link, sim.moving_link))
         return base0 @ np.linalg.inv(base) @ moving @ np.linalg.inv(moving0)
 
-    reach = max(np.linalg.norm(grasps[1][:3, 3] - moving0[:3, 3]), 0.3)  # metres from the part's origin to its hand, and beyond
+    # A URDF child link's frame sits on its joint: no hand point is farther from the turning axis than this.
+    hand_radius = max(float(np.linalg.norm(s.corners @ s.local[:3, :3].T + s.local[:3, 3], axis=1).max()) for s in closed_shapes[1])
+    reach = float(np.linalg.norm(grasps[1][:3, 3] - moving0[:3, 3])) + hand_radius
     probe = moving_at(target)
     travel = np.linalg.norm(probe[:3, 3]) + reach * np.arccos(np.clip((np.trace(probe[:3, :3]) - 1) / 2, -1, 1))
     n = max(1, int(np.ceil(travel / SWEEP_STEP)))
@@ -278,13 +286,13 @@ def _pull_blockers(env, sweeper: _Sweeper, closed_shapes: dict, grasps: dict, ow
     world = object_shapes(sim)
     moving_parts = [s for s in world if s.name == own[1]]
     base_parts = [s for s in world if s.name != own[1]]
-    palm_or_deep = lambda hand_link, depth: hand_link == "palm" or depth > config.penetration_tolerance  # noqa: E731
+    blocks = _deep_or_palm(config.penetration_tolerance)
     hand1 = [m @ grasps[1] for m in motions]
     for hand, poses, others, other_poses in ((1, hand1, base_parts, None),
                                              (2, [grasps[2]] * n, moving_parts, motions)):
         hits = sweeper.first_hits(closed_shapes[hand], poses, others, other_poses=other_poses, depth=True)
         blockers += [Blocker(str(hand), "pull", hl, link, step, round(d, 4)) for (hl, link), (step, d) in sorted(hits.items())
-                     if palm_or_deep(hl, d)]
+                     if blocks(hl, d)]
     hits = sweeper.first_hits(closed_shapes[1], hand1, closed_shapes[2], other_poses=[grasps[2]] * n)
     blockers += [Blocker("1+2", "pull", hl, f"hand2 {other}", step, 0.0) for (hl, other), (step, _) in sorted(hits.items())]
     return blockers

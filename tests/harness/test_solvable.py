@@ -47,7 +47,7 @@ def test_a_lid_opened_out_of_the_way_leaves_both_corridors_clear(quiet_env):
     verdict = check_state(quiet_env)
     assert verdict["clear"] and verdict["blocked"] == []
     # Both hands close on their own parts: the fingers stop short of the middle.
-    assert all(0.0 < opening < FINGER_STROKE for pair in verdict["closes_on"].values() for opening in pair)
+    assert all(0.0 < opening < FINGER_STROKE for pair in verdict["finger_stops"].values() for opening in pair)
 
 
 def test_a_closed_lid_puts_the_hands_into_each_other(quiet_env):
