@@ -435,14 +435,30 @@ def check_physics_command(
 
 def check_solvable_command(
     task: str = typer.Option(..., help=f"One of {', '.join(TASK_NAMES)}, or 'all'."),
-    split: str = typer.Option(..., help=f"One of {', '.join(SPLITS)}, or 'all' (train-test, novel-seen, novel-unseen)."),
-    episodes: int = typer.Option(100, min=1, help="Seeded start states per task and split: the first N episodes of `biadapt eval` with the same --seed."),
+    split: str = typer.Option(
+        ..., help=f"One of {', '.join(SPLITS)}, or 'all' (train-test, novel-seen, novel-unseen)."
+    ),
+    episodes: int = typer.Option(
+        100,
+        min=1,
+        help="Seeded start states per task and split: the first N episodes of `biadapt eval` with the same --seed.",
+    ),
     seed: int = typer.Option(0, help="Seed of the episode lists (as for biadapt eval)."),
     workers: int = typer.Option(1, min=1, help="Worker processes."),
-    instances: str = typer.Option(None, help="Comma-separated instance ids (laptop-3, partnet:Box/100141) instead of the split's."),
-    splits: Path = typer.Option(None, help="Splits file (default: $BIADAPT_SPLITS, else sim_harness/assets/splits.json)."),
-    out: Path = typer.Option(None, help="Write one JSON line per episode here: its verdict and what blocks which hand in which phase."),
-    json_out: bool = typer.Option(False, "--json", help="Print one JSON object last: {tasks: {task: {split: {clear, episodes}}}, min_clear_fraction}."),
+    instances: str = typer.Option(
+        None, help="Comma-separated instance ids (laptop-3, partnet:Box/100141) instead of the split's."
+    ),
+    splits: Path = typer.Option(
+        None, help="Splits file (default: $BIADAPT_SPLITS, else sim_harness/assets/splits.json)."
+    ),
+    out: Path = typer.Option(
+        None, help="Write one JSON line per episode here: its verdict and what blocks which hand in which phase."
+    ),
+    json_out: bool = typer.Option(
+        False,
+        "--json",
+        help="Print one JSON object last: {tasks: {task: {split: {clear, episodes}}}, min_clear_fraction}.",
+    ),
 ) -> None:
     """Whether the oracle's grasps can be carried out from each seeded start state, by geometry alone: the hands'
     collision boxes swept through the approach (the part the early-contact check watches, and the rest), the close and
@@ -452,9 +468,13 @@ def check_solvable_command(
     from sim_harness.solvable import CHECK_SPLITS, check_solvable
 
     if task != "all" and task not in TASK_NAMES:
-        raise typer.BadParameter(f"unknown task {task!r}; expected all or one of {', '.join(TASK_NAMES)}", param_hint="--task")
+        raise typer.BadParameter(
+            f"unknown task {task!r}; expected all or one of {', '.join(TASK_NAMES)}", param_hint="--task"
+        )
     if split != "all" and split not in SPLITS:
-        raise typer.BadParameter(f"unknown split {split!r}; expected all or one of {', '.join(SPLITS)}", param_hint="--split")
+        raise typer.BadParameter(
+            f"unknown split {split!r}; expected all or one of {', '.join(SPLITS)}", param_hint="--split"
+        )
     ids = _use_instances_and_splits(instances, splits)
     tasks = list(TASK_NAMES) if task == "all" else [task]
     split_list = list(CHECK_SPLITS) if split == "all" else [split]
@@ -470,9 +490,17 @@ def check_solvable_command(
         out.write_text("")
         append_json_lines(out, report["episodes"])
     if json_out:
-        print(json.dumps({"tasks": {name: {s: {"clear": c["clear"], "episodes": c["episodes"]} for s, c in cells.items()}
-                                    for name, cells in report["tasks"].items()},
-                          "min_clear_fraction": report["min_clear_fraction"]}))
+        print(
+            json.dumps(
+                {
+                    "tasks": {
+                        name: {s: {"clear": c["clear"], "episodes": c["episodes"]} for s, c in cells.items()}
+                        for name, cells in report["tasks"].items()
+                    },
+                    "min_clear_fraction": report["min_clear_fraction"],
+                }
+            )
+        )
 
 
 def render_views_command(

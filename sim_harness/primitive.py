@@ -45,7 +45,9 @@ class PrimitiveConfig:
     def early_contact_steps(self) -> int:
         """The approach's first steps, in which any touch of the object is an early contact:
         those before the hand is within ``contact_margin`` of its contact point."""
-        return int(round(self.approach_steps * (self.standoff - self.contact_margin) / (self.standoff + self.insertion)))
+        return int(
+            round(self.approach_steps * (self.standoff - self.contact_margin) / (self.standoff + self.insertion))
+        )
 
     @property
     def total_steps(self) -> int:
@@ -202,7 +204,9 @@ class _HandPlan:
         self.hand.set_flange_target(frm + (to - frm) * fraction, self.quat, velocity)
 
 
-def flange_waypoints(action: GripperAction, task: str, config: PrimitiveConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def flange_waypoints(
+    action: GripperAction, task: str, config: PrimitiveConfig
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Where the palm (flange) starts, grasps and ends its pull, in world coordinates: the hand
     moves in straight lines between them with its orientation ``action.rotation`` throughout."""
     rotation = np.asarray(action.rotation, dtype=np.float64)

@@ -113,7 +113,9 @@ def _link_shapes(links, name_of: Callable) -> list[_Shape]:
         pose = link.entity_pose.to_transformation_matrix()
         for shape in link.get_collision_shapes():
             geometry, corners = _shape_geometry(shape)
-            out.append(_Shape(name_of(link), geometry, pose @ shape.get_local_pose().to_transformation_matrix(), corners))
+            out.append(
+                _Shape(name_of(link), geometry, pose @ shape.get_local_pose().to_transformation_matrix(), corners)
+            )
     return out
 
 
@@ -143,8 +145,14 @@ class _Sweeper:
         world = pose @ shape.local
         return self.fcl.CollisionObject(shape.geometry, self.fcl.Transform(world[:3, :3], world[:3, 3]))
 
-    def first_hits(self, hand: list[_Shape], poses: list[np.ndarray], others: list[_Shape],
-                   other_poses: list[np.ndarray] | None = None, depth: bool = False) -> dict[tuple[str, str], tuple[int, float]]:
+    def first_hits(
+        self,
+        hand: list[_Shape],
+        poses: list[np.ndarray],
+        others: list[_Shape],
+        other_poses: list[np.ndarray] | None = None,
+        depth: bool = False,
+    ) -> dict[tuple[str, str], tuple[int, float]]:
         """For each (hand link, other link) that comes within ``touch``: the first sample index
         and, with ``depth``, the deepest overlap (metres) over the sweep. ``others`` stay put
         unless ``other_poses`` gives their carrier's pose per sample."""
@@ -152,21 +160,23 @@ class _Sweeper:
         fixed_boxes = [_world_aabb(o, np.eye(4)) for o in others] if other_poses is None else None
         fixed_objects = [self._object(o, np.eye(4)) for o in others] if other_poses is None else None
         for k, pose in enumerate(poses):
-            if other_poses is None:
+            if fixed_boxes is not None and fixed_objects is not None:
                 boxes, objects = fixed_boxes, fixed_objects
             else:
+                assert other_poses is not None
                 boxes = [_world_aabb(o, other_poses[k]) for o in others]
                 objects = [self._object(o, other_poses[k]) for o in others]
             for shape in hand:
                 aabb = _world_aabb(shape, pose)
                 mine = None
-                for other, box, obj in zip(others, boxes, objects):
+                for other, box, obj in zip(others, boxes, objects, strict=True):
                     if np.any(aabb[0] > box[1] + self.touch) or np.any(box[0] > aabb[1] + self.touch):
                         continue
                     if mine is None:
                         mine = self._object(shape, pose)
-                    distance = self.fcl.distance(mine, obj, self.fcl.DistanceRequest(enable_signed_distance=True),
-                                                 self.fcl.DistanceResult())
+                    distance = self.fcl.distance(
+                        mine, obj, self.fcl.DistanceRequest(enable_signed_distance=True), self.fcl.DistanceResult()
+                    )
                     if distance >= self.touch:
                         continue
                     key = (shape.name, other.name)
@@ -200,8 +210,8 @@ def check_state(env) -> dict:
     sweeper = _Sweeper(TOUCH_DISTANCE)
     actions = oracle_actions(env)
     own = {1: sim.asset.moving_link, 2: sim.asset.base_link}
-    rotations = {h: np.asarray(a.rotation, dtype=float) for h, a in zip(HANDS, actions)}
-    waypoints = {h: flange_waypoints(a, env.task, config) for h, a in zip(HANDS, actions)}
+    rotations = {h: np.asarray(a.rotation, dtype=float) for h, a in zip(HANDS, actions, strict=True)}
+    waypoints = {h: flange_waypoints(a, env.task, config) for h, a in zip(HANDS, actions, strict=True)}
     world = object_shapes(sim)
     open_shapes = {h: hand_shapes(sim.hands[h - 1], (FINGER_STROKE, FINGER_STROKE)) for h in HANDS}
     blockers: list[Blocker] = []
@@ -213,13 +223,22 @@ def check_state(env) -> dict:
 
     # Approach: both hands move in the same steps, target k / approach_steps of the way.
     early = config.early_contact_steps
-    approach = {h: [_palm_pose(rotations[h], waypoints[h][0] + (waypoints[h][1] - waypoints[h][0]) * k / config.approach_steps)
-                    for k in range(config.approach_steps + 1)] for h in HANDS}
+    approach = {
+        h: [
+            _palm_pose(rotations[h], waypoints[h][0] + (waypoints[h][1] - waypoints[h][0]) * k / config.approach_steps)
+            for k in range(config.approach_steps + 1)
+        ]
+        for h in HANDS
+    }
     for h in HANDS:
-        add(h, "approach-early", sweeper.first_hits(open_shapes[h], approach[h][:early + 1], world))
-        late = sweeper.first_hits(open_shapes[h], approach[h][early + 1:], world, depth=True)
-        add(h, "approach-late", {key: (early + 1 + step, depth) for key, (step, depth) in late.items()},
-            _deep_or_palm(config.penetration_tolerance))
+        add(h, "approach-early", sweeper.first_hits(open_shapes[h], approach[h][: early + 1], world))
+        late = sweeper.first_hits(open_shapes[h], approach[h][early + 1 :], world, depth=True)
+        add(
+            h,
+            "approach-late",
+            {key: (early + 1 + step, depth) for key, (step, depth) in late.items()},
+            _deep_or_palm(config.penetration_tolerance),
+        )
     hand_hits = sweeper.first_hits(open_shapes[1], approach[1], open_shapes[2], other_poses=approach[2])
     for (hand_link, other), (step, _) in sorted(hand_hits.items()):
         phase = "approach-early" if step <= early else "approach-late"
@@ -250,11 +269,21 @@ def check_state(env) -> dict:
             blockers.append(Blocker(str(h), "close", "fingers", None, n_close, 0.0))
 
     # Pull: the joint carried by the task's required change, each hand held to its part.
-    blockers += _pull_blockers(env, sweeper, {h: hand_shapes(sim.hands[h - 1], closed[h]) for h in HANDS},
-                               {h: _palm_pose(rotations[h], waypoints[h][1]) for h in HANDS}, own, get_sim_task(env.task))
+    blockers += _pull_blockers(
+        env,
+        sweeper,
+        {h: hand_shapes(sim.hands[h - 1], closed[h]) for h in HANDS},
+        {h: _palm_pose(rotations[h], waypoints[h][1]) for h in HANDS},
+        own,
+        get_sim_task(env.task),
+    )
     sim.park_hands()
-    return {"joint_value": sim.joint_value(), "finger_stops": {str(h): list(closed[h]) for h in HANDS},
-            "clear": not blockers, "blocked": [dataclasses.asdict(b) for b in blockers]}
+    return {
+        "joint_value": sim.joint_value(),
+        "finger_stops": {str(h): list(closed[h]) for h in HANDS},
+        "clear": not blockers,
+        "blocked": [dataclasses.asdict(b) for b in blockers],
+    }
 
 
 def _pull_blockers(env, sweeper: _Sweeper, closed_shapes: dict, grasps: dict, own: dict, sim_task) -> list[Blocker]:
@@ -276,7 +305,9 @@ def _pull_blockers(env, sweeper: _Sweeper, closed_shapes: dict, grasps: dict, ow
         return base0 @ np.linalg.inv(base) @ moving @ np.linalg.inv(moving0)
 
     # A URDF child link's frame sits on its joint: no hand point is farther from the turning axis than this.
-    hand_radius = max(float(np.linalg.norm(s.corners @ s.local[:3, :3].T + s.local[:3, 3], axis=1).max()) for s in closed_shapes[1])
+    hand_radius = max(
+        float(np.linalg.norm(s.corners @ s.local[:3, :3].T + s.local[:3, 3], axis=1).max()) for s in closed_shapes[1]
+    )
     reach = float(np.linalg.norm(grasps[1][:3, 3] - moving0[:3, 3])) + hand_radius
     probe = moving_at(target)
     travel = np.linalg.norm(probe[:3, 3]) + reach * np.arccos(np.clip((np.trace(probe[:3, :3]) - 1) / 2, -1, 1))
@@ -288,13 +319,17 @@ def _pull_blockers(env, sweeper: _Sweeper, closed_shapes: dict, grasps: dict, ow
     base_parts = [s for s in world if s.name != own[1]]
     blocks = _deep_or_palm(config.penetration_tolerance)
     hand1 = [m @ grasps[1] for m in motions]
-    for hand, poses, others, other_poses in ((1, hand1, base_parts, None),
-                                             (2, [grasps[2]] * n, moving_parts, motions)):
+    for hand, poses, others, other_poses in ((1, hand1, base_parts, None), (2, [grasps[2]] * n, moving_parts, motions)):
         hits = sweeper.first_hits(closed_shapes[hand], poses, others, other_poses=other_poses, depth=True)
-        blockers += [Blocker(str(hand), "pull", hl, link, step, round(d, 4)) for (hl, link), (step, d) in sorted(hits.items())
-                     if blocks(hl, d)]
+        blockers += [
+            Blocker(str(hand), "pull", hl, link, step, round(d, 4))
+            for (hl, link), (step, d) in sorted(hits.items())
+            if blocks(hl, d)
+        ]
     hits = sweeper.first_hits(closed_shapes[1], hand1, closed_shapes[2], other_poses=[grasps[2]] * n)
-    blockers += [Blocker("1+2", "pull", hl, f"hand2 {other}", step, 0.0) for (hl, other), (step, _) in sorted(hits.items())]
+    blockers += [
+        Blocker("1+2", "pull", hl, f"hand2 {other}", step, 0.0) for (hl, other), (step, _) in sorted(hits.items())
+    ]
     return blockers
 
 
@@ -315,15 +350,33 @@ class _SolvableWorker:
 def _run_job(worker: _SolvableWorker, job: _Job) -> dict:
     episode = job.episode
     worker.env.reset(seed=episode.seed, options={"object": episode.instance_id, "task": episode.task})
-    return {"task": episode.task, "split": job.split, "index": episode.index, "instance_id": episode.instance_id,
-            "seed": episode.seed, **check_state(worker.env)}
+    return {
+        "task": episode.task,
+        "split": job.split,
+        "index": episode.index,
+        "instance_id": episode.instance_id,
+        "seed": episode.seed,
+        **check_state(worker.env),
+    }
 
 
-def check_solvable(tasks: list[str], splits: list[str], episodes: int, seed: int = 0, workers: int = 1,
-                   instances: list[str] | None = None, progress: Callable[[int, int], None] | None = None,
-                   backend: Backend = Backend()) -> dict:
+def check_solvable(
+    tasks: list[str],
+    splits: list[str],
+    episodes: int,
+    seed: int = 0,
+    workers: int = 1,
+    instances: list[str] | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    backend: Backend = Backend(),
+) -> dict:
     """Verdicts for ``episodes`` seeded start states per task and split (``biadapt eval``'s list)."""
-    jobs = [_Job(split, e) for task in tasks for split in splits for e in plan_episodes(task, split, episodes, seed, instances)]
+    jobs = [
+        _Job(split, e)
+        for task in tasks
+        for split in splits
+        for e in plan_episodes(task, split, episodes, seed, instances)
+    ]
     rows = []
     pool = make_pool(_SolvableWorker, _run_job, workers, backend)
     try:

@@ -39,8 +39,10 @@ def join(run: Path, verdicts: str, split: str, seeds: list[int], cells: list[str
                 path = episode_file(run, seed, cell, verdict["task"], split)
                 if not path.exists():
                     continue
-                records = grouped.setdefault(("_records", seed, cell, verdict["task"]),
-                                             {(r["index"], r["seed"]): r for r in read_json_lines(path)})
+                records = grouped.setdefault(
+                    ("_records", seed, cell, verdict["task"]),
+                    {(r["index"], r["seed"]): r for r in read_json_lines(path)},
+                )
                 slot = grouped.setdefault((verdict["task"], cell), {"clear": [], "blocked": [], "unmatched": 0})
                 record = records.get((verdict["index"], verdict["seed"]))
                 if record is None or record["instance_id"] != verdict["instance_id"]:
@@ -52,17 +54,29 @@ def join(run: Path, verdicts: str, split: str, seeds: list[int], cells: list[str
         if key[0] == "_records":
             continue
         task, cell = key
-        row = {"episodes": len(slot["clear"]) + len(slot["blocked"]), "blocked": len(slot["blocked"]), "unmatched": slot["unmatched"]}
+        row = {
+            "episodes": len(slot["clear"]) + len(slot["blocked"]),
+            "blocked": len(slot["blocked"]),
+            "unmatched": slot["unmatched"],
+        }
         for kind in ("clear", "blocked"):
             records = slot[kind]
-            row[f"on_{kind}"] = rate_summary(sum(bool(r["success"]) for r in records), len(records)) if records else None
-        row["clear_failures"] = dict(Counter(r["invalid_reason"] or "valid, not a success" for r in slot["clear"] if not r["success"]))
+            row[f"on_{kind}"] = (
+                rate_summary(sum(bool(r["success"]) for r in records), len(records)) if records else None
+            )
+        row["clear_failures"] = dict(
+            Counter(r["invalid_reason"] or "valid, not a success" for r in slot["clear"] if not r["success"])
+        )
         report.setdefault(task, {})[cell] = row
     return report
 
 
 def _rate(rate: dict | None) -> str:
-    return "-" if rate is None else f"{rate['successes']}/{rate['episodes']} ({100 * rate['ci95'][0]:.0f}-{100 * rate['ci95'][1]:.0f}%)"
+    return (
+        "-"
+        if rate is None
+        else f"{rate['successes']}/{rate['episodes']} ({100 * rate['ci95'][0]:.0f}-{100 * rate['ci95'][1]:.0f}%)"
+    )
 
 
 def main() -> None:
@@ -71,7 +85,9 @@ def main() -> None:
     parser.add_argument("--verdicts", required=True, help="verdict JSONL per seed, {seed} in the path")
     parser.add_argument("--split", default="novel-unseen")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
-    parser.add_argument("--cells", nargs="+", default=list(TABLE1_CELLS), help="policy.model-bBUDGET of the episode files")
+    parser.add_argument(
+        "--cells", nargs="+", default=list(TABLE1_CELLS), help="policy.model-bBUDGET of the episode files"
+    )
     parser.add_argument("--json", action="store_true", help="print the joined table as JSON last")
     args = parser.parse_args()
     report = join(args.run, args.verdicts, args.split, args.seeds, args.cells)
@@ -80,8 +96,10 @@ def main() -> None:
     for task, cells in report.items():
         for cell, row in cells.items():
             failures = ", ".join(f"{reason} {n}" for reason, n in sorted(row["clear_failures"].items())) or "-"
-            print(f"| {task} | {cell} | {row['blocked']} / {row['episodes']} | {_rate(row['on_blocked'])} | {_rate(row['on_clear'])} | "
-                  f"{failures}{'; unmatched ' + str(row['unmatched']) if row['unmatched'] else ''} |")
+            print(
+                f"| {task} | {cell} | {row['blocked']} / {row['episodes']} | {_rate(row['on_blocked'])} | {_rate(row['on_clear'])} | "
+                f"{failures}{'; unmatched ' + str(row['unmatched']) if row['unmatched'] else ''} |"
+            )
     if args.json:
         print(json.dumps(report))
 

@@ -9,7 +9,7 @@ counted as "hands").
 
 from __future__ import annotations
 
-import sys
+import argparse
 from collections import Counter
 from pathlib import Path
 
@@ -19,8 +19,14 @@ from sim_harness.solvable import PHASES
 
 
 def first_cause(blocked: list[dict]) -> str:
-    first = min(blocked, key=lambda b: (PHASES.index(b["phase"]), b["hand"] == "1+2", b["step"], b["hand_link"] != "palm"))
-    who = "hands" if first["hand"] == "1+2" else f"hand {first['hand']} {first['hand_link']} on {first['link'] or 'nothing'}"
+    first = min(
+        blocked, key=lambda b: (PHASES.index(b["phase"]), b["hand"] == "1+2", b["step"], b["hand_link"] != "palm")
+    )
+    who = (
+        "hands"
+        if first["hand"] == "1+2"
+        else f"hand {first['hand']} {first['hand_link']} on {first['link'] or 'nothing'}"
+    )
     return f"{who}, {first['phase']}"
 
 
@@ -40,8 +46,12 @@ def main(paths: list[str]) -> None:
         lo, hi = wilson_interval(clear, len(rows))
         causes = Counter(first_cause(r["blocked"]) for r in rows if not r["clear"])
         text = "; ".join(f"{cause} {n}" for cause, n in causes.most_common()) or "-"
-        print(f"| {task} | {split} | {kind} | {clear} / {len(rows)} | {clear / len(rows):.2f} ({lo:.2f}-{hi:.2f}) | {text} |")
+        print(
+            f"| {task} | {split} | {kind} | {clear} / {len(rows)} | {clear / len(rows):.2f} ({lo:.2f}-{hi:.2f}) | {text} |"
+        )
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("paths", nargs="+", help="`biadapt check solvable --out` files (.jsonl or .jsonl.gz)")
+    main(parser.parse_args().paths)

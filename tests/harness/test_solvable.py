@@ -25,9 +25,17 @@ def _reset_box(env, fraction: float) -> None:
     """box-0 for opening with its lid at ``fraction`` of the joint range."""
     env.reset(seed=1, options={"object": "box-0", "task": "opening"})
     joint = env.asset.joint
-    env.reset(seed=1, options={"object": "box-0", "task": "opening", "joint_value": joint.lower + fraction * (joint.upper - joint.lower)})
+    env.reset(
+        seed=1,
+        options={
+            "object": "box-0",
+            "task": "opening",
+            "joint_value": joint.lower + fraction * (joint.upper - joint.lower),
+        },
+    )
 
 
+@pytest.mark.scene
 def test_a_lid_across_the_base_hands_corridor_blocks_its_early_approach(quiet_env):
     """Lid 45% open: the base hand's top-down approach to the front rim runs into the lid; the
     primitive itself ends that trial as an early contact."""
@@ -42,6 +50,7 @@ def test_a_lid_across_the_base_hands_corridor_blocks_its_early_approach(quiet_en
     assert info["invalid_reason"] == "early_contact"
 
 
+@pytest.mark.scene
 def test_a_lid_opened_out_of_the_way_leaves_both_corridors_clear(quiet_env):
     _reset_box(quiet_env, 0.75)
     verdict = check_state(quiet_env)
@@ -50,6 +59,7 @@ def test_a_lid_opened_out_of_the_way_leaves_both_corridors_clear(quiet_env):
     assert all(0.0 < opening < FINGER_STROKE for pair in verdict["finger_stops"].values() for opening in pair)
 
 
+@pytest.mark.scene
 def test_a_closed_lid_puts_the_hands_into_each_other(quiet_env):
     """Lid shut: the lid hand and the base hand reach for the same front edge."""
     _reset_box(quiet_env, 0.0)
@@ -68,21 +78,52 @@ def test_sampling_is_dense_enough_to_be_the_sweep_itself():
 
 
 def test_summary_counts_clear_states_and_their_causes():
-    rows = [{"task": "opening", "split": "novel-seen", "clear": True, "blocked": []},
-            {"task": "opening", "split": "novel-seen", "clear": False,
-             "blocked": [{"hand": "2", "phase": "approach-early"}, {"hand": "2", "phase": "approach-early"}]},
-            {"task": "closing", "split": "novel-seen", "clear": True, "blocked": []}]
+    rows = [
+        {"task": "opening", "split": "novel-seen", "clear": True, "blocked": []},
+        {
+            "task": "opening",
+            "split": "novel-seen",
+            "clear": False,
+            "blocked": [{"hand": "2", "phase": "approach-early"}, {"hand": "2", "phase": "approach-early"}],
+        },
+        {"task": "closing", "split": "novel-seen", "clear": True, "blocked": []},
+    ]
     report = summarise(rows, ["opening", "closing"], ["novel-seen"])
-    assert report["tasks"]["opening"]["novel-seen"] == {"clear": 1, "episodes": 2, "blocked_by": {"hand 2 approach-early": 1}}
+    assert report["tasks"]["opening"]["novel-seen"] == {
+        "clear": 1,
+        "episodes": 2,
+        "blocked_by": {"hand 2 approach-early": 1},
+    }
     assert report["min_clear_fraction"] == 0.5
 
 
+@pytest.mark.scene
+@pytest.mark.subprocess
 def test_cli_prints_the_specified_json_and_writes_per_episode_verdicts(tmp_path):
     from sim_harness.evaluate import plan_episodes
 
     out = tmp_path / "verdicts.jsonl"
-    run = subprocess.run([sys.executable, "-m", "biadapt.cli", "check", "solvable", "--task", "uncapping", "--split", "train-test",
-                          "--episodes", "2", "--out", str(out), "--json"], capture_output=True, text=True, timeout=600)
+    run = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "biadapt.cli",
+            "check",
+            "solvable",
+            "--task",
+            "uncapping",
+            "--split",
+            "train-test",
+            "--episodes",
+            "2",
+            "--out",
+            str(out),
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert run.returncode == 0, run.stderr[-2000:]
     summary = json.loads(run.stdout.strip().splitlines()[-1])
     assert set(summary) == {"tasks", "min_clear_fraction"}
@@ -91,14 +132,21 @@ def test_cli_prints_the_specified_json_and_writes_per_episode_verdicts(tmp_path)
     assert set(cell) == {"clear", "episodes"} and cell["episodes"] == 2
     rows = [json.loads(line) for line in out.read_text().splitlines()]
     # The verdicts are eval's episodes: same index, seed and instance, so they join its records.
-    assert [(r["index"], r["seed"], r["instance_id"]) for r in rows] == \
-        [(e.index, e.seed, e.instance_id) for e in plan_episodes("uncapping", "train-test", 2)]
+    assert [(r["index"], r["seed"], r["instance_id"]) for r in rows] == [
+        (e.index, e.seed, e.instance_id) for e in plan_episodes("uncapping", "train-test", 2)
+    ]
     assert cell["clear"] == sum(r["clear"] for r in rows) and summary["min_clear_fraction"] == cell["clear"] / 2
     assert all(r["clear"] == (r["blocked"] == []) for r in rows)
 
 
+@pytest.mark.scene
+@pytest.mark.subprocess
 def test_cli_refuses_an_unknown_task():
-    run = subprocess.run([sys.executable, "-m", "biadapt.cli", "check", "solvable", "--task", "juggling", "--split", "all"],
-                         capture_output=True, text=True, timeout=300)
+    run = subprocess.run(
+        [sys.executable, "-m", "biadapt.cli", "check", "solvable", "--task", "juggling", "--split", "all"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert run.returncode == 2 and "juggling" in run.stderr and "Traceback" not in run.stderr
     assert all(name in run.stderr for name in TASK_NAMES)
