@@ -3,7 +3,11 @@
 What is evaluated (every cell is a method x task x split, on a fixed seeded episode list):
 
 * Table I, on ``novel-unseen``: heuristic; m-where2act and dualafford (their base checkpoints,
-  contacts from the affordance heads, no adaptation); ours (mapped contacts, adapted).
+  contacts from the affordance heads, no adaptation); ours (mapped contacts, adapted).  A
+  config's ``dualafford`` and ``ours`` bring Table II's cells of the same method beside them
+  (``table1_rows``): DualAfford fine-tuned on the same budget (``ours-wo-at``) and the
+  paper's method (``ours-wo-as``: mapped contacts and fine-tuned networks, no added sources;
+  ``ours`` also maps from the loop's successful contacts, our extension).
 * Table II, on ``novel-seen`` / ``novel-unseen``: ours w/o AT (affordance contacts,
   fine-tuned on the same budget: DualAfford fine-tuned, since the Perception Module is
   DualAfford's collaborative network), ours w/o FA (mapped contacts, base), ours; and,
@@ -34,7 +38,10 @@ TABLE1_ORACLES = ("oracle-grasps",)  # each object's annotated grasps (the `orac
 TABLE2_VARIANTS = ("ours-wo-at", "ours-wo-fa", "ours", "ours-wo-as", "ours-wo-ft")
 TABLE2_SPLITS = ("train-test", "novel-seen", "novel-unseen")
 EFFICIENCY_METHODS = (OURS.name, DUALAFFORD.name)
-PAPER_TABLE1 = {OURS.name: [70.00, 67.00, 61.62, 61.12, 59.00], DUALAFFORD.name: [33.50, 21.90, 19.60, 25.50, 35.00]}
+# Table I's rows a config's method brings: the same method's cells of Table II beside it.
+TABLE1_COMPANIONS = {DUALAFFORD.name: ("dualafford", "ours-wo-at"), OURS.name: ("ours-wo-as", "ours")}
+PAPER_METHOD = "ours-wo-as"  # the paper's Ours: mapped contacts, fine-tuned networks, no added sources
+PAPER_TABLE1 = {PAPER_METHOD: [70.00, 67.00, 61.62, 61.12, 59.00], DUALAFFORD.name: [33.50, 21.90, 19.60, 25.50, 35.00]}
 PAPER_TASK_ORDER = ("unfolding", "opening", "uncapping", "closing", "capping")
 
 
@@ -57,13 +64,22 @@ class Cell:
         return f"{self.policy}.{self.model}-b{self.budget}.{self.task}.{self.split}"
 
 
+def table1_rows(methods: tuple[str, ...], add_sources: bool = True) -> tuple[str, ...]:
+    """Table I's rows for a config's ``table1``: each method, with its ``TABLE1_COMPANIONS``
+    (without added sources, ``ours`` already is the paper's method: it stands alone)."""
+    companions = TABLE1_COMPANIONS if add_sources else TABLE1_COMPANIONS | {OURS.name: (OURS.name,)}
+    return tuple(dict.fromkeys(row for m in methods for row in companions.get(m, (m,))))
+
+
 def table1_cell(method: str, task: str, budget: int) -> Cell:
+    """A Table I row's cell; a Table II variant's row is that variant's ``novel-unseen`` cell."""
+    if method in TABLE2_VARIANTS:
+        return table2_cell(method, task, "novel-unseen", budget)
     if method == "oracle-grasps":
         return Cell(ORACLE.name, "none", 0, task, "novel-unseen")
-    # The scripted ones answer alone; Ours is adapted on its mapped contacts; the rest is their network.
+    # The scripted ones answer alone; the rest is their base network.
     m = METHODS[method]
-    model = "none" if m.scripted else "mapped" if m is OURS else m.network
-    return Cell(method, model, budget if model == "mapped" else 0, task, "novel-unseen")
+    return Cell(method, "none" if m.scripted else m.network, 0, task, "novel-unseen")
 
 
 def table2_cell(variant: str, task: str, split: str, budget: int) -> Cell:
@@ -98,7 +114,7 @@ def planned_cells(config: ExperimentConfig) -> dict[Cell, int]:
 
     b, n, n_eff = config.adapt.budget, config.eval.episodes, config.eval.efficiency_episodes
     for task in config.tasks:
-        for method in config.table1:
+        for method in table1_rows(config.table1, config.adapt.add_sources):
             want(table1_cell(method, task, b), n)
         for variant in config.table2:
             for split in TABLE2_SPLITS:

@@ -1,7 +1,9 @@
 """Tables, figures and raw JSON of an experiment, from its episode logs (``<run>/results/``).
 
 Every rate is a percentage of all episodes of its cell (an invalid trial is a failure),
-with the Wilson 95% interval and n beside it.  ``goals`` checks the paper's claims per task
+with the Wilson 95% interval, the hierarchical bootstrap 95% interval (seeds, objects,
+episodes: ``hierarchical_bootstrap``) and n beside it, and per category where a cell's
+objects span several.  ``goals`` checks the paper's claims per task
 (Ours above DualAfford, the ablation ordering, the adaptation's gain and a rising curve).
 Two methods of one task and split run the same seeded episodes, so ``paired`` also compares
 them episode by episode (exact McNemar test on the discordant episodes), which separates
@@ -23,9 +25,11 @@ from experiments.config import run_harness
 from experiments.gallery import gallery_markdown
 from experiments.report.figures import efficiency_figure, interval_error, save_figure, table1_figure
 from experiments.report.statistics import (
+    BOOTSTRAP,
     NETWORK_METRICS,
     OUTCOME_ORDER,
     PAIRED,
+    BootstrapSettings,
     CellSummary,
     PairedTest,
     against_paper,
@@ -34,6 +38,7 @@ from experiments.report.statistics import (
     collect_summaries,
     efficiency_steps,
     goals,
+    hierarchical_bootstrap,
     network_metrics,
     outcome_class,
     outcome_counts,
@@ -49,6 +54,8 @@ __all__ = [
     "NETWORK_USERS",
     "OUTCOME_ORDER",
     "PAIRED",
+    "BOOTSTRAP",
+    "BootstrapSettings",
     "CellSummary",
     "PairedTest",
     "against_paper",
@@ -58,6 +65,7 @@ __all__ = [
     "efficiency_figure",
     "efficiency_steps",
     "goals",
+    "hierarchical_bootstrap",
     "interval_error",
     "markdown",
     "network_metrics",
@@ -90,6 +98,8 @@ def write_results(exp, replicates: list | None = None) -> dict:
     table1 = {
         "table1": {m: {t: v["rate"] for t, v in per.items()} for m, per in s["table1"].items()},
         "n": {m: {t: v["n"] for t, v in per.items()} for m, per in s["table1"].items()},
+        "boot95": {m: {t: v["boot95"] for t, v in per.items()} for m, per in s["table1"].items()},
+        "labels": {m: LABELS[m] for m in s["table1"]},
     }
     (out / "table1.json").write_text(json.dumps(table1, indent=1))
     (out / "table2.json").write_text(json.dumps({"table2": s["table2"]}, indent=1))

@@ -6,28 +6,64 @@ from __future__ import annotations
 
 from experiments.cells import PAPER_TABLE1, PAPER_TASK_ORDER, TABLE1_ORACLES, TABLE2_SPLITS
 from experiments.config import run_harness
-from experiments.report.statistics import NETWORK_METRICS, OUTCOME_ORDER, against_paper
+from experiments.report.statistics import BOOTSTRAP, NETWORK_METRICS, OUTCOME_ORDER, against_paper
 
+# One label per row key, the same in every table: "Ours" is the paper's method (mapped
+# contacts, networks fine-tuned on the budget; the config's ``ours-wo-as``), "Ours + added
+# sources" our extension that also maps from the loop's successful contacts (``ours``).
 LABELS = {
     "heuristic": "Heuristic",
     "m-where2act": "M-Where2Act",
     "dualafford": "DualAfford",
-    "ours": "Ours",
-    "ours-wo-at": "Ours w/o AT",
+    "ours-wo-at": "DualAfford fine-tuned (same budget; Ours w/o AT)",
+    "ours-wo-as": "Ours",
+    "ours": "Ours + added sources (our extension)",
     "ours-wo-fa": "Ours w/o FA",
-    "ours-wo-as": "Ours w/o added sources",
-    "ours-wo-ft": "Ours w/o fine-tuning",
+    "ours-wo-ft": "Ours w/o fine-tuning, + added sources",
     "oracle-grasps": "Oracle: annotated grasps",
 }
 NETWORK_USERS = {"base": "Ours, DualAfford and the ablations", "m2a": "M-Where2Act"}
 
 
 def _fmt(s: dict) -> str:
-    """Rate [Wilson 95%] (n), and over replicates the range of the per-seed rates beside it."""
-    text = f"{s['rate']:.1f} [{s['ci95'][0]:.1f}, {s['ci95'][1]:.1f}] (n={s['n']})"
+    """Rate [Wilson 95%] {bootstrap 95%} (n), and over replicates the range of the per-seed rates."""
+    text = f"{s['rate']:.1f} [{s['ci95'][0]:.0f}, {s['ci95'][1]:.0f}] {{{s['boot95'][0]:.0f}, {s['boot95'][1]:.0f}}}"
+    text += f" (n={s['n']})"
     if "seed_rates" in s:
         text += f" seeds {min(s['seed_rates']):.0f}-{max(s['seed_rates']):.0f}"
     return text
+
+
+def _columns(summaries: list[dict], tasks: tuple[str, ...]) -> list[tuple[str, str | None]]:
+    """Each task's column, then one per category where a task's cells span several (``summaries``:
+    ``{task: summary}`` of each row)."""
+    columns: list[tuple[str, str | None]] = []
+    for t in tasks:
+        columns.append((t, None))
+        categories = dict.fromkeys(k for per_task in summaries for k in per_task[t].get("categories", {}))
+        columns += [(t, k) for k in categories]
+    return columns
+
+
+def _header(columns: list[tuple[str, str | None]]) -> str:
+    return " | ".join(t if k is None else f"{t}: {k}" for t, k in columns)
+
+
+def _cells(per_task: dict, columns: list[tuple[str, str | None]]) -> str:
+    def one(t: str, k: str | None) -> str:
+        s = per_task[t] if k is None else per_task[t].get("categories", {}).get(k)
+        return "-" if s is None else _fmt(s)
+
+    return " | ".join(one(t, k) for t, k in columns)
+
+
+def _interval_note(pooled: bool) -> str:
+    return (
+        "Success rate % of all episodes, [Wilson 95% interval over episodes], {hierarchical bootstrap 95% "
+        f"interval: {'seeds, then ' if pooled else ''}objects within a seed, then episodes within an object, "
+        f"{BOOTSTRAP.resamples} resamples, seed {BOOTSTRAP.seed}}} (n episodes). The bootstrap interval is the "
+        "one that speaks for other objects" + (" and seeds" if pooled else "") + "; the goals use it. "
+    )
 
 
 def _exploration(adapt) -> str:
@@ -56,37 +92,47 @@ def markdown(
     lines = [
         f"# Experiment `{c.name}`",
         "",
-        pooled + f"Simulation harness {run_harness(exp.dir)} (`sim_harness.HARNESS_VERSION`). "
-        "Success rate % of all episodes, [Wilson 95% interval], (n episodes). "
-        f"Adaptation budget {c.adapt.budget} interactions per task (shared by its novel categories), exploration {_exploration(c.adapt)} "
+        pooled
+        + f"Simulation harness {run_harness(exp.dir)} (`sim_harness.HARNESS_VERSION`). "
+        + _interval_note(bool(c.seeds))
+        + f"Adaptation budget {c.adapt.budget} interactions per task (shared by its novel categories), exploration {_exploration(c.adapt)} "
         f"over the top {c.adapt.top_k} of {c.adapt.k_candidates} distinct mapped pairs x {1 + c.adapt.perturbations} "
         f"x {c.adapt.orientations} orientations.",
         "",
     ]
     if s["table1"]:
+        columns = _columns(list(s["table1"].values()), c.tasks)
         lines += [
             "## Table I: unseen instances of novel categories",
             "",
-            "| Method | " + " | ".join(c.tasks) + " |",
-            "|---" * (len(c.tasks) + 1) + "|",
+            "Ours is the paper's method: contacts mapped from the supporting set, networks fine-tuned on the "
+            f"{c.adapt.budget} interactions (`ours-wo-as`). Ours + added sources also maps from the loop's "
+            "successful contacts (`ours`, our extension). DualAfford fine-tuned spends the same interactions "
+            "on DualAfford's networks (`ours-wo-at`).",
+            "",
+            "| Method | " + _header(columns) + " |",
+            "|---" * (len(columns) + 1) + "|",
         ]
         methods = [m for m in s["table1"] if m not in TABLE1_ORACLES]
-        lines += [f"| {LABELS[m]} | " + " | ".join(_fmt(s["table1"][m][t]) for t in c.tasks) + " |" for m in methods]
+        lines += [f"| {LABELS[m]} | " + _cells(s["table1"][m], columns) + " |" for m in methods]
         for m, rates in PAPER_TABLE1.items():
             paper = dict(zip(PAPER_TASK_ORDER, rates, strict=True))
-            lines.append(f"| {LABELS[m]} (paper) | " + " | ".join(f"{paper[t]:.2f}" for t in c.tasks) + " |")
+            lines.append(
+                f"| {LABELS[m]} (paper) | "
+                + " | ".join(f"{paper[t]:.2f}" if k is None else "" for t, k in columns)
+                + " |"
+            )
         oracles = [m for m in s["table1"] if m in TABLE1_ORACLES]
         if oracles:
-            lines.append("| *oracles: simulator knowledge a robot lacks* |" + " |" * len(c.tasks))
-            lines += [
-                f"| {LABELS[m]} | " + " | ".join(_fmt(s["table1"][m][t]) for t in c.tasks) + " |" for m in oracles
-            ]
+            lines.append("| *oracles: simulator knowledge a robot lacks* |" + " |" * len(columns))
+            lines += [f"| {LABELS[m]} | " + _cells(s["table1"][m], columns) + " |" for m in oracles]
         lines.append("")
         versus = against_paper(s, c.tasks)
         if versus:
             lines += [
                 "Against the paper's Table I: ours - paper in points, and the exact binomial p of our successes "
-                "if the paper's rate were the truth (the paper gives no n).",
+                "if the paper's rate were the truth (the paper gives no n); * where the paper's rate lies outside "
+                "our bootstrap interval.",
                 "",
                 "| Method | " + " | ".join(c.tasks) + " |",
                 "|---" * (len(c.tasks) + 1) + "|",
@@ -95,7 +141,10 @@ def markdown(
                 rows = {r["task"]: r for r in versus if r["method"] == m}
                 lines.append(
                     f"| {LABELS[m]} | "
-                    + " | ".join(f"{rows[t]['difference']:+.1f} (p = {rows[t]['p']:.2g})" for t in c.tasks)
+                    + " | ".join(
+                        f"{rows[t]['difference']:+.1f} (p = {rows[t]['p']:.2g}){'*' if rows[t]['outside_boot95'] else ''}"
+                        for t in c.tasks
+                    )
                     + " |"
                 )
             lines.append("")
@@ -112,20 +161,20 @@ def markdown(
             ]
             lines.append("")
     if s["table2"]:
+        columns = _columns([per_split[split] for per_split in s["table2"].values() for split in TABLE2_SPLITS], c.tasks)
         lines += [
             "## Table II: ablations",
             "",
             "Train: the base model, contacts mapped from the supporting set, on held-out instances of training categories "
-            "(one number per task, shared by the rows as in the paper).",
+            "(one number per task, shared by the rows as in the paper). Ours is the paper's method (`ours-wo-as`), "
+            "as in Table I.",
             "",
-            "| Method | split | " + " | ".join(c.tasks) + " |",
-            "|---" * (len(c.tasks) + 2) + "|",
+            "| Method | split | " + _header(columns) + " |",
+            "|---" * (len(columns) + 2) + "|",
         ]
         for v, per_split in s["table2"].items():
             for split in TABLE2_SPLITS:
-                lines.append(
-                    f"| {LABELS[v]} | {split} | " + " | ".join(_fmt(per_split[split][t]) for t in c.tasks) + " |"
-                )
+                lines.append(f"| {LABELS[v]} | {split} | " + _cells(per_split[split], columns) + " |")
         lines.append("")
     if s["efficiency"]:
         lines += [
@@ -147,7 +196,8 @@ def markdown(
         lines.append("")
     if steps:
         lines += [
-            "Ours' curve, paired on its own episodes: each budget against the one before, A - B (p), "
+            f"{LABELS['ours']}: its curve, paired on its own episodes: each budget against the one before, "
+            "A - B (p) {bootstrap 95%}, "
             f"and b={c.budgets[-1]} against b={c.budgets[0]}.",
             "",
             "| task | "
@@ -158,12 +208,15 @@ def markdown(
         for t, per in steps.items():
             lines.append(
                 f"| {t} | "
-                + " | ".join(f"{k['difference']:+.1f} ({k['p']:.2g})" for k in per["steps"] + [per["overall"]])
+                + " | ".join(
+                    f"{k['difference']:+.1f} ({k['p']:.2g}) {{{k['boot95'][0]:+.0f}, {k['boot95'][1]:+.0f}}}"
+                    for k in per["steps"] + [per["overall"]]
+                )
                 + " |"
             )
         lines += [
             "",
-            "What Ours' episodes ended in at each budget (counts; valid failures: dragged, tilted, or short of the "
+            f"What the episodes of {LABELS['ours']} ended in at each budget (counts; valid failures: dragged, tilted, or short of the "
             "joint change; relabelled: one hand alone also succeeded; the rest are invalid trials' reasons):",
             "",
             "| task | outcome | " + " | ".join(f"b={b}" for b in c.budgets) + " |",
@@ -187,14 +240,17 @@ def markdown(
                 else "."
             ),
             "",
-            "| A | B | split | task | A - B (points) | wins / losses | p |"
+            "The bootstrap interval resamples the pairs hierarchically (seeds, objects, episodes); A and B are "
+            "apart where it excludes 0.",
+            "",
+            "| A | B | split | task | A - B (points) | bootstrap 95% | wins / losses | p |"
             + (" per seed: A - B (p) |" if per_seed_paired else ""),
-            "|---|---|---|---|---|---|---|" + ("---|" if per_seed_paired else ""),
+            "|---|---|---|---|---|---|---|---|" + ("---|" if per_seed_paired else ""),
         ]
         for k, r in enumerate(paired):
             line = (
                 f"| {LABELS[r['a']]} | {LABELS[r['b']]} | {r['split']} | {r['task']} | {r['difference']:+.1f} | "
-                f"{r['wins']} / {r['losses']} | {r['p']:.3g} |"
+                f"[{r['boot95'][0]:+.1f}, {r['boot95'][1]:+.1f}] | {r['wins']} / {r['losses']} | {r['p']:.3g} |"
             )
             if per_seed_paired:
                 line += (
@@ -227,7 +283,7 @@ def markdown(
         lines.append("")
     if checks:
         lines += (
-            ["## Goals", ""]
+            ["## Goals", "", "Each on the bootstrap interval of a paired difference (yes: it lies above 0).", ""]
             + [
                 f"- {goal}: " + ", ".join(f"{t} {'yes' if ok else 'no'}" for t, ok in per.items())
                 for goal, per in checks.items()

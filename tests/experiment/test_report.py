@@ -67,23 +67,32 @@ def test_efficiency_steps_pair_each_budget_with_the_one_before_and_the_last_with
     assert goals(summaries, ("unfolding",), [], efficiency_steps(dipping)) == {"efficiency_rises": {"unfolding": False}}
 
 
-def test_adaptation_goals_need_the_gain_and_a_significant_paired_test():
+def test_adaptation_goals_need_the_gain_and_a_bootstrap_interval_above_zero():
     from experiments.report import goals
 
-    def row(a, b, task, difference, p):
-        return {"a": a, "b": b, "split": "novel-unseen", "task": task, "difference": difference, "p": p}
+    def row(a, b, task, difference, boot95, p=0.001):
+        return {
+            "a": a,
+            "b": b,
+            "split": "novel-unseen",
+            "task": task,
+            "difference": difference,
+            "p": p,
+            "boot95": boot95,
+        }
 
     paired = [
-        row("ours", "ours-wo-fa", "unfolding", 12.0, 0.01),
-        row("ours", "ours-wo-fa", "capping", 12.0, 0.2),
-        row("ours-wo-fa", "ours-wo-at", "unfolding", -5.0, 0.01),
-        row("ours-wo-fa", "ours-wo-at", "capping", 3.0, 0.04),
-        row("ours", "ours-wo-fa", "unfolding", 30.0, 0.0) | {"split": "novel-seen"},
+        row("ours-wo-as", "ours-wo-fa", "unfolding", 12.0, [2.0, 20.0]),
+        row("ours-wo-as", "ours-wo-fa", "capping", 12.0, [-1.0, 25.0]),  # p = 0.001 over episodes, yet not apart
+        row("ours-wo-fa", "ours-wo-at", "unfolding", -5.0, [-9.0, -1.0]),
+        row("ours-wo-fa", "ours-wo-at", "capping", 3.0, [0.5, 6.0], p=0.2),
+        row("ours-wo-as", "ours-wo-fa", "unfolding", 30.0, [20.0, 40.0]) | {"split": "novel-seen"},
     ]
     checks = goals({"table1": {}, "table2": {}}, ("unfolding", "capping"), paired, {})
     assert checks == {
         "adaptation_gain_10_points_unseen": {"unfolding": True, "capping": False},
         "wo_fa_above_wo_at_unseen": {"unfolding": False, "capping": True},
+        "ablation_order_unseen": {"unfolding": False, "capping": False},
     }
 
 
@@ -98,12 +107,16 @@ def test_against_paper_tests_our_successes_against_the_papers_rate():
     low = [
         {"success": i < 10, "raw_success": i < 10, "valid": True} for i in range(100)
     ]  # DualAfford opening: 10 vs 21.9
-    summaries = {"table1": {"ours": {"opening": cell_summary(rows)}, "dualafford": {"opening": cell_summary(low)}}}
+    summaries = {
+        "table1": {"ours-wo-as": {"opening": cell_summary(rows)}, "dualafford": {"opening": cell_summary(low)}}
+    }
     ours, dualafford = against_paper(summaries, ("opening",))
-    assert (ours["method"], ours["paper"], ours["difference"]) == ("ours", 67.0, 0.0) and ours["p"] > 0.9
+    assert (ours["method"], ours["paper"], ours["difference"]) == ("ours-wo-as", 67.0, 0.0) and ours["p"] > 0.9
+    assert not ours["outside_boot95"] and dualafford["outside_boot95"]  # 21.9 lies above 10's interval
     assert dualafford["difference"] == pytest.approx(10 - 21.9)
     assert dualafford["p"] == pytest.approx(binomtest(10, 100, 0.219).pvalue) and dualafford["p"] < 0.01
     assert against_paper({"table1": {"heuristic": {"opening": cell_summary(rows)}}}, ("opening",)) == []  # no paper row
+    assert against_paper({"table1": {"ours": {"opening": cell_summary(rows)}}}, ("opening",)) == []  # our extension
 
 
 def test_interval_error_bars_are_never_negative_where_a_wilson_bound_rounds_past_the_rate():
