@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from experiments.cells import table1_cell
+from experiments.cells import PAPER_METHOD, table1_cell
 from experiments.config import EvalSettings, ExperimentConfig
 from experiments.gallery import gallery_markdown
 from experiments.pipeline import EpisodeLog, Experiment
@@ -39,7 +39,8 @@ def test_the_evaluation_stage_records_every_kth_episode_and_the_report_links_the
 
 @pytest.fixture()
 def ours_run(tmp_path):
-    """A run whose Ours Table I cell holds real episodes (the heuristic's actions, logged as Ours')."""
+    """A run whose Ours Table I cells (the paper's and ours + added sources) hold real episodes
+    (the heuristic's actions, logged as theirs)."""
     from sim_harness.env import BimanualEnv, EnvConfig
     from sim_harness.evaluate import PolicySpec, build_policy, plan_episodes, run_episode
 
@@ -49,9 +50,11 @@ def ours_run(tmp_path):
     exp = Experiment(config, tmp_path / "run")
     cell = table1_cell("ours", "uncapping", config.adapt.budget)
     env, policy = BimanualEnv(EnvConfig(render=False)), build_policy(PolicySpec("heuristic"))
-    log = EpisodeLog(exp.episode_path(cell))
-    for episode in plan_episodes("uncapping", cell.split, 4, config.seed):
-        log.append(run_episode(env, policy, episode))
+    rows = [run_episode(env, policy, episode) for episode in plan_episodes("uncapping", cell.split, 4, config.seed)]
+    for logged in (cell, table1_cell(PAPER_METHOD, "uncapping", config.adapt.budget)):
+        log = EpisodeLog(exp.episode_path(logged))
+        for row in rows:
+            log.append(row)
     return exp, cell
 
 
