@@ -9,18 +9,21 @@ from experiments.cells import EFFICIENCY_METHODS
 from experiments.report.tables import LABELS
 
 
-def interval_error(summary: dict) -> list[float]:
-    """A summary's Wilson interval as matplotlib's (below, above) error bar; a bound can sit a
-    rounding error on the wrong side of the rate (at 0 or 100%), which matplotlib refuses."""
-    return [max(summary["rate"] - summary["ci95"][0], 0.0), max(summary["ci95"][1] - summary["rate"], 0.0)]
+def interval_error(summary: dict, interval: str = "ci95") -> list[float]:
+    """A summary's interval (Wilson: ``ci95``; bootstrap: ``boot95``) as matplotlib's (below,
+    above) error bar; a bound can sit a rounding error on the wrong side of the rate (at 0 or
+    100%), which matplotlib refuses."""
+    lo, hi = summary[interval]
+    return [max(summary["rate"] - lo, 0.0), max(hi - summary["rate"], 0.0)]
 
 
-def save_figure(fig, labelled_ax, ylabel: str, path: Path) -> None:
-    """The report's figures end alike: y label and legend on one panel, then a PNG."""
+def save_figure(fig, labelled_ax, ylabel: str, path: Path, **legend) -> None:
+    """The report's figures end alike: y label and legend (matplotlib's ``legend`` options) on
+    one panel, then a PNG."""
     import matplotlib.pyplot as plt
 
     labelled_ax.set_ylabel(ylabel)
-    labelled_ax.legend(fontsize=8)
+    labelled_ax.legend(fontsize=8, **legend)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -59,12 +62,13 @@ def table1_figure(s: dict, exp, path: Path) -> None:
 
     tasks, methods = exp.config.tasks, list(s["table1"])
     width = 0.8 / len(methods)
-    fig, ax = plt.subplots(figsize=(1.6 * len(tasks) + 2, 3.2))
+    fig, ax = plt.subplots(figsize=(max(1.8 * len(tasks) + 3, 11), 3.6))  # wide enough for the legend
     for k, m in enumerate(methods):
         rates = np.array([s["table1"][m][t]["rate"] for t in tasks])
-        err = np.array([interval_error(s["table1"][m][t]) for t in tasks]).T
+        err = np.array([interval_error(s["table1"][m][t], "boot95") for t in tasks]).T
         ax.bar(np.arange(len(tasks)) + k * width, rates, width, yerr=err, capsize=3, label=LABELS[m])
     ax.set_xticks(np.arange(len(tasks)) + width * (len(methods) - 1) / 2, tasks)
-    ax.set_ylim(0, 100)
-    ax.set_title("Unseen instances of novel categories (95% CI)")
-    save_figure(fig, ax, "success rate (%)", path)
+    ax.set_ylim(0, 135)  # room above the bars for the legend
+    ax.set_yticks(range(0, 101, 20))
+    ax.set_title("Unseen instances of novel categories (hierarchical bootstrap 95%: seeds, objects, episodes)")
+    save_figure(fig, ax, "success rate (%)", path, loc="upper center", ncol=4)
