@@ -62,9 +62,11 @@ def test_killed_run_resumes_without_losing_or_repeating_episodes(tmp_path):
     summary = json.loads(done.stdout.strip().splitlines()[-1])
     assert summary["n"] == {"heuristic": {"uncapping": EPISODES}}
     table1 = json.loads((run_dir / "results" / "table1.json").read_text())
-    assert set(table1) == {"table1", "n"}
+    assert set(table1) == {"table1", "n", "boot95", "labels"}
     rate = table1["table1"]["heuristic"]["uncapping"]
-    assert rate == 100 * sum(r["success"] for r in rows) / EPISODES and 0 <= rate <= 100
+    assert rate == 100 * sum(r["success"] for r in rows) / EPISODES
+    lo, hi = table1["boot95"]["heuristic"]["uncapping"]
+    assert lo <= rate <= hi  # the bootstrap interval holds the rate it resamples
     assert (run_dir / "results" / "tables.md").read_text().count("n=8") == 1
 
 
