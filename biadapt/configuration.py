@@ -43,3 +43,23 @@ class FinetuneRecipe:
     reg_weight: float = 1.0
     invalid_negatives: bool = True  # invalid trials teach the critics as failures
     push_weight: float = 0.0  # how hard proposals are pushed from failed orientations
+
+
+DEVICES = ("auto", "cpu", "cuda")  # where the networks run; auto = CUDA when torch sees one (models/device.py)
+
+
+@dataclass(frozen=True)
+class DeviceSettings:
+    """Where the networks run (``biadapt train``, fine-tuning, ``biadapt serve``)."""
+
+    device: str = "auto"  # one of DEVICES
+    amp: bool = False  # bf16 autocast while training and fine-tuning; CUDA only (refused on the CPU)
+
+
+@dataclass(frozen=True)
+class BatchingSettings:
+    """Dynamic batching of concurrent /propose requests in the service (service/batching.py)."""
+
+    propose_batching: bool = False  # off: each request runs alone, as before
+    batch_window_ms: float = 5.0  # how long the first request of a batch waits for others
+    max_batch: int = 8  # requests stacked into one backbone pass at most

@@ -90,12 +90,19 @@ class Served(BaseModel):
     backbone: str = Field(description="correspondence backbone as name@version")
 
 
+DEVICE_FIELD = Field(
+    default=None, description="where the networks run (cpu, cuda, ...); null before the server started"
+)
+
+
 class Health(Served):
     status: Literal["ok"]
+    device: str | None = DEVICE_FIELD
 
 
 class Readiness(Served):
     ready: bool
+    device: str | None = DEVICE_FIELD
     problems: list[str] = Field(
         description="why not ready, and what was skipped at start (e.g. unreadable active.json entries)"
     )

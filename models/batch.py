@@ -17,7 +17,7 @@ def subsample(clouds: torch.Tensor, n: int, generator: torch.Generator | None) -
     b, total, _ = clouds.shape
     if total < n:
         raise ValueError(f"the network needs {n} points per cloud, got {total}")
-    idx = torch.rand(b, total, generator=generator).argsort(-1)[:, :n]
+    idx = torch.rand(b, total, generator=generator).argsort(-1)[:, :n].to(clouds.device)  # drawn on the CPU
     return torch.gather(clouds, 1, idx[..., None].expand(-1, -1, 3))
 
 
@@ -41,6 +41,7 @@ def normalise_clouds(
     model: PerceptionModel, clouds: torch.Tensor, generator: torch.Generator | None
 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """(xyz, centre, scale): the network's subsampled, normalised view of full clouds."""
+    clouds = clouds.to(model.device)
     centre, scale = model.normaliser(clouds)
     return subsample((clouds - centre) / scale, model.cfg.n_points, generator), centre, scale
 
@@ -78,17 +79,20 @@ def encode_trials(
     """Run the backbone once per distinct observation of ``trials`` (or read its outputs
     from ``cache``, built on ``data.clouds``) and build f_in of both grippers for each trial
     (gradients flow wherever the model's parameters allow)."""
-    obs, rows = torch.unique(data.obs_index[trials], return_inverse=True)
+    obs, rows = torch.unique(data.obs_index[trials], return_inverse=True)  # the data stay on the CPU
+    device = model.device
     if cache is None:
         xyz, centre, scale = normalise_clouds(model, data.clouds[obs], generator)
         feats = model.point_features(xyz)
     else:
-        xyz, feats, centre, scale = cache.xyz[obs], cache.feats[obs], cache.centre[obs], cache.scale[obs]
-    p1 = (data.p1[trials] - centre[rows, 0]) / scale[rows, 0]
-    p2 = (data.p2[trials] - centre[rows, 0]) / scale[rows, 0]
+        on = obs.to(cache.xyz.device)
+        xyz, feats, centre, scale = cache.xyz[on], cache.feats[on], cache.centre[on], cache.scale[on]
+    rows = rows.to(device)
+    p1 = (data.p1[trials].to(device) - centre[rows, 0]) / scale[rows, 0]
+    p2 = (data.p2[trials].to(device) - centre[rows, 0]) / scale[rows, 0]
     f1 = model.features_at(xyz, feats, rows, p1[:, None])[:, 0]
     f2 = model.features_at(xyz, feats, rows, p2[:, None])[:, 0]
-    r1, r2 = data.r1[trials], data.r2[trials]
+    r1, r2 = data.r1[trials].to(device), data.r2[trials].to(device)
     ctx1 = model.m1.context(f1, p1, None)
     ctx2 = model.m2.context(f2, p2, model.m2.condition(f1, p1, r1))
-    return Encoded(xyz, feats, rows, p1, p2, r1, r2, data.success[trials], f1, f2, ctx1, ctx2)
+    return Encoded(xyz, feats, rows, p1, p2, r1, r2, data.success[trials].to(device), f1, f2, ctx1, ctx2)

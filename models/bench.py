@@ -10,6 +10,7 @@ import numpy as np
 import torch
 
 from models.data import InteractionSet
+from models.device import autocast, check_amp
 from models.inference import propose
 from models.networks import PerceptionConfig, PerceptionModel
 from models.training import TrainConfig, epoch_batches, m2_step
@@ -64,9 +65,19 @@ def bench_propose(
 
 
 def bench_train(
-    cfg: PerceptionConfig, train_cfg: TrainConfig, n_obs: int, trials_per_obs: int, steps: int, seed: int = 0
+    cfg: PerceptionConfig,
+    train_cfg: TrainConfig,
+    n_obs: int,
+    trials_per_obs: int,
+    steps: int,
+    seed: int = 0,
+    device: torch.device | str = "cpu",
+    amp: bool = False,
 ) -> dict:
-    """Phase-1 training throughput (the costly phase: backbone forward and backward)."""
+    """Phase-1 training throughput (the costly phase: backbone forward and backward), on
+    ``device`` with bf16 autocast if ``amp``."""
+    device = torch.device(device)
+    check_amp(device, amp)
     rng = np.random.default_rng(seed)
     torch.manual_seed(seed)
     n = n_obs * trials_per_obs
@@ -90,18 +101,21 @@ def bench_train(
         ["x"] * n,
         "bench",
     )
-    model = PerceptionModel(cfg).train()
+    model = PerceptionModel(cfg).to(device).train()
     opt = torch.optim.Adam(model.parameters(), lr=train_cfg.lr)
     gen = torch.Generator().manual_seed(seed)
     batches = epoch_batches(data, train_cfg, rng, balanced=True)
     seen, t = 0, time.perf_counter()
     for i in range(steps):
         trials = batches[i % len(batches)]
-        loss, _ = m2_step(model, data, trials, gen)
+        with autocast(device, amp):
+            loss, _ = m2_step(model, data, trials, gen)
         opt.zero_grad()
         loss.backward()
         opt.step()
         seen += len(trials)
+    if device.type == "cuda":
+        torch.cuda.synchronize()  # the steps were queued, not finished
     elapsed = time.perf_counter() - t
     return {
         "train_samples_per_s": seen / elapsed,
@@ -109,6 +123,8 @@ def bench_train(
         "steps": steps,
         "batch_obs": train_cfg.batch_obs,
         "trials_per_obs": min(trials_per_obs, train_cfg.max_trials_per_obs),
+        "device": str(device),
+        "amp": amp,
         "threads": torch.get_num_threads(),
         "peak_rss_mb": peak_rss_mb(),
     }

@@ -7,6 +7,7 @@ import hashlib
 import json
 from pathlib import Path
 
+import torch
 from safetensors.torch import load_file, save_file
 
 import biadapt
@@ -32,7 +33,7 @@ def save_checkpoint(model: PerceptionModel, path: str | Path, meta: dict | None 
     (the ranking metrics default to null)."""
     path = Path(path)
     path.mkdir(parents=True, exist_ok=True)
-    tensors = {k: v.detach().contiguous().clone() for k, v in model.state_dict().items()}
+    tensors = {k: v.detach().cpu().contiguous().clone() for k, v in model.state_dict().items()}  # loads anywhere
     save_file(tensors, str(path / "model.safetensors"))
     record = {"data_fingerprint": None, "metrics": {}, **(meta or {})}
     record["metrics"] = {**dict.fromkeys(RANKING_METRICS), **record["metrics"]}
@@ -51,9 +52,12 @@ def read_meta(path: str | Path) -> dict:
     return meta
 
 
-def load_checkpoint(path: str | Path, expected: PerceptionConfig | None = None) -> PerceptionModel:
-    """The model saved at ``path``, in eval mode. Fails with a message naming the
-    mismatch when the stored config differs from ``expected`` or from the weights."""
+def load_checkpoint(
+    path: str | Path, expected: PerceptionConfig | None = None, device: torch.device | str = "cpu"
+) -> PerceptionModel:
+    """The model saved at ``path``, in eval mode, on ``device`` (the weights are read to the
+    CPU and moved, so a checkpoint loads wherever it was saved). Fails with a message naming
+    the mismatch when the stored config differs from ``expected`` or from the weights."""
     path = Path(path)
     meta = read_meta(path)
     cfg = PerceptionConfig.from_dict(meta["config"])
@@ -64,7 +68,7 @@ def load_checkpoint(path: str | Path, expected: PerceptionConfig | None = None) 
             + "; ".join(f"{k}: stored {a!r}, expected {b!r}" for k, (a, b) in diff.items())
         )
     model = PerceptionModel(cfg)
-    tensors = load_file(str(path / "model.safetensors"))
+    tensors = load_file(str(path / "model.safetensors"), device="cpu")
     own = model.state_dict()
     missing, unexpected = sorted(set(own) - set(tensors)), sorted(set(tensors) - set(own))
     wrong = [
@@ -77,6 +81,7 @@ def load_checkpoint(path: str | Path, expected: PerceptionConfig | None = None) 
             f"checkpoint {path}: weights do not match its config (missing {missing[:3]}, unexpected {unexpected[:3]}, shape {wrong[:3]})"
         )
     model.load_state_dict(tensors)
+    model.to(device)
     model.eval()
     model.meta = meta
     return model

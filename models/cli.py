@@ -10,7 +10,7 @@ import typer
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-from biadapt.configuration import TrainSettings
+from biadapt.configuration import DeviceSettings, TrainSettings
 
 console = Console(stderr=True)
 
@@ -49,6 +49,10 @@ def train_cmd(
     ),
     seed: int = typer.Option(0),
     threads: int = typer.Option(TrainSettings.threads, help="torch CPU threads"),
+    device: str = typer.Option(
+        DeviceSettings.device, help="auto | cpu | cuda: where the networks run (auto: CUDA when torch sees one)"
+    ),
+    amp: bool = typer.Option(DeviceSettings.amp, "--amp/--no-amp", help="bf16 mixed precision (CUDA only)"),
     json_out: bool = typer.Option(False, "--json", help="print one JSON object (the metrics) last"),
 ) -> None:
     """Train the Perception Module for one task (reversed dataflow). A share of the data's
@@ -64,6 +68,7 @@ def train_cmd(
     from models.training import TrainConfig, held_out_split, plot_curves, summarise, train
 
     torch.set_num_threads(threads)
+    on = _device_or_exit(device, amp)
     dataset = load_dataset(list(data), task)
     cfg = PerceptionConfig(task=task, variant=variant, n_points=n_points)
     tcfg = TrainConfig(
@@ -76,7 +81,10 @@ def train_cmd(
         seed=seed,
     )
     n_ok = int(dataset.success.sum())
-    console.print(f"{task}: {len(dataset)} valid trials ({n_ok} successes) on {dataset.clouds.shape[0]} observations")
+    console.print(
+        f"{task}: {len(dataset)} valid trials ({n_ok} successes) on {dataset.clouds.shape[0]} observations, on {on}"
+        + (" (bf16 autocast)" if amp else "")
+    )
     start = time.perf_counter()
     with Progress(
         TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), console=console
@@ -86,7 +94,7 @@ def train_cmd(
         def progress(phase: str, step: int, steps: int) -> None:
             bar.update(job, description=f"{phase} steps", completed=step, total=steps)
 
-        model, history = train(dataset, cfg, tcfg, progress)
+        model, history = train(dataset, cfg, tcfg, progress, device=on, amp=amp)
     train_seconds = time.perf_counter() - start
     _, held_out = held_out_split(dataset, tcfg)
     if not len(held_out):  # nothing held out (one instance, or --val-fraction 0): the figures are on training data
@@ -110,6 +118,7 @@ def train_cmd(
             "metrics": metrics,
             "validation": validation,
             "train_config": tcfg.__dict__,
+            "trained_on": {"device": str(on), "amp": amp},
             "data": [str(d) for d in data],
         },
     )
@@ -122,6 +131,20 @@ def train_cmd(
         print(json.dumps({"checkpoint": str(out), **metrics}))
 
 
+def _device_or_exit(name: str, amp: bool):
+    """The torch device ``name`` resolves to; a clear message and exit code 2 when it cannot
+    be had (``cuda`` without one) or ``amp`` is asked for off CUDA."""
+    from models.device import check_amp, resolve_device
+
+    try:
+        device = resolve_device(name)
+        check_amp(device, amp)
+    except ValueError as err:
+        console.print(f"[red]{err}[/red]")
+        raise typer.Exit(2) from None
+    return device
+
+
 def bench_propose_cmd(
     checkpoint: Path | None = typer.Option(
         None, help="a checkpoint (default: untrained weights of the default config)"
@@ -131,6 +154,7 @@ def bench_propose_cmd(
     samples: int = typer.Option(32),
     repeats: int = typer.Option(30),
     threads: int = typer.Option(2),
+    device: str = typer.Option(DeviceSettings.device, help="auto | cpu | cuda"),
     json_out: bool = typer.Option(False, "--json"),
 ) -> None:
     """Latency, peak memory and batched vs unbatched throughput of ``propose``."""
@@ -141,8 +165,9 @@ def bench_propose_cmd(
     from models.networks import PerceptionConfig, PerceptionModel
 
     torch.set_num_threads(threads)
-    model = load_checkpoint(checkpoint) if checkpoint else PerceptionModel(PerceptionConfig(task="opening")).eval()
-    result = bench_propose(model, points, candidates, samples, repeats)
+    on = _device_or_exit(device, False)
+    model = load_checkpoint(checkpoint, device=on) if checkpoint else PerceptionModel(PerceptionConfig(task="opening"))
+    result = bench_propose(model.to(on).eval(), points, candidates, samples, repeats) | {"device": str(on)}
     console.print(
         f"propose: p50 {result['p50_ms']:.1f} ms, p95 {result['p95_ms']:.1f} ms, peak RSS {result['peak_rss_mb']:.0f} MB; "
         f"throughput {result['batched_actions_per_s']:.0f} actions/s batched vs {result['unbatched_actions_per_s']:.0f} unbatched"
@@ -156,6 +181,8 @@ def bench_train_cmd(
     n_points: int = typer.Option(1024),
     trials_per_obs: int = typer.Option(16),
     threads: int = typer.Option(2),
+    device: str = typer.Option(DeviceSettings.device, help="auto | cpu | cuda"),
+    amp: bool = typer.Option(DeviceSettings.amp, "--amp/--no-amp", help="bf16 mixed precision (CUDA only)"),
     json_out: bool = typer.Option(False, "--json"),
 ) -> None:
     """Phase-1 training samples per second (backbone forward + backward)."""
@@ -166,7 +193,16 @@ def bench_train_cmd(
     from models.training import TrainConfig
 
     torch.set_num_threads(threads)
-    result = bench_train(PerceptionConfig(task="opening", n_points=n_points), TrainConfig(), 16, trials_per_obs, steps)
+    on = _device_or_exit(device, amp)
+    result = bench_train(
+        PerceptionConfig(task="opening", n_points=n_points),
+        TrainConfig(),
+        16,
+        trials_per_obs,
+        steps,
+        device=on,
+        amp=amp,
+    )
     console.print(f"training: {result['train_samples_per_s']:.1f} trials/s ({result['obs_per_s']:.1f} observations/s)")
     if json_out:
         print(json.dumps(result))

@@ -30,6 +30,7 @@ import torch
 from biadapt.configuration import REGULARISERS, FinetuneRecipe
 from models.batch import encode_trials
 from models.data import Interaction, interactions_to_set
+from models.device import autocast, check_amp
 from models.losses import critic_loss, proposal_loss
 from models.networks import PerceptionModel
 from models.rotations import geodesic_distance
@@ -50,10 +51,12 @@ def finetune(
     invalid_negatives: bool = FinetuneRecipe.invalid_negatives,
     push_weight: float = FinetuneRecipe.push_weight,
     push_margin: float = 0.5,
+    amp: bool = False,
 ) -> PerceptionModel:
     """A new model adapted on ``interactions`` (successes and failures); ``model`` is not
     modified. ``progress(step, steps, loss)`` is called after each step; the other options
-    are the recipe's (see the module docstring)."""
+    are the recipe's (see the module docstring).  It runs on ``model``'s device, with bf16
+    autocast of the forward passes if ``amp`` (CUDA only)."""
     if steps < 0 or lr <= 0:
         raise ValueError("steps must be >= 0 and lr > 0")
     if regulariser not in REGULARISERS:
@@ -63,6 +66,7 @@ def finetune(
     used = interactions if invalid_negatives else [it for it in interactions if it.valid]
     if not used:
         raise ValueError("no interactions left to fine-tune on (all were invalid and invalid_negatives is off)")
+    check_amp(model.device, amp)
     data = interactions_to_set(used, model.task)
     new = copy.deepcopy(model)
     m1, m2 = new.m1, new.m2
@@ -81,25 +85,26 @@ def finetune(
     weight = _balance_weights(base.success)
     ok = base.success > 0.5
     for step in range(steps):
-        ctx1, ctx2 = _contexts(new, base)  # the encoders are trainable: f_in rebuilt each step
-        loss = critic_loss(m1.score_logit(ctx1, base.r1), base.success, weight) + critic_loss(
-            m2.score_logit(ctx2, base.r2), base.success, weight
-        )
-        if anchors is not None:
-            (r1a, t1), (r2a, t2) = anchors
-            loss = loss + reg_weight * (
-                critic_loss(_scores_at(m1, ctx1, r1a), t1) + critic_loss(_scores_at(m2, ctx2, r2a), t2)
+        with autocast(new.device, amp):
+            ctx1, ctx2 = _contexts(new, base)  # the encoders are trainable: f_in rebuilt each step
+            loss = critic_loss(m1.score_logit(ctx1, base.r1), base.success, weight) + critic_loss(
+                m2.score_logit(ctx2, base.r2), base.success, weight
             )
-        if regulariser == "l2" and reg_weight > 0:
-            loss = loss + reg_weight * sum((p - p0).square().sum() for p, p0 in zip(params, start, strict=True))
-        if ok.any():
-            loss = loss + proposal_loss(m1, ctx1[ok], base.r1[ok], new.cfg.kl_weight, gen)[0]
-            loss = loss + proposal_loss(m2, ctx2[ok], base.r2[ok], new.cfg.kl_weight, gen)[0]
-        if push_weight > 0 and (~ok).any():
-            loss = loss + push_weight * (
-                _push_loss(m1, ctx1[~ok], base.r1[~ok], push_margin, gen)
-                + _push_loss(m2, ctx2[~ok], base.r2[~ok], push_margin, gen)
-            )
+            if anchors is not None:
+                (r1a, t1), (r2a, t2) = anchors
+                loss = loss + reg_weight * (
+                    critic_loss(_scores_at(m1, ctx1, r1a), t1) + critic_loss(_scores_at(m2, ctx2, r2a), t2)
+                )
+            if regulariser == "l2" and reg_weight > 0:
+                loss = loss + reg_weight * sum((p - p0).square().sum() for p, p0 in zip(params, start, strict=True))
+            if ok.any():
+                loss = loss + proposal_loss(m1, ctx1[ok], base.r1[ok], new.cfg.kl_weight, gen)[0]
+                loss = loss + proposal_loss(m2, ctx2[ok], base.r2[ok], new.cfg.kl_weight, gen)[0]
+            if push_weight > 0 and (~ok).any():
+                loss = loss + push_weight * (
+                    _push_loss(m1, ctx1[~ok], base.r1[~ok], push_margin, gen)
+                    + _push_loss(m2, ctx2[~ok], base.r2[~ok], push_margin, gen)
+                )
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()

@@ -7,6 +7,7 @@ semantic correspondence) or, without them, from the affordance heads (DualAfford
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -49,7 +50,7 @@ def _best_orientations(
     rots = module.sample(ctx, n, gen)
     scores = torch.sigmoid(module.score_logit(ctx[:, None].expand(-1, n, -1), rots))
     best = scores.topk(min(keep, n), dim=-1).indices
-    rows = torch.arange(ctx.shape[0])[:, None]
+    rows = torch.arange(ctx.shape[0], device=ctx.device)[:, None]
     return rots[rows, best], scores[rows, best]
 
 
@@ -69,38 +70,43 @@ def propose(
     seed: int = 0,
     min_pair_distance: float = MIN_PAIR_DISTANCE,
     orientations: int = 1,
+    point_features: Callable[[torch.Tensor], torch.Tensor] | None = None,
 ) -> list[ProposedAction]:
     """Up to ``top_k`` action pairs, best first (see the Perception API in docs/contracts.md).
     Each contact gets its ``orientations`` best-scored first-hand orientations (each with
-    the second hand's best given it), so an exploring caller can also try other directions."""
+    the second hand's best given it), so an exploring caller can also try other directions.
+    ``point_features`` computes the backbone's features of the (1, n, 3) network cloud in
+    place of ``model.point_features`` (the service's batcher stacks concurrent requests'
+    clouds into one pass; every random draw stays this call's own)."""
     task = get_task(task).name
     if task != model.task:
         raise ValueError(f"this model was trained for task {model.task!r}, not {task!r}")
     if n_samples < 1 or top_k < 1 or orientations < 1:
         raise ValueError("n_samples, top_k and orientations must be at least 1")
+    device = model.device
     cloud = torch.from_numpy(check_cloud(points)).float()[None]
     if cloud.shape[1] < model.cfg.n_points:
         raise ValueError(f"points has {cloud.shape[1]} points; the model needs at least {model.cfg.n_points}")
     model.eval()
     gen = torch.Generator().manual_seed(int(seed))
     xyz, centre, scale = normalise_clouds(model, cloud, gen)
-    feats = model.point_features(xyz)
+    feats = (point_features or model.point_features)(xyz)
     m1, m2 = model.m1, model.m2
 
     if candidates is not None:
-        pairs = (torch.from_numpy(_check_candidates(candidates)) - centre) / scale  # (K, 2, 3)
+        pairs = (torch.from_numpy(_check_candidates(candidates)).to(device) - centre) / scale  # (K, 2, 3)
         p1 = pairs[:, 0]
     else:
         aff1 = m1.affordance(m1.context(feats[0], xyz[0], None))[:, 0]
         p1 = xyz[0, aff1.topk(min(model.cfg.n_affordance_contacts, xyz.shape[1])).indices]
-    rows = torch.zeros(p1.shape[0], dtype=torch.long)
+    rows = torch.zeros(p1.shape[0], dtype=torch.long, device=device)
     f1 = model.features_at(xyz, feats, rows, p1[:, None])[:, 0]
     r1, s1 = _best_orientations(m1, m1.context(f1, p1, None), n_samples, orientations, gen)
     per = r1.shape[1]  # orientations kept per contact: the rows below are contact-major
-    contact = torch.arange(p1.shape[0]).repeat_interleave(per)
+    contact = torch.arange(p1.shape[0], device=device).repeat_interleave(per)
     p1, f1, r1, s1 = p1[contact], f1[contact], r1.reshape(-1, 3, 3), s1.reshape(-1)
     k = p1.shape[0]
-    rows = torch.zeros(k, dtype=torch.long)
+    rows = torch.zeros(k, dtype=torch.long, device=device)
     cond = m2.condition(f1, p1, r1)
 
     if candidates is not None:
@@ -120,8 +126,9 @@ def propose(
 
     score = s1 * s2
     order = score.argsort(descending=True)[:top_k].tolist()
-    world1 = (p1 * scale[0] + centre[0]).double().numpy()
-    world2 = (p2 * scale[0] + centre[0]).double().numpy()
+    world1 = (p1 * scale[0] + centre[0]).double().cpu().numpy()
+    world2 = (p2 * scale[0] + centre[0]).double().cpu().numpy()
+    r1, r2, contact = r1.cpu(), r2.cpu(), contact.cpu()
     if candidates is not None:  # return the caller's points exactly, not a float round trip
         world1, world2 = (np.asarray(candidates, float)[contact.numpy(), j] for j in range(2))
     out = []
@@ -142,3 +149,9 @@ def propose(
             )
         )
     return out
+
+
+@torch.no_grad()
+def point_features_of_many(model: PerceptionModel, clouds: list[torch.Tensor]) -> list[torch.Tensor]:
+    """Backbone features of several (1, n, 3) network clouds in one pass, one (1, n, C) each."""
+    return list(model.point_features(torch.cat(clouds)).split(1))

@@ -5,6 +5,7 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 
+from models.device import randn
 from models.networks import GripperModule
 from models.rotations import geodesic_distance
 
@@ -19,7 +20,7 @@ def proposal_loss(
     """(loss, per-sample geodesic error in radians) of reconstructing ``rotation`` through
     the cVAE with a reparameterised posterior sample."""
     mu, logvar = module.proposal.encode(ctx, module.encode_rot(rotation))
-    eps = torch.randn(mu.shape, generator=generator)
+    eps = randn(*mu.shape, generator=generator, device=mu.device)
     recon = module.proposal.decode(ctx, mu + eps * torch.exp(0.5 * logvar))
     geo = geodesic_distance(recon, rotation)
     kl = -0.5 * (1 + logvar - mu.square() - logvar.exp()).sum(-1)

@@ -16,6 +16,7 @@ import torch
 from torch import nn
 
 from biadapt.tasks import get_task
+from models.device import randn
 from models.pointnet2 import PointNet2Config, PointNet2Seg, three_nn
 from models.rotations import matrix_to_rot6d, rot6d_to_matrix
 
@@ -138,7 +139,7 @@ class GripperModule(nn.Module):
 
     def sample(self, f_in: torch.Tensor, n: int, generator: torch.Generator | None = None) -> torch.Tensor:
         """(..., D) -> (..., n, 3, 3): orientations decoded from prior samples z ~ N(0, I)."""
-        z = torch.randn(*f_in.shape[:-1], n, self.proposal.z_dim, generator=generator, device=f_in.device)
+        z = randn(*f_in.shape[:-1], n, self.proposal.z_dim, generator=generator, device=f_in.device)
         return self.proposal.decode(f_in[..., None, :].expand(*f_in.shape[:-1], n, f_in.shape[-1]), z)
 
 
@@ -158,6 +159,10 @@ class PerceptionModel(nn.Module):
     @property
     def task(self) -> str:
         return self.cfg.task
+
+    @property
+    def device(self) -> torch.device:
+        return next(self.parameters()).device
 
     @staticmethod
     def normaliser(points: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:

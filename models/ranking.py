@@ -75,10 +75,14 @@ def trial_scores(
             "affordance2": m2.affordance(e.ctx2)[:, 0],
         }
         for k, v in logits.items():
-            out[k][trials.numpy()] = torch.sigmoid(v).numpy()
+            out[k][trials.numpy()] = torch.sigmoid(v).float().cpu().numpy()
         if target_samples:
-            out["affordance1_target"][trials.numpy()] = expected_score(m1, e.ctx1, target_samples, gen).numpy()
-            out["affordance2_target"][trials.numpy()] = expected_score(m2, e.ctx2, target_samples, gen).numpy()
+            out["affordance1_target"][trials.numpy()] = (
+                expected_score(m1, e.ctx1, target_samples, gen).float().cpu().numpy()
+            )
+            out["affordance2_target"][trials.numpy()] = (
+                expected_score(m2, e.ctx2, target_samples, gen).float().cpu().numpy()
+            )
     return out
 
 

@@ -29,6 +29,7 @@ import torch
 from biadapt.configuration import TrainSettings
 from models.batch import Encoded, FeatureCache, encode_trials
 from models.data import InteractionSet
+from models.device import autocast, check_amp, randint
 from models.losses import critic_loss, proposal_loss, reconstruction_error
 from models.networks import PerceptionConfig, PerceptionModel
 from models.ranking import expected_score, ranking_metrics
@@ -122,7 +123,7 @@ def m2_step(
 
 def _random_network_points(e: Encoded, k: int, gen: torch.Generator) -> torch.Tensor:
     """(M, k, 3): k random network points of each trial's own cloud."""
-    pick = torch.randint(e.xyz.shape[1], (len(e.rows), k), generator=gen)
+    pick = randint(e.xyz.shape[1], (len(e.rows), k), gen, e.xyz.device)
     return e.xyz[e.rows[:, None], pick]
 
 
@@ -217,12 +218,13 @@ def run_phase(
     epochs: int | None = None,
     steps: int | None = None,
     caches: tuple[FeatureCache, FeatureCache | None] | None = None,
+    amp: bool = False,
 ) -> list[dict]:
     """Adam on ``modules``' parameters for ``epochs`` epochs (validated after each) or
     ``steps`` optimizer steps (validated every ``cfg.eval_every``), stopping after
     ``cfg.patience`` validations without a better ``selection_score``; the model ends at its
     best validated state (``better``).  ``caches`` (train, val) stand in for a frozen backbone.
-    Returns one history row per validation."""
+    ``amp``: bf16 autocast of the forward passes (CUDA only).  Returns one history row per validation."""
     if (epochs is None) == (steps is None):
         raise ValueError("give a phase either epochs or steps")
     params = set_trainable(model, modules)
@@ -243,7 +245,8 @@ def run_phase(
         model.train(train_backbone)
         batches = epoch_batches(train, cfg, rng, balanced=True)
         for b, trials in enumerate(batches):
-            loss, stats = step(model, train, trials, gen, train_cache)
+            with autocast(model.device, amp):
+                loss, stats = step(model, train, trials, gen, train_cache)
             opt.zero_grad(set_to_none=True)
             loss.backward()
             opt.step()
@@ -264,9 +267,10 @@ def run_phase(
                     "samples_per_s": seen / (time.perf_counter() - t0),
                     **{f"train_{k}": v / seen for k, v in sums.items()},
                 }
-                row.update(
-                    validate(model, step, val if len(val) else train, cfg, val_cache if len(val) else train_cache)
-                )
+                with autocast(model.device, amp):
+                    row.update(
+                        validate(model, step, val if len(val) else train, cfg, val_cache if len(val) else train_cache)
+                    )
                 row["selection"] = selection_score(row, select)
                 history.append(row)
                 if better(row, best):
@@ -330,26 +334,46 @@ def held_out_split(data: InteractionSet, cfg: TrainConfig) -> tuple[InteractionS
 
 
 def train(
-    data: InteractionSet, model_cfg: PerceptionConfig, cfg: TrainConfig, progress: Progress | None = None
+    data: InteractionSet,
+    model_cfg: PerceptionConfig,
+    cfg: TrainConfig,
+    progress: Progress | None = None,
+    device: torch.device | str = "cpu",
+    amp: bool = False,
 ) -> tuple[PerceptionModel, list[dict]]:
-    """Train a Perception Module for ``data.task`` in the reversed dataflow order."""
+    """Train a Perception Module for ``data.task`` in the reversed dataflow order, on
+    ``device`` (the data stay on the CPU; each batch moves), with bf16 autocast if ``amp``."""
     if data.task != model_cfg.task:
         raise ValueError(f"data is for task {data.task!r}, the model config for {model_cfg.task!r}")
+    device = torch.device(device)
+    check_amp(device, amp)
     torch.manual_seed(cfg.seed)
-    model = PerceptionModel(model_cfg)
+    model = PerceptionModel(model_cfg).to(device)  # initialised on the CPU: the same weights on every device
     train_set, val_set = held_out_split(data, cfg)
     m1, m2 = model.m1, model.m2
     phase1 = [model.backbone, m2.point_enc, m2.rot_enc, m2.proposal, m2.critic, m1.point_enc, m1.rot_enc, m1.proposal]
     if not model_cfg.conditioned:
         phase1.append(m1.critic)
     history = run_phase(
-        "m2", model, phase1, m2_step, train_set, val_set, cfg, True, SELECTION["m2"], progress, epochs=cfg.epochs
+        "m2",
+        model,
+        phase1,
+        m2_step,
+        train_set,
+        val_set,
+        cfg,
+        True,
+        SELECTION["m2"],
+        progress,
+        epochs=cfg.epochs,
+        amp=amp,
     )
     gen = torch.Generator().manual_seed(cfg.seed + 2)  # the backbone is frozen from here on: features once
-    caches = (
-        FeatureCache.build(model, train_set.clouds, gen),
-        FeatureCache.build(model, val_set.clouds, gen) if len(val_set) else None,
-    )
+    with autocast(device, amp):
+        caches = (
+            FeatureCache.build(model, train_set.clouds, gen),
+            FeatureCache.build(model, val_set.clouds, gen) if len(val_set) else None,
+        )
     if model_cfg.conditioned:
         history += run_phase(
             "c1",
@@ -364,6 +388,7 @@ def train(
             progress,
             steps=cfg.c1_steps,
             caches=caches,
+            amp=amp,
         )
     history += run_phase(
         "affordance",
@@ -378,6 +403,7 @@ def train(
         progress,
         steps=cfg.affordance_steps,
         caches=caches,
+        amp=amp,
     )
     return model, history
 

@@ -51,12 +51,14 @@ class FinetuneWork:
     recipe: dict  # models.finetune's regulariser, reg_weight, invalid_negatives, push_weight
     validation: list | None = None  # held-out trials: the critics' AUC on them goes into meta
     sources: list | None = None  # models.correspondence.Source: the base's added sources, then the request's
+    device: str = "cpu"  # where the worker fine-tunes (the server's resolved device)
+    amp: bool = False  # bf16 autocast while fine-tuning (CUDA only)
 
     def __call__(self, progress: Progress) -> dict:
         finetune = modelapi.resolve("finetune")
         critic_metrics = modelapi.resolve("critic_metrics")
         store = VersionStore(self.store_root, sweep=False)
-        base = load_model(store.get(self.base_version).path, f"checkpoint {self.base_version!r}", "task")
+        base = load_model(store.get(self.base_version).path, f"checkpoint {self.base_version!r}", "task", self.device)
         model = finetune(
             base,
             self.records,
@@ -64,6 +66,7 @@ class FinetuneWork:
             lr=self.lr,
             seed=self.seed,
             progress=lambda step, steps, loss: progress(0.95 * step / max(1, steps)),
+            amp=self.amp,
             **self.recipe,
         )
         trials = {"interactions": self.records} | ({"validation": self.validation} if self.validation else {})
@@ -133,7 +136,19 @@ def start(engine: Engine, runner: JobRunner, req: schemas.AdaptRequest) -> JobSt
         "sources_from_request": len(req.sources or []),
     }
     work = FinetuneWork(
-        str(engine.store.root), base.name, name, records, req.steps, req.lr, req.seed, meta, recipe, held_out, sources
+        str(engine.store.root),
+        base.name,
+        name,
+        records,
+        req.steps,
+        req.lr,
+        req.seed,
+        meta,
+        recipe,
+        held_out,
+        sources,
+        device=engine.device or "cpu",
+        amp=engine.settings.amp,
     )
 
     def finish(result: dict) -> dict:

@@ -23,6 +23,12 @@ def serve(
     supporting_set_dir: Path | None = typer.Option(
         None, help="one supporting set per task, <dir>/<task>/ [BIADAPT_SUPPORTING_SET_DIR]"
     ),
+    device: str | None = typer.Option(
+        None, help="auto | cpu | cuda: where the networks run [BIADAPT_DEVICE, default auto: CUDA when torch sees one]"
+    ),
+    amp: bool | None = typer.Option(
+        None, "--amp/--no-amp", help="bf16 mixed precision in /adapt fine-tuning, CUDA only [BIADAPT_AMP]"
+    ),
 ) -> None:
     """Run the inference service (uvicorn).  Every setting also reads BIADAPT_* variables;
     the token is only read from BIADAPT_TOKEN, so it never shows in a process list."""
@@ -30,6 +36,7 @@ def serve(
     from pydantic import ValidationError
 
     from service.app import create_app
+    from service.engine import resolve_device
     from service.settings import ServiceSettings
 
     given: dict[str, Any] = {
@@ -38,6 +45,8 @@ def serve(
         "checkpoint_dir": checkpoint_dir,
         "backbone": backbone,
         "supporting_set_dir": supporting_set_dir,
+        "device": device,
+        "amp": amp,
     }
     try:
         settings = ServiceSettings(**{k: v for k, v in given.items() if v is not None})
@@ -45,7 +54,12 @@ def serve(
         for problem in err.errors():
             console.print(f"[red]invalid setting {'.'.join(map(str, problem['loc']))}: {problem['msg']}[/red]")
         raise typer.Exit(2) from None
+    try:
+        on = resolve_device(settings.device, settings.amp)
+    except ValueError as err:  # cuda asked for without one, or amp off CUDA: refuse before binding the port
+        console.print(f"[red]{err}[/red]")
+        raise typer.Exit(2) from None
     console.print(
-        f"serving on http://{settings.host}:{settings.port} (store {settings.checkpoint_dir}, backbone {settings.backbone})"
+        f"serving on http://{settings.host}:{settings.port} (store {settings.checkpoint_dir}, backbone {settings.backbone}, networks on {on})"
     )
     uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level="info")

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from service import modelapi
+from service.batching import FeatureBatcher
 from service.errors import ApiError, unavailable
 from service.settings import ServiceSettings
 from service.store import VersionStore
@@ -27,11 +28,11 @@ log = logging.getLogger("biadapt.service")
 NAMED_VERSIONS_KEPT = 4  # inactive versions that requests named, kept loaded (least recently used leaves first)
 
 
-def load_model(path, what: str, field: str) -> Any:
-    """``load_checkpoint`` on ``path``; a failure is a 422 saying what is wrong with the
-    checkpoint, without the server's paths (those, and the traceback, go to the log)."""
+def load_model(path, what: str, field: str, device: str = "cpu") -> Any:
+    """``load_checkpoint`` on ``path``, onto ``device``; a failure is a 422 saying what is wrong
+    with the checkpoint, without the server's paths (those, and the traceback, go to the log)."""
     try:
-        return modelapi.resolve("load_checkpoint")(path)
+        return modelapi.resolve("load_checkpoint")(path, device=device)
     except ApiError:
         raise
     except Exception as err:  # a broken checkpoint must not take the server down (logged with its traceback)
@@ -40,10 +41,10 @@ def load_model(path, what: str, field: str) -> Any:
         raise ApiError(422, f"{what} cannot be loaded: {reason}", field) from None
 
 
-def load_version_dir(path: Path, what: str, field: str) -> tuple[Any, Any]:
-    """A version's model and the supporting-set sources it added (``support/``; None when
-    it added none), each checked as ``load_model`` checks the weights."""
-    model = load_model(path, what, field)
+def load_version_dir(path: Path, what: str, field: str, device: str = "cpu") -> tuple[Any, Any]:
+    """A version's model (on ``device``) and the supporting-set sources it added (``support/``;
+    None when it added none), each checked as ``load_model`` checks the weights."""
+    model = load_model(path, what, field, device)
     if not (path / "support").is_dir():
         return model, None
     try:
@@ -59,6 +60,14 @@ def load_version_dir(path: Path, what: str, field: str) -> tuple[Any, Any]:
         raise ApiError(422, f"{what}: its added sources are for {added.task!r}, its weights for {model.task!r}", field)
     added.root = None  # a committed version is not written to: their features stay in memory
     return model, added
+
+
+def resolve_device(name: str, amp: bool) -> str:
+    """The torch device ``name`` (auto | cpu | cuda) resolves to, as text; a ValueError saying
+    why when it cannot be had (``cuda`` without one, ``amp`` off CUDA)."""
+    device = modelapi.resolve("resolve_device")(name)
+    modelapi.resolve("check_amp")(device, amp)
+    return str(device)
 
 
 @dataclass(frozen=True)
@@ -85,10 +94,16 @@ class Engine:
         )  # (name, created) -> a named, inactive version
         self._named_lock = threading.Lock()
         self.start_problems: list[str] = []  # what start() skipped, shown by /readyz
+        self.device: str | None = None  # where the networks run, resolved by start()
+        self.batcher = (
+            FeatureBatcher(settings.batch_window_ms / 1000, settings.max_batch) if settings.propose_batching else None
+        )
 
     def start(self) -> None:
-        """Load the backbone and every task's active version; failures are logged and
-        reported by /readyz instead of stopping the server."""
+        """Resolve the device (a device that cannot be had stops the start, with the reason),
+        then load the backbone and every task's active version; their failures are logged
+        and reported by /readyz instead of stopping the server."""
+        self.device = resolve_device(self.settings.device, self.settings.amp)
         try:
             self._backbone = modelapi.resolve("get_backbone")(self.settings.backbone)
         except Exception as err:  # any backbone failure is a readiness problem (logged with its traceback)
@@ -164,7 +179,7 @@ class Engine:
         info = self.store.get(name)
         if info.task is None:
             raise ApiError(422, f"checkpoint {name!r} names no valid task in its meta.json", "name")
-        model, added = load_version_dir(info.path, f"checkpoint {name!r}", "name")
+        model, added = load_version_dir(info.path, f"checkpoint {name!r}", "name", self.device or "cpu")
         if model.task != info.task:
             raise ApiError(
                 422, f"checkpoint {name!r} says task {info.task!r} but its weights are for {model.task!r}", "name"

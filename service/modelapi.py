@@ -13,6 +13,7 @@ LOCATIONS = {
     "load_checkpoint": "models.checkpoint",
     "save_checkpoint": "models.checkpoint",
     "propose": "models.inference",
+    "point_features_of_many": "models.inference",
     "finetune": "models.finetune",
     "critic_metrics": "models.ranking",
     "Interaction": "models.data",
@@ -21,6 +22,8 @@ LOCATIONS = {
     "candidate_spread": "models.correspondence",
     "Source": "models.correspondence",
     "SupportingSet": "models.correspondence",
+    "resolve_device": "models.device",
+    "check_amp": "models.device",
 }
 
 

@@ -7,6 +7,8 @@ from pathlib import Path
 from pydantic import Field, SecretStr, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+from biadapt.configuration import DEVICES, BatchingSettings, DeviceSettings
+
 MIN_TOKEN_LENGTH = 16
 
 
@@ -43,6 +45,22 @@ class ServiceSettings(BaseSettings):
     torch_threads: int | None = Field(
         default=None, ge=1, description="torch.set_num_threads at start (unset: torch's default)"
     )
+    device: str = Field(
+        default=DeviceSettings.device,
+        pattern="^(" + "|".join(DEVICES) + ")$",
+        description="where the networks run, for /propose and the /adapt workers: auto (CUDA when torch sees one), cpu or cuda (refused at start without one)",
+    )
+    amp: bool = Field(
+        default=DeviceSettings.amp, description="bf16 mixed precision in the /adapt workers' fine-tuning (CUDA only)"
+    )
+    propose_batching: bool = Field(
+        default=BatchingSettings.propose_batching,
+        description="stack concurrent /propose requests for the same version into one backbone pass (service/batching.py)",
+    )
+    batch_window_ms: float = Field(
+        default=BatchingSettings.batch_window_ms, ge=0, le=100, description="how long a batch waits for more requests"
+    )
+    max_batch: int = Field(default=BatchingSettings.max_batch, ge=1, le=64, description="requests per batch at most")
 
     @field_validator("token")
     @classmethod

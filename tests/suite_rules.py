@@ -29,6 +29,7 @@ FIXTURE_TIERS = {
 ALLOWED_SKIPS: dict[str, str] = {
     "tests/assets/test_partnet.py::test_real_folders_import_or_are_refused_with_a_reason": "PartNet-Mobility cannot be "
     "redistributed: a CI machine without a copy at ../shared/data (or BIADAPT_PARTNET_DIR) has none",
+    "tests/models/test_models_device.py::test_train_propose_and_checkpoint_on_cuda": "needs a CUDA device",
 }
 
 

@@ -14,7 +14,7 @@ router = APIRouter(tags=["operations"])
 @router.get("/healthz", response_model=schemas.Health, summary="Liveness: the process answers")
 def healthz(request: Request) -> schemas.Health:
     engine = request.app.state.engine
-    return schemas.Health(status="ok", active=engine.active(), backbone=engine.backbone_label)
+    return schemas.Health(status="ok", active=engine.active(), backbone=engine.backbone_label, device=engine.device)
 
 
 @router.get(
@@ -31,7 +31,11 @@ def readyz(request: Request) -> JSONResponse:
     if engine.backbone_error:
         problems.append(f"backbone: {engine.backbone_error}")
     body = schemas.Readiness(
-        ready=not problems, problems=problems, active=engine.active(), backbone=engine.backbone_label
+        ready=not problems,
+        problems=problems,
+        active=engine.active(),
+        backbone=engine.backbone_label,
+        device=engine.device,
     )
     return JSONResponse(body.model_dump(), status_code=200 if not problems else 503)
 

@@ -4,10 +4,12 @@ import asyncio
 
 import numpy as np
 import pytest
+import torch
 
 from biadapt.rotations import quat_to_matrix
 from client import AsyncBiAdaptClient, InteractionRecord, UnavailableError, explicit_source
 from models.correspondence import get_backbone
+from models.device import resolve_device
 
 from service_helpers import TASK, TOKEN, observation
 
@@ -18,6 +20,7 @@ def test_health_ready_and_metrics(client):
     assert client.healthz()["status"] == "ok"
     ready = client.readyz()
     assert ready["ready"] and ready["active"] == {TASK: "v1"} and ready["backbone"] == BACKBONE
+    assert ready["device"] == client.healthz()["device"] == str(resolve_device("auto"))  # BIADAPT_DEVICE's default
     client.propose(observation().points, TASK, n_samples=4, top_k=1)
     text = client.metrics()
     assert 'biadapt_requests_total{method="POST",route="/propose",status="200"}' in text
@@ -161,3 +164,22 @@ def test_adapt_takes_the_recipe_invalid_trials_and_validation(client, cloud):
     ) == ("l2", 0.5, False, 0.1, 1)
     assert meta["critics"]["validation_before"]["n"] == 3 and meta["critics"]["validation_after"]["n_successes"] == 1
     client.delete_checkpoint("adapted-l2")
+
+
+def test_serve_refuses_a_device_it_cannot_have(tmp_path):
+    """``biadapt serve --device`` (BIADAPT_DEVICE) is checked before the port is bound."""
+    import typer
+    from typer.testing import CliRunner
+
+    from service.cli import register
+
+    app = typer.Typer()
+    register(app, typer.Typer())
+    app.command("unused")(lambda: None)  # two commands, so typer keeps the command name
+    res = CliRunner().invoke(app, ["serve", "--checkpoint-dir", str(tmp_path), "--device", "cpu", "--amp"])
+    assert res.exit_code == 2 and "needs a CUDA device" in res.output
+    res = CliRunner().invoke(app, ["serve", "--checkpoint-dir", str(tmp_path), "--device", "gpu"])
+    assert res.exit_code == 2 and "invalid setting device" in res.output
+    if not torch.cuda.is_available():
+        res = CliRunner().invoke(app, ["serve", "--checkpoint-dir", str(tmp_path), "--device", "cuda"])
+        assert res.exit_code == 2 and "torch sees no CUDA device" in res.output
