@@ -5,7 +5,7 @@ experiment config) must agree with it.  A second literal that drifts fails here.
 import dataclasses
 import inspect
 
-from biadapt.configuration import CollectSettings, FinetuneRecipe, TrainSettings
+from biadapt.configuration import BatchingSettings, CollectSettings, DeviceSettings, FinetuneRecipe, TrainSettings
 
 
 def _option_defaults(command) -> dict:
@@ -64,3 +64,17 @@ def test_finetuning_settings_agree():
     assert {k: v for k, v in _signature_defaults(finetune).items() if k in declared} == declared, "models.finetune's"
     client_side = _signature_defaults(BiAdaptClient.adapt)
     assert (client_side["steps"], client_side["lr"]) == (FinetuneRecipe.steps, FinetuneRecipe.lr), "the client's"
+
+
+def test_device_and_batching_settings_agree():
+    from models.cli import bench_train_cmd, train_cmd
+    from service.cli import serve
+    from service.settings import ServiceSettings
+
+    fields = ServiceSettings.model_fields
+    for declared in (DeviceSettings(), BatchingSettings()):
+        assert {k: fields[k].default for k in dataclasses.asdict(declared)} == dataclasses.asdict(declared)
+    for command in (train_cmd, bench_train_cmd):
+        options = _option_defaults(command)
+        assert (options["device"], options["amp"]) == (DeviceSettings.device, DeviceSettings.amp), command.__name__
+    assert {"device", "amp"} <= set(_option_defaults(serve))  # None there: BIADAPT_* or ServiceSettings' default
