@@ -1,6 +1,6 @@
 """Which device the networks run on, and mixed precision there.
 
-Random numbers are always drawn from CPU generators and then moved (``randn`` and friends
+Random numbers are always drawn from CPU generators and then moved (``randn``, ``randint``
 below), so a seed gives the same samples on every device and CPU results stay exactly what
 they were before devices existed."""
 
@@ -41,10 +41,6 @@ def autocast(device: torch.device, amp: bool) -> AbstractContextManager:
 
 def randn(*shape: int, generator: torch.Generator | None, device: torch.device) -> torch.Tensor:
     return torch.randn(*shape, generator=generator).to(device)
-
-
-def rand(*shape: int, generator: torch.Generator | None, device: torch.device) -> torch.Tensor:
-    return torch.rand(*shape, generator=generator).to(device)
 
 
 def randint(high: int, shape: tuple[int, ...], generator: torch.Generator | None, device: torch.device) -> torch.Tensor:

@@ -43,8 +43,7 @@ def folder_version(model_name: str, config_json: str) -> str:
 
 
 def pick_device(device: str) -> str:
-    import torch
+    """``models.device.resolve_device`` as text: auto, cpu or cuda (refused without one)."""
+    from models.device import resolve_device
 
-    if device == "auto":
-        return "cuda" if torch.cuda.is_available() else "cpu"
-    return device
+    return str(resolve_device(device))
