@@ -1,6 +1,7 @@
 """Dynamic batching of /propose: concurrent requests answered by a batching server are the
 very answers of the non-batching one, seeds and versions included."""
 
+from collections import Counter
 from concurrent.futures import ThreadPoolExecutor
 
 import httpx
@@ -59,9 +60,10 @@ def _answers(url: str, bodies: list[dict]) -> list[dict]:
 def test_batched_answers_are_the_unbatched_ones(server, batching_server):
     bodies = _requests()
     unbatched = _answers(server.url, bodies)
+    earlier = Counter(batching_server.app.state.engine.batcher.batch_sizes)  # the module's other tests batch too
     batched = _answers(batching_server.url, bodies)
     assert batched == unbatched  # every float, bit for bit (one torch thread: see service/batching.py)
-    sizes = batching_server.app.state.engine.batcher.batch_sizes
+    sizes = Counter(batching_server.app.state.engine.batcher.batch_sizes) - earlier
     assert sum(n * k for n, k in sizes.items()) == len(bodies) and max(sizes) > 1, sizes
     assert server.app.state.engine.batcher is None
 
