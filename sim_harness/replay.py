@@ -17,7 +17,7 @@ import json
 from collections.abc import Sequence
 from pathlib import Path
 
-from sim_harness.jsonl import read_json_lines
+from sim_harness.jsonl import compressed_path, read_json_lines, stored_path
 
 OUTCOME_KEYS = ("success", "valid", "invalid_reason", "raw_success", "solo1_success", "solo2_success")
 MEASURE_KEYS = ("joint_delta", "object_shift", "tilt_deg")
@@ -29,10 +29,11 @@ class ReplayError(ValueError):
 
 
 def read_episode_rows(path: str | Path) -> list[dict]:
-    """Rows of a JSONL log, or the per-episode results of a ``biadapt eval --out`` JSON file."""
+    """Rows of a JSONL log (plain or its ``.jsonl.gz``, as committed logs are), or the
+    per-episode results of a ``biadapt eval --out`` JSON file."""
     path = Path(path)
-    if not path.exists():
-        raise ReplayError(f"{path}: no such file")
+    if stored_path(path) is None:
+        raise ReplayError(f"{path}: no such file (nor {compressed_path(path).name})")
     if path.suffix == ".json":
         summaries = json.loads(path.read_text())
         return [row | {"task": row.get("task", s["task"])} for s in summaries.values() for row in s["results"]]
