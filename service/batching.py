@@ -22,8 +22,7 @@ from service import modelapi
 
 
 class _Batch:
-    def __init__(self, model: Any):
-        self.model = model
+    def __init__(self) -> None:
         self.clouds: list[Any] = []
         self.full = threading.Event()
         self.done = threading.Event()
@@ -49,7 +48,7 @@ class FeatureBatcher:
             batch = self._open.get(id(model))
             leader = batch is None
             if batch is None:
-                batch = self._open[id(model)] = _Batch(model)
+                batch = self._open[id(model)] = _Batch()
             index = len(batch.clouds)
             batch.clouds.append(cloud)
             if len(batch.clouds) >= self.max_batch:
