@@ -22,6 +22,7 @@ from biadapt.configuration import EvaluationSettings
 from experiments.adaptation import InteractionLog, adapt_version, adapted_name, adapted_on, explore
 from experiments.cells import Cell, adaptations_needed, planned_cells, version_for
 from experiments.config import ExperimentConfig, check_run_config, claim_run_dir
+from experiments.provenance import record_run_start
 from sim_harness.jsonl import append_json_lines, read_json_lines
 from sim_harness.methods import METHODS, OURS
 from sim_harness.pool import Backend, engine_session, make_pool
@@ -98,6 +99,7 @@ class Experiment:
         if stop_after is not None and stop_after not in STAGES:
             raise ValueError(f"stop_after must be one of {', '.join(STAGES)}, not {stop_after!r}")
         claim_run_dir(self.dir, self.config)
+        record_run_start(self.dir)
         self._stage("assets", self.build_assets)
         if stop_after == "assets":
             return None

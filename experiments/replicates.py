@@ -19,6 +19,7 @@ from biadapt.configuration import EvaluationSettings
 from experiments.cells import Cell
 from experiments.config import ExperimentConfig, check_run_config, claim_run_dir
 from experiments.pipeline import Experiment
+from experiments.provenance import record_run_start
 from sim_harness.pool import Backend, engine_session
 
 
@@ -54,6 +55,7 @@ class Replicates:
         from sim_harness.progress import stderr
 
         claim_run_dir(self.dir, self.config)
+        record_run_start(self.dir)
         with engine_session(self.backend):  # one Ray session for every seed's stages
             for run in self.runs:
                 stderr.rule(f"seed {run.config.seed}")

@@ -166,3 +166,21 @@ def test_a_run_folder_is_not_resumed_on_another_harness(tmp_path):
     with pytest.raises(ValueError, match=f"started on harness 1, this code is harness {HARNESS_VERSION}"):
         claim_run_dir(tmp_path / "new", config)
     assert not (tmp_path / "new" / "harness.json").exists()  # a refusal does not rewrite the folder's harness
+
+
+@pytest.mark.subprocess  # git
+def test_every_start_records_its_commit_and_a_resume_on_other_code_warns(tmp_path):
+    """provenance.jsonl gets one line per start; a folder that ran on another commit warns."""
+    from experiments.provenance import current, record_start
+    from sim_harness import HARNESS_VERSION
+    from sim_harness.jsonl import read_json_lines
+
+    assert record_start(tmp_path) is None  # a first start
+    now = current()
+    assert record_start(tmp_path) is None or now["dirty"]  # a resume on the same clean commit is quiet
+    rows = read_json_lines(tmp_path / "provenance.jsonl")
+    assert len(rows) == 2 and rows[0]["commit"] == now["commit"] and rows[0]["harness"] == HARNESS_VERSION
+    assert set(rows[0]["packages"]) == {"sapien", "torch", "numpy"} and rows[0]["packages"]["numpy"] == np.__version__
+    (tmp_path / "provenance.jsonl").write_text(json.dumps({**now, "commit": "0" * 40, "dirty": False}) + "\n")
+    warning = record_start(tmp_path)
+    assert warning is not None and "0000000000" in warning
