@@ -39,6 +39,13 @@ def ray_address_option() -> str:
     )
 
 
+def dual_check_option() -> bool:
+    return typer.Option(
+        True,
+        help="Relabel successes that one hand alone achieves (on every task but closing, where one hand may close a lid).",
+    )
+
+
 def depth_noise_option() -> bool:
     return typer.Option(
         False,
@@ -112,10 +119,7 @@ def collect_command(
         CollectSettings.interactions_per_state, min=1, help="Interactions per rendered object state."
     ),
     seed: int = typer.Option(0, help="Seed of the whole collection."),
-    dual_check: bool = typer.Option(
-        True,
-        help="Relabel successes that one hand alone achieves (on every task but closing, where one hand may close a lid).",
-    ),
+    dual_check: bool = dual_check_option(),
     depth_noise: bool = depth_noise_option(),
     instances: str = typer.Option(
         None, help="Comma-separated instance ids (laptop-3, partnet:Box/100141) instead of the split's."
@@ -130,6 +134,7 @@ def collect_command(
     """Offline two-gripper interactions (DualAfford-style random samples mixed with perturbed ground-truth grasps) written as a resumable dataset."""
     from sim_harness.collect import CollectConfig, collect
     from sim_harness.dataset import DatasetMismatch
+    from sim_harness.env import robot_env_config
 
     ids = _use_instances_and_splits(instances, splits)
     config = CollectConfig(
@@ -139,8 +144,7 @@ def collect_command(
         interactions_per_state=per_state,
         workers=workers,
         seed=seed,
-        dual_check=dual_check,
-        depth_noise=depth_noise,
+        env=robot_env_config(depth_noise, dual_check),
         instances=tuple(ids or ()),
     )
     engine = make_backend(backend, ray_address)
@@ -182,10 +186,7 @@ def eval_command(
     supporting_set: Path = typer.Option(
         None, help="Supporting-set folder (<dir>/<task>/) for --policy ours on a local server."
     ),
-    dual_check: bool = typer.Option(
-        True,
-        help="Relabel successes that one hand alone achieves (on every task but closing, where one hand may close a lid).",
-    ),
+    dual_check: bool = dual_check_option(),
     depth_noise: bool = depth_noise_option(),
     instances: str = typer.Option(
         None, help="Comma-separated instance ids (laptop-3, partnet:Box/100141) instead of the split's."

@@ -12,7 +12,7 @@ from __future__ import annotations
 import dataclasses
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -22,6 +22,7 @@ from biadapt.configuration import CollectSettings
 from biadapt.tasks import get_task, pull_direction_world
 from sim_harness.assets.instances import file_safe
 from sim_harness.dataset import DatasetWriter
+from sim_harness.env import BimanualEnv, EnvConfig, env_switches, robot_env_config
 from sim_harness.pool import Backend, make_pool
 from sim_harness.primitive import action_fields
 from sim_harness.sampling import SamplingConfig, sample_interaction
@@ -38,10 +39,18 @@ class CollectConfig:
     interactions_per_state: int = CollectSettings.interactions_per_state
     workers: int = CollectSettings.workers
     seed: int = 0
-    dual_check: bool = True
+    # The environment the interactions run in: one its switches describe (robot_env_config),
+    # because dataset.json records it by them.
+    env: EnvConfig = field(default_factory=EnvConfig)
     sampling: SamplingConfig = SamplingConfig()
-    depth_noise: bool = False  # a structured-light sensor's depth (sim_harness.depth_noise)
     instances: tuple[str, ...] = ()  # explicit instance ids instead of the split's
+
+    def __post_init__(self) -> None:
+        if self.env != robot_env_config(**env_switches(self.env)):
+            raise ValueError(
+                "a collection's environment must be one of robot_env_config's (dual_check, depth_noise): "
+                "dataset.json records it by those two switches"
+            )
 
 
 @dataclass(frozen=True)
@@ -51,9 +60,7 @@ class StateJob:
     task: str
     state_seed: int
     n: int
-    dual_check: bool
     sampling: SamplingConfig
-    depth_noise: bool = False
     record: RecordConfig | None = None  # films interaction u * n + k when it wants that number
 
 
@@ -74,28 +81,27 @@ def plan_states(config: CollectConfig) -> list[StateJob]:
             config.task,
             int(config.seed * 1_000_003 + u),
             config.interactions_per_state,
-            config.dual_check,
             config.sampling,
-            config.depth_noise,
         )
         for u in range(n_states)
     ]
 
 
-def _init_env():
-    from sim_harness.env import BimanualEnv
+class CollectWorkerInit:
+    """A worker's environment, built from the collection's ``EnvConfig`` (a module-level
+    callable: lambdas do not pickle into spawned workers)."""
 
-    return BimanualEnv()
+    def __init__(self, env: EnvConfig):
+        self.env = env
+
+    def __call__(self) -> BimanualEnv:
+        return BimanualEnv(self.env)
 
 
 def run_state(env, job: StateJob):
     """Worker function: reset once, then ``job.n`` random interactions."""
-    from sim_harness.env import robot_env_config
     from sim_harness.recording import caption_of, record_step
 
-    env.config = robot_env_config(
-        job.depth_noise, job.dual_check
-    )  # the switches travel as booleans: dataset.json records them
     observation, _ = env.reset(seed=job.state_seed, options={"object": job.instance_id, "task": job.task})
     obs_id = f"{file_safe(job.instance_id)}-s{job.state_seed}"  # names a file: partnet:Box/1 -> partnet_Box_1
     records = []
@@ -182,7 +188,7 @@ def collect(
     if progress:  # a resumed collection starts its bar where the last one stopped
         progress(done, total, 0, 0)
     started = time.perf_counter()
-    pool = make_pool(_init_env, run_state, config.workers, backend)
+    pool = make_pool(CollectWorkerInit(config.env), run_state, config.workers, backend)
     try:
         for unit, observation, records, seconds in pool.imap_unordered(jobs):
             writer.write_state(unit, observation, records)
@@ -200,6 +206,16 @@ def collect(
 
 
 def _config_json(config: CollectConfig) -> dict:
+    """dataset.json's ``config``: the environment by its two switches, in the keys and order
+    the format has always had (the file's bytes enter the training data's fingerprint,
+    ``models.data.load_dataset``, so the same collection keeps the same fingerprint)."""
     data = asdict(config)
-    data.pop("n_interactions")  # appending more is allowed; the rest must match
-    return data
+    del data["n_interactions"], data["env"]  # appending more is allowed; the rest must match
+    switches = env_switches(config.env)
+    return {
+        **{k: data.pop(k) for k in ("task", "split", "interactions_per_state", "workers", "seed")},
+        "dual_check": switches["dual_check"],
+        "sampling": data.pop("sampling"),
+        "depth_noise": switches["depth_noise"],
+        **data,
+    }

@@ -50,6 +50,12 @@ def robot_env_config(depth_noise: bool = False, dual_check: bool = True) -> EnvC
     return EnvConfig(dual_check=dual_check, depth_noise=DepthNoise() if depth_noise else None)
 
 
+def env_switches(config: EnvConfig) -> dict[str, bool]:
+    """The switches an environment is recorded by (dataset.json, evaluation results):
+    ``robot_env_config``'s arguments, read back."""
+    return {"dual_check": config.dual_check, "depth_noise": config.depth_noise is not None}
+
+
 class BimanualEnv:
     """``observation_cache``: reuse the rendered observation of a start state seen before
     (same task, asset, seed, config and settled state; ``sim_harness.observation_cache``)."""

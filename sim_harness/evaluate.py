@@ -174,7 +174,7 @@ def evaluate(
     scripted policies other than random-pair read the simulator, not the camera, so their
     environment renders nothing);
     ``record``: film the episodes it wants (``sim_harness.recording``) as they run."""
-    from sim_harness.env import EnvConfig
+    from sim_harness.env import EnvConfig, env_switches
 
     env = env or EnvConfig()
     if spec.name in SCRIPTED_POLICIES and not METHODS[spec.name].observes:
@@ -195,8 +195,7 @@ def evaluate(
         "task": task,
         "split": split,
         "seed": seed,
-        "dual_check": env.dual_check,
-        "depth_noise": env.depth_noise is not None,
+        **env_switches(env),
         "results": results,
     }
 

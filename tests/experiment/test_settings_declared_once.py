@@ -78,3 +78,20 @@ def test_device_and_batching_settings_agree():
         options = _option_defaults(command)
         assert (options["device"], options["amp"]) == (DeviceSettings.device, DeviceSettings.amp), command.__name__
     assert {"device", "amp"} <= set(_option_defaults(serve))  # None there: BIADAPT_* or ServiceSettings' default
+
+
+def test_environment_switches_agree():
+    """``dual_check`` and ``depth_noise`` are declared by ``EnvConfig``; the commands, the
+    experiment config and ``robot_env_config`` only switch them."""
+    from experiments.config import ExperimentConfig
+    from sim_harness.cli import collect_command, eval_command
+    from sim_harness.collect import CollectConfig
+    from sim_harness.env import EnvConfig, env_switches, robot_env_config
+
+    declared = env_switches(EnvConfig())
+    assert _signature_defaults(robot_env_config) == declared and robot_env_config() == EnvConfig()
+    for command in (collect_command, eval_command):
+        options = _option_defaults(command)
+        assert {k: options[k] for k in declared} == declared, command.__name__
+    assert ExperimentConfig("x").depth_noise == declared["depth_noise"]
+    assert CollectConfig(task="opening").env == EnvConfig()
