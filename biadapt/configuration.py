@@ -6,6 +6,7 @@ the ``biadapt`` commands' options and the HTTP schemas take their defaults from 
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 REGULARISERS = ("anchor", "l2", "none")  # what holds fine-tuned weights near the base (models/finetune.py)
@@ -71,3 +72,15 @@ class EvaluationSettings:
     run's config, because it changes no episode's record (tests/harness/test_observation_cache.py)."""
 
     reuse_observations: bool = True  # render each (task, instance, seed) start state once for all cells
+
+
+def known_keys(cls: type, data: object, where: str) -> dict:
+    """``data``, a JSON object of the dataclass ``cls``' fields, with a clear error for anything
+    else or for an unknown key (a typo should not silently use a default)."""
+    if not isinstance(data, dict):
+        raise ValueError(f"{where}: expected an object, got {type(data).__name__}")
+    fields = [f.name for f in dataclasses.fields(cls)]
+    unknown = set(data) - set(fields)
+    if unknown:
+        raise ValueError(f"{where}: unknown keys {sorted(unknown)}; known: {', '.join(fields)}")
+    return data

@@ -9,7 +9,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from biadapt.configuration import CollectSettings, TrainSettings
+from biadapt.configuration import CollectSettings, TrainSettings, known_keys
 from biadapt.tasks import TASK_NAMES, get_task
 from experiments.adaptation import AdaptConfig
 from experiments.cells import TABLE1_METHODS, TABLE1_ORACLES, TABLE2_VARIANTS
@@ -101,12 +101,7 @@ def _check_names(key: str, names: Iterable[str], allowed: tuple[str, ...]) -> No
 
 def _build(cls, data: dict, where: str):
     """A dataclass from JSON, refusing unknown keys (a typo should not silently use a default)."""
-    if not isinstance(data, dict):
-        raise ValueError(f"{where}: expected an object, got {type(data).__name__}")
-    fields = {f.name: f for f in dataclasses.fields(cls)}
-    unknown = set(data) - set(fields)
-    if unknown:
-        raise ValueError(f"{where}: unknown keys {sorted(unknown)}; known: {', '.join(fields)}")
+    known_keys(cls, data, where)
     nested = {"collect": CollectSettings, "train": TrainSettings, "adapt": AdaptConfig, "eval": EvalSettings}
     kwargs = {}
     for key, value in data.items():

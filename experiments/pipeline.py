@@ -11,10 +11,12 @@ What the cells are: ``experiments.cells``.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -203,42 +205,28 @@ class Experiment:
         return self.dir / "models" / f"{model}-{task}"
 
     def train(self) -> None:
-        t = self.config.train
         jobs = [(m, task) for task in self.config.tasks for m in self.models_needed()]
-        with progress_bar("train", total=len(jobs)) as update:
+        with tempfile.TemporaryDirectory() as tmp, progress_bar("train", total=len(jobs)) as update:
+            settings = Path(tmp) / "train.json"  # the config's TrainSettings, whole: no field re-spelled as a flag
+            settings.write_text(json.dumps(dataclasses.asdict(self.config.train)))
             for done, (model, task) in enumerate(jobs, 1):
                 out = self.checkpoint_dir(model, task)
                 update(done - 1, f"{model}-{task}")
                 if not (out / "model.safetensors").exists():
-                    variant = NETWORK_VARIANTS[model]
-                    self._biadapt(
-                        "train",
-                        "--task",
-                        task,
-                        "--data",
-                        str(self.dir / "data" / task),
-                        "--out",
-                        str(out),
-                        "--variant",
-                        variant,
-                        "--epochs",
-                        str(t.epochs),
-                        "--c1-steps",
-                        str(t.c1_steps),
-                        "--affordance-steps",
-                        str(t.affordance_steps),
-                        "--eval-every",
-                        str(t.eval_every),
-                        "--n-points",
-                        str(t.n_points),
-                        "--patience",
-                        str(t.patience),
-                        "--seed",
-                        str(self.config.seed),
-                        "--threads",
-                        str(t.threads),
-                    )
+                    self._biadapt(*self.train_args(model, task, settings))
                 update(done, f"{model}-{task}")
+
+    def train_args(self, model: str, task: str, settings: Path) -> list[str]:
+        """``biadapt train``'s arguments for one network of one task, its settings in the file ``settings``."""
+        options = {
+            "--task": task,
+            "--data": str(self.dir / "data" / task),
+            "--out": str(self.checkpoint_dir(model, task)),
+            "--variant": NETWORK_VARIANTS[model],
+            "--seed": str(self.config.seed),
+            "--settings": str(settings),
+        }
+        return ["train", *(word for option in options.items() for word in option)]
 
     def supporting_sets(self) -> None:
         for task in self.config.tasks:

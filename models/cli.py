@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
 from pathlib import Path
@@ -10,9 +11,14 @@ import typer
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-from biadapt.configuration import DeviceSettings, TrainSettings
+from biadapt.configuration import DeviceSettings, TrainSettings, known_keys
 
 console = Console(stderr=True)
+TRAIN_FLAGS = tuple(f.name for f in dataclasses.fields(TrainSettings))  # train_cmd's options of the same names
+SETTINGS_HELP = (
+    f"JSON object of training settings (biadapt.configuration.TrainSettings: {', '.join(TRAIN_FLAGS)}; "
+    'an experiment config\'s "train"); a flag given on the command line wins over its field'
+)
 
 
 def register(app: typer.Typer, bench: typer.Typer) -> None:
@@ -22,6 +28,7 @@ def register(app: typer.Typer, bench: typer.Typer) -> None:
 
 
 def train_cmd(
+    ctx: typer.Context,
     task: str = typer.Option(..., help="unfolding | opening | uncapping | closing | capping"),
     data: list[Path] = typer.Option(..., help="offline dataset folder(s) written by `biadapt collect`"),
     out: Path = typer.Option(..., help="checkpoint folder to write"),
@@ -49,6 +56,13 @@ def train_cmd(
     ),
     seed: int = typer.Option(0),
     threads: int = typer.Option(TrainSettings.threads, help="torch CPU threads"),
+    settings: Path = typer.Option(
+        None,
+        "--settings",
+        exists=True,
+        dir_okay=False,
+        help=SETTINGS_HELP,
+    ),
     device: str = typer.Option(
         DeviceSettings.device, help="auto | cpu | cuda: where the networks run (auto: CUDA when torch sees one)"
     ),
@@ -67,16 +81,17 @@ def train_cmd(
     from models.ranking import ranking_metrics
     from models.training import TrainConfig, held_out_split, plot_curves, summarise, train
 
-    torch.set_num_threads(threads)
+    chosen = train_settings(ctx, settings)
+    torch.set_num_threads(chosen.threads)
     on = _device_or_exit(device, amp)
     dataset = load_dataset(list(data), task)
-    cfg = PerceptionConfig(task=task, variant=variant, n_points=n_points)
+    cfg = PerceptionConfig(task=task, variant=variant, n_points=chosen.n_points)
     tcfg = TrainConfig(
-        epochs=epochs,
-        c1_steps=c1_steps,
-        affordance_steps=affordance_steps,
-        eval_every=eval_every,
-        patience=patience,
+        epochs=chosen.epochs,
+        c1_steps=chosen.c1_steps,
+        affordance_steps=chosen.affordance_steps,
+        eval_every=chosen.eval_every,
+        patience=chosen.patience,
         val_fraction=val_fraction,
         seed=seed,
     )
@@ -129,6 +144,31 @@ def train_cmd(
     console.print(f"checkpoint: {out}")
     if json_out:
         print(json.dumps({"checkpoint": str(out), **metrics}))
+
+
+def train_settings(ctx: typer.Context, path: Path | None) -> TrainSettings:
+    """``biadapt train``'s settings: ``TrainSettings``' defaults, then the ``--settings`` file's
+    fields (checked as their flags are), then each of its flags given on the command line."""
+    values: dict = {}
+    if path is not None:
+        try:
+            data = known_keys(TrainSettings, json.loads(path.read_text()), str(path))
+        except ValueError as err:  # JSONDecodeError is one
+            raise typer.BadParameter(str(err), param_hint="--settings") from None
+        options = {p.name: p for p in ctx.command.params}
+        for name, value in data.items():
+            try:
+                values[name] = options[name].process_value(ctx, value)
+            except typer.BadParameter as err:
+                raise typer.BadParameter(f"{path}: {name}: {err.message}", param_hint="--settings") from None
+    given = {name: ctx.params[name] for name in TRAIN_FLAGS if _on_command_line(ctx, name)}
+    return TrainSettings(**(values | given))
+
+
+def _on_command_line(ctx: typer.Context, name: str) -> bool:
+    # By the source's name: newer typer vendors click (typer._click), so click's enum is another class.
+    source = ctx.get_parameter_source(name)
+    return source is not None and source.name == "COMMANDLINE"
 
 
 def _device_or_exit(name: str, amp: bool):

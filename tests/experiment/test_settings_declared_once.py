@@ -95,3 +95,40 @@ def test_environment_switches_agree():
         assert {k: options[k] for k in declared} == declared, command.__name__
     assert ExperimentConfig("x").depth_noise == declared["depth_noise"]
     assert CollectConfig(task="opening").env == EnvConfig()
+
+
+def test_the_train_stage_hands_its_subprocess_every_training_setting(tmp_path, monkeypatch):
+    """The experiment's train stage passes its ``TrainSettings`` whole (``--settings``), as
+    ``biadapt train`` parses them; a flag given by hand still wins over the file's field."""
+    import typer
+    from typer.main import get_command
+
+    from experiments.config import ExperimentConfig
+    from experiments.pipeline import Experiment
+    from models.cli import train_cmd, train_settings
+
+    app = typer.Typer()
+    app.command("train")(train_cmd)
+    train = get_command(app)  # the one command, as `biadapt train` parses its arguments
+    changed = TrainSettings(
+        **{f.name: getattr(TrainSettings, f.name) + 1 for f in dataclasses.fields(TrainSettings)}
+    )  # each field off its default: a dropped one would come back as the default
+    experiment = Experiment(ExperimentConfig("x", tasks=("opening",), seed=7, train=changed), tmp_path)
+    parsed = []
+
+    def run(*args: str) -> None:  # parse as the child would, while the settings file exists
+        ctx, by_hand = (train.make_context("train", [*args[1:], *extra]) for extra in ([], ["--epochs", "3"]))
+        parsed.append(
+            (
+                ctx.params,
+                train_settings(ctx, ctx.params["settings"]),
+                train_settings(by_hand, by_hand.params["settings"]),
+            )
+        )
+
+    monkeypatch.setattr(experiment, "_biadapt", run)
+    experiment.train()
+    assert {params["variant"] for params, _, _ in parsed} == {"dualafford", "m-where2act"}  # base and m2a networks
+    for params, settings, by_hand in parsed:
+        assert settings == changed and by_hand == dataclasses.replace(changed, epochs=3)
+        assert (params["task"], params["seed"]) == ("opening", 7)
