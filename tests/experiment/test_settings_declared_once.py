@@ -4,6 +4,7 @@ experiment config) must agree with it.  A second literal that drifts fails here.
 
 import dataclasses
 import inspect
+from typing import cast
 
 from biadapt.configuration import BatchingSettings, CollectSettings, DeviceSettings, FinetuneRecipe, TrainSettings
 
@@ -117,7 +118,9 @@ def test_the_train_stage_hands_its_subprocess_every_training_setting(tmp_path, m
     parsed = []
 
     def run(*args: str) -> None:  # parse as the child would, while the settings file exists
-        ctx, by_hand = (train.make_context("train", [*args[1:], *extra]) for extra in ([], ["--epochs", "3"]))
+        ctx, by_hand = (
+            cast(typer.Context, train.make_context("train", [*args[1:], *extra])) for extra in ([], ["--epochs", "3"])
+        )
         parsed.append(
             (
                 ctx.params,
