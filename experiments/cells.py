@@ -27,6 +27,15 @@ from typing import TYPE_CHECKING
 
 from biadapt.tasks import get_task
 from experiments.adaptation import ADAPTED_PARTS, CONTACT_SOURCES, adapted_name
+from experiments.rows import (
+    DUALAFFORD_ROW,
+    ORACLE_GRASPS_ROW,
+    OURS_ROW,
+    OURS_WO_AS_ROW,
+    OURS_WO_AT_ROW,
+    OURS_WO_FA_ROW,
+    OURS_WO_FT_ROW,
+)
 from sim_harness.methods import DUALAFFORD, HEURISTIC, M_WHERE2ACT, METHODS, ORACLE, OURS
 
 if TYPE_CHECKING:
@@ -34,14 +43,20 @@ if TYPE_CHECKING:
 
 TABLE1_METHODS = tuple(m.name for m in (HEURISTIC, M_WHERE2ACT, DUALAFFORD, OURS))
 # Rows that read simulator knowledge a robot lacks: reported below a rule, never as a method.
-TABLE1_ORACLES = ("oracle-grasps",)  # each object's annotated grasps (the `oracle` policy)
-TABLE2_VARIANTS = ("ours-wo-at", "ours-wo-fa", "ours", "ours-wo-as", "ours-wo-ft")
+TABLE1_ORACLES = (ORACLE_GRASPS_ROW.key,)  # each object's annotated grasps (the `oracle` policy)
+TABLE2_VARIANTS = tuple(row.key for row in (OURS_WO_AT_ROW, OURS_WO_FA_ROW, OURS_ROW, OURS_WO_AS_ROW, OURS_WO_FT_ROW))
 TABLE2_SPLITS = ("train-test", "novel-seen", "novel-unseen")
 EFFICIENCY_METHODS = (OURS.name, DUALAFFORD.name)
 # Table I's rows a config's method brings: the same method's cells of Table II beside it.
-TABLE1_COMPANIONS = {DUALAFFORD.name: ("dualafford", "ours-wo-at"), OURS.name: ("ours-wo-as", "ours")}
-PAPER_METHOD = "ours-wo-as"  # the paper's Ours: mapped contacts, fine-tuned networks, no added sources
-PAPER_TABLE1 = {PAPER_METHOD: [70.00, 67.00, 61.62, 61.12, 59.00], DUALAFFORD.name: [33.50, 21.90, 19.60, 25.50, 35.00]}
+TABLE1_COMPANIONS = {
+    DUALAFFORD.name: (DUALAFFORD_ROW.key, OURS_WO_AT_ROW.key),
+    OURS.name: (OURS_WO_AS_ROW.key, OURS_ROW.key),
+}
+PAPER_METHOD = OURS_WO_AS_ROW.key  # the paper's Ours: mapped contacts, fine-tuned networks, no added sources
+PAPER_TABLE1 = {
+    PAPER_METHOD: [70.00, 67.00, 61.62, 61.12, 59.00],
+    DUALAFFORD_ROW.key: [33.50, 21.90, 19.60, 25.50, 35.00],
+}
 PAPER_TASK_ORDER = ("unfolding", "opening", "uncapping", "closing", "capping")
 
 
@@ -75,7 +90,7 @@ def table1_cell(method: str, task: str, budget: int) -> Cell:
     """A Table I row's cell; a Table II variant's row is that variant's ``novel-unseen`` cell."""
     if method in TABLE2_VARIANTS:
         return table2_cell(method, task, "novel-unseen", budget)
-    if method == "oracle-grasps":
+    if method == ORACLE_GRASPS_ROW.key:
         return Cell(ORACLE.name, "none", 0, task, "novel-unseen")
     # The scripted ones answer alone; the rest is their base network.
     m = METHODS[method]
@@ -87,11 +102,11 @@ def table2_cell(variant: str, task: str, split: str, budget: int) -> Cell:
     if split == "train-test":  # before any adaptation: one cell shared by the rows
         return Cell(ours, "base", 0, task, split)
     return {
-        "ours-wo-at": Cell(dualafford, "affordance", budget, task, split),
-        "ours-wo-fa": Cell(ours, "base", 0, task, split),
-        "ours": Cell(ours, "mapped", budget, task, split),
-        "ours-wo-as": Cell(ours, "mapped-weights", budget, task, split),
-        "ours-wo-ft": Cell(ours, "mapped-sources", budget, task, split),
+        OURS_WO_AT_ROW.key: Cell(dualafford, "affordance", budget, task, split),
+        OURS_WO_FA_ROW.key: Cell(ours, "base", 0, task, split),
+        OURS_ROW.key: Cell(ours, "mapped", budget, task, split),
+        OURS_WO_AS_ROW.key: Cell(ours, "mapped-weights", budget, task, split),
+        OURS_WO_FT_ROW.key: Cell(ours, "mapped-sources", budget, task, split),
     }[variant]
 
 

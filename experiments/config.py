@@ -13,6 +13,7 @@ from biadapt.configuration import CollectSettings, TrainSettings, known_keys
 from biadapt.tasks import TASK_NAMES, get_task
 from experiments.adaptation import AdaptConfig
 from experiments.cells import TABLE1_METHODS, TABLE1_ORACLES, TABLE2_VARIANTS
+from experiments.rows import HEURISTIC_ROW, OURS_WO_AS_ROW, OURS_WO_FT_ROW
 
 
 @dataclass(frozen=True)
@@ -67,7 +68,7 @@ class ExperimentConfig:
         ):
             raise ValueError(f"seeds must be a non-empty list of distinct integers, got {list(self.seeds)}")
         _check_names("table2", self.table2, TABLE2_VARIANTS)
-        parts = [v for v in ("ours-wo-as", "ours-wo-ft") if v in self.table2]
+        parts = [v for v in (OURS_WO_AS_ROW.key, OURS_WO_FT_ROW.key) if v in self.table2]
         if parts and not self.adapt.add_sources:
             raise ValueError(
                 f"table2: {', '.join(parts)} take a part away from adaptation with added sources; "
@@ -90,7 +91,7 @@ class ExperimentConfig:
     @property
     def learned(self) -> bool:
         """Whether any cell needs trained models (else only assets and the heuristic run)."""
-        return bool(set(self.table1) - {"heuristic", *TABLE1_ORACLES} or self.table2 or self.budgets)
+        return bool(set(self.table1) - {HEURISTIC_ROW.key, *TABLE1_ORACLES} or self.table2 or self.budgets)
 
 
 def _check_names(key: str, names: Iterable[str], allowed: tuple[str, ...]) -> None:

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from experiments.cells import table1_cell
+from experiments.rows import OURS_ROW
 
 MAX_LINKS = 8  # per cell; the rest are counted
 
@@ -28,7 +29,7 @@ def gallery_markdown(exp, out_dir: Path, instances: dict) -> str:
     c = exp.config
     lines = []
     for task in c.tasks:
-        per_object = instances.get(task, {}).get("ours")
+        per_object = instances.get(task, {}).get(OURS_ROW.key)
         block = _strip(exp, task, per_object, out_dir) if per_object else []
         block += _video_links(exp, task, out_dir)
         if block:
@@ -53,7 +54,7 @@ def _strip(exp, task: str, per_object: dict[str, list[int]], out_dir: Path) -> l
     rate = {i: s / n for i, (s, n) in per_object.items()}
     best = max(per_object, key=lambda i: (rate[i], per_object[i][1]))
     worst = min(per_object, key=lambda i: (rate[i], -per_object[i][1]))
-    rows = exp.cell_results(table1_cell("ours", task, exp.config.adapt.budget), exp.config.eval.episodes)
+    rows = exp.cell_results(table1_cell(OURS_ROW.key, task, exp.config.adapt.budget), exp.config.eval.episodes)
     chosen = [("best", best, True)] + ([("worst", worst, False)] if worst != best else [])
     stills, labels = [], []
     for kind, instance, want in chosen:

@@ -8,8 +8,10 @@ from pathlib import Path
 
 import typer
 
+from sim_harness.methods import DUALAFFORD, M_WHERE2ACT, OURS
+
 PAPER = {"unfolding": 75.50, "opening": 63.50, "uncapping": 43.22, "closing": 76.00, "capping": 75.00}
-POLICIES = ("ours", "dualafford", "m-where2act")
+POLICIES = (OURS.name, DUALAFFORD.name, M_WHERE2ACT.name)  # biadapt eval --policy names
 
 
 def main(

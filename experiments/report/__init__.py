@@ -46,7 +46,8 @@ from experiments.report.statistics import (
     paired_test,
     per_instance,
 )
-from experiments.report.tables import LABELS, NETWORK_USERS, markdown
+from experiments.report.tables import NETWORK_USERS, markdown
+from experiments.rows import LABELS
 
 __all__ = [
     "LABELS",

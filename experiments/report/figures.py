@@ -6,7 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from experiments.cells import EFFICIENCY_METHODS
-from experiments.report.tables import LABELS
+from experiments.rows import LABELS
 
 
 def interval_error(summary: dict, interval: str = "ci95") -> list[float]:

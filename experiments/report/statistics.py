@@ -33,6 +33,14 @@ from experiments.cells import (
     table1_rows,
     table2_cell,
 )
+from experiments.rows import (
+    DUALAFFORD_ROW,
+    OURS_ROW,
+    OURS_WO_AS_ROW,
+    OURS_WO_AT_ROW,
+    OURS_WO_FA_ROW,
+    OURS_WO_FT_ROW,
+)
 from sim_harness.assets.instances import category_of
 from sim_harness.tasks.base import SuccessCriteria
 
@@ -245,16 +253,17 @@ def collect_summaries(exp) -> dict:
     return out
 
 
-PAIRED = (  # ours-wo-as is the paper's Ours; ours adds the loop's successful contacts as sources
-    ("table1", "ours-wo-as", "dualafford", "novel-unseen"),
-    ("table1", "ours-wo-as", "ours-wo-at", "novel-unseen"),  # the same interactions on the novel category
-    ("table1", "ours", "dualafford", "novel-unseen"),
-    ("table2", "ours-wo-as", "ours-wo-fa", "novel-seen"),
-    ("table2", "ours-wo-as", "ours-wo-fa", "novel-unseen"),
-    ("table2", "ours-wo-fa", "ours-wo-at", "novel-seen"),
-    ("table2", "ours-wo-fa", "ours-wo-at", "novel-unseen"),
-    ("table2", "ours", "ours-wo-as", "novel-unseen"),  # what the added sources add
-    ("table2", "ours-wo-ft", "ours-wo-fa", "novel-unseen"),
+# (table, A, B, split): ours-wo-as is the paper's Ours; ours adds the loop's successful contacts as sources
+PAIRED = (
+    ("table1", OURS_WO_AS_ROW.key, DUALAFFORD_ROW.key, "novel-unseen"),
+    ("table1", OURS_WO_AS_ROW.key, OURS_WO_AT_ROW.key, "novel-unseen"),  # the same interactions on the novel category
+    ("table1", OURS_ROW.key, DUALAFFORD_ROW.key, "novel-unseen"),
+    ("table2", OURS_WO_AS_ROW.key, OURS_WO_FA_ROW.key, "novel-seen"),
+    ("table2", OURS_WO_AS_ROW.key, OURS_WO_FA_ROW.key, "novel-unseen"),
+    ("table2", OURS_WO_FA_ROW.key, OURS_WO_AT_ROW.key, "novel-seen"),
+    ("table2", OURS_WO_FA_ROW.key, OURS_WO_AT_ROW.key, "novel-unseen"),
+    ("table2", OURS_ROW.key, OURS_WO_AS_ROW.key, "novel-unseen"),  # what the added sources add
+    ("table2", OURS_WO_FT_ROW.key, OURS_WO_FA_ROW.key, "novel-unseen"),
 )
 
 
@@ -338,7 +347,7 @@ def efficiency_steps(exp) -> dict:
         return {}
     out = {}
     for task in c.tasks:
-        rows = [exp.cell_results(efficiency_cell("ours", task, b), c.eval.efficiency_episodes) for b in c.budgets]
+        rows = [exp.cell_results(efficiency_cell(OURS_ROW.key, task, b), c.eval.efficiency_episodes) for b in c.budgets]
         out[task] = {
             "steps": [
                 {"from": c.budgets[k - 1], "to": c.budgets[k], **paired_test(rows[k], rows[k - 1])}
@@ -371,17 +380,17 @@ def goals(s: dict, tasks: tuple[str, ...], paired: list[dict], steps: dict) -> d
 
     out = {}
     for name, comparison in (
-        ("ours_above_dualafford", claim("ours-wo-as", "dualafford")),
-        ("ours_above_dualafford_finetuned_same_budget", claim("ours-wo-as", "ours-wo-at")),
-        ("adaptation_gain_10_points_unseen", claim("ours-wo-as", "ours-wo-fa", 10.0)),
-        ("wo_fa_above_wo_at_unseen", claim("ours-wo-fa", "ours-wo-at")),
-        ("added_sources_add_unseen", claim("ours", "ours-wo-as")),
+        ("ours_above_dualafford", claim(OURS_WO_AS_ROW.key, DUALAFFORD_ROW.key)),
+        ("ours_above_dualafford_finetuned_same_budget", claim(OURS_WO_AS_ROW.key, OURS_WO_AT_ROW.key)),
+        ("adaptation_gain_10_points_unseen", claim(OURS_WO_AS_ROW.key, OURS_WO_FA_ROW.key, 10.0)),
+        ("wo_fa_above_wo_at_unseen", claim(OURS_WO_FA_ROW.key, OURS_WO_AT_ROW.key)),
+        ("added_sources_add_unseen", claim(OURS_ROW.key, OURS_WO_AS_ROW.key)),
     ):
         if comparison is not None:
             out[name] = comparison
     if "adaptation_gain_10_points_unseen" in out and "wo_fa_above_wo_at_unseen" in out:
         out["ablation_order_unseen"] = {
-            t: apart(rows[("ours-wo-as", "ours-wo-fa", "novel-unseen", t)]["boot95"])
+            t: apart(rows[(OURS_WO_AS_ROW.key, OURS_WO_FA_ROW.key, "novel-unseen", t)]["boot95"])
             and out["wo_fa_above_wo_at_unseen"][t]
             for t in tasks
         }

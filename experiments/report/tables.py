@@ -7,21 +7,8 @@ from __future__ import annotations
 from experiments.cells import PAPER_TABLE1, PAPER_TASK_ORDER, TABLE1_ORACLES, TABLE2_SPLITS
 from experiments.config import run_harness
 from experiments.report.statistics import BOOTSTRAP, NETWORK_METRICS, OUTCOME_ORDER, against_paper
+from experiments.rows import LABELS, OURS_ROW
 
-# One label per row key, the same in every table: "Ours" is the paper's method (mapped
-# contacts, networks fine-tuned on the budget; the config's ``ours-wo-as``), "Ours + added
-# sources" our extension that also maps from the loop's successful contacts (``ours``).
-LABELS = {
-    "heuristic": "Heuristic",
-    "m-where2act": "M-Where2Act",
-    "dualafford": "DualAfford",
-    "ours-wo-at": "DualAfford fine-tuned (same budget; Ours w/o AT)",
-    "ours-wo-as": "Ours",
-    "ours": "Ours + added sources (our extension)",
-    "ours-wo-fa": "Ours w/o FA",
-    "ours-wo-ft": "Ours w/o fine-tuning, + added sources",
-    "oracle-grasps": "Oracle: annotated grasps",
-}
 NETWORK_USERS = {"base": "Ours, DualAfford and the ablations", "m2a": "M-Where2Act"}
 
 
@@ -196,7 +183,7 @@ def markdown(
         lines.append("")
     if steps:
         lines += [
-            f"{LABELS['ours']}: its curve, paired on its own episodes: each budget against the one before, "
+            f"{OURS_ROW.label}: its curve, paired on its own episodes: each budget against the one before, "
             "A - B (p) {bootstrap 95%}, "
             f"and b={c.budgets[-1]} against b={c.budgets[0]}.",
             "",
@@ -216,13 +203,13 @@ def markdown(
             )
         lines += [
             "",
-            f"What the episodes of {LABELS['ours']} ended in at each budget (counts; valid failures: dragged, tilted, or short of the "
+            f"What the episodes of {OURS_ROW.label} ended in at each budget (counts; valid failures: dragged, tilted, or short of the "
             "joint change; relabelled: one hand alone also succeeded; the rest are invalid trials' reasons):",
             "",
             "| task | outcome | " + " | ".join(f"b={b}" for b in c.budgets) + " |",
             "|---" * (len(c.budgets) + 2) + "|",
         ]
-        for t, points in s["efficiency"]["ours"].items():
+        for t, points in s["efficiency"][OURS_ROW.key].items():
             seen = {k for p in points for k in p["outcomes"]}
             for k in [k for k in OUTCOME_ORDER if k in seen] + sorted(seen - set(OUTCOME_ORDER)):
                 lines.append(f"| {t} | {k} | " + " | ".join(str(p["outcomes"].get(k, 0)) for p in points) + " |")

@@ -196,3 +196,13 @@ def test_each_efficiency_point_counts_its_outcomes_and_the_report_tabulates_ours
     text = markdown(s, exp, {}, [], efficiency_steps(exp))
     for line in ("| unfolding | success | 3 | 1 |", "| unfolding | dragged | 0 | 3 |", "| unfolding | short | 1 | 0 |"):
         assert line in text
+
+
+def test_every_row_a_config_can_name_has_one_label():
+    """Rows are named through ``experiments.rows``: each key a config, a cell plan or an
+    efficiency curve can use has its label there, and no two rows read alike."""
+    from experiments.cells import EFFICIENCY_METHODS, TABLE1_METHODS, TABLE1_ORACLES, TABLE2_VARIANTS
+    from experiments.rows import LABELS, ROWS
+
+    assert {*TABLE1_METHODS, *TABLE1_ORACLES, *TABLE2_VARIANTS, *EFFICIENCY_METHODS} == set(ROWS)
+    assert len(set(LABELS.values())) == len(LABELS)
