@@ -7,7 +7,7 @@ from __future__ import annotations
 from experiments.cells import PAPER_TABLE1, PAPER_TASK_ORDER, TABLE1_ORACLES, TABLE2_SPLITS
 from experiments.config import run_harness
 from experiments.report.statistics import BOOTSTRAP, NETWORK_METRICS, OUTCOME_ORDER, against_paper
-from experiments.rows import LABELS, OURS_ROW
+from experiments.rows import LABELS, OURS_ROW, OURS_WO_AS_ROW, OURS_WO_AT_ROW
 
 NETWORK_USERS = {"base": "Ours, DualAfford and the ablations", "m2a": "M-Where2Act"}
 
@@ -93,9 +93,9 @@ def markdown(
             "## Table I: unseen instances of novel categories",
             "",
             "Ours is the paper's method: contacts mapped from the supporting set, networks fine-tuned on the "
-            f"{c.adapt.budget} interactions (`ours-wo-as`). Ours + added sources also maps from the loop's "
-            "successful contacts (`ours`, our extension). DualAfford fine-tuned spends the same interactions "
-            "on DualAfford's networks (`ours-wo-at`).",
+            f"{c.adapt.budget} interactions (`{OURS_WO_AS_ROW.key}`). Ours + added sources also maps from the loop's "
+            f"successful contacts (`{OURS_ROW.key}`, our extension). DualAfford fine-tuned spends the same interactions "
+            f"on DualAfford's networks (`{OURS_WO_AT_ROW.key}`).",
             "",
             "| Method | " + _header(columns) + " |",
             "|---" * (len(columns) + 1) + "|",
@@ -153,7 +153,7 @@ def markdown(
             "## Table II: ablations",
             "",
             "Train: the base model, contacts mapped from the supporting set, on held-out instances of training categories "
-            "(one number per task, shared by the rows as in the paper). Ours is the paper's method (`ours-wo-as`), "
+            f"(one number per task, shared by the rows as in the paper). Ours is the paper's method (`{OURS_WO_AS_ROW.key}`), "
             "as in Table I.",
             "",
             "| Method | split | " + _header(columns) + " |",
