@@ -38,12 +38,12 @@ class DiftBackbone(Backbone):
     name = "dift"
 
     def __init__(self, config: DiftConfig | None = None):
-        import torch
-        from diffusers import AutoencoderKL, DDPMScheduler, UNet2DConditionModel
-
         self.config = config or DiftConfig()
         offline()
         where = resolve_folder(self.config.path, ENV_VAR, "DIFT (Stable Diffusion 2.1)")
+        import torch  # after the folder is found: a missing one is told without diffusers' import (seconds)
+        from diffusers import AutoencoderKL, DDPMScheduler, UNet2DConditionModel
+
         try:
             self.unet = UNet2DConditionModel.from_pretrained(where, subfolder="unet", local_files_only=True)
             self.vae = AutoencoderKL.from_pretrained(where, subfolder="vae", local_files_only=True)

@@ -30,12 +30,12 @@ class Dinov2Backbone(Backbone):
     name = "dinov2"
 
     def __init__(self, config: Dinov2Config | None = None):
-        import torch
-        from transformers import Dinov2Model
-
         self.config = config or Dinov2Config()
         offline()
         where = resolve_folder(self.config.path, ENV_VAR, "DINOv2", self.config.hf_id)
+        import torch  # after the folder is found: a missing one is told without transformers' import
+        from transformers import Dinov2Model
+
         try:
             self.model = Dinov2Model.from_pretrained(where, local_files_only=True)
         except OSError as err:

@@ -18,16 +18,18 @@ def synthetic_dir(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def overfit_model(synthetic_dir):
-    """A small model trained to overfit the synthetic set (about half a minute)."""
+    """A small model trained to overfit the synthetic set. 120 epochs at 3e-3 fit it as 200 at
+    2e-3 did (C2 accuracy 1.0; A1 / A2 within 6.8 / 5.1 deg of the truth against the tests' 10,
+    6.5 / 4.4 before) in 40% fewer steps; 100 epochs leave A1 at 8.0 deg."""
     torch.set_num_threads(1)
     data = load_dataset(synthetic_dir, "opening")
     cfg = TrainConfig(
-        epochs=200,
+        epochs=120,
         c1_steps=100,
         affordance_steps=50,
         eval_every=50,
         val_fraction=0.0,
-        lr=2e-3,
+        lr=3e-3,
         patience=1000,
         batch_obs=6,
         seed=0,
