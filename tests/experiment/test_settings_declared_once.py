@@ -6,6 +6,8 @@ import dataclasses
 import inspect
 from typing import cast
 
+import pytest
+
 from biadapt.configuration import BatchingSettings, CollectSettings, DeviceSettings, FinetuneRecipe, TrainSettings
 
 
@@ -135,3 +137,9 @@ def test_the_train_stage_hands_its_subprocess_every_training_setting(tmp_path, m
     for params, settings, by_hand in parsed:
         assert settings == changed and by_hand == dataclasses.replace(changed, epochs=3)
         assert (params["task"], params["seed"]) == ("opening", 7)
+    typo = tmp_path / "typo.json"
+    typo.write_text('{"epoch": 3}')
+    with pytest.raises(typer.BadParameter, match=r"unknown keys \['epoch'\]; known: epochs"):
+        train_settings(
+            cast(typer.Context, train.make_context("train", ["--task", "opening", "--data", ".", "--out", "."])), typo
+        )
