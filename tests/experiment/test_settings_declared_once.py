@@ -4,6 +4,9 @@ experiment config) must agree with it.  A second literal that drifts fails here.
 
 import dataclasses
 import inspect
+from typing import cast
+
+import pytest
 
 from biadapt.configuration import BatchingSettings, CollectSettings, DeviceSettings, FinetuneRecipe, TrainSettings
 
@@ -78,3 +81,65 @@ def test_device_and_batching_settings_agree():
         options = _option_defaults(command)
         assert (options["device"], options["amp"]) == (DeviceSettings.device, DeviceSettings.amp), command.__name__
     assert {"device", "amp"} <= set(_option_defaults(serve))  # None there: BIADAPT_* or ServiceSettings' default
+
+
+def test_environment_switches_agree():
+    """``dual_check`` and ``depth_noise`` are declared by ``EnvConfig``; the commands, the
+    experiment config and ``robot_env_config`` only switch them."""
+    from experiments.config import ExperimentConfig
+    from sim_harness.cli import collect_command, eval_command
+    from sim_harness.collect import CollectConfig
+    from sim_harness.env import EnvConfig, env_switches, robot_env_config
+
+    declared = env_switches(EnvConfig())
+    assert _signature_defaults(robot_env_config) == declared and robot_env_config() == EnvConfig()
+    for command in (collect_command, eval_command):
+        options = _option_defaults(command)
+        assert {k: options[k] for k in declared} == declared, command.__name__
+    assert ExperimentConfig("x").depth_noise == declared["depth_noise"]
+    assert CollectConfig(task="opening").env == EnvConfig()
+
+
+def test_the_train_stage_hands_its_subprocess_every_training_setting(tmp_path, monkeypatch):
+    """The experiment's train stage passes its ``TrainSettings`` whole (``--settings``), as
+    ``biadapt train`` parses them; a flag given by hand still wins over the file's field."""
+    import typer
+    from typer.main import get_command
+
+    from experiments.config import ExperimentConfig
+    from experiments.pipeline import Experiment
+    from models.cli import train_cmd, train_settings
+
+    app = typer.Typer()
+    app.command("train")(train_cmd)
+    train = get_command(app)  # the one command, as `biadapt train` parses its arguments
+    changed = TrainSettings(
+        **{f.name: getattr(TrainSettings, f.name) + 1 for f in dataclasses.fields(TrainSettings)}
+    )  # each field off its default: a dropped one would come back as the default
+    experiment = Experiment(ExperimentConfig("x", tasks=("opening",), seed=7, train=changed), tmp_path)
+    parsed = []
+
+    def run(*args: str) -> None:  # parse as the child would, while the settings file exists
+        ctx, by_hand = (
+            cast(typer.Context, train.make_context("train", [*args[1:], *extra])) for extra in ([], ["--epochs", "3"])
+        )
+        parsed.append(
+            (
+                ctx.params,
+                train_settings(ctx, ctx.params["settings"]),
+                train_settings(by_hand, by_hand.params["settings"]),
+            )
+        )
+
+    monkeypatch.setattr(experiment, "_biadapt", run)
+    experiment.train()
+    assert {params["variant"] for params, _, _ in parsed} == {"dualafford", "m-where2act"}  # base and m2a networks
+    for params, settings, by_hand in parsed:
+        assert settings == changed and by_hand == dataclasses.replace(changed, epochs=3)
+        assert (params["task"], params["seed"]) == ("opening", 7)
+    typo = tmp_path / "typo.json"
+    typo.write_text('{"epoch": 3}')
+    with pytest.raises(typer.BadParameter, match=r"unknown keys \['epoch'\]; known: epochs"):
+        train_settings(
+            cast(typer.Context, train.make_context("train", ["--task", "opening", "--data", ".", "--out", "."])), typo
+        )
