@@ -20,7 +20,12 @@ VERSION = 1
 
 
 class DatasetMismatch(ValueError):
-    """The folder already holds a dataset of another task, split or cloud size."""
+    """The folder already holds a dataset of another task, split, cloud size or collection
+    config (appending would mix two kinds of data)."""
+
+
+# Config fields a resume may change: where the work runs, not what it produces.
+RESUMABLE_WITH_OTHER = ("workers",)
 
 
 class DatasetWriter:
@@ -36,6 +41,17 @@ class DatasetWriter:
                     raise DatasetMismatch(
                         f"{self.root} holds a dataset with {key}={existing.get(key)!r}, not {header.get(key)!r}"
                     )
+            old, new = existing.get("config", {}), json.loads(json.dumps(header.get("config", {})))
+            # a field the older header lacks was added since: its default is not known to match
+            differ = sorted(k for k in old.keys() & new.keys() if k not in RESUMABLE_WITH_OTHER and old[k] != new[k])
+            if differ:
+                raise DatasetMismatch(
+                    f"{self.root} was collected with "
+                    + ", ".join(f"{k}={old[k]!r}" for k in differ)
+                    + ", not "
+                    + ", ".join(f"{k}={new[k]!r}" for k in differ)
+                    + ": use another --out or the same settings"
+                )
         else:
             header_path.write_text(json.dumps(header, indent=2) + "\n")
 

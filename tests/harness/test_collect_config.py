@@ -57,3 +57,23 @@ def test_a_collection_with_depth_noise_records_it_and_observes_through_it(tmp_pa
         mask, depth = z["mask"], z["depth"]
     silent = mask & (depth == 0)  # exact depth reads everywhere on the object
     assert 0.01 < silent.sum() / mask.sum() < 0.5  # the sensor's edges read nothing
+
+
+def test_a_collection_resumes_only_with_the_settings_it_started_with(tmp_path):
+    """Appending with another environment or seed would mix two kinds of data: refused, the
+    folder untouched; another worker count is only where the work runs: accepted."""
+    from sim_harness.dataset import DatasetMismatch, DatasetWriter
+
+    def header(config: CollectConfig) -> dict:
+        return {"task": config.task, "split": config.split, "n_points": 8192, "config": _config_json(config)}
+
+    DatasetWriter(tmp_path, header(CollectConfig(task="opening", workers=2)))
+    written = (tmp_path / "dataset.json").read_bytes()
+    DatasetWriter(tmp_path, header(CollectConfig(task="opening", workers=1)))
+    for other in (
+        CollectConfig(task="opening", env=robot_env_config(depth_noise=True)),
+        CollectConfig(task="opening", seed=1),
+    ):
+        with pytest.raises(DatasetMismatch, match="depth_noise=False|seed=0"):
+            DatasetWriter(tmp_path, header(other))
+    assert (tmp_path / "dataset.json").read_bytes() == written
