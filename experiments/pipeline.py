@@ -18,8 +18,10 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 
+from biadapt.child_progress import read_progress
 from biadapt.configuration import EvaluationSettings
 from experiments.adaptation import InteractionLog, adapt_version, adapted_name, adapted_on, explore
 from experiments.cells import Cell, adaptations_needed, planned_cells, version_for
@@ -31,6 +33,7 @@ from sim_harness.pool import Backend, engine_session, make_pool
 from sim_harness.progress import progress_bar, stderr
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
+PROGRESS_POLL_S = 2.0  # how often a child's progress file is read
 STAGES = ("assets", "collect", "train", "supporting-set", "adapt", "evaluate")
 NETWORK_VARIANTS = {
     m.network: m.variant for m in METHODS.values() if not m.scripted
@@ -190,12 +193,31 @@ class Experiment:
                     backend=self.backend,
                 )
 
-    def _biadapt(self, *args: str) -> None:
-        """A ``biadapt`` subcommand in a child process (the models live there, not here)."""
+    def _biadapt(self, *args: str, log: str, progress: Callable[[dict], None] | None = None) -> None:
+        """A ``biadapt`` subcommand in a child process (the models live there, not here); its
+        output goes to ``<run>/logs/<log>.log``. With ``progress``, the child gets
+        ``--progress-file`` and ``progress(state)`` is called with what it last wrote."""
+        log_path = self.dir / "logs" / f"{log}.log"
+        log_path.parent.mkdir(parents=True, exist_ok=True)
+        state_path = log_path.with_suffix(".progress.json")
+        state_path.unlink(missing_ok=True)
         command = [sys.executable, "-m", "biadapt.cli", *args]
-        result = subprocess.run(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        if result.returncode != 0:
-            raise RuntimeError(f"{' '.join(args[:2])} failed ({result.returncode}):\n{result.stdout[-3000:]}")
+        if progress is not None:
+            command += ["--progress-file", str(state_path)]
+        with log_path.open("w") as out:
+            child = subprocess.Popen(command, stdout=out, stderr=subprocess.STDOUT, text=True)
+            while True:
+                try:
+                    returncode = child.wait(timeout=PROGRESS_POLL_S)
+                    break
+                except subprocess.TimeoutExpired:
+                    state = read_progress(state_path) if progress is not None else None
+                    if state is not None and progress is not None:
+                        progress(state)
+        state_path.unlink(missing_ok=True)
+        if returncode != 0:
+            tail = log_path.read_text()[-3000:]
+            raise RuntimeError(f"{' '.join(args[:2])} failed ({returncode}; {log_path}):\n{tail}")
 
     def models_needed(self) -> list[str]:
         """The trained networks the config's rows use: ``base`` always, ``m2a`` for M-Where2Act."""
@@ -215,7 +237,12 @@ class Experiment:
                 out = self.checkpoint_dir(model, task)
                 update(done - 1, f"{model}-{task}")
                 if not (out / "model.safetensors").exists():
-                    self._biadapt(*self.train_args(model, task, settings))
+                    name = f"{model}-{task}"
+
+                    def show(state: dict, name: str = name, done: int = done) -> None:
+                        update(done - 1, f"{name}: {state['phase']} {state['step']}/{state['steps']}")
+
+                    self._biadapt(*self.train_args(model, task, settings), log=f"train-{name}", progress=show)
                 update(done, f"{model}-{task}")
 
     def train_args(self, model: str, task: str, settings: Path) -> list[str]:
@@ -250,7 +277,7 @@ class Experiment:
             if self.config.max_sources:
                 args += ["--max-sources", str(self.config.max_sources)]
             with stderr.status(f"supporting set {task}"):
-                self._biadapt(*args)
+                self._biadapt(*args, log=f"supporting-set-{task}")
 
     def _server(self):
         from contextlib import nullcontext

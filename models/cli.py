@@ -11,6 +11,7 @@ import typer
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
+from biadapt.child_progress import write_progress
 from biadapt.configuration import DeviceSettings, TrainSettings, known_keys
 
 console = Console(stderr=True)
@@ -68,6 +69,11 @@ def train_cmd(
     ),
     amp: bool = typer.Option(DeviceSettings.amp, "--amp/--no-amp", help="bf16 mixed precision (CUDA only)"),
     json_out: bool = typer.Option(False, "--json", help="print one JSON object (the metrics) last"),
+    progress_file: Path = typer.Option(
+        None,
+        help="also keep this JSON file at the current phase and step ({phase, step, steps}): "
+        "how `biadapt experiment` shows a child's progress",
+    ),
 ) -> None:
     """Train the Perception Module for one task (reversed dataflow). A share of the data's
     instances is held out; each phase keeps the state that ranks their outcomes best (AUC),
@@ -108,6 +114,8 @@ def train_cmd(
 
         def progress(phase: str, step: int, steps: int) -> None:
             bar.update(job, description=f"{phase} steps", completed=step, total=steps)
+            if progress_file is not None:
+                write_progress(progress_file, {"phase": phase, "step": step, "steps": steps})
 
         model, history = train(dataset, cfg, tcfg, progress, device=on, amp=amp)
     train_seconds = time.perf_counter() - start

@@ -119,7 +119,7 @@ def test_the_train_stage_hands_its_subprocess_every_training_setting(tmp_path, m
     experiment = Experiment(ExperimentConfig("x", tasks=("opening",), seed=7, train=changed), tmp_path)
     parsed = []
 
-    def run(*args: str) -> None:  # parse as the child would, while the settings file exists
+    def run(*args: str, log: str, progress=None) -> None:  # parse as the child would, while the settings file exists
         ctx, by_hand = (
             cast(typer.Context, train.make_context("train", [*args[1:], *extra])) for extra in ([], ["--epochs", "3"])
         )

@@ -88,9 +88,12 @@ def test_train_command_writes_checkpoint_and_curves(synthetic_dir, tmp_path, var
             "--threads",
             "1",
             "--json",
+            "--progress-file",
+            str(tmp_path / "progress.json"),
         ],
     )
     assert res.exit_code == 0, res.output
+    assert json.loads((tmp_path / "progress.json").read_text()) == {"phase": "affordance", "step": 2, "steps": 2}
     summary = json.loads(res.stdout.strip().splitlines()[-1])
     assert (out / "curves.png").stat().st_size > 1000 and (out / "model.safetensors").is_file()
     meta = json.loads((out / "meta.json").read_text())
@@ -109,3 +112,25 @@ def test_train_command_writes_checkpoint_and_curves(synthetic_dir, tmp_path, var
     for key in ("c1_auc", "c2_auc", "affordance1_auc", "affordance2_auc"):
         assert meta["metrics"][key] == pytest.approx(recomputed[key], abs=1e-6), key
     assert len(propose(model, data.clouds[0].numpy(), "opening", top_k=2)) == 2
+
+
+@pytest.mark.subprocess
+def test_the_experiment_shows_its_training_childs_progress_and_keeps_its_log(synthetic_dir, tmp_path, monkeypatch):
+    """``biadapt experiment`` trains in ``biadapt train`` children: it polls their progress
+    file while they run, keeps their output in ``<run>/logs/``, and a failed child's error
+    names that log."""
+    import experiments.pipeline as pipeline
+    from experiments.config import ExperimentConfig
+
+    monkeypatch.setattr(pipeline, "PROGRESS_POLL_S", 0.05)
+    experiment = pipeline.Experiment(ExperimentConfig("x", tasks=("opening",)), tmp_path / "run")
+    seen: list[dict] = []
+    args = ["train", "--task", "opening", "--data", str(synthetic_dir), "--out", str(tmp_path / "ckpt")]
+    small = ["--epochs", "2", "--c1-steps", "40", "--affordance-steps", "40", "--n-points", "512", "--threads", "1"]
+    experiment._biadapt(*args, *small, log="train-x", progress=seen.append)
+    assert seen and {s["phase"] for s in seen} <= {"m2", "c1", "affordance"}
+    assert all(0 <= s["step"] <= s["steps"] for s in seen)
+    log = tmp_path / "run" / "logs" / "train-x.log"
+    assert "checkpoint:" in log.read_text() and not log.with_suffix(".progress.json").exists()
+    with pytest.raises(RuntimeError, match="train-bad.log"):
+        experiment._biadapt(*args, "--epochs", "0", log="train-bad")
