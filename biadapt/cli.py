@@ -10,6 +10,8 @@ from __future__ import annotations
 import importlib
 import sys
 
+from biadapt.openmp import prefer_passive_waiting
+
 # Packages that contribute commands, each through ``register(app, bench)``.
 COMMAND_MODULES = (
     "sim_harness.cli",
@@ -45,6 +47,7 @@ def build_app():
 
 
 def main() -> None:
+    prefer_passive_waiting()  # before any command imports torch
     app = build_app()
     app()
 

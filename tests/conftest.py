@@ -7,6 +7,9 @@ import numpy as np
 import pytest
 
 import sim_harness  # noqa: F401  (selects the CPU Vulkan driver before SAPIEN starts)
+from biadapt.openmp import prefer_passive_waiting
+
+prefer_passive_waiting()  # as the biadapt command does, before any test imports torch (none of the above does)
 
 pytest_plugins = ["pytester", "suite_rules"]
 

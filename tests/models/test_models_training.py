@@ -1,6 +1,9 @@
 """The networks fit a small dataset, and the train command writes a usable checkpoint."""
 
 import json
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -134,3 +137,41 @@ def test_the_experiment_shows_its_training_childs_progress_and_keeps_its_log(syn
     assert "checkpoint:" in log.read_text() and not log.with_suffix(".progress.json").exists()
     with pytest.raises(RuntimeError, match="train-bad.log"):
         experiment._biadapt(*args, "--epochs", "0", log="train-bad")
+
+
+@pytest.mark.subprocess
+def test_openmps_wait_policy_changes_no_weight(synthetic_dir, tmp_path):
+    """The command's default (PASSIVE waiting) is safe only because waiting is not computing:
+    the same training with spinning and with sleeping idle threads gives the same bytes."""
+    trained = {}
+    for policy in ("ACTIVE", "PASSIVE"):
+        out = tmp_path / policy
+        args = ["train", "--task", "opening", "--data", str(synthetic_dir), "--out", str(out), "--epochs", "2"]
+        args += [
+            "--c1-steps",
+            "3",
+            "--affordance-steps",
+            "2",
+            "--eval-every",
+            "2",
+            "--n-points",
+            "512",
+            "--threads",
+            "2",
+        ]
+        env = {**os.environ, "OMP_WAIT_POLICY": policy}
+        done = subprocess.run([sys.executable, "-m", "biadapt.cli", *args], env=env, capture_output=True, timeout=600)
+        assert done.returncode == 0, done.stdout[-2000:]
+        trained[policy] = (out / "model.safetensors").read_bytes()
+    assert trained["ACTIVE"] == trained["PASSIVE"]
+
+
+def test_the_wait_policy_is_passive_unless_the_user_chose_one(monkeypatch):
+    from biadapt.openmp import prefer_passive_waiting
+
+    monkeypatch.delenv("OMP_WAIT_POLICY", raising=False)
+    prefer_passive_waiting()
+    assert os.environ["OMP_WAIT_POLICY"] == "PASSIVE"
+    monkeypatch.setenv("OMP_WAIT_POLICY", "ACTIVE")
+    prefer_passive_waiting()
+    assert os.environ["OMP_WAIT_POLICY"] == "ACTIVE"
