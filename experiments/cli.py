@@ -1,5 +1,6 @@
-"""``biadapt experiment`` (the paper's experiments in one resumable command) and
-``biadapt adapt`` (the few-shot loop on one novel category)."""
+"""``biadapt experiment`` (the paper's experiments in one resumable command),
+``biadapt adapt`` (the few-shot loop on one novel category) and ``biadapt adaptation-study``
+(fine-tuning recipes judged offline on a run's loops)."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ from pathlib import Path
 import typer
 
 from biadapt.configuration import EvaluationSettings
+from experiments.adaptation_study import StudyConfig
 from sim_harness.cli import BackendName, backend_option, make_backend, ray_address_option
 from sim_harness.progress import progress_bar, stderr
 
@@ -18,6 +20,7 @@ def register(app: typer.Typer, bench: typer.Typer) -> None:
     app.command("experiment")(experiment_command)
     app.command("adapt")(adapt_command)
     app.command("compare")(compare_command)
+    app.command("adaptation-study")(adaptation_study_command)
 
 
 def experiment_command(
@@ -109,6 +112,80 @@ def compare_command(
     stderr.print(f"written to {out}")
     if json_out:
         print(json.dumps(comparison))
+
+
+def _csv(text: str, kind: type, option: str) -> tuple:
+    try:
+        return tuple(kind(v.strip()) for v in text.split(",") if v.strip())
+    except ValueError:
+        raise typer.BadParameter(
+            f"expected comma-separated {kind.__name__} values, got {text!r}", param_hint=option
+        ) from None
+
+
+def adaptation_study_command(
+    run: Path = typer.Option(
+        ...,
+        help="A run's seed folder (e.g. runs/paper-cpu/seed-0, or a single-seed run): loops under "
+        "adapt/<contacts>/<task>/, base checkpoints under models/, offline data under data/<task>/. Only read.",
+    ),
+    out: Path = typer.Option(..., help="Folder for config.json, results.json (raw, per-trial scores) and table.md."),
+    tasks: str = typer.Option(None, help="Comma-separated tasks (default: every task with a complete loop)."),
+    contacts: str = typer.Option(",".join(StudyConfig.contacts), help="Comma-separated loops' contact sources."),
+    steps: str = typer.Option(",".join(map(str, StudyConfig.steps)), help="Grid: comma-separated fine-tuning steps."),
+    lr: str = typer.Option(",".join(f"{v:g}" for v in StudyConfig.lrs), help="Grid: comma-separated learning rates."),
+    regularisers: str = typer.Option(
+        ",".join(StudyConfig.regularisers),
+        help="Grid: comma-separated anchor | l2 | none | rehearsal (offline training trials of the task "
+        "mixed into every step, weighted by the reg weight, no other regulariser).",
+    ),
+    reg_weights: str = typer.Option(
+        ",".join(f"{v:g}" for v in StudyConfig.reg_weights), help="Grid: comma-separated regulariser weights."
+    ),
+    rehearsal_batch: int = typer.Option(
+        StudyConfig.rehearsal_batch, min=1, help="Offline trials per step with rehearsal."
+    ),
+    bootstrap: int = typer.Option(
+        StudyConfig.bootstrap, min=100, help="Bootstrap resamples (over the loop's trials) per interval."
+    ),
+    seed: int = typer.Option(StudyConfig.seed, help="Seed of the fine-tuning, the scoring and the bootstrap."),
+    threads: int = typer.Option(1, min=1, help="torch CPU threads."),
+    json_out: bool = typer.Option(False, "--json", help="Print the pooled per-recipe summary as JSON last."),
+) -> None:
+    """Fine-tuning recipes judged offline on a run's adaptation loops (no server, no
+    simulation): per complete loop and recipe of the grid, the critics' AUC against the
+    loop's outcomes, in-sample and leave-one-seen-instance-out, beside the base model's,
+    with bootstrap intervals and the loop's outcome counts (experiments/adaptation_study.py)."""
+    import torch
+
+    from experiments.adaptation_study import run_study
+
+    torch.set_num_threads(threads)
+    try:
+        config = StudyConfig(
+            steps=_csv(steps, int, "--steps"),
+            lrs=_csv(lr, float, "--lr"),
+            regularisers=_csv(regularisers, str, "--regularisers"),
+            reg_weights=_csv(reg_weights, float, "--reg-weights"),
+            contacts=_csv(contacts, str, "--contacts"),
+            tasks=_csv(tasks, str, "--tasks") if tasks else None,
+            rehearsal_batch=rehearsal_batch,
+            bootstrap=bootstrap,
+            seed=seed,
+        )
+    except ValueError as err:
+        raise typer.BadParameter(str(err), param_hint="--steps / --lr / --regularisers / --reg-weights") from None
+    if not run.is_dir():
+        raise typer.BadParameter(f"{run} is not a folder", param_hint="--run")
+    with progress_bar(f"fits on {run}", total=0) as update:
+        try:
+            summary = run_study(run, out, config, lambda d, t, what: update(d, info=what, total=t))
+        except (ValueError, FileNotFoundError) as err:
+            raise typer.BadParameter(str(err), param_hint="--run") from None
+    stderr.print((out / "table.md").read_text())
+    stderr.print(f"written to {out}")
+    if json_out:
+        print(json.dumps(summary["pooled"]))
 
 
 def adapt_command(

@@ -18,25 +18,35 @@ What the recipe does, and why:
   kind (the first 20 interactions of an easy category are often all successes) teach a
   critic that everything succeeds, and the ranking it was trained for is lost (measured:
   94 -> 68% on capping after 1-20 successes).
+- ``rehearsal`` (optional, beside any regulariser): offline training trials of the same
+  task join every step, ``rehearsal_batch`` of them drawn from a seeded pool, weighted by
+  ``rehearsal_weight``: C2 learns their outcomes, C1 the completion target it was trained
+  on (``models.training.completion_target``, computed once with the base networks: their
+  second hand was random, so the pair outcome does not say how well M2 completes u1; the
+  outcome for M-Where2Act, as in its training), the proposals their successes.  It holds the networks to the task they were trained for on
+  training inputs rather than on the loop's own.
 """
 
 from __future__ import annotations
 
 import copy
+import dataclasses
 from collections.abc import Callable
 
 import torch
 
 from biadapt.configuration import REGULARISERS, FinetuneRecipe
-from models.batch import encode_trials
-from models.data import Interaction, interactions_to_set
+from models.batch import Encoded, FeatureCache, encode_trials
+from models.data import Interaction, InteractionSet, interactions_to_set
 from models.device import autocast, check_amp
 from models.losses import critic_loss, proposal_loss
 from models.networks import PerceptionModel
 from models.rotations import geodesic_distance
+from models.training import TrainConfig, completion_target
 
 ANCHOR_SAMPLES = 16  # base-proposal orientations per trial and gripper that anchor the critics
 PUSH_SAMPLES = 8  # proposal samples per failed trial and gripper that are pushed away from it
+REHEARSAL_OBSERVATIONS = 16  # offline observations whose trials, encoded once, each rehearsal batch is drawn from
 
 
 def finetune(
@@ -52,17 +62,25 @@ def finetune(
     push_weight: float = FinetuneRecipe.push_weight,
     push_margin: float = 0.5,
     amp: bool = False,
+    rehearsal: InteractionSet | None = None,
+    rehearsal_weight: float = 1.0,
+    rehearsal_batch: int = 64,
 ) -> PerceptionModel:
     """A new model adapted on ``interactions`` (successes and failures); ``model`` is not
     modified. ``progress(step, steps, loss)`` is called after each step; the other options
-    are the recipe's (see the module docstring).  It runs on ``model``'s device, with bf16
-    autocast of the forward passes if ``amp`` (CUDA only)."""
+    are the recipe's (see the module docstring; ``rehearsal``: offline trials of the task,
+    e.g. ``models.load_dataset`` of its training data).  It runs on ``model``'s device, with
+    bf16 autocast of the forward passes if ``amp`` (CUDA only)."""
     if steps < 0 or lr <= 0:
         raise ValueError("steps must be >= 0 and lr > 0")
     if regulariser not in REGULARISERS:
         raise ValueError(f"regulariser must be one of {', '.join(REGULARISERS)}, got {regulariser!r}")
     if reg_weight < 0 or push_weight < 0 or push_margin <= 0:
         raise ValueError("reg_weight and push_weight must be >= 0, push_margin > 0")
+    if rehearsal is not None and (rehearsal_weight < 0 or rehearsal_batch < 1):
+        raise ValueError("rehearsal_weight must be >= 0 and rehearsal_batch >= 1")
+    if rehearsal is not None and rehearsal.task != model.task:
+        raise ValueError(f"rehearsal trials are for task {rehearsal.task!r}, the model for {model.task!r}")
     used = interactions if invalid_negatives else [it for it in interactions if it.valid]
     if not used:
         raise ValueError("no interactions left to fine-tune on (all were invalid and invalid_negatives is off)")
@@ -82,6 +100,7 @@ def finetune(
     with torch.no_grad():  # the backbone is fixed: point features once per observation
         base = encode_trials(new, data, torch.arange(len(data)), gen)
         anchors = _critic_anchors(new, base, gen) if regulariser == "anchor" and reg_weight > 0 else None
+        pool = _rehearsal_pool(new, rehearsal, gen) if rehearsal is not None and rehearsal_weight > 0 else None
     weight = _balance_weights(base.success)
     ok = base.success > 0.5
     for step in range(steps):
@@ -105,6 +124,8 @@ def finetune(
                     _push_loss(m1, ctx1[~ok], base.r1[~ok], push_margin, gen)
                     + _push_loss(m2, ctx2[~ok], base.r2[~ok], push_margin, gen)
                 )
+            if pool is not None:
+                loss = loss + rehearsal_weight * _rehearsal_loss(new, pool, rehearsal_batch, gen)
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
@@ -113,6 +134,46 @@ def finetune(
     new.requires_grad_(True)
     new.eval()
     return new
+
+
+@dataclasses.dataclass
+class _RehearsalPool:
+    """Offline trials encoded once (the backbone is fixed), with C1's targets."""
+
+    trials: Encoded
+    c1_target: torch.Tensor  # (M,) the base networks' completion target of each trial's u1
+    c2_weight: torch.Tensor  # (M,) class-balancing weights of the outcomes
+
+
+def _rehearsal_pool(model: PerceptionModel, data: InteractionSet, gen: torch.Generator) -> _RehearsalPool:
+    observations = torch.unique(data.obs_index)
+    keep = observations[torch.randperm(len(observations), generator=gen)[:REHEARSAL_OBSERVATIONS]]
+    chosen = data.subset(torch.isin(data.obs_index, keep).nonzero()[:, 0]).compact()
+    cache = FeatureCache.build(model, chosen.clouds, gen)
+    trials = encode_trials(model, chosen, torch.arange(len(chosen)), gen, cache)
+    # M-Where2Act's C1 learned the outcomes (its M2 is not conditioned on u1)
+    target = completion_target(model, trials, TrainConfig(), gen) if model.cfg.conditioned else trials.success
+    return _RehearsalPool(trials, target, _balance_weights(trials.success))
+
+
+def _rehearsal_loss(model: PerceptionModel, pool: _RehearsalPool, batch: int, gen: torch.Generator) -> torch.Tensor:
+    """The offline losses (C2 on outcomes, C1 on its completion target, A1 and A2 on the
+    successes) on ``batch`` trials of the pool."""
+    idx = torch.randint(len(pool.c1_target), (batch,), generator=gen).to(pool.c1_target.device)
+    e = pool.trials
+    e = dataclasses.replace(
+        e, rows=e.rows[idx], p1=e.p1[idx], p2=e.p2[idx], r1=e.r1[idx], r2=e.r2[idx], success=e.success[idx],
+        f1=e.f1[idx], f2=e.f2[idx], ctx1=e.ctx1[idx], ctx2=e.ctx2[idx],
+    )  # fmt: skip
+    m1, m2 = model.m1, model.m2
+    ctx1, ctx2 = _contexts(model, e)
+    loss = critic_loss(m2.score_logit(ctx2, e.r2), e.success, pool.c2_weight[idx])
+    loss = loss + critic_loss(m1.score_logit(ctx1, e.r1), pool.c1_target[idx])
+    ok = e.success > 0.5
+    if ok.any():
+        loss = loss + proposal_loss(m1, ctx1[ok], e.r1[ok], model.cfg.kl_weight, gen)[0]
+        loss = loss + proposal_loss(m2, ctx2[ok], e.r2[ok], model.cfg.kl_weight, gen)[0]
+    return loss
 
 
 def _push_loss(module, ctx: torch.Tensor, failed: torch.Tensor, margin: float, gen: torch.Generator) -> torch.Tensor:

@@ -12,7 +12,8 @@ stderr = Console(stderr=True)
 
 @contextmanager
 def progress_bar(description: str, total: int):
-    """Yields ``update(done, **fields)``; extra fields show in the bar's text."""
+    """Yields ``update(done, info="", total=None)``: ``info`` shows in the bar's text, a
+    ``total`` replaces the one given (for jobs that learn theirs once started)."""
     columns = [
         TextColumn("[bold]{task.description}"),
         BarColumn(),
@@ -24,7 +25,7 @@ def progress_bar(description: str, total: int):
     with Progress(*columns, console=stderr, transient=False) as progress:
         task = progress.add_task(description, total=total, info="")
 
-        def update(done: int, info: str = "") -> None:
-            progress.update(task, completed=done, info=info)
+        def update(done: int, info: str = "", total: int | None = None) -> None:
+            progress.update(task, completed=done, info=info, total=total)
 
         yield update
