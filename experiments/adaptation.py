@@ -14,11 +14,15 @@ orientations of each, ranked, and the rule picks one of the ``top_k`` best: ``so
 (default) draws it with probability proportional to score ** (1 / temperature)
 (temperature 1 matches the critics' success probabilities; towards 0 it is greedy);
 ``epsilon`` executes a uniformly chosen one with probability ``epsilon``, else the best.
-The draw is seeded per interaction; a trial is *explored* when it is not the best-ranked
-action, and each loop writes how many were to ``summary.json``.
+The draw is seeded per interaction.  ``greedy_after`` (None: off) makes the rule a
+schedule by interaction index: the rule above for interactions ``0 .. greedy_after - 1``,
+the best-ranked action from then on (exploring early, exploiting late).  A trial is
+*explored* when it is not the best-ranked action; each loop writes how many were, and how
+many were the best-ranked (``top_ranked``), to ``summary.json``.
 
-Every interaction is executed with the same (base) model, so the first ``b`` records of a
-run are exactly what a run with budget ``b`` would record: one loop serves every budget.
+Every interaction is executed with the same (base) model, and its choice depends on its
+index and seed, never on the budget, so the first ``b`` records of a run are exactly what a
+run with budget ``b`` would record: one loop serves every budget.
 Interaction ``i`` of a task resets to the same instance and seed whichever contact source is
 used, so the mapped and affordance loops are paired.
 """
@@ -56,6 +60,7 @@ class AdaptConfig:
     temperature: float = 1.0  # softmax: P(action) proportional to score ** (1 / temperature)
     epsilon: float = 0.2  # epsilon: chance of executing a random one of the top_k instead of the best
     top_k: int = 16  # actions the rule chooses among
+    greedy_after: int | None = None  # interactions from this index on execute the best-ranked action
     k_candidates: int = 8  # distinct contact pairs asked of /map
     perturbations: int = 1  # local variants of each mapped pair asked of /map
     orientations: int = 2  # first-hand orientations per contact asked of /propose
@@ -85,6 +90,8 @@ class AdaptConfig:
             raise ValueError(f"adapt.temperature must be > 0, got {self.temperature}")
         if min(self.top_k, self.k_candidates, self.orientations, self.n_samples, self.steps) < 1:
             raise ValueError("adapt.top_k, k_candidates, orientations, n_samples and steps must be at least 1")
+        if self.greedy_after is not None and (not isinstance(self.greedy_after, int) or self.greedy_after < 0):
+            raise ValueError(f"adapt.greedy_after must be null or an integer >= 0, got {self.greedy_after!r}")
         if self.perturbations < 0:
             raise ValueError(f"adapt.perturbations must be >= 0, got {self.perturbations}")
         if self.regulariser not in REGULARISERS:
@@ -128,11 +135,13 @@ def plan_interactions(task: str, budget: int, seed: int = 0, category: str | Non
     ]
 
 
-def choose_action(scores: list[float], config: AdaptConfig, rng: np.random.Generator) -> int:
-    """The exploration rule: the rank of the action to execute (0 = the best) among actions
-    ranked by ``scores`` (best first)."""
+def choose_action(scores: list[float], config: AdaptConfig, rng: np.random.Generator, index: int = 0) -> int:
+    """The exploration rule at interaction ``index`` of the loop: the rank of the action to
+    execute (0 = the best) among actions ranked by ``scores`` (best first)."""
     if not scores:
         raise ValueError("/propose returned no action")
+    if config.greedy_after is not None and index >= config.greedy_after:
+        return 0
     if config.exploration == "epsilon":
         return int(rng.integers(len(scores))) if rng.random() < config.epsilon else 0
     logits = np.log(np.clip(np.asarray(scores, float), 1e-12, None)) / config.temperature
@@ -141,11 +150,13 @@ def choose_action(scores: list[float], config: AdaptConfig, rng: np.random.Gener
 
 
 def exploration_summary(rows: list[dict]) -> dict:
-    """What a loop tried: how many trials were explored (not the best-ranked action), how
-    many distinct contact sources and candidates it executed, and the outcomes."""
+    """What a loop tried: how many trials were explored (not the best-ranked action) and how
+    many executed the best-ranked one, how many distinct contact sources and candidates it
+    executed, and the outcomes."""
     return {
         "n": len(rows),
         "explored": sum(r["rank"] > 0 for r in rows),
+        "top_ranked": sum(r["rank"] == 0 for r in rows),
         "distinct_sources": len({r.get("source_id") for r in rows if r.get("source_id") is not None}),
         "perturbed": sum(bool(r.get("perturbation")) for r in rows),
         "successes": sum(bool(r["success"]) for r in rows),
@@ -251,7 +262,9 @@ def explore(
             version=version,
         )
         ranked = proposal.ranked
-        rank = choose_action([a.score for a in ranked.actions], config, np.random.default_rng([episode.seed, 1]))
+        rank = choose_action(
+            [a.score for a in ranked.actions], config, np.random.default_rng([episode.seed, 1]), episode.index
+        )
         chosen = ranked.actions[rank]
         pair = proposal.pair_of(chosen)
         _, _, _, _, info = env.step((GripperAction(chosen.p1, chosen.R1), GripperAction(chosen.p2, chosen.R2)))

@@ -215,6 +215,12 @@ def adapt_command(
         0.2, min=0.0, max=1.0, help="epsilon: chance of executing a random one of the top-k instead of the best."
     ),
     top_k: int = typer.Option(16, min=1, help="Ranked actions the exploration rule chooses among."),
+    greedy_after: int = typer.Option(
+        None,
+        min=0,
+        help="Interactions from this index on execute the best-ranked action (the rule explores before; "
+        "default: it explores throughout).",
+    ),
     perturbations: int = typer.Option(1, min=0, help="Local variants of each mapped pair asked of /map."),
     orientations: int = typer.Option(2, min=1, help="Orientations per contact asked of /propose."),
     steps: int = typer.Option(100, min=1, help="Fine-tuning steps."),
@@ -256,6 +262,7 @@ def adapt_command(
             temperature=temperature,
             epsilon=epsilon,
             top_k=top_k,
+            greedy_after=greedy_after,
             perturbations=perturbations,
             orientations=orientations,
             steps=steps,

@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from experiments.adaptation import AdaptConfig, choose_action, plan_interactions
+from experiments.adaptation import AdaptConfig, choose_action, exploration_summary, plan_interactions
 from experiments.cells import Cell, adaptations_needed, planned_cells, version_for
 from experiments.config import ExperimentConfig, load_config
 from sim_harness.assets.splits import instances_for
@@ -120,6 +120,36 @@ def test_exploration_rule():
         AdaptConfig(exploration="greedy")
     with pytest.raises(ValueError, match="adapt.temperature"):
         AdaptConfig(temperature=0.0)
+
+
+def test_greedy_after_explores_early_exploits_late_and_keeps_the_prefix():
+    """Interactions before greedy_after draw as the rule does without it; from it on, the
+    best-ranked action.  The choice depends on the index and the seed only, so a loop of any
+    budget records the same first interactions (one loop serves every budget)."""
+    scores = [0.5, 0.4, 0.3, 0.2, 0.1]
+
+    def loop(budget: int, **rule) -> list[int]:
+        config = AdaptConfig(budget=budget, **rule)
+        return [choose_action(scores, config, np.random.default_rng([7, i, 1]), i) for i in range(budget)]
+
+    explore = loop(40)
+    scheduled = loop(40, greedy_after=10)
+    assert scheduled[:10] == explore[:10] and set(scheduled[10:]) == {0} and set(explore[10:]) != {0}
+    assert loop(12, greedy_after=10) == scheduled[:12]  # a shorter budget: the same prefix
+    assert set(loop(5, greedy_after=0)) == {0}
+    config = ExperimentConfig(name="t", adapt=AdaptConfig(greedy_after=10))
+    assert json.loads(json.dumps(config.to_json()))["adapt"]["greedy_after"] == 10
+    assert load_config(CONFIGS / "paper-cpu.json").adapt.greedy_after is None  # a config without it: as before
+    for bad in (-1, 2.5):
+        with pytest.raises(ValueError, match="adapt.greedy_after"):
+            AdaptConfig(greedy_after=bad)
+
+
+def test_exploration_summary_counts_top_ranked_and_explored():
+    rows = [{"rank": r, "success": r == 0, "valid": r != 3} for r in (0, 2, 0, 3, 1)]
+    summary = exploration_summary(rows)
+    assert summary["top_ranked"] == 2 and summary["explored"] == 3 and summary["n"] == 5
+    assert summary["successes"] == 2 and summary["invalid"] == 1
 
 
 @pytest.mark.subprocess

@@ -46,6 +46,7 @@ def test_loop_adapts_and_evaluates(served, env, tmp_path):
         written == summary["exploration"]
         and written["n"] == 3
         and written["explored"] == sum(r["rank"] > 0 for r in rows)
+        and written["top_ranked"] == sum(r["rank"] == 0 for r in rows)
     )
     assert len(list((tmp_path / "loop" / "points").glob("*.npz"))) == 3
     assert summary["base"] == "local-0" and summary["adapted"] == "mapped-uncapping-marker-b3"
