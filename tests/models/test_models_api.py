@@ -1,5 +1,6 @@
 """The Perception API: checkpoints, determinism, input checks, fine-tuning, the policy."""
 
+import dataclasses
 import json
 
 import numpy as np
@@ -249,3 +250,32 @@ def test_recipe_options_pull_push_and_leave_out_invalid_trials(model, cloud):
         finetune(model, [its[1]], steps=1, invalid_negatives=False)
     with pytest.raises(ValueError, match="regulariser"):
         finetune(model, its, steps=1, regulariser="dropout")
+
+
+def test_rehearsal_keeps_the_critics_ranking_on_the_training_data(overfit_model, synthetic_dir, cloud):
+    """Successes alone teach an unregularised critic that everything succeeds; rehearsing
+    offline trials of the task in every step keeps it ranking those trials' outcomes."""
+    from biadapt.rotations import random_rotation
+    from models import load_dataset
+    from models.ranking import ranking_metrics
+
+    trained, _, offline = overfit_model
+    rng = np.random.default_rng(1)
+    its = [
+        Interaction(cloud, "opening", cloud[i], random_rotation(rng), cloud[j], random_rotation(rng), True)
+        for i, j in rng.integers(0, len(cloud), (8, 2))
+    ]
+    free = finetune(trained, its, steps=100, lr=1e-3, seed=0, regulariser="none")
+    rehearsed = finetune(
+        trained, its, steps=100, lr=1e-3, seed=0, regulariser="none", rehearsal=load_dataset(synthetic_dir, "opening")
+    )
+    auc = {
+        name: ranking_metrics(m, offline)["c2_auc"]
+        for name, m in (("base", trained), ("free", free), ("rehearsed", rehearsed))
+    }
+    assert auc["free"] < 0.6  # saturated (measured: 0.5; base 1.0, rehearsed 0.92)
+    assert auc["rehearsed"] > auc["free"] + 0.2 and auc["rehearsed"] > auc["base"] - 0.1
+    with pytest.raises(ValueError, match="rehearsal trials are for task"):
+        finetune(trained, its, steps=1, rehearsal=dataclasses.replace(offline, task="capping"))
+    with pytest.raises(ValueError, match="rehearsal_batch"):
+        finetune(trained, its, steps=1, rehearsal=offline, rehearsal_batch=0)
