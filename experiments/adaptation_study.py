@@ -138,6 +138,7 @@ def auc_summary(scores: np.ndarray, labels: np.ndarray, base: np.ndarray | None,
     out: dict = {"auc": roc_auc(scores, labels)}
     if out["auc"] is None:
         return out
+    base_auc = None if base is None else roc_auc(base, labels)  # defined wherever out["auc"] is: the same labels
     idx = rng.integers(len(labels), size=(n_boot, len(labels)))
     boots, diffs = [], []
     for i in idx:
@@ -145,11 +146,11 @@ def auc_summary(scores: np.ndarray, labels: np.ndarray, base: np.ndarray | None,
         if a is None:
             continue
         boots.append(a)
-        if base is not None:  # defined wherever a is: the same labels
-            diffs.append(a - float(roc_auc(base[i], labels[i])))
+        if base is not None:
+            diffs.append(a - float(roc_auc(base[i], labels[i]) or 0.0))
     out["ci"] = [float(np.percentile(boots, 2.5)), float(np.percentile(boots, 97.5))]
     if base is not None:
-        out["minus_base"] = out["auc"] - float(roc_auc(base, labels))
+        out["minus_base"] = out["auc"] - float(base_auc or 0.0)
         out["minus_base_ci"] = [float(np.percentile(diffs, 2.5)), float(np.percentile(diffs, 97.5))]
     return out
 
@@ -298,7 +299,7 @@ def pooled(results: list[dict]) -> dict:
 def _fmt(s: dict, key: str = "auc") -> str:
     if s.get(key) is None:
         return "n/a"
-    ci = s.get("ci" if key == "auc" else "minus_base_ci")
+    ci = s["ci" if key == "auc" else "minus_base_ci"]
     sign = "+" if key != "auc" else ""
     return f"{s[key]:{sign}.2f} [{ci[0]:{sign}.2f}, {ci[1]:{sign}.2f}]"
 

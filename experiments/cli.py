@@ -114,6 +114,11 @@ def compare_command(
         print(json.dumps(comparison))
 
 
+def _listed(values: tuple) -> str:
+    """A grid's default as its option spells it (1e-4, not 0.0001)."""
+    return ",".join(f"{v:g}" if isinstance(v, float) else str(v) for v in values)
+
+
 def _csv(text: str, kind: type, option: str) -> tuple:
     try:
         return tuple(kind(v.strip()) for v in text.split(",") if v.strip())
@@ -131,16 +136,16 @@ def adaptation_study_command(
     ),
     out: Path = typer.Option(..., help="Folder for config.json, results.json (raw, per-trial scores) and table.md."),
     tasks: str = typer.Option(None, help="Comma-separated tasks (default: every task with a complete loop)."),
-    contacts: str = typer.Option(",".join(StudyConfig.contacts), help="Comma-separated loops' contact sources."),
-    steps: str = typer.Option(",".join(map(str, StudyConfig.steps)), help="Grid: comma-separated fine-tuning steps."),
-    lr: str = typer.Option(",".join(f"{v:g}" for v in StudyConfig.lrs), help="Grid: comma-separated learning rates."),
+    contacts: str = typer.Option(_listed(StudyConfig.contacts), help="Comma-separated loops' contact sources."),
+    steps: str = typer.Option(_listed(StudyConfig.steps), help="Grid: comma-separated fine-tuning steps."),
+    lr: str = typer.Option(_listed(StudyConfig.lrs), help="Grid: comma-separated learning rates."),
     regularisers: str = typer.Option(
-        ",".join(StudyConfig.regularisers),
+        _listed(StudyConfig.regularisers),
         help="Grid: comma-separated anchor | l2 | none | rehearsal (offline training trials of the task "
         "mixed into every step, weighted by the reg weight, no other regulariser).",
     ),
     reg_weights: str = typer.Option(
-        ",".join(f"{v:g}" for v in StudyConfig.reg_weights), help="Grid: comma-separated regulariser weights."
+        _listed(StudyConfig.reg_weights), help="Grid: comma-separated regulariser weights."
     ),
     rehearsal_batch: int = typer.Option(
         StudyConfig.rehearsal_batch, min=1, help="Offline trials per step with rehearsal."
