@@ -7,7 +7,11 @@ checkpoint (``models/base-<task>``) is fine-tuned with ``models.finetune`` exact
 ``models.ranking``): **in-sample** (fitted on all the loop's trials, scored on them) and
 **leave-one-seen-instance-out** (per instance, fitted on the other instances' trials and
 scored on the held-out instance's; the out-of-fold scores are pooled into one AUC), beside
-the base model's AUC on the same trials.  The headline score is the pair score C1 * C2, the
+the base model's AUC on the same trials.  Pooling compares scores of different fits, and a
+fold whose training trials hold no failure fits "everything succeeds" and scores its
+instance high, failures included; so the held-out scores are also judged **within each
+instance** (``same_instance``: the share of a held-out instance's (success, failure) pairs
+ranked right, over all instances' pairs), which compares scores of one fit only.  The headline score is the pair score C1 * C2, the
 key /propose ranks by; C1's and C2's own AUCs come with it.  Invalid trials count as
 failures (they failed).  Intervals are percentile bootstraps over the loop's trials (the
 difference to the base is paired: the same resampled trials).
@@ -214,6 +218,7 @@ def study_loop(loop: Loop, base, offline, config: StudyConfig, tick: Callable[[s
                 held_out[k][fold] = scores[k]
             tick(f"{loop.contacts}/{loop.task} {recipe.name} without {g}")
         result["recipes"][recipe.name] = {
+            "same_instance": same_instance_auc(held_out["score"], before["score"], labels, instances),
             "recipe": asdict(recipe),
             "in_sample": {k: auc_summary(in_sample[k], labels, before[k], rng, config.bootstrap) for k in SCORED},
             "held_out": {k: auc_summary(held_out[k], labels, before[k], rng, config.bootstrap) for k in SCORED},
@@ -224,6 +229,26 @@ def study_loop(loop: Loop, base, offline, config: StudyConfig, tick: Callable[[s
             },
         }
     return result
+
+
+def same_instance_auc(scores: np.ndarray, base: np.ndarray, labels: np.ndarray, instances: np.ndarray) -> dict:
+    """Over the (success, failure) pairs of the same instance: the share ``scores`` rank
+    right (ties half), the base's share, and how many pairs there are (None: no such pair)."""
+    right = right_base = 0.0
+    pairs = 0
+    for g in sorted(set(instances.tolist())):
+        ok, bad = (instances == g) & labels, (instances == g) & ~labels
+        right += _ranked_right(scores, ok, bad)
+        right_base += _ranked_right(base, ok, bad)
+        pairs += int(ok.sum()) * int(bad.sum())
+    if not pairs:
+        return {"auc": None, "base_auc": None, "pairs": 0}
+    return {"auc": right / pairs, "base_auc": right_base / pairs, "pairs": pairs}
+
+
+def _ranked_right(scores: np.ndarray, ok: np.ndarray, bad: np.ndarray) -> float:
+    diff = scores[ok][:, None] - scores[bad][None, :]
+    return float((diff > 0).sum() + 0.5 * (diff == 0).sum())
 
 
 def _mean(values: np.ndarray, mask: np.ndarray) -> float | None:
@@ -287,11 +312,15 @@ def pooled(results: list[dict]) -> dict:
         ins = [r["recipes"][name]["in_sample"]["score"] for r in results]
         held_d = [h["minus_base"] for h in held if "minus_base" in h]
         in_d = [h["minus_base"] for h in ins if "minus_base" in h]
+        same = [r["recipes"][name]["same_instance"] for r in results]
+        same_d = [x["auc"] - x["base_auc"] for x in same if x["auc"] is not None]
         out[name] = {
             "loops": len(held_d),
             "held_out_minus_base": float(np.mean(held_d)) if held_d else None,
             "in_sample_minus_base": float(np.mean(in_d)) if in_d else None,
             "held_out_above_base": sum(d > 0 for d in held_d),
+            "same_instance_minus_base": float(np.mean(same_d)) if same_d else None,
+            "same_instance_pairs": sum(x["pairs"] for x in same),
         }
     return out
 
@@ -310,7 +339,8 @@ def markdown(summary: dict) -> str:
         "",
         "Critics' AUC against the loop's outcomes (invalid = failure). `score` = C1 * C2 (the ranking key); "
         "held-out = leave-one-seen-instance-out, out-of-fold scores pooled; [95% bootstrap over trials]; "
-        "the difference to the base is paired.",
+        "the difference to the base is paired. same-instance = the held-out scores' share of right-ranked "
+        "(success, failure) pairs of one instance (scores of one fit), base's share in brackets, and the pairs.",
         "",
     ]
     for r in summary["loops"]:
@@ -321,26 +351,29 @@ def markdown(summary: dict) -> str:
             "",
             f"base: score {_fmt(r['base']['score'])}, C1 {_fmt(r['base']['c1'])}, C2 {_fmt(r['base']['c2'])}",
             "",
-            "| recipe | in-sample score | in-sample C1 / C2 | held-out score | held-out - base | held-out C1 / C2 |",
-            "|---|---|---|---|---|---|",
+            "| recipe | in-sample score | in-sample C1 / C2 | held-out score | held-out - base | held-out C1 / C2 "
+            "| same-instance (base) pairs |",
+            "|---|---|---|---|---|---|---|",
         ]
         for name, rec in r["recipes"].items():
             ins, held = rec["in_sample"], rec["held_out"]
             lines.append(
                 f"| {name} | {_fmt(ins['score'])} | {_auc(ins['c1'])} / {_auc(ins['c2'])} | {_fmt(held['score'])} "
-                f"| {_fmt(held['score'], 'minus_base')} | {_auc(held['c1'])} / {_auc(held['c2'])} |"
+                f"| {_fmt(held['score'], 'minus_base')} | {_auc(held['c1'])} / {_auc(held['c2'])} "
+                f"| {_same(rec['same_instance'])} |"
             )
         lines.append("")
     lines += [
         "## Pooled over loops (mean pair-score AUC minus the base's)",
         "",
-        "| recipe | loops | held-out - base | in-sample - base | loops held-out > base |",
-        "|---|---|---|---|---|",
+        "| recipe | loops | held-out - base | in-sample - base | loops held-out > base "
+        "| same-instance - base (pairs) |",
+        "|---|---|---|---|---|---|",
     ]
     for name, p in summary["pooled"].items():
         lines.append(
             f"| {name} | {p['loops']} | {_signed(p['held_out_minus_base'])} | {_signed(p['in_sample_minus_base'])} "
-            f"| {p['held_out_above_base']} |"
+            f"| {p['held_out_above_base']} | {_signed(p['same_instance_minus_base'])} ({p['same_instance_pairs']}) |"
         )
     if summary["skipped"]:
         lines += ["", "Left out: " + "; ".join(summary["skipped"])]
@@ -349,6 +382,10 @@ def markdown(summary: dict) -> str:
 
 def _auc(s: dict) -> str:
     return "n/a" if s.get("auc") is None else f"{s['auc']:.2f}"
+
+
+def _same(s: dict) -> str:
+    return "n/a (0)" if s["auc"] is None else f"{s['auc']:.2f} ({s['base_auc']:.2f}) {s['pairs']}"
 
 
 def _signed(x: float | None) -> str:

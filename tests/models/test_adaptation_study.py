@@ -84,6 +84,9 @@ def test_study_reports_in_sample_and_leave_one_instance_out(synthetic_dir, tmp_p
     held = np.array(loop["recipes"]["anchor-w1-s3-lr0.001"]["held_out_scores"]["score"])
     np.testing.assert_allclose(held[fold], expected, rtol=1e-5)
     assert not np.allclose(held, loop["base_scores"]["score"])  # the fits moved the scores
+    pairs = sum((r["success"] and not q["success"]) for r in rows for q in rows if r["instance_id"] == q["instance_id"])
+    same = loop["recipes"]["anchor-w1-s3-lr0.001"]["same_instance"]
+    assert same["pairs"] == pairs > 0 and 0 <= same["auc"] <= 1
 
 
 def test_study_refuses_loops_off_the_seen_instances_and_bad_grids(synthetic_dir, tmp_path):
