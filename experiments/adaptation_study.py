@@ -234,16 +234,20 @@ def study_loop(loop: Loop, base, offline, config: StudyConfig, tick: Callable[[s
 def same_instance_auc(scores: np.ndarray, base: np.ndarray, labels: np.ndarray, instances: np.ndarray) -> dict:
     """Over the (success, failure) pairs of the same instance: the share ``scores`` rank
     right (ties half), the base's share, and how many pairs there are (None: no such pair)."""
-    right = right_base = 0.0
-    pairs = 0
-    for g in sorted(set(instances.tolist())):
-        ok, bad = (instances == g) & labels, (instances == g) & ~labels
-        right += _ranked_right(scores, ok, bad)
-        right_base += _ranked_right(base, ok, bad)
-        pairs += int(ok.sum()) * int(bad.sum())
+    counts = instance_pairs(scores, base, labels, instances)
+    pairs = int(counts[:, 2].sum())
     if not pairs:
         return {"auc": None, "base_auc": None, "pairs": 0}
-    return {"auc": right / pairs, "base_auc": right_base / pairs, "pairs": pairs}
+    return {"auc": counts[:, 0].sum() / pairs, "base_auc": counts[:, 1].sum() / pairs, "pairs": pairs}
+
+
+def instance_pairs(scores: np.ndarray, base: np.ndarray, labels: np.ndarray, instances: np.ndarray) -> np.ndarray:
+    """Per instance: (pairs ``scores`` rank right, pairs ``base`` ranks right, pairs), ties half."""
+    rows = []
+    for g in sorted(set(instances.tolist())):
+        ok, bad = (instances == g) & labels, (instances == g) & ~labels
+        rows.append([_ranked_right(scores, ok, bad), _ranked_right(base, ok, bad), int(ok.sum()) * int(bad.sum())])
+    return np.array(rows, float).reshape(-1, 3)
 
 
 def _ranked_right(scores: np.ndarray, ok: np.ndarray, bad: np.ndarray) -> float:
@@ -296,33 +300,84 @@ def run_study(
             if "rehearsal" in config.regularisers:
                 offline[loop.task] = load_dataset(seed_dir / "data" / loop.task, loop.task)
         results.append(study_loop(loop, bases[loop.task], offline.get(loop.task), config, tick))
-        summary = {"seed_dir": str(seed_dir), "loops": results, "skipped": skipped, "pooled": pooled(results)}
+        summary = {
+            "seed_dir": str(seed_dir),
+            "loops": results,
+            "skipped": skipped,
+            "pooled": pooled(results, config.bootstrap, config.seed),
+        }
         (out / "results.json").write_text(json.dumps(summary))  # after each loop, so a long run shows progress
     (out / "table.md").write_text(markdown(summary))
     return summary
 
 
-def pooled(results: list[dict]) -> dict:
-    """Per recipe, the mean over loops (where defined) of the held-out and in-sample pair-score
-    AUC minus the base's, and on how many loops the held-out AUC beat the base."""
+def pooled(results: list[dict], n_boot: int = 1000, seed: int = 0) -> dict:
+    """Per recipe, over the loops: the mean held-out and in-sample pair-score AUC minus the
+    base's (where defined; the held-out one with a bootstrap interval that resamples trials
+    within each loop), on how many loops the held-out AUC beat the base, and the same-instance
+    share minus the base's over all loops' pairs (interval: resampled instances)."""
+    from models.ranking import roc_auc
+
+    rng = np.random.default_rng(seed)
     out = {}
-    names = list(results[0]["recipes"]) if results else []
-    for name in names:
-        held = [r["recipes"][name]["held_out"]["score"] for r in results]
-        ins = [r["recipes"][name]["in_sample"]["score"] for r in results]
-        held_d = [h["minus_base"] for h in held if "minus_base" in h]
-        in_d = [h["minus_base"] for h in ins if "minus_base" in h]
-        same = [r["recipes"][name]["same_instance"] for r in results]
-        same_d = [x["auc"] - x["base_auc"] for x in same if x["auc"] is not None]
-        out[name] = {
-            "loops": len(held_d),
-            "held_out_minus_base": float(np.mean(held_d)) if held_d else None,
-            "in_sample_minus_base": float(np.mean(in_d)) if in_d else None,
-            "held_out_above_base": sum(d > 0 for d in held_d),
-            "same_instance_minus_base": float(np.mean(same_d)) if same_d else None,
-            "same_instance_pairs": sum(x["pairs"] for x in same),
+    for name in list(results[0]["recipes"]) if results else []:
+        held_d = [r["recipes"][name]["held_out"]["score"].get("minus_base") for r in results]
+        in_d = [r["recipes"][name]["in_sample"]["score"].get("minus_base") for r in results]
+        defined = [r for r, d in zip(results, held_d, strict=True) if d is not None]
+        arrays = [
+            (
+                np.array(r["recipes"][name]["held_out_scores"]["score"]),
+                np.array(r["base_scores"]["score"]),
+                np.array(r["labels"], bool),
+            )
+            for r in defined
+        ]
+        boots = []
+        for _ in range(n_boot):
+            diffs = []
+            for held, base, labels in arrays:
+                i = rng.integers(len(labels), size=len(labels))
+                a, b = roc_auc(held[i], labels[i]), roc_auc(base[i], labels[i])
+                if a is not None and b is not None:
+                    diffs.append(a - b)
+            if diffs:
+                boots.append(np.mean(diffs))
+        clusters = np.concatenate(
+            [
+                instance_pairs(
+                    np.array(r["recipes"][name]["held_out_scores"]["score"]),
+                    np.array(r["base_scores"]["score"]),
+                    np.array(r["labels"], bool),
+                    np.array(r["instances"]),
+                )
+                for r in results
+            ]
+        )
+        clusters = clusters[clusters[:, 2] > 0]
+        held_values = [d for d in held_d if d is not None]
+        in_values = [d for d in in_d if d is not None]
+        entry = {
+            "loops": len(held_values),
+            "held_out_minus_base": float(np.mean(held_values)) if held_values else None,
+            "held_out_minus_base_ci": _percentiles(boots),
+            "in_sample_minus_base": float(np.mean(in_values)) if in_values else None,
+            "held_out_above_base": sum(d > 0 for d in held_values),
+            "same_instance_pairs": int(clusters[:, 2].sum()),
+            "same_instance_minus_base": None,
+            "same_instance_minus_base_ci": None,
         }
+        if len(clusters):
+            entry["same_instance_minus_base"] = float((clusters[:, 0] - clusters[:, 1]).sum() / clusters[:, 2].sum())
+            draws = rng.integers(len(clusters), size=(n_boot, len(clusters)))
+            entry["same_instance_minus_base_ci"] = _percentiles(
+                [(clusters[d, 0] - clusters[d, 1]).sum() / clusters[d, 2].sum() for d in draws]
+            )
+        out[name] = entry
     return out
+
+
+def _percentiles(values: list) -> list[float] | None:
+    return [float(np.percentile(values, 2.5)), float(np.percentile(values, 97.5))] if values else None
 
 
 def _fmt(s: dict, key: str = "auc") -> str:
@@ -366,14 +421,14 @@ def markdown(summary: dict) -> str:
     lines += [
         "## Pooled over loops (mean pair-score AUC minus the base's)",
         "",
-        "| recipe | loops | held-out - base | in-sample - base | loops held-out > base "
-        "| same-instance - base (pairs) |",
+        "| recipe | loops | held-out - base [95%] | in-sample - base | loops held-out > base "
+        "| same-instance - base [95%] (pairs) |",
         "|---|---|---|---|---|---|",
     ]
     for name, p in summary["pooled"].items():
         lines.append(
-            f"| {name} | {p['loops']} | {_signed(p['held_out_minus_base'])} | {_signed(p['in_sample_minus_base'])} "
-            f"| {p['held_out_above_base']} | {_signed(p['same_instance_minus_base'])} ({p['same_instance_pairs']}) |"
+            f"| {name} | {p['loops']} | {_interval(p, 'held_out_minus_base')} | {_signed(p['in_sample_minus_base'])} "
+            f"| {p['held_out_above_base']} | {_interval(p, 'same_instance_minus_base')} ({p['same_instance_pairs']}) |"
         )
     if summary["skipped"]:
         lines += ["", "Left out: " + "; ".join(summary["skipped"])]
@@ -386,6 +441,11 @@ def _auc(s: dict) -> str:
 
 def _same(s: dict) -> str:
     return "n/a (0)" if s["auc"] is None else f"{s['auc']:.2f} ({s['base_auc']:.2f}) {s['pairs']}"
+
+
+def _interval(p: dict, key: str) -> str:
+    ci = p.get(f"{key}_ci")
+    return _signed(p[key]) + ("" if ci is None else f" [{ci[0]:+.2f}, {ci[1]:+.2f}]")
 
 
 def _signed(x: float | None) -> str:
