@@ -19,12 +19,13 @@ What the recipe does, and why:
   critic that everything succeeds, and the ranking it was trained for is lost (measured:
   94 -> 68% on capping after 1-20 successes).
 - ``rehearsal`` (optional, beside any regulariser): offline training trials of the same
-  task join every step, ``rehearsal_batch`` of them drawn from a seeded pool, weighted by
+  task join every step, ``rehearsal_batch`` of them drawn from a seeded pool (the trials of
+  ``REHEARSAL_OBSERVATIONS`` observations: one backbone pass each), weighted by
   ``rehearsal_weight``: C2 learns their outcomes, C1 the completion target it was trained
   on (``models.training.completion_target``, computed once with the base networks: their
   second hand was random, so the pair outcome does not say how well M2 completes u1; the
-  outcome for M-Where2Act, as in its training), the proposals their successes.  It holds the networks to the task they were trained for on
-  training inputs rather than on the loop's own.
+  outcome for M-Where2Act, as in its training), the proposals their successes.  It holds
+  the networks to the task they were trained for on training inputs, not the loop's own.
 """
 
 from __future__ import annotations
@@ -47,6 +48,7 @@ from models.training import TrainConfig, completion_target
 ANCHOR_SAMPLES = 16  # base-proposal orientations per trial and gripper that anchor the critics
 PUSH_SAMPLES = 8  # proposal samples per failed trial and gripper that are pushed away from it
 REHEARSAL_OBSERVATIONS = 16  # offline observations whose trials, encoded once, each rehearsal batch is drawn from
+_PER_TRIAL = ("rows", "p1", "p2", "r1", "r2", "success", "f1", "f2", "ctx1", "ctx2")  # Encoded's per-trial fields
 
 
 def finetune(
@@ -160,11 +162,7 @@ def _rehearsal_loss(model: PerceptionModel, pool: _RehearsalPool, batch: int, ge
     """The offline losses (C2 on outcomes, C1 on its completion target, A1 and A2 on the
     successes) on ``batch`` trials of the pool."""
     idx = torch.randint(len(pool.c1_target), (batch,), generator=gen).to(pool.c1_target.device)
-    e = pool.trials
-    e = dataclasses.replace(
-        e, rows=e.rows[idx], p1=e.p1[idx], p2=e.p2[idx], r1=e.r1[idx], r2=e.r2[idx], success=e.success[idx],
-        f1=e.f1[idx], f2=e.f2[idx], ctx1=e.ctx1[idx], ctx2=e.ctx2[idx],
-    )  # fmt: skip
+    e = dataclasses.replace(pool.trials, **{k: getattr(pool.trials, k)[idx] for k in _PER_TRIAL})
     m1, m2 = model.m1, model.m2
     ctx1, ctx2 = _contexts(model, e)
     loss = critic_loss(m2.score_logit(ctx2, e.r2), e.success, pool.c2_weight[idx])
