@@ -20,6 +20,7 @@ def test_seed_config_drives_every_stage_and_the_loop():
     assert replicate.collect == config.collect and replicate.train == config.train
 
 
+@pytest.mark.subprocess  # git, for the run folder's provenance.jsonl
 def test_two_seeds_pool_their_episodes_and_keep_each_seeds_rate(tmp_path):
     path = tmp_path / "replicated.json"
     path.write_text(
