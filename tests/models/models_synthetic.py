@@ -150,3 +150,10 @@ def write_synthetic_dataset(
     (root / "observations.jsonl").write_text("".join(json.dumps(r) + "\n" for r in obs_lines))
     (root / "interactions.jsonl").write_text("".join(json.dumps(r) + "\n" for r in trial_lines))
     return root
+
+
+def tiny_train_args(data: Path, out: Path, *extra: str, epochs: int = 2, threads: int = 1) -> list[str]:
+    """``biadapt train``'s arguments for a seconds-long training on a synthetic dataset."""
+    steps = ["--c1-steps", "3", "--affordance-steps", "2", "--eval-every", "2", "--n-points", "512"]
+    return ["train", "--task", "opening", "--data", str(data), "--out", str(out), "--epochs", str(epochs), *steps,
+            "--threads", str(threads), *extra]  # fmt: skip

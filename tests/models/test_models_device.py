@@ -15,7 +15,7 @@ from models.device import check_amp, resolve_device
 from models.networks import PerceptionModel
 from models.training import TrainConfig, train
 
-from models_synthetic import small_config
+from models_synthetic import small_config, tiny_train_args
 
 HAS_CUDA = torch.cuda.is_available()
 TINY = TrainConfig(epochs=1, c1_steps=2, affordance_steps=2, eval_every=2, seed=0)
@@ -26,31 +26,6 @@ def _cli():
     app.add_typer(bench, name="bench")
     register(app, bench)
     return app
-
-
-def _train_args(synthetic_dir, out, *extra):
-    return [
-        "train",
-        "--task",
-        "opening",
-        "--data",
-        str(synthetic_dir),
-        "--out",
-        str(out),
-        "--epochs",
-        "1",
-        "--c1-steps",
-        "2",
-        "--affordance-steps",
-        "2",
-        "--eval-every",
-        "2",
-        "--n-points",
-        "512",
-        "--threads",
-        "1",
-        *extra,
-    ]
 
 
 def test_device_names_resolve_and_bad_ones_are_refused():
@@ -69,13 +44,15 @@ def test_device_names_resolve_and_bad_ones_are_refused():
 
 def test_train_command_on_cpu_records_its_device_and_refuses_what_it_cannot_do(synthetic_dir, tmp_path):
     app = _cli()
-    res = CliRunner().invoke(app, _train_args(synthetic_dir, tmp_path / "cpu", "--device", "cpu"))
+    res = CliRunner().invoke(app, tiny_train_args(synthetic_dir, tmp_path / "cpu", "--device", "cpu", epochs=1))
     assert res.exit_code == 0, res.output
     assert json.loads((tmp_path / "cpu" / "meta.json").read_text())["trained_on"] == {"device": "cpu", "amp": False}
-    res = CliRunner().invoke(app, _train_args(synthetic_dir, tmp_path / "amp", "--device", "cpu", "--amp"))
+    res = CliRunner().invoke(
+        app, tiny_train_args(synthetic_dir, tmp_path / "amp", "--device", "cpu", "--amp", epochs=1)
+    )
     assert res.exit_code == 2 and "needs a CUDA device" in res.output and not (tmp_path / "amp").exists()
     if not HAS_CUDA:
-        res = CliRunner().invoke(app, _train_args(synthetic_dir, tmp_path / "cuda", "--device", "cuda"))
+        res = CliRunner().invoke(app, tiny_train_args(synthetic_dir, tmp_path / "cuda", "--device", "cuda", epochs=1))
         assert res.exit_code == 2 and "torch sees no CUDA device" in res.output and not (tmp_path / "cuda").exists()
 
 

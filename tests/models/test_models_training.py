@@ -16,6 +16,8 @@ from models.cli import register
 from models.ranking import ranking_metrics
 from models.training import TrainConfig, epoch_batches, evaluate, held_out_split, m2_step
 
+from models_synthetic import tiny_train_args
+
 
 def test_networks_overfit_small_dataset(overfit_model):
     model, history, data = overfit_model
@@ -68,32 +70,9 @@ def test_train_command_writes_checkpoint_and_curves(synthetic_dir, tmp_path, var
     out = tmp_path / "ckpt"
     res = CliRunner().invoke(
         app,
-        [
-            "train",
-            "--task",
-            "opening",
-            "--data",
-            str(synthetic_dir),
-            "--out",
-            str(out),
-            "--variant",
-            variant,
-            "--epochs",
-            "2",
-            "--c1-steps",
-            "3",
-            "--affordance-steps",
-            "2",
-            "--eval-every",
-            "2",
-            "--n-points",
-            "512",
-            "--threads",
-            "1",
-            "--json",
-            "--progress-file",
-            str(tmp_path / "progress.json"),
-        ],
+        tiny_train_args(
+            synthetic_dir, out, "--variant", variant, "--json", "--progress-file", str(tmp_path / "progress.json")
+        ),
     )
     assert res.exit_code == 0, res.output
     assert json.loads((tmp_path / "progress.json").read_text()) == {"phase": "affordance", "step": 2, "steps": 2}
@@ -146,19 +125,7 @@ def test_openmps_wait_policy_changes_no_weight(synthetic_dir, tmp_path):
     trained = {}
     for policy in ("ACTIVE", "PASSIVE"):
         out = tmp_path / policy
-        args = ["train", "--task", "opening", "--data", str(synthetic_dir), "--out", str(out), "--epochs", "2"]
-        args += [
-            "--c1-steps",
-            "3",
-            "--affordance-steps",
-            "2",
-            "--eval-every",
-            "2",
-            "--n-points",
-            "512",
-            "--threads",
-            "2",
-        ]
+        args = tiny_train_args(synthetic_dir, out, threads=2)
         env = {**os.environ, "OMP_WAIT_POLICY": policy}
         done = subprocess.run([sys.executable, "-m", "biadapt.cli", *args], env=env, capture_output=True, timeout=600)
         assert done.returncode == 0, done.stdout[-2000:]
