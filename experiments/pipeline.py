@@ -56,6 +56,14 @@ class EpisodeLog:
         append_json_lines(self.path, [row])
 
 
+def _wait(child: subprocess.Popen, timeout: float | None) -> int | None:
+    """The child's exit status, or None if it still runs after ``timeout`` seconds."""
+    try:
+        return child.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return None
+
+
 # ------------------------------------------------------------------------------ the run
 def _repo_path(path: str) -> Path:
     """A config's path: absolute, or relative to the repository root."""
@@ -206,14 +214,10 @@ class Experiment:
             command += ["--progress-file", str(state_path)]
         with log_path.open("w") as out:
             child = subprocess.Popen(command, stdout=out, stderr=subprocess.STDOUT, text=True)
-            while True:
-                try:
-                    returncode = child.wait(timeout=PROGRESS_POLL_S)
-                    break
-                except subprocess.TimeoutExpired:
-                    state = read_progress(state_path) if progress is not None else None
-                    if state is not None and progress is not None:
-                        progress(state)
+            while (returncode := _wait(child, PROGRESS_POLL_S if progress else None)) is None:
+                state = read_progress(state_path)
+                if state is not None and progress is not None:
+                    progress(state)
         state_path.unlink(missing_ok=True)
         if returncode != 0:
             tail = log_path.read_text()[-3000:]
