@@ -12,11 +12,11 @@ from __future__ import annotations
 
 import logging
 import threading
-from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from biadapt.lru import Lru
 from service import modelapi
 from service.batching import FeatureBatcher
 from service.errors import ApiError, unavailable
@@ -24,8 +24,6 @@ from service.settings import ServiceSettings
 from service.store import VersionStore
 
 log = logging.getLogger("biadapt.service")
-
-NAMED_VERSIONS_KEPT = 4  # inactive versions that requests named, kept loaded (least recently used leaves first)
 
 
 def load_model(path, what: str, field: str, device: str = "cpu") -> Any:
@@ -89,10 +87,10 @@ class Engine:
         self._supporting: dict[str, Any] = {}
         self._supporting_lock = threading.Lock()
         self._extended: dict[tuple[str, str], Any] = {}  # (task, version) -> supporting set + the version's sources
-        self._named: OrderedDict[tuple[str, float], Loaded] = (
-            OrderedDict()
+        self._named: Lru[tuple[str, float], Loaded] = Lru(
+            settings.versions_kept
         )  # (name, created) -> a named, inactive version
-        self._named_lock = threading.Lock()
+        self.map_answers: Lru[tuple, Any] = Lru(settings.map_answers_kept)  # see service.inference.map_contacts
         self.start_problems: list[str] = []  # what start() skipped, shown by /readyz
         self.device: str | None = None  # where the networks run, resolved by start()
         self.batcher = (
@@ -161,18 +159,9 @@ class Engine:
     def _named_version(self, name: str, field: str) -> Loaded:
         try:
             key = (name, self.store.get(name).created)  # a deleted and re-imported name is loaded again
-            with self._named_lock:
-                if key in self._named:
-                    self._named.move_to_end(key)
-                    return self._named[key]
-            loaded = self._load(name)
+            return self._named.get_or_compute(key, lambda: self._load(name))
         except ApiError as err:  # the store's errors are about "name"; here the field is the request's
             raise ApiError(err.status, f"{field}: {err.message}", field) from None
-        with self._named_lock:
-            self._named[key] = loaded
-            while len(self._named) > NAMED_VERSIONS_KEPT:
-                self._named.popitem(last=False)
-        return loaded
 
     # -- changing the active version
     def _load(self, name: str) -> Loaded:
@@ -209,7 +198,7 @@ class Engine:
         with self._supporting_lock:
             key = (task, loaded.name)
             if key not in self._extended:
-                kept = set(self.active().values()) | {name for name, _ in self._named}
+                kept = set(self.active().values()) | {name for name, _ in self._named.keys()}
                 for stale in [
                     k for k in self._extended if k[1] not in kept
                 ]:  # versions no longer active or named lately

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import hashlib
+
 import numpy as np
 
 from biadapt.observation import Observation, backproject
@@ -128,6 +130,15 @@ def explicit_sources(sources: list[schemas.ExplicitSource], field: str, object_m
     return out
 
 
+def _map_key(req: schemas.MapRequest, sources) -> tuple:
+    """What a /map answer is a function of: the request (its target, settings and any explicit
+    sources) and, without explicit sources, the very supporting-set object mapped from (the
+    key holds it, so no later object can take its identity).  The version named is not part
+    of it: versions that add no sources map from the same supporting set, and get one answer."""
+    digest = hashlib.sha256(req.model_dump_json(exclude={"version"}).encode()).hexdigest()
+    return digest, sources if req.sources is None else None
+
+
 def map_contacts(engine: Engine, req: schemas.MapRequest) -> schemas.MapResponse:
     task = validation.task_name(req.task)
     target, built = target_observation(req)
@@ -141,17 +152,20 @@ def map_contacts(engine: Engine, req: schemas.MapRequest) -> schemas.MapResponse
         explicit_sources(req.sources, "sources") if req.sources is not None else engine.sources_for(task, answering)
     )
     fn, spread = modelapi.resolve("map_contacts"), modelapi.resolve("candidate_spread")
-    pairs = _call_model(
-        fn,
-        engine.backbone,
-        target,
-        sources,
-        task=task,
-        k=req.k,
-        distinct_by=req.distinct_by,
-        nms_radius=req.nms_radius,
-        perturbations=req.perturbations,
-        seed=req.seed,
+    pairs = engine.map_answers.get_or_compute(
+        _map_key(req, sources),
+        lambda: _call_model(
+            fn,
+            engine.backbone,
+            target,
+            sources,
+            task=task,
+            k=req.k,
+            distinct_by=req.distinct_by,
+            nms_radius=req.nms_radius,
+            perturbations=req.perturbations,
+            seed=req.seed,
+        ),
     )
     return schemas.MapResponse(
         version=None if answering is None else answering.name,

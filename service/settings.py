@@ -42,6 +42,16 @@ class ServiceSettings(BaseSettings):
     )
     adapt_threads: int = Field(default=1, ge=1, description="torch threads of each worker process")
     jobs_kept: int = Field(default=200, ge=1, description="finished jobs remembered for GET /adapt/{id}")
+    versions_kept: int = Field(
+        default=32,
+        ge=0,
+        description="inactive versions that requests named, kept loaded (least recently used leaves first); an evaluation that names every version of a task in turn reloads each one when they do not all fit",
+    )
+    map_answers_kept: int = Field(
+        default=256,
+        ge=0,
+        description="/map answers remembered (least recently used leaves first): the same observation, settings and sources are answered without mapping again; 0 maps every request",
+    )
     torch_threads: int | None = Field(
         default=None, ge=1, description="torch.set_num_threads at start (unset: torch's default)"
     )

@@ -20,9 +20,10 @@ from __future__ import annotations
 
 import copy
 import hashlib
-from collections import OrderedDict
 from collections.abc import Callable
 from typing import TYPE_CHECKING
+
+from biadapt.lru import Lru
 
 if TYPE_CHECKING:
     from biadapt.observation import Observation
@@ -48,19 +49,18 @@ class ObservationCache:
         if max_entries < 1:
             raise ValueError(f"an observation cache holds at least one entry, not {max_entries}")
         self.max_entries = max_entries
-        self._entries: OrderedDict[str, Observation] = OrderedDict()
+        self._entries: Lru[str, Observation] = Lru(max_entries)
         self.renders = 0
         self.reuses = 0
 
     def get(self, key: str, render: Callable[[], Observation]) -> Observation:
         """The observation under ``key``, rendered by ``render`` on a miss; always a copy, so a
         caller that edits its observation cannot change the next episode's."""
-        if key in self._entries:
-            self._entries.move_to_end(key)
-            self.reuses += 1
-        else:
-            self._entries[key] = render()
+        kept = self._entries.get(key)
+        if kept is None:
+            kept = render()
+            self._entries.put(key, kept)
             self.renders += 1
-            if len(self._entries) > self.max_entries:
-                self._entries.popitem(last=False)
-        return copy.deepcopy(self._entries[key])
+        else:
+            self.reuses += 1
+        return copy.deepcopy(kept)
