@@ -1,8 +1,8 @@
 """The paper's experiments end to end: assets, collection, training, supporting sets,
 few-shot adaptation, evaluation, then tables and figures, all under one run folder.
 
-Each stage leaves its outputs and a done-marker (``<run>/stages/<stage>.done``), so a rerun
-skips finished stages; evaluation episodes are appended to one JSONL per cell as each start
+Each stage leaves its outputs and a done-marker (``<run>/stages/<stage>.done``, timed over
+all its attempts: ``experiments.stage_clock``), so a rerun skips finished stages; evaluation episodes are appended to one JSONL per cell as each start
 state's episodes end, so a killed run loses only the states in flight (one per worker).
 Training and supporting sets run as ``biadapt`` subprocesses: this process never imports
 torch, and reaches the models through one local server and the client.
@@ -17,7 +17,6 @@ import os
 import subprocess
 import sys
 import tempfile
-import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -27,6 +26,7 @@ from experiments.adaptation import InteractionLog, adapt_version, adapted_name, 
 from experiments.cells import Cell, adaptations_needed, planned_cells, version_for
 from experiments.config import ExperimentConfig, check_run_config, claim_run_dir
 from experiments.provenance import record_run_start
+from experiments.stage_clock import StageClock
 from sim_harness.jsonl import append_json_lines, read_json_lines
 from sim_harness.methods import METHODS, OURS
 from sim_harness.pool import Backend, engine_session, make_pool
@@ -99,11 +99,11 @@ class Experiment:
         if self._marker(stage).exists():
             stderr.print(f"[dim]{stage}: done before, skipped[/]")
             return
-        started = time.perf_counter()
-        fn()
-        self.timings[stage] = time.perf_counter() - started
-        self._marker(stage).parent.mkdir(parents=True, exist_ok=True)
-        self._marker(stage).write_text(json.dumps({"seconds": self.timings[stage], "finished": time.time()}))
+        with StageClock(self._marker(stage).parent, stage) as clock:
+            fn()
+        marker = clock.marker()
+        self.timings[stage] = marker["seconds_all_attempts"]
+        self._marker(stage).write_text(json.dumps(marker))
 
     def run(self, stop_after: str | None = None) -> dict | None:
         """All stages and the report; with ``stop_after`` (one of ``STAGES``), only the stages

@@ -1,7 +1,8 @@
 """Copies what a finished experiment seed measured into a folder that can be committed:
 its report (``results/``), every episode, each adaptation loop's interactions (both as
 ``*.jsonl.gz``, which their readers open as they open a live run's ``*.jsonl``:
-``sim_harness.jsonl``), the stage times, and ``checkpoints.json`` (each base checkpoint's
+``sim_harness.jsonl``), the stage times (``timings.json``: seconds over all attempts;
+``stages.json``: each stage's done-marker, cut attempts included), and ``checkpoints.json`` (each base checkpoint's
 held-out AUCs and each adapted version's critics on its loop's interactions, before and
 after).  The weights, images and bundles stay in the run folder (hundreds of MB):
 
@@ -56,8 +57,11 @@ def main(
         if (loop.parent / "summary.json").exists():
             shutil.copy2(loop.parent / "summary.json", target / "summary.json")
     # each stage's own marker: a run resumed in another process rewrites timings.json with its stages only
-    timings = {m.stem: json.loads(m.read_text())["seconds"] for m in sorted((run / "stages").glob("*.done"))}
+    markers = {m.stem: json.loads(m.read_text()) for m in sorted((run / "stages").glob("*.done"))}
+    # over all attempts where the marker counts cut ones (experiments.stage_clock), else the last attempt's
+    timings = {stage: m.get("seconds_all_attempts", m["seconds"]) for stage, m in markers.items()}
     (out / "timings.json").write_text(json.dumps(timings, indent=1))
+    (out / "stages.json").write_text(json.dumps(markers, indent=1))  # each attempt, cut ones included
     (out / "checkpoints.json").write_text(json.dumps(checkpoint_records(run), indent=1))
     typer.echo(f"{run} -> {out}")
 
