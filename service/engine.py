@@ -25,6 +25,10 @@ from service.store import VersionStore
 
 log = logging.getLogger("biadapt.service")
 
+# Targets whose correspondence description is kept (service.inference.map_contacts): an
+# evaluation maps one start state at a time per worker, for every version in turn.
+DESCRIPTIONS_KEPT = 8
+
 
 def load_model(path, what: str, field: str, device: str = "cpu") -> Any:
     """``load_checkpoint`` on ``path``, onto ``device``; a failure is a 422 saying what is wrong
@@ -91,6 +95,7 @@ class Engine:
             settings.versions_kept
         )  # (name, created) -> a named, inactive version
         self.map_answers: Lru[tuple, Any] = Lru(settings.map_answers_kept)  # see service.inference.map_contacts
+        self.descriptions: Lru[str, Any] = Lru(DESCRIPTIONS_KEPT)
         self.start_problems: list[str] = []  # what start() skipped, shown by /readyz
         self.device: str | None = None  # where the networks run, resolved by start()
         self.batcher = (

@@ -6,6 +6,7 @@ import hashlib
 
 import numpy as np
 
+from biadapt.digest import digest
 from biadapt.observation import Observation, backproject
 from biadapt.rotations import matrix_to_quat
 from contract import schemas
@@ -139,6 +140,14 @@ def _map_key(req: schemas.MapRequest, sources) -> tuple:
     return digest, sources if req.sources is None else None
 
 
+def _described(engine: Engine, target: Observation):
+    """The target's correspondence description, kept for the next request on the same image
+    (versions that add sources map the same target from different supporting sets)."""
+    key = digest(target.rgb, target.depth, target.intrinsics, target.mask, engine.backbone_label)
+    describe = modelapi.resolve("describe_target")
+    return engine.descriptions.get_or_compute(key, lambda: _call_model(describe, engine.backbone, target))
+
+
 def map_contacts(engine: Engine, req: schemas.MapRequest) -> schemas.MapResponse:
     task = validation.task_name(req.task)
     target, built = target_observation(req)
@@ -165,6 +174,7 @@ def map_contacts(engine: Engine, req: schemas.MapRequest) -> schemas.MapResponse
             nms_radius=req.nms_radius,
             perturbations=req.perturbations,
             seed=req.seed,
+            described=_described(engine, target),
         ),
     )
     return schemas.MapResponse(

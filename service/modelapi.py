@@ -19,6 +19,7 @@ LOCATIONS = {
     "Interaction": "models.data",
     "get_backbone": "models.correspondence",
     "map_contacts": "models.correspondence",
+    "describe_target": "models.correspondence",
     "candidate_spread": "models.correspondence",
     "Source": "models.correspondence",
     "SupportingSet": "models.correspondence",

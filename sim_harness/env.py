@@ -18,13 +18,14 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from biadapt.digest import digest
 from biadapt.observation import BASE_PART, MOVING_PART, Observation
 from biadapt.tasks import get_task
 from sim_harness import HARNESS_VERSION
 from sim_harness.assets import ObjectAsset, load_instance
 from sim_harness.camera import CameraConfig, CameraPlacement, RGBDCamera, keypoint_pixels
 from sim_harness.depth_noise import DepthNoise
-from sim_harness.observation_cache import ObservationCache, observation_key
+from sim_harness.observation_cache import ObservationCache
 from sim_harness.primitive import GripperAction, PrimitiveConfig, TrialOutcome, run_primitive, steps_per_240hz_step
 from sim_harness.scene import PhysicsConfig, SimScene
 from sim_harness.tasks import get_sim_task
@@ -198,7 +199,7 @@ class BimanualEnv:
             return self._observe(rng, seed)
         _, asset, task = self._loaded()
         assert self._start_state is not None and self.placement is not None  # set by reset before this
-        key = observation_key(
+        key = digest(
             str(HARNESS_VERSION),
             task,
             asset.to_json(),

@@ -19,7 +19,6 @@ cannot change under it.
 from __future__ import annotations
 
 import copy
-import hashlib
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
@@ -29,16 +28,6 @@ if TYPE_CHECKING:
     from biadapt.observation import Observation
 
 MAX_OBSERVATIONS = 8  # about 3 MB each at 448 x 448; the pipeline needs one (a state's episodes run back to back)
-
-
-def observation_key(*parts: bytes | str) -> str:
-    """A digest of the parts, each length-prefixed (so no two part lists collide by concatenation)."""
-    digest = hashlib.sha256()
-    for part in parts:
-        data = part.encode() if isinstance(part, str) else part
-        digest.update(len(data).to_bytes(8, "little"))
-        digest.update(data)
-    return digest.hexdigest()
 
 
 class ObservationCache:

@@ -145,10 +145,12 @@ def map_contacts(
     perturbations: int = 0,
     perturb_radius: float = 0.03,
     seed: int = 0,
+    described: Description | None = None,
 ) -> list[CandidatePair]:
     """Up to ``k`` distinct mapped pairs on ``target``, best retrieved source first, each
     followed by its ``perturbations`` local variants (seeded by ``seed``); see the module
-    docstring for what distinct means."""
+    docstring for what distinct means.  ``described``: the target's ``describe_target``, if
+    the caller already has it (the server keeps those of recent targets)."""
     if distinct_by not in DISTINCT_BY:
         raise ValueError(f"distinct_by must be one of {', '.join(DISTINCT_BY)}, got {distinct_by!r}")
     if k < 1 or perturbations < 0 or nms_radius < 0 or perturb_radius <= 0:
@@ -166,7 +168,7 @@ def map_contacts(
     ]
     rng = np.random.default_rng(seed)
     kept: list[tuple[MatchResult, CandidatePair]] = []
-    for members in _groups_in_retrieval_order(backbone, target, feats, group):
+    for members in _groups_in_retrieval_order(backbone, target, feats, group, described):
         best = max(members, key=lambda m: float(m.scores.mean()))
         pair = _pair(target, best, src_list[best.source_index].source_id, backbone.label)
         xyz = np.stack([pair.p1, pair.p2])
@@ -182,13 +184,15 @@ def map_contacts(
     return out
 
 
-def _groups_in_retrieval_order(backbone: Backbone, target: Observation, feats: SourceFeatures, group: list[str]):
+def _groups_in_retrieval_order(
+    backbone: Backbone, target: Observation, feats: SourceFeatures, group: list[str], described: Description | None
+):
     """The matches of each group's sources, one list per group, as each group completes
     while walking down the retrieval order (sources of one image tie on retrieval, so image
     groups come out in retrieval order); later sources are not matched until needed."""
     pending: dict[str, list[MatchResult]] = {}
     size = Counter(group)
-    for m in iter_matches(backbone, target, feats):  # a group is complete once all its sources are
+    for m in iter_matches(backbone, target, feats, described):  # a group is complete once all its sources are
         key = group[m.source_index]
         pending.setdefault(key, []).append(m)
         if len(pending[key]) == size[key]:

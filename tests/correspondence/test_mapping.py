@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from biadapt.observation import Observation
-from models.correspondence import Source, get_backbone, map_contacts
+from models.correspondence import Source, describe_target, get_backbone, map_contacts
 from models.correspondence.mapping import match_sources, pixel_to_point
 from models.correspondence.supporting_set import compute_source_features
 from models.correspondence.synthetic import (
@@ -102,6 +102,24 @@ def test_candidate_pairs_snap_to_the_cloud_and_name_the_backbone():
         assert -1.0 <= p.similarity2 <= 1.0 + 1e-6
         tk = tgt.meta["keypoints_px"]
         assert np.linalg.norm(p.uv1 - tk["base_tip"]) < 15 and np.linalg.norm(p.uv2 - tk["moving_tip"]) < 15
+
+
+def test_a_given_description_maps_as_the_computed_one():
+    src = synthetic_observation("syn-scissors", angle=0.3)
+    tgt = synthetic_observation("syn-pliers", angle=0.1, opening=0.5, seed=4)
+    pixels = np.array([[200, 210], [230, 240], [260, 220]])
+    sources = _pixel_sources(src, pixels)
+    bb = get_backbone("geometric")
+    computed = map_contacts(bb, tgt, sources, k=3, nms_radius=0.0, perturbations=1, seed=2)
+    given = map_contacts(
+        bb, tgt, sources, k=3, nms_radius=0.0, perturbations=1, seed=2, described=describe_target(bb, tgt)
+    )
+    assert [(tuple(p.uv1), tuple(p.uv2), p.similarity1, p.source_id) for p in given] == [
+        (tuple(p.uv1), tuple(p.uv2), p.similarity1, p.source_id) for p in computed
+    ]
+    other = describe_target(bb, synthetic_observation("syn-scissors", angle=1.2, seed=9))
+    moved = map_contacts(bb, tgt, sources, k=3, nms_radius=0.0, perturbations=1, seed=2, described=other)
+    assert [tuple(p.uv1) for p in moved] != [tuple(p.uv1) for p in computed], "the description is what is matched"
 
 
 def test_empty_target_mask_is_a_clear_error():

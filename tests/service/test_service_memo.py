@@ -1,5 +1,6 @@
-"""What the server remembers: named versions and /map answers, least recently used first out,
-and a remembered /map answer only for a request that would be mapped the same way."""
+"""What the server remembers: named versions, /map answers and targets' descriptions, least
+recently used first out, and a remembered /map answer only for a request that would be
+mapped the same way."""
 
 import numpy as np
 import pytest
@@ -35,9 +36,9 @@ def _pairs(result):
 
 
 def test_map_answers_are_remembered_per_request_and_sources(client, server):
-    answers = server.app.state.engine.map_answers
+    answers, descriptions = server.app.state.engine.map_answers, server.app.state.engine.descriptions
     target = observation("syn-pliers", seed=21, angle=0.3)
-    before = len(answers)
+    before, described_before = len(answers), len(descriptions)
     first = client.map_observation(target, TASK, k=2, seed=5)
     again = client.map_observation(target, TASK, k=2, seed=5)
     other_version = client.map_observation(target, TASK, k=2, seed=5, version="v2")
@@ -49,3 +50,4 @@ def test_map_answers_are_remembered_per_request_and_sources(client, server):
     client.map_observation(target, TASK, k=2, seed=6)
     client.map_observation(target, TASK, k=1, seed=5)
     assert len(answers) == before + 3, "another seed or k is mapped anew"
+    assert len(descriptions) == described_before + 1, "... from the target's one description"
