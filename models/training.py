@@ -224,7 +224,8 @@ def run_phase(
     ``steps`` optimizer steps (validated every ``cfg.eval_every``), stopping after
     ``cfg.patience`` validations without a better ``selection_score``; the model ends at its
     best validated state (``better``).  ``caches`` (train, val) stand in for a frozen backbone.
-    ``amp``: bf16 autocast of the forward passes (CUDA only).  Returns one history row per validation."""
+    ``amp``: bf16 autocast of the forward passes (CUDA only).  Returns one history row per
+    validation (``seconds``: the phase's wall time up to the end of that validation)."""
     if (epochs is None) == (steps is None):
         raise ValueError("give a phase either epochs or steps")
     params = set_trainable(model, modules)
@@ -241,6 +242,7 @@ def run_phase(
     done, epoch, finished = 0, 0, False
     sums: defaultdict[str, float]
     t0, total, seen, sums = time.perf_counter(), 0.0, 0, defaultdict(float)
+    started = t0
     while not finished:
         model.train(train_backbone)
         batches = epoch_batches(train, cfg, rng, balanced=True)
@@ -272,6 +274,7 @@ def run_phase(
                         validate(model, step, val if len(val) else train, cfg, val_cache if len(val) else train_cache)
                     )
                 row["selection"] = selection_score(row, select)
+                row["seconds"] = time.perf_counter() - started  # the phase so far, validations included
                 history.append(row)
                 if better(row, best):
                     best, bad = row, 0

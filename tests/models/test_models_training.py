@@ -26,6 +26,9 @@ def test_networks_overfit_small_dataset(overfit_model):
     assert stats["val_a1_geo_deg"] < 10 and stats["val_a2_geo_deg"] < 10, stats
     phases = [r["phase"] for r in history]
     assert phases.index("m2") < phases.index("c1") < phases.index("affordance")  # reversed dataflow order
+    for phase in dict.fromkeys(phases):  # each phase's wall time, rising to its end
+        seconds = [r["seconds"] for r in history if r["phase"] == phase]
+        assert seconds[0] > 0 and seconds == sorted(seconds), (phase, seconds)
 
 
 def test_c1_tracks_how_well_m2_completes(overfit_model):
