@@ -8,6 +8,7 @@ has no SAPIEN) simply contributes no commands.
 from __future__ import annotations
 
 import importlib
+import signal
 import sys
 
 from biadapt.openmp import prefer_passive_waiting
@@ -46,8 +47,16 @@ def build_app():
     return app
 
 
+def exit_on_sigterm() -> None:
+    """``kill`` (SIGTERM) ends a command as Ctrl-C does, through its ``finally`` blocks and
+    context managers, so an experiment's server and worker processes stop with it instead
+    of living on as orphans (Python's default for SIGTERM skips all cleanup)."""
+    signal.signal(signal.SIGTERM, lambda signum, frame: sys.exit(128 + signum))
+
+
 def main() -> None:
     prefer_passive_waiting()  # before any command imports torch
+    exit_on_sigterm()
     app = build_app()
     app()
 

@@ -29,7 +29,7 @@ from experiments.provenance import record_run_start
 from experiments.stage_clock import StageClock
 from sim_harness.jsonl import append_json_lines, read_json_lines
 from sim_harness.methods import METHODS, OURS
-from sim_harness.pool import Backend, engine_session, make_pool
+from sim_harness.pool import Backend, engine_session, worker_pool
 from sim_harness.progress import progress_bar, stderr
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
@@ -214,10 +214,15 @@ class Experiment:
             command += ["--progress-file", str(state_path)]
         with log_path.open("w") as out:
             child = subprocess.Popen(command, stdout=out, stderr=subprocess.STDOUT, text=True)
-            while (returncode := _wait(child, PROGRESS_POLL_S if progress else None)) is None:
-                state = read_progress(state_path)
-                if state is not None and progress is not None:
-                    progress(state)
+            try:
+                while (returncode := _wait(child, PROGRESS_POLL_S if progress else None)) is None:
+                    state = read_progress(state_path)
+                    if state is not None and progress is not None:
+                        progress(state)
+            except BaseException:  # interrupted: the child stops with this process
+                child.terminate()
+                child.wait()
+                raise
         state_path.unlink(missing_ok=True)
         if returncode != 0:
             tail = log_path.read_text()[-3000:]
@@ -364,13 +369,12 @@ class Experiment:
                     version = version_for(cell, episode)
                     item = ((cell, version), PolicySpec(cell.policy, url, version), episode, cell.key)
                     by_state.setdefault(episode, []).append(item)
-        pool = make_pool(
+        with worker_pool(
             EvalWorkerInit(self.config.robot_env, record, self.reuse_observations),
             run_items,
             self.config.eval.workers,
             self.backend,
-        )
-        try:
+        ) as pool:
             total = sum(cells.values())
             done_total = total - sum(len(items) for items in by_state.values())
             with progress_bar("evaluate", total=total) as update:
@@ -380,8 +384,6 @@ class Experiment:
                         logs[cell].append({**row, "version": version})
                         done_total += 1
                         update(done_total, cell.key)
-        finally:
-            pool.close()
 
     def _import_adapted(self, url: str, token: str | None) -> None:
         """Adapted versions kept on disk, back into a fresh server (a resumed run)."""

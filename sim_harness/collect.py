@@ -23,7 +23,7 @@ from biadapt.tasks import get_task, pull_direction_world
 from sim_harness.assets.instances import file_safe
 from sim_harness.dataset import DatasetWriter
 from sim_harness.env import BimanualEnv, EnvConfig, env_switches, robot_env_config
-from sim_harness.pool import Backend, make_pool
+from sim_harness.pool import Backend, worker_pool
 from sim_harness.primitive import action_fields
 from sim_harness.sampling import SamplingConfig, sample_interaction
 
@@ -188,8 +188,7 @@ def collect(
     if progress:  # a resumed collection starts its bar where the last one stopped
         progress(done, total, 0, 0)
     started = time.perf_counter()
-    pool = make_pool(CollectWorkerInit(config.env), run_state, config.workers, backend)
-    try:
+    with worker_pool(CollectWorkerInit(config.env), run_state, config.workers, backend) as pool:
         for unit, observation, records, seconds in pool.imap_unordered(jobs):
             writer.write_state(unit, observation, records)
             done += 1
@@ -199,8 +198,6 @@ def collect(
             counts["worker_seconds"] += seconds
             if progress:
                 progress(done, total, int(counts["interactions"]), int(counts["valid"]))
-    finally:
-        pool.close()
     counts["wall_seconds"] = time.perf_counter() - started
     return counts
 

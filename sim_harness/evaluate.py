@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 from biadapt.configuration import EvaluationSettings
 from biadapt.stats import rate_summary
 from sim_harness.methods import HEURISTIC, METHODS, ORACLE, RANDOM_PAIR, SCRIPTED_POLICIES
-from sim_harness.pool import Backend, make_pool
+from sim_harness.pool import Backend, worker_pool
 
 if TYPE_CHECKING:
     from sim_harness.env import EnvConfig
@@ -180,15 +180,12 @@ def evaluate(
     if spec.name in SCRIPTED_POLICIES and not METHODS[spec.name].observes:
         env = dataclasses.replace(env, render=False)
     episodes = plan_episodes(task, split, n, seed, instances)
-    pool = make_pool(EvalWorkerInit(env, record), run_item, workers, backend)
     results = []
-    try:
+    with worker_pool(EvalWorkerInit(env, record), run_item, workers, backend) as pool:
         for _, result in pool.imap_unordered([(None, spec, e, None) for e in episodes]):
             results.append(result)
             if progress:
                 progress(len(results), len(episodes))
-    finally:
-        pool.close()
     results.sort(key=lambda r: r["index"])
     return summarise(results) | {
         "policy": spec.name,

@@ -21,7 +21,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from sim_harness.evaluate import Episode, plan_episodes
-from sim_harness.pool import make_pool
+from sim_harness.pool import worker_pool
 from sim_harness.scene import PhysicsConfig
 
 CHECK_SPLITS = ("train-test", "novel-seen", "novel-unseen")
@@ -128,14 +128,11 @@ def check_physics(
     plans = {task: check_episodes(task, episodes, seed) for task in tasks}
     jobs = [_Job(e, p) for task in tasks for e in plans[task] for p in settings.values()]
     results: dict = {}
-    pool = make_pool(_WorkerFactory(policy), _run_job, workers)
-    try:
+    with worker_pool(_WorkerFactory(policy), _run_job, workers) as pool:
         for job, info in pool.imap_unordered(jobs):
             results[(job.episode.task, job.episode.index, job.physics)] = info
             if progress:
                 progress(len(results), len(jobs))
-    finally:
-        pool.close()
     report: dict = {
         "tasks": {},
         "policy": policy,

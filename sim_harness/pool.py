@@ -37,7 +37,9 @@ _worker_fn: Callable | None = None
 class WorkerPool(Protocol):
     def imap_unordered(self, items: Iterable) -> Iterator: ...
 
-    def close(self) -> None: ...
+    def close(self) -> None: ...  # when the work is done: the workers finish and leave
+
+    def terminate(self) -> None: ...  # when it is interrupted: the workers stop now
 
 
 class InlinePool:
@@ -53,6 +55,9 @@ class InlinePool:
 
     def close(self) -> None:
         self.state = None
+
+    def terminate(self) -> None:
+        self.close()
 
 
 def _process_init(init: Callable[[], Any], fn: Callable) -> None:
@@ -77,6 +82,10 @@ class ProcessPool:
 
     def close(self) -> None:
         self.pool.close()
+        self.pool.join()
+
+    def terminate(self) -> None:
+        self.pool.terminate()
         self.pool.join()
 
 
@@ -145,6 +154,9 @@ class RayPool:
         if self.started_ray:
             self.ray.shutdown()
 
+    def terminate(self) -> None:
+        self.close()  # killing the actors is already immediate
+
 
 def make_pool(
     init: Callable[[], Any], fn: Callable[[Any, Any], Any], workers: int, backend: Backend = Backend()
@@ -153,3 +165,19 @@ def make_pool(
     if backend.name == "ray":
         return RayPool(init, fn, workers, backend.ray_address)
     return InlinePool(init, fn) if workers <= 1 else ProcessPool(init, fn, workers)
+
+
+@contextmanager
+def worker_pool(
+    init: Callable[[], Any], fn: Callable[[Any, Any], Any], workers: int, backend: Backend = Backend()
+) -> Iterator[WorkerPool]:
+    """``make_pool`` for a ``with`` block: closed when the block ends, terminated when it is
+    left by an exception (Ctrl-C, or SIGTERM through the ``biadapt`` command), so no worker
+    outlives an interrupted run; the items in flight are lost, and a resumed run redoes them."""
+    pool = make_pool(init, fn, workers, backend)
+    try:
+        yield pool
+    except BaseException:
+        pool.terminate()
+        raise
+    pool.close()

@@ -42,7 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sim_harness.evaluate import Episode, plan_episodes
-from sim_harness.pool import Backend, make_pool
+from sim_harness.pool import Backend, worker_pool
 
 CHECK_SPLITS = ("train-test", "novel-seen", "novel-unseen")
 PHASES = ("approach-early", "approach-late", "close", "pull")
@@ -378,14 +378,11 @@ def check_solvable(
         for e in plan_episodes(task, split, episodes, seed, instances)
     ]
     rows = []
-    pool = make_pool(_SolvableWorker, _run_job, workers, backend)
-    try:
+    with worker_pool(_SolvableWorker, _run_job, workers, backend) as pool:
         for row in pool.imap_unordered(jobs):
             rows.append(row)
             if progress:
                 progress(len(rows), len(jobs))
-    finally:
-        pool.close()
     rows.sort(key=lambda r: (tasks.index(r["task"]), splits.index(r["split"]), r["index"]))
     return summarise(rows, tasks, splits) | {"seed": seed, "episodes": rows}
 
