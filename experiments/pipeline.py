@@ -2,8 +2,8 @@
 few-shot adaptation, evaluation, then tables and figures, all under one run folder.
 
 Each stage leaves its outputs and a done-marker (``<run>/stages/<stage>.done``, timed over
-all its attempts: ``experiments.stage_clock``), so a rerun skips finished stages; evaluation episodes are appended to one JSONL per cell as each start
-state's episodes end, so a killed run loses only the states in flight (one per worker).
+all its attempts: ``experiments.stage_clock``), so a rerun skips finished stages;
+evaluation episodes are appended to one JSONL per cell as each start state's episodes end, so a killed run loses only the states in flight (one per worker).
 Training and supporting sets run as ``biadapt`` subprocesses: this process never imports
 torch, and reaches the models through one local server and the client.
 What the cells are: ``experiments.cells``.

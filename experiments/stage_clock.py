@@ -10,11 +10,11 @@ up to its last heartbeat, so at most ``HEARTBEAT_SECONDS`` short).
 
 from __future__ import annotations
 
-import json
 import threading
 import time
 from pathlib import Path
 
+from biadapt.child_progress import read_progress, write_progress
 from sim_harness.jsonl import append_json_lines, read_json_lines
 
 HEARTBEAT_SECONDS = 30.0
@@ -37,8 +37,8 @@ class StageClock:
 
     def __enter__(self) -> StageClock:
         self.dir.mkdir(parents=True, exist_ok=True)
-        if self._running.exists():  # an earlier attempt that did not finish
-            append_json_lines(self._cut, [json.loads(self._running.read_text())])
+        if (beat := read_progress(self._running)) is not None:  # an earlier attempt that did not finish
+            append_json_lines(self._cut, [beat])
             self._running.unlink()
         self.started, self._perf_started = time.time(), time.perf_counter()
         self._beat()
@@ -72,9 +72,9 @@ class StageClock:
         }
 
     def _beat(self) -> None:
-        partial = self._running.with_suffix(".running.partial")
-        partial.write_text(json.dumps({"started": self.started, "alive": time.time()}))
-        partial.replace(self._running)  # a kill mid-write leaves the previous beat
+        write_progress(
+            self._running, {"started": self.started, "alive": time.time()}
+        )  # atomic: a kill mid-write leaves the last beat
 
     def _beat_until_stopped(self) -> None:
         while not self._stop.wait(self.heartbeat_s):

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import hashlib
-
 import numpy as np
 
 from biadapt.digest import digest
@@ -136,8 +134,7 @@ def _map_key(req: schemas.MapRequest, sources) -> tuple:
     sources) and, without explicit sources, the very supporting-set object mapped from (the
     key holds it, so no later object can take its identity).  The version named is not part
     of it: versions that add no sources map from the same supporting set, and get one answer."""
-    digest = hashlib.sha256(req.model_dump_json(exclude={"version"}).encode()).hexdigest()
-    return digest, sources if req.sources is None else None
+    return digest(req.model_dump_json(exclude={"version"})), sources if req.sources is None else None
 
 
 def _described(engine: Engine, target: Observation):

@@ -37,7 +37,6 @@ class ObservationCache:
     def __init__(self, max_entries: int = MAX_OBSERVATIONS):
         if max_entries < 1:
             raise ValueError(f"an observation cache holds at least one entry, not {max_entries}")
-        self.max_entries = max_entries
         self._entries: Lru[str, Observation] = Lru(max_entries)
         self.renders = 0
         self.reuses = 0

@@ -158,10 +158,9 @@ class RayPool:
         self.close()  # killing the actors is already immediate
 
 
-def make_pool(
+def _make_pool(
     init: Callable[[], Any], fn: Callable[[Any, Any], Any], workers: int, backend: Backend = Backend()
 ) -> WorkerPool:
-    """``init`` and ``fn`` must be module-level (picklable) callables."""
     if backend.name == "ray":
         return RayPool(init, fn, workers, backend.ray_address)
     return InlinePool(init, fn) if workers <= 1 else ProcessPool(init, fn, workers)
@@ -171,10 +170,12 @@ def make_pool(
 def worker_pool(
     init: Callable[[], Any], fn: Callable[[Any, Any], Any], workers: int, backend: Backend = Backend()
 ) -> Iterator[WorkerPool]:
-    """``make_pool`` for a ``with`` block: closed when the block ends, terminated when it is
-    left by an exception (Ctrl-C, or SIGTERM through the ``biadapt`` command), so no worker
-    outlives an interrupted run; the items in flight are lost, and a resumed run redoes them."""
-    pool = make_pool(init, fn, workers, backend)
+    """A pool of ``workers`` (1: in this process) for a ``with`` block; ``init`` and ``fn``
+    must be module-level (picklable) callables.  It is closed when the block ends and
+    terminated when an exception leaves it (Ctrl-C, or SIGTERM through the ``biadapt``
+    command), so no worker outlives an interrupted run; the items in flight are lost, and a
+    resumed run redoes them."""
+    pool = _make_pool(init, fn, workers, backend)
     try:
         yield pool
     except BaseException:
