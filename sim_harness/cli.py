@@ -361,10 +361,16 @@ def demo_command(
 
 def check_physics_command(
     episodes: int = typer.Option(
-        40, min=1, help="Seeded episodes per task (cycling train-test, novel-seen, novel-unseen)."
+        None,
+        min=1,
+        help="Seeded episodes per task, cycling the splits of --splits (default 40); with --replay, at most this many records per task (default all).",
     ),
     tasks: list[str] = typer.Option(
         None, "--tasks", help=f"Tasks to check (repeat the option); default all: {ALL_TASKS}."
+    ),
+    splits: str = typer.Option(
+        "train-test,novel-seen,novel-unseen",
+        help="Comma-separated splits the episodes cycle through; to choose a setting, leave novel-unseen out.",
     ),
     factor: int = typer.Option(
         4,
@@ -376,6 +382,11 @@ def check_physics_command(
         help="What the reference refines: iterations (x FACTOR) | timestep (/ FACTOR, the same motion in time).",
     ),
     policy: str = typer.Option("heuristic", help="Scripted policy that acts: heuristic | oracle."),
+    replay: list[Path] = typer.Option(
+        None,
+        "--replay",
+        help="Recorded episodes to rerun instead of a scripted policy (biadapt eval --out files, .jsonl or .jsonl.gz; repeat the option): their start states and actions, whichever method chose them.",
+    ),
     position_iterations: int = typer.Option(
         None, min=1, help="Solver position iterations to check (default: the harness's)."
     ),
@@ -392,9 +403,15 @@ def check_physics_command(
     ),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object last."),
 ) -> None:
-    """Rerun seeded episodes (both hands, and each hand alone) at the chosen solver settings and at FACTOR x the iterations (or the time step / FACTOR); report the share whose outcome (success, validity, dual-check relabel) is the same."""
-    from sim_harness.physics_check import CHECK_POLICIES, REFINEMENTS, check_physics
+    """Rerun seeded episodes (both hands, and each hand alone) at the chosen solver settings and at FACTOR x the iterations (or the time step / FACTOR); report the share whose outcome (success, validity, dual-check relabel) is the same. The actions are a scripted policy's, or with --replay those of recorded episodes."""
+    from sim_harness.physics_check import CHECK_POLICIES, CHECK_SPLITS, REFINEMENTS, check_physics
     from sim_harness.scene import PhysicsConfig
+
+    split_list = tuple(s.strip() for s in splits.split(",") if s.strip())
+    if not split_list or any(s not in CHECK_SPLITS for s in split_list):
+        raise typer.BadParameter(
+            f"splits must be some of {', '.join(CHECK_SPLITS)}, got {splits!r}", param_hint="--splits"
+        )
 
     tasks = list(tasks or TASK_NAMES)
     unknown = [t for t in tasks if t not in TASK_NAMES]
@@ -421,23 +438,52 @@ def check_physics_command(
         solver_position_iterations=position_iterations or default.solver_position_iterations,
         solver_velocity_iterations=velocity_iterations or default.solver_velocity_iterations,
     )
+    missing = [str(p) for p in replay or [] if not p.exists()]
+    if missing:
+        raise typer.BadParameter(f"no such file: {', '.join(missing)}", param_hint="--replay")
+    if not replay:
+        episodes = episodes or 40
     with progress_bar(
         f"check physics {round(1 / physics.timestep)} Hz {physics.solver_position_iterations}/{physics.solver_velocity_iterations} vs {refine} x{factor}",
-        total=2 * episodes * len(tasks),
+        total=None,  # known once the episodes are planned (or read)
     ) as update:
-        report = check_physics(
-            tasks, episodes, physics, factor, policy, workers, seed, progress=lambda d, t: update(d), refine=refine
-        )
+        try:
+            report = check_physics(
+                tasks,
+                episodes,
+                physics,
+                factor,
+                policy,
+                workers,
+                seed,
+                progress=lambda d, t: update(d, total=t),
+                refine=refine,
+                splits=split_list,
+                replay=list(replay) if replay else None,
+            )
+        except ValueError as err:
+            if not replay:
+                raise
+            raise typer.BadParameter(str(err), param_hint="--replay") from err
     for task, row in report["tasks"].items():
         stderr.print(
-            f"{task}: agreement {row['agreement']:.3f} over {row['episodes']} episodes, successes {row['successes']}"
+            f"{task}: agreement {row['agreement']:.3f} over {row['episodes']} episodes of {row['objects']} objects"
+            f" (disagreeing: {', '.join(row['disagreeing_objects']) or 'none'}), successes {row['successes']}"
         )
     stderr.print(f"min agreement {report['min_agreement']:.3f}")
     if out:
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(json.dumps(report, indent=1))
     if json_out:
-        print(json.dumps({k: report[k] for k in ("tasks", "min_agreement", "policy", "factor", "refine", "physics")}))
+        print(
+            json.dumps(
+                {
+                    k: report[k]
+                    for k in ("tasks", "min_agreement", "policy", "factor", "refine", "splits", "physics")
+                    + (("replayed",) if replay else ())
+                }
+            )
+        )
 
 
 def check_solvable_command(

@@ -12,6 +12,12 @@ check, validity, whether the dual check relabelled it).
 Episodes cycle over the task's three evaluation splits (train-test, novel-seen,
 novel-unseen), so every category of the task is in the sample.  No picture is rendered:
 the scripted policies read the simulator, not the camera.
+
+A scripted policy's grasps are not a learned method's.  ``replay`` instead takes recorded
+episodes (``biadapt eval --out`` files, an experiment's ``episodes/``): each record's start
+state (instance, seed) and its two actions are rerun at both settings, so the check covers
+the very actions a table counted, whichever method chose them, with no network and no
+picture.
 """
 
 from __future__ import annotations
@@ -19,19 +25,26 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 from sim_harness.evaluate import Episode, plan_episodes
+from sim_harness.jsonl import read_json_lines
 from sim_harness.pool import worker_pool
+from sim_harness.primitive import actions_from_fields
 from sim_harness.scene import PhysicsConfig
 
 CHECK_SPLITS = ("train-test", "novel-seen", "novel-unseen")
 CHECK_POLICIES = ("heuristic", "oracle")
 
 
-def check_episodes(task: str, n: int, seed: int = 0) -> list[Episode]:
-    """``n`` episodes of ``task``, taking the three evaluation splits in turn."""
-    per_split = {split: plan_episodes(task, split, -(-n // len(CHECK_SPLITS)), seed) for split in CHECK_SPLITS}
-    picked = [per_split[CHECK_SPLITS[i % len(CHECK_SPLITS)]][i // len(CHECK_SPLITS)] for i in range(n)]
+def check_episodes(task: str, n: int, seed: int = 0, splits: tuple[str, ...] = CHECK_SPLITS) -> list[Episode]:
+    """``n`` episodes of ``task``, taking ``splits`` in turn (a setting is chosen without
+    novel-unseen: pass train-test and novel-seen only)."""
+    unknown = [s for s in splits if s not in CHECK_SPLITS]
+    if unknown or not splits:
+        raise ValueError(f"splits must be some of {', '.join(CHECK_SPLITS)}, got {', '.join(splits) or 'none'}")
+    per_split = {split: plan_episodes(task, split, -(-n // len(splits)), seed) for split in splits}
+    picked = [per_split[splits[i % len(splits)]][i // len(splits)] for i in range(n)]
     return [dataclasses.replace(episode, index=i) for i, episode in enumerate(picked)]
 
 
@@ -56,10 +69,38 @@ def outcome(info: dict) -> tuple[bool, bool, bool]:
     return bool(info["success"]), bool(info["valid"]), bool(info["raw_success"] and not info["success"])
 
 
+ACTION_FIELDS = ("p1", "R1", "p2", "R2")
+
+
+def replayed_episodes(
+    paths: list[Path], tasks: list[str], n: int | None = None
+) -> dict[str, list[tuple[Episode, dict]]]:
+    """Per task, up to ``n`` recorded episodes of ``paths`` (jsonl or .jsonl.gz evaluation
+    records) with the record each replays; numbered in order, so two files never collide."""
+    plans: dict[str, list[tuple[Episode, dict]]] = {task: [] for task in tasks}
+    for path in paths:
+        rows = read_json_lines(path)
+        if not rows:
+            raise ValueError(f"{path}: no episode records (a `biadapt eval --out` file is expected)")
+        for row in rows:
+            missing = [k for k in ("task", "instance_id", "seed", *ACTION_FIELDS) if k not in row]
+            if missing:
+                raise ValueError(f"{path}: a record lacks {', '.join(missing)}; only evaluation records replay")
+            plan = plans.get(row["task"])
+            if plan is None or (n is not None and len(plan) >= n):
+                continue
+            source = {"file": Path(path).name, "index": row.get("index"), "success": row.get("success")}
+            plan.append(
+                (Episode(len(plan), row["instance_id"], row["task"], int(row["seed"])), {**row, "source": source})
+            )
+    return {task: plan for task, plan in plans.items() if plan}
+
+
 @dataclass(frozen=True)
 class _Job:
     episode: Episode
     physics: PhysicsConfig
+    record: dict | None = None  # a recorded episode whose actions replace the policy's
 
 
 class _CheckWorker:
@@ -89,7 +130,11 @@ def _run_job(worker: _CheckWorker, job: _Job) -> tuple[_Job, dict]:
     env = worker.env(job.physics)
     episode = job.episode
     observation, _ = env.reset(seed=episode.seed, options={"object": episode.instance_id, "task": episode.task})
-    info = env.step(worker.policy.act(env, observation, episode))[4]
+    if job.record is None:
+        actions = worker.policy.act(env, observation, episode)
+    else:
+        actions = actions_from_fields(job.record)
+    info = env.step(actions)[4]
     return job, {
         "instance_id": episode.instance_id,
         "seed": episode.seed,
@@ -103,6 +148,8 @@ def _run_job(worker: _CheckWorker, job: _Job) -> tuple[_Job, dict]:
                 "valid",
                 "invalid_reason",
                 "joint_delta",
+                "object_shift",
+                "tilt_deg",
             )
         },
     }
@@ -110,7 +157,7 @@ def _run_job(worker: _CheckWorker, job: _Job) -> tuple[_Job, dict]:
 
 def check_physics(
     tasks: list[str],
-    episodes: int,
+    episodes: int | None,
     physics: PhysicsConfig = PhysicsConfig(),
     factor: int = 4,
     policy: str = "heuristic",
@@ -118,15 +165,27 @@ def check_physics(
     seed: int = 0,
     progress: Callable[[int, int], None] | None = None,
     refine: str = "iterations",
+    splits: tuple[str, ...] = CHECK_SPLITS,
+    replay: list[Path] | None = None,
 ) -> dict:
-    """Agreement per task between ``physics`` and its refinement (see ``refined``)."""
+    """Agreement per task between ``physics`` and its refinement (see ``refined``): of
+    ``episodes`` scripted episodes per task, or of the records in ``replay`` (all of them
+    when ``episodes`` is None)."""
     if policy not in CHECK_POLICIES:
         raise ValueError(f"policy must be one of {', '.join(CHECK_POLICIES)}, got {policy!r}")
     if factor < 2:
         raise ValueError(f"factor must be at least 2, got {factor}")
     settings = {"chosen": physics, "more": refined(physics, factor, refine)}
-    plans = {task: check_episodes(task, episodes, seed) for task in tasks}
-    jobs = [_Job(e, p) for task in tasks for e in plans[task] for p in settings.values()]
+    plans: dict[str, list[tuple[Episode, dict | None]]]
+    if replay:
+        plans = {task: list(plan) for task, plan in replayed_episodes(replay, tasks, episodes).items()}
+        if not plans:
+            raise ValueError(f"no records of {', '.join(tasks)} in {', '.join(map(str, replay))}")
+    else:
+        if episodes is None:
+            raise ValueError("episodes is required unless recorded episodes are replayed")
+        plans = {task: [(e, None) for e in check_episodes(task, episodes, seed, splits)] for task in tasks}
+    jobs = [_Job(e, p, record) for plan in plans.values() for e, record in plan for p in settings.values()]
     results: dict = {}
     with worker_pool(_WorkerFactory(policy), _run_job, workers) as pool:
         for job, info in pool.imap_unordered(jobs):
@@ -135,22 +194,26 @@ def check_physics(
                 progress(len(results), len(jobs))
     report: dict = {
         "tasks": {},
-        "policy": policy,
+        "policy": "replay" if replay else policy,
         "factor": factor,
         "refine": refine,
         "seed": seed,
+        "splits": list(splits),
         "physics": {name: dataclasses.asdict(p) for name, p in settings.items()},
         "episodes": {},
     }
-    for task in tasks:
+    if replay:
+        report |= {"replayed": [str(p) for p in replay], "seed": None, "splits": None}
+    for task, plan in plans.items():
         rows = []
-        for episode in plans[task]:
+        for episode, record in plan:
             chosen, more = (results[(task, episode.index, p)] for p in settings.values())
             rows.append(
                 {
                     "index": episode.index,
                     "instance_id": episode.instance_id,
                     "seed": episode.seed,
+                    **({"source": record["source"]} if record else {}),
                     "same": outcome(chosen) == outcome(more),
                     "chosen": chosen,
                     "more": more,
@@ -160,6 +223,9 @@ def check_physics(
         report["tasks"][task] = {
             "agreement": same / len(rows),
             "episodes": len(rows),
+            "objects": len({r["instance_id"] for r in rows}),
+            # An episode's outcome is mostly its object's: where the disagreements sit.
+            "disagreeing_objects": sorted({r["instance_id"] for r in rows if not r["same"]}),
             "successes": {name: sum(r[name]["success"] for r in rows) for name in settings},
         }
         report["episodes"][task] = rows

@@ -11,7 +11,7 @@ stderr = Console(stderr=True)
 
 
 @contextmanager
-def progress_bar(description: str, total: int):
+def progress_bar(description: str, total: int | None):
     """Yields ``update(done, info="", total=None)``: ``info`` shows in the bar's text, a
     ``total`` replaces the one given (for jobs that learn theirs once started)."""
     columns = [

@@ -1,14 +1,16 @@
 """``biadapt check physics``: its JSON shape, and that its agreement is measured, not assumed."""
 
+import gzip
 import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from sim_harness.env import BimanualEnv, EnvConfig
-from sim_harness.evaluate import PolicySpec, build_policy, run_episode
-from sim_harness.physics_check import check_episodes, outcome
+from sim_harness.evaluate import PolicySpec, build_policy, plan_episodes, run_episode
+from sim_harness.physics_check import check_episodes, check_physics, outcome, replayed_episodes
 
 
 @pytest.mark.scene
@@ -142,3 +144,43 @@ def test_check_physics_refuses_a_rate_the_primitive_cannot_keep():
         timeout=120,
     )
     assert out.returncode == 2 and "multiple of 240" in out.stderr
+
+
+def test_check_episodes_can_leave_novel_unseen_out():
+    """A setting is chosen on train-test and novel-seen episodes only: none of the test split."""
+    episodes = check_episodes("uncapping", 6, splits=("train-test", "novel-seen"))
+    unseen = {e.instance_id for e in plan_episodes("uncapping", "novel-unseen", 10, 0)}
+    assert len(episodes) == 6 and not unseen & {e.instance_id for e in episodes}
+    with pytest.raises(ValueError, match="splits must be some of"):
+        check_episodes("uncapping", 2, splits=("novel-unsen",))
+
+
+@pytest.mark.scene
+def test_replay_reruns_the_recorded_actions_not_a_policy(tmp_path):
+    """Recorded episodes rerun with their own actions: one as recorded reproduces its record,
+    one whose actions were moved 0.3 m up (the hands close on air) fails, whatever the oracle
+    would have done; tasks without records are left out."""
+    env = BimanualEnv(EnvConfig(render=False))
+    oracle = build_policy(PolicySpec("oracle"))
+    rows = [run_episode(env, oracle, episode) for episode in check_episodes("uncapping", 2)]
+    assert rows[1]["success"]  # the oracle's grasps succeed here, so the moved copy's failure is the move's
+    rows[1] = rows[1] | {f"p{k}": (np.asarray(rows[1][f"p{k}"]) + [0, 0, 0.3]).tolist() for k in (1, 2)}
+    path = tmp_path / "records.jsonl.gz"
+    path.write_bytes(gzip.compress("".join(json.dumps(r) + "\n" for r in rows).encode()))
+
+    report = check_physics(["uncapping", "opening"], None, replay=[path])
+
+    assert set(report["tasks"]) == {"uncapping"} and report["policy"] == "replay"
+    first, moved = report["episodes"]["uncapping"]
+    assert first["source"] == {"file": path.name, "index": 0, "success": rows[0]["success"]}
+    assert {k: first["chosen"][k] for k in ("success", "valid", "joint_delta")} == {
+        k: rows[0][k] for k in ("success", "valid", "joint_delta")
+    }
+    assert not moved["chosen"]["success"] and not moved["more"]["success"]
+
+
+def test_replay_refuses_records_that_hold_no_actions(tmp_path):
+    path = tmp_path / "collection.jsonl"
+    path.write_text(json.dumps({"task": "uncapping", "instance_id": "pen-0", "seed": 1}) + "\n")
+    with pytest.raises(ValueError, match="lacks p1, R1, p2, R2"):
+        replayed_episodes([path], ["uncapping"])
