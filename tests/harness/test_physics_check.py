@@ -184,3 +184,31 @@ def test_replay_refuses_records_that_hold_no_actions(tmp_path):
     path.write_text(json.dumps({"task": "uncapping", "instance_id": "pen-0", "seed": 1}) + "\n")
     with pytest.raises(ValueError, match="lacks p1, R1, p2, R2"):
         replayed_episodes([path], ["uncapping"])
+
+
+@pytest.mark.subprocess
+@pytest.mark.parametrize(
+    "args, field",
+    [
+        (["--replay", "/nonexistent/records.jsonl"], "--replay"),
+        (["--splits", "novel-seen,test"], "--splits"),
+    ],
+)
+def test_check_physics_cli_refuses_bad_input_naming_the_option(args, field):
+    out = subprocess.run(
+        [sys.executable, "-m", "biadapt.cli", "check", "physics", *args], capture_output=True, text=True, timeout=300
+    )
+    assert out.returncode == 2 and field in out.stderr and "Traceback" not in out.stderr
+
+
+@pytest.mark.subprocess
+def test_check_physics_cli_refuses_a_file_without_episode_records(tmp_path):
+    path = tmp_path / "collection.jsonl"
+    path.write_text(json.dumps({"task": "uncapping", "instance_id": "pen-0", "seed": 1}) + "\n")
+    out = subprocess.run(
+        [sys.executable, "-m", "biadapt.cli", "check", "physics", "--replay", str(path)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert out.returncode == 2 and "lacks p1, R1, p2, R2" in out.stderr and "Traceback" not in out.stderr
