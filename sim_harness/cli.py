@@ -370,7 +370,7 @@ def check_physics_command(
     ),
     splits: str = typer.Option(
         "train-test,novel-seen,novel-unseen",
-        help="Comma-separated splits the episodes cycle through; to choose a setting, leave novel-unseen out.",
+        help="Comma-separated splits the episodes cycle through; to choose a setting, leave novel-unseen out (with --replay the records decide).",
     ),
     factor: int = typer.Option(
         4,
@@ -381,7 +381,9 @@ def check_physics_command(
         "iterations",
         help="What the reference refines: iterations (x FACTOR) | timestep (/ FACTOR, the same motion in time).",
     ),
-    policy: str = typer.Option("heuristic", help="Scripted policy that acts: heuristic | oracle."),
+    policy: str = typer.Option(
+        "heuristic", help="Scripted policy that acts: heuristic | oracle (not used with --replay)."
+    ),
     replay: list[Path] = typer.Option(
         None,
         "--replay",
@@ -397,21 +399,21 @@ def check_physics_command(
         None, min=240, help="Simulation rate to check, in Hz, a multiple of 240 (default: the harness's, 240)."
     ),
     workers: int = typer.Option(1, min=1, help="Simulation worker processes."),
-    seed: int = typer.Option(0, help="Seed of the episode lists."),
+    seed: int = typer.Option(0, help="Seed of the episode lists (not used with --replay)."),
     out: Path = typer.Option(
         None, help="Write the full report, every episode's outcome at both settings, here (JSON)."
     ),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object last."),
 ) -> None:
     """Rerun seeded episodes (both hands, and each hand alone) at the chosen solver settings and at FACTOR x the iterations (or the time step / FACTOR); report the share whose outcome (success, validity, dual-check relabel) is the same. The actions are a scripted policy's, or with --replay those of recorded episodes."""
-    from sim_harness.physics_check import CHECK_POLICIES, CHECK_SPLITS, REFINEMENTS, check_physics
+    from sim_harness.physics_check import CHECK_POLICIES, REFINEMENTS, check_physics, validate_splits
     from sim_harness.scene import PhysicsConfig
 
     split_list = tuple(s.strip() for s in splits.split(",") if s.strip())
-    if not split_list or any(s not in CHECK_SPLITS for s in split_list):
-        raise typer.BadParameter(
-            f"splits must be some of {', '.join(CHECK_SPLITS)}, got {splits!r}", param_hint="--splits"
-        )
+    try:
+        validate_splits(split_list)
+    except ValueError as err:
+        raise typer.BadParameter(str(err), param_hint="--splits") from None
 
     tasks = list(tasks or TASK_NAMES)
     unknown = [t for t in tasks if t not in TASK_NAMES]

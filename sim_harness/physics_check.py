@@ -37,12 +37,16 @@ CHECK_SPLITS = ("train-test", "novel-seen", "novel-unseen")
 CHECK_POLICIES = ("heuristic", "oracle")
 
 
+def validate_splits(splits: tuple[str, ...]) -> None:
+    """ValueError unless ``splits`` is a non-empty selection of ``CHECK_SPLITS``."""
+    if not splits or any(s not in CHECK_SPLITS for s in splits):
+        raise ValueError(f"splits must be some of {', '.join(CHECK_SPLITS)}, got {', '.join(splits) or 'none'}")
+
+
 def check_episodes(task: str, n: int, seed: int = 0, splits: tuple[str, ...] = CHECK_SPLITS) -> list[Episode]:
     """``n`` episodes of ``task``, taking ``splits`` in turn (a setting is chosen without
     novel-unseen: pass train-test and novel-seen only)."""
-    unknown = [s for s in splits if s not in CHECK_SPLITS]
-    if unknown or not splits:
-        raise ValueError(f"splits must be some of {', '.join(CHECK_SPLITS)}, got {', '.join(splits) or 'none'}")
+    validate_splits(splits)
     per_split = {split: plan_episodes(task, split, -(-n // len(splits)), seed) for split in splits}
     picked = [per_split[splits[i % len(splits)]][i // len(splits)] for i in range(n)]
     return [dataclasses.replace(episode, index=i) for i, episode in enumerate(picked)]
