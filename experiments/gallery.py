@@ -13,7 +13,9 @@ replayable, and a renderer; without either the gallery says why.  Stills are kep
 
 from __future__ import annotations
 
+import functools
 import os
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -28,9 +30,10 @@ def gallery_markdown(exp, out_dir: Path, instances: dict) -> str:
     """The gallery section of ``tables.md`` (empty when there is nothing to show)."""
     c = exp.config
     lines = []
+    env = functools.cache(_harness_env)  # one for every still: a fresh one costs the renderer's start-up again
     for task in c.tasks:
         per_object = instances.get(task, {}).get(OURS_ROW.key)
-        block = _strip(exp, task, per_object, out_dir) if per_object else []
+        block = _strip(exp, task, per_object, out_dir, env) if per_object else []
         block += _video_links(exp, task, out_dir)
         if block:
             lines += [f"### {task}", ""] + block + [""]
@@ -50,7 +53,13 @@ def gallery_markdown(exp, out_dir: Path, instances: dict) -> str:
     )
 
 
-def _strip(exp, task: str, per_object: dict[str, list[int]], out_dir: Path) -> list[str]:
+def _harness_env():
+    from sim_harness.env import BimanualEnv, EnvConfig
+
+    return BimanualEnv(EnvConfig(render=False))
+
+
+def _strip(exp, task: str, per_object: dict[str, list[int]], out_dir: Path, env: Callable) -> list[str]:
     rate = {i: s / n for i, (s, n) in per_object.items()}
     best = max(per_object, key=lambda i: (rate[i], per_object[i][1]))
     worst = min(per_object, key=lambda i: (rate[i], -per_object[i][1]))
@@ -68,6 +77,7 @@ def _strip(exp, task: str, per_object: dict[str, list[int]], out_dir: Path) -> l
         try:
             stills.append(
                 _still(
+                    env,
                     out_dir,
                     task,
                     kind,
@@ -84,20 +94,20 @@ def _strip(exp, task: str, per_object: dict[str, list[int]], out_dir: Path) -> l
     return [f"![{task}: {', '.join(labels)}]({strip.relative_to(out_dir).as_posix()})"]
 
 
-def _still(out_dir: Path, task: str, kind: str, instance: str, row: dict, caption: str) -> np.ndarray:
+def _still(env: Callable, out_dir: Path, task: str, kind: str, instance: str, row: dict, caption: str) -> np.ndarray:
+    """A still of ``row``'s grasp, rendered once (on ``env()``'s harness: reset per still) and kept."""
     from PIL import Image
 
     from sim_harness.assets.instances import file_safe
 
     path = out_dir / "gallery" / f"{task}-{kind}-{file_safe(instance)}-s{row['seed']}.png"
     if not path.exists():
-        from sim_harness.env import BimanualEnv, EnvConfig
         from sim_harness.primitive import actions_from_fields
         from sim_harness.recording import EpisodeRecorder
 
-        env = BimanualEnv(EnvConfig(render=False))
-        env.reset(seed=row["seed"], options={"object": instance, "task": task})
-        _save_png(EpisodeRecorder(env, caption).grasp_still(actions_from_fields(row)), path)
+        harness = env()
+        harness.reset(seed=row["seed"], options={"object": instance, "task": task})
+        _save_png(EpisodeRecorder(harness, caption).grasp_still(actions_from_fields(row)), path)
     return np.asarray(Image.open(path).convert("RGB"))
 
 
