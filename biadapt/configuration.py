@@ -44,6 +44,7 @@ class FinetuneRecipe:
     reg_weight: float = 1.0
     invalid_negatives: bool = True  # invalid trials teach the critics as failures
     push_weight: float = 0.0  # how hard proposals are pushed from failed orientations
+    rehearsal_weight: float = 0.0  # > 0: rehearse the base checkpoint's offline trials (models/rehearsal.py); 0: off
 
 
 DEVICES = ("auto", "cpu", "cuda")  # where the networks run; auto = CUDA when torch sees one (models/device.py)

@@ -1,7 +1,8 @@
-"""Checkpoint bundles: an uncompressed tar holding model.safetensors and meta.json, and,
-for a version that added supporting-set sources (``/adapt`` with ``sources``), both files
-of that folder, ``support/supporting_set.json`` and ``support/images.npz``: the weights
-and the contacts they were adapted with travel together.
+"""Checkpoint bundles: an uncompressed tar holding model.safetensors and meta.json; for a
+version that added supporting-set sources (``/adapt`` with ``sources``), both files of that
+folder, ``support/supporting_set.json`` and ``support/images.npz``: the weights and the
+contacts they were adapted with travel together; and for a version that keeps offline
+trials to rehearse while it is fine-tuned, ``rehearsal.safetensors`` (``models.rehearsal``).
 
 The server exports and imports this format; the client packs a checkpoint folder into it
 to upload (``BiAdaptClient.import_checkpoint``).
@@ -17,6 +18,8 @@ from pathlib import Path
 MODEL_FILE, META_FILE = "model.safetensors", "meta.json"
 BUNDLE_FILES = (MODEL_FILE, META_FILE)
 SUPPORT_FILES = ("support/supporting_set.json", "support/images.npz")  # both or neither
+REHEARSAL_FILE = "rehearsal.safetensors"  # optional; the name models.rehearsal writes
+ALL_FILES = (*BUNDLE_FILES, *SUPPORT_FILES, REHEARSAL_FILE)
 
 
 def bundle_members(files: dict[str, bytes] | list[str]) -> list[str]:
@@ -28,12 +31,13 @@ def bundle_members(files: dict[str, bytes] | list[str]) -> list[str]:
     support = [name for name in SUPPORT_FILES if name in names]
     if support and len(support) != len(SUPPORT_FILES):
         raise ValueError(f"a bundle holds both of {', '.join(SUPPORT_FILES)} or neither")
-    unknown = sorted(names - set(BUNDLE_FILES) - set(SUPPORT_FILES))
+    unknown = sorted(names - set(ALL_FILES))
     if unknown:
         raise ValueError(
-            f"a bundle holds {', '.join(BUNDLE_FILES)} (and optionally {', '.join(SUPPORT_FILES)}); got {ascii(unknown)}"
+            f"a bundle holds {', '.join(BUNDLE_FILES)} (and optionally {', '.join(SUPPORT_FILES)}, "
+            f"{REHEARSAL_FILE}); got {ascii(unknown)}"
         )
-    return [*BUNDLE_FILES, *support]
+    return [*BUNDLE_FILES, *support, *([REHEARSAL_FILE] if REHEARSAL_FILE in names else [])]
 
 
 def pack_bundle(files: dict[str, bytes], mtime: float | None = None) -> bytes:
@@ -55,5 +59,6 @@ def pack_bundle(files: dict[str, bytes], mtime: float | None = None) -> bytes:
 def pack_checkpoint_dir(directory: str | Path, mtime: float | None = None) -> bytes:
     """Bundle a checkpoint folder (as written by ``biadapt train``, or a stored version)."""
     directory = Path(directory)
-    names = (*BUNDLE_FILES, *SUPPORT_FILES)
-    return pack_bundle({name: (directory / name).read_bytes() for name in names if (directory / name).is_file()}, mtime)
+    return pack_bundle(
+        {name: (directory / name).read_bytes() for name in ALL_FILES if (directory / name).is_file()}, mtime
+    )

@@ -319,6 +319,14 @@ class AdaptRequest(_Body):
         le=1e6,
         description="how hard the proposals are pushed away from failed orientations",
     )
+    rehearsal_weight: float = Field(
+        default=FinetuneRecipe.rehearsal_weight,
+        ge=0.0,
+        le=1e6,
+        description="> 0: every step also learns a batch of the base version's stored offline training trials "
+        "(its rehearsal sample), with this weight, so the networks keep the task they were trained for; "
+        "422 if the base holds none (see `biadapt rehearsal-sample`); 0: off",
+    )
     validation: list[InteractionIn] | None = Field(
         default=None,
         max_length=4096,
@@ -364,6 +372,9 @@ class CheckpointInfo(BaseModel):
     )
     is_active: bool
     created: float = Field(description="unix time the version was written")
+    rehearsal: bool = Field(
+        default=False, description="holds a rehearsal sample of offline trials: /adapt can take rehearsal_weight > 0"
+    )
     meta: dict
 
 

@@ -71,6 +71,7 @@ class AdaptConfig:
     reg_weight: float = FinetuneRecipe.reg_weight
     invalid_negatives: bool = FinetuneRecipe.invalid_negatives
     push_weight: float = FinetuneRecipe.push_weight
+    rehearsal_weight: float = FinetuneRecipe.rehearsal_weight
     # contacts that adapt: the loop's successful mapped contacts join the task's supporting set
     # in the adapted version (so novel-unseen instances map from same-category sources too)
     add_sources: bool = True
@@ -96,8 +97,8 @@ class AdaptConfig:
             raise ValueError(f"adapt.perturbations must be >= 0, got {self.perturbations}")
         if self.regulariser not in REGULARISERS:
             raise ValueError(f"adapt.regulariser must be one of {', '.join(REGULARISERS)}, got {self.regulariser!r}")
-        if self.reg_weight < 0 or self.push_weight < 0:
-            raise ValueError("adapt.reg_weight and adapt.push_weight must be >= 0")
+        if min(self.reg_weight, self.push_weight, self.rehearsal_weight) < 0:
+            raise ValueError("adapt.reg_weight, adapt.push_weight and adapt.rehearsal_weight must be >= 0")
 
     @property
     def recipe(self) -> dict:
@@ -107,6 +108,7 @@ class AdaptConfig:
             "reg_weight": self.reg_weight,
             "invalid_negatives": self.invalid_negatives,
             "push_weight": self.push_weight,
+            "rehearsal_weight": self.rehearsal_weight,
         }
 
 

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import typer
 
-from biadapt.configuration import EvaluationSettings
+from biadapt.configuration import EvaluationSettings, FinetuneRecipe
 from experiments.adaptation_study import StudyConfig
 from sim_harness.cli import BackendName, backend_option, make_backend, ray_address_option
 from sim_harness.progress import progress_bar, stderr
@@ -228,17 +228,24 @@ def adapt_command(
     ),
     perturbations: int = typer.Option(1, min=0, help="Local variants of each mapped pair asked of /map."),
     orientations: int = typer.Option(2, min=1, help="Orientations per contact asked of /propose."),
-    steps: int = typer.Option(100, min=1, help="Fine-tuning steps."),
-    lr: float = typer.Option(1e-4),
+    steps: int = typer.Option(FinetuneRecipe.steps, min=1, help="Fine-tuning steps."),
+    lr: float = typer.Option(FinetuneRecipe.lr),
     regulariser: str = typer.Option(
-        "anchor", help="What holds the fine-tuned weights near the base: anchor | l2 | none."
+        FinetuneRecipe.regulariser, help="What holds the fine-tuned weights near the base: anchor | l2 | none."
     ),
-    reg_weight: float = typer.Option(1.0, min=0.0, help="Weight of the regulariser."),
+    reg_weight: float = typer.Option(FinetuneRecipe.reg_weight, min=0.0, help="Weight of the regulariser."),
     invalid_negatives: bool = typer.Option(
-        True, help="Invalid trials teach the critics as failures (--no-invalid-negatives: left out)."
+        FinetuneRecipe.invalid_negatives,
+        help="Invalid trials teach the critics as failures (--no-invalid-negatives: left out).",
     ),
     push_weight: float = typer.Option(
-        0.0, min=0.0, help="How hard the proposals are pushed away from failed orientations."
+        FinetuneRecipe.push_weight, min=0.0, help="How hard the proposals are pushed away from failed orientations."
+    ),
+    rehearsal_weight: float = typer.Option(
+        FinetuneRecipe.rehearsal_weight,
+        min=0.0,
+        help="> 0: each step also learns the base checkpoint's stored offline trials, with this weight "
+        "(the base needs a rehearsal sample: `biadapt rehearsal-sample`); 0: off.",
     ),
     add_sources: bool = typer.Option(
         True,
@@ -276,6 +283,7 @@ def adapt_command(
             reg_weight=reg_weight,
             invalid_negatives=invalid_negatives,
             push_weight=push_weight,
+            rehearsal_weight=rehearsal_weight,
             add_sources=add_sources,
             seed=seed,
         )

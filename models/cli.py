@@ -24,6 +24,7 @@ SETTINGS_HELP = (
 
 def register(app: typer.Typer, bench: typer.Typer) -> None:
     app.command("train")(train_cmd)
+    app.command("rehearsal-sample")(rehearsal_sample_cmd)
     bench.command("propose")(bench_propose_cmd)
     bench.command("train")(bench_train_cmd)
 
@@ -85,6 +86,7 @@ def train_cmd(
     from models.data import load_dataset
     from models.networks import PerceptionConfig
     from models.ranking import ranking_metrics
+    from models.rehearsal import rehearsal_sample, save_rehearsal
     from models.training import TrainConfig, held_out_split, plot_curves, summarise, train
 
     chosen = train_settings(ctx, settings)
@@ -145,6 +147,7 @@ def train_cmd(
             "data": [str(d) for d in data],
         },
     )
+    save_rehearsal(rehearsal_sample(dataset, torch.Generator().manual_seed(seed)), out)
     (out / "history.json").write_text(json.dumps(history, indent=1))
     plot_curves(history, out / "curves.png")
     for k, v in metrics.items():
@@ -152,6 +155,30 @@ def train_cmd(
     console.print(f"checkpoint: {out}")
     if json_out:
         print(json.dumps({"checkpoint": str(out), **metrics}))
+
+
+def rehearsal_sample_cmd(
+    checkpoint: Path = typer.Argument(..., metavar="CHECKPOINT", help="checkpoint folder (written by `biadapt train`)"),
+    data: list[Path] | None = typer.Option(
+        None, help="its offline training data (default: the folders its meta.json says it was trained on)"
+    ),
+    seed: int | None = typer.Option(None, help="draws the observations (default: the seed it was trained with)"),
+) -> None:
+    """Add a rehearsal sample (rehearsal.safetensors: the trials of a few offline training
+    observations of the task) to a checkpoint trained before `biadapt train` wrote one, so
+    that /adapt can rehearse them (rehearsal_weight > 0).  The data must be what the
+    checkpoint was trained on (its meta.json's data_fingerprint); import the folder again
+    afterwards."""
+    from models.rehearsal import REHEARSAL_FILE, add_rehearsal_sample
+
+    try:
+        sample = add_rehearsal_sample(checkpoint, data, seed)
+    except (FileNotFoundError, ValueError) as err:  # not a checkpoint, no data, or not its data
+        raise typer.BadParameter(str(err), param_hint="CHECKPOINT / --data") from None
+    console.print(
+        f"{checkpoint / REHEARSAL_FILE}: {len(sample)} {sample.task} trials "
+        f"({int(sample.success.sum())} successes) on {sample.clouds.shape[0]} observations"
+    )
 
 
 def train_settings(ctx: typer.Context, path: Path | None) -> TrainSettings:

@@ -20,7 +20,8 @@ What the recipe does, and why:
   94 -> 68% on capping after 1-20 successes).
 - ``rehearsal`` (optional, beside any regulariser): offline training trials of the same
   task join every step, ``rehearsal_batch`` of them drawn from a seeded pool (the trials of
-  ``REHEARSAL_OBSERVATIONS`` observations: one backbone pass each), weighted by
+  ``models.rehearsal.REHEARSAL_OBSERVATIONS`` observations: one backbone pass each; a
+  checkpoint's stored sample is such a pool, which is how ``/adapt`` rehearses), weighted by
   ``rehearsal_weight``: C2 learns their outcomes, C1 the completion target it was trained
   on (``models.training.completion_target``, computed once with the base networks: their
   second hand was random, so the pair outcome does not say how well M2 completes u1; the
@@ -42,12 +43,12 @@ from models.data import Interaction, InteractionSet, interactions_to_set
 from models.device import autocast, check_amp
 from models.losses import critic_loss, proposal_loss
 from models.networks import PerceptionModel
+from models.rehearsal import rehearsal_sample
 from models.rotations import geodesic_distance
 from models.training import TrainConfig, completion_target
 
 ANCHOR_SAMPLES = 16  # base-proposal orientations per trial and gripper that anchor the critics
 PUSH_SAMPLES = 8  # proposal samples per failed trial and gripper that are pushed away from it
-REHEARSAL_OBSERVATIONS = 16  # offline observations whose trials, encoded once, each rehearsal batch is drawn from
 _PER_TRIAL = ("rows", "p1", "p2", "r1", "r2", "success", "f1", "f2", "ctx1", "ctx2")  # Encoded's per-trial fields
 
 
@@ -65,13 +66,15 @@ def finetune(
     push_margin: float = 0.5,
     amp: bool = False,
     rehearsal: InteractionSet | None = None,
-    rehearsal_weight: float = 1.0,
+    rehearsal_weight: float = FinetuneRecipe.rehearsal_weight,
     rehearsal_batch: int = 64,
 ) -> PerceptionModel:
     """A new model adapted on ``interactions`` (successes and failures); ``model`` is not
     modified. ``progress(step, steps, loss)`` is called after each step; the other options
     are the recipe's (see the module docstring; ``rehearsal``: offline trials of the task,
-    e.g. ``models.load_dataset`` of its training data).  It runs on ``model``'s device, with
+    learnt with ``rehearsal_weight``, so only when that is > 0 (the recipe's default, 0, is off),
+    e.g. ``models.load_dataset`` of its training data, or a checkpoint's sample,
+    ``models.rehearsal.load_rehearsal``).  It runs on ``model``'s device, with
     bf16 autocast of the forward passes if ``amp`` (CUDA only)."""
     if steps < 0 or lr <= 0:
         raise ValueError("steps must be >= 0 and lr > 0")
@@ -148,9 +151,7 @@ class _RehearsalPool:
 
 
 def _rehearsal_pool(model: PerceptionModel, data: InteractionSet, gen: torch.Generator) -> _RehearsalPool:
-    observations = torch.unique(data.obs_index)
-    keep = observations[torch.randperm(len(observations), generator=gen)[:REHEARSAL_OBSERVATIONS]]
-    chosen = data.subset(torch.isin(data.obs_index, keep).nonzero()[:, 0]).compact()
+    chosen = rehearsal_sample(data, gen)
     cache = FeatureCache.build(model, chosen.clouds, gen)
     trials = encode_trials(model, chosen, torch.arange(len(chosen)), gen, cache)
     # M-Where2Act's C1 learned the outcomes (its M2 is not conditioned on u1)

@@ -3,12 +3,15 @@
 
 from __future__ import annotations
 
+import shutil
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 from contract import schemas
+from contract.bundle import REHEARSAL_FILE
 from service import modelapi, validation
-from service.engine import Engine, load_model, load_version_dir
+from service.engine import Engine, load_model, load_rehearsal, load_version_dir
 from service.errors import ApiError
 from service.inference import explicit_sources
 from service.jobs import JobRunner, JobState, Progress
@@ -53,12 +56,19 @@ class FinetuneWork:
     sources: list | None = None  # models.correspondence.Source: the base's added sources, then the request's
     device: str = "cpu"  # where the worker fine-tunes (the server's resolved device)
     amp: bool = False  # bf16 autocast while fine-tuning (CUDA only)
+    rehearsal_weight: float = 0.0  # > 0: rehearse the base version's stored offline trials
 
     def __call__(self, progress: Progress) -> dict:
         finetune = modelapi.resolve("finetune")
         critic_metrics = modelapi.resolve("critic_metrics")
         store = VersionStore(self.store_root, sweep=False)
-        base = load_model(store.get(self.base_version).path, f"checkpoint {self.base_version!r}", "task", self.device)
+        base_dir = store.get(self.base_version).path
+        base = load_model(base_dir, f"checkpoint {self.base_version!r}", "task", self.device)
+        rehearsal = (
+            load_rehearsal(base_dir, f"checkpoint {self.base_version!r}", "rehearsal_weight", base.task)
+            if self.rehearsal_weight > 0
+            else None
+        )
         model = finetune(
             base,
             self.records,
@@ -67,6 +77,8 @@ class FinetuneWork:
             seed=self.seed,
             progress=lambda step, steps, loss: progress(0.95 * step / max(1, steps)),
             amp=self.amp,
+            rehearsal=rehearsal,
+            rehearsal_weight=self.rehearsal_weight,
             **self.recipe,
         )
         trials = {"interactions": self.records} | ({"validation": self.validation} if self.validation else {})
@@ -78,12 +90,18 @@ class FinetuneWork:
             }
         }
         store.create(
-            self.name, lambda d: self._write(model, d, meta), check=lambda d: load_version_dir(d, "the result", "task")
+            self.name,
+            lambda d: self._write(model, d, meta, base_dir),
+            check=lambda d: load_version_dir(d, "the result", "task"),
         )
         return {"version": self.name, "activated": False}
 
-    def _write(self, model, directory, meta: dict) -> None:
+    def _write(self, model, directory: Path, meta: dict, base_dir: Path) -> None:
+        """The weights and meta, the base's rehearsal sample (inherited, as added sources are)
+        and the added sources."""
         modelapi.resolve("save_checkpoint")(model, directory, meta)
+        if (base_dir / REHEARSAL_FILE).is_file():
+            shutil.copyfile(base_dir / REHEARSAL_FILE, directory / REHEARSAL_FILE)
         if self.sources:
             modelapi.resolve("SupportingSet")(model.task, self.sources).save(directory / "support")
 
@@ -111,6 +129,13 @@ def start(engine: Engine, runner: JobRunner, req: schemas.AdaptRequest) -> JobSt
     records = _interactions(req.interactions, task)
     held_out = _interactions(req.validation, task, "validation") if req.validation else None
     sources = _added_sources(base, req)
+    if req.rehearsal_weight > 0 and not engine.store.get(base.name).has_rehearsal:
+        raise ApiError(
+            422,
+            f"rehearsal_weight > 0 needs a rehearsal sample, and version {base.name!r} holds none "
+            "(add one to its checkpoint folder with `biadapt rehearsal-sample`, then import it again)",
+            "rehearsal_weight",
+        )
     recipe = {
         "regulariser": req.regulariser,
         "reg_weight": req.reg_weight,
@@ -132,6 +157,7 @@ def start(engine: Engine, runner: JobRunner, req: schemas.AdaptRequest) -> JobSt
         "lr": req.lr,
         "seed": req.seed,
         **recipe,
+        "rehearsal_weight": req.rehearsal_weight,
         "added_sources": len(sources),
         "sources_from_request": len(req.sources or []),
     }
@@ -149,6 +175,7 @@ def start(engine: Engine, runner: JobRunner, req: schemas.AdaptRequest) -> JobSt
         sources,
         device=engine.device or "cpu",
         amp=engine.settings.amp,
+        rehearsal_weight=req.rehearsal_weight,
     )
 
     def finish(result: dict) -> dict:

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from biadapt.lru import Lru
+from contract.bundle import REHEARSAL_FILE
 from service import modelapi
 from service.batching import FeatureBatcher
 from service.errors import ApiError, unavailable
@@ -43,10 +44,29 @@ def load_model(path, what: str, field: str, device: str = "cpu") -> Any:
         raise ApiError(422, f"{what} cannot be loaded: {reason}", field) from None
 
 
+def load_rehearsal(path: Path, what: str, field: str, task: str) -> Any:
+    """A version's rehearsal sample (``models.rehearsal``; None when it holds none), checked
+    to load and to be of ``task``; a 422 saying what is wrong otherwise."""
+    if not (path / REHEARSAL_FILE).is_file():
+        return None
+    try:
+        sample = modelapi.resolve("load_rehearsal")(path)
+    except ApiError:
+        raise
+    except Exception as err:  # logged with its traceback; the answer names no server path
+        log.warning("%s: its rehearsal sample cannot be loaded", what, exc_info=True)
+        raise ApiError(422, f"{what}: its rehearsal sample cannot be loaded ({type(err).__name__})", field) from None
+    if sample.task != task:
+        raise ApiError(422, f"{what}: its rehearsal sample is for {sample.task!r}, its weights for {task!r}", field)
+    return sample
+
+
 def load_version_dir(path: Path, what: str, field: str, device: str = "cpu") -> tuple[Any, Any]:
     """A version's model (on ``device``) and the supporting-set sources it added (``support/``;
-    None when it added none), each checked as ``load_model`` checks the weights."""
+    None when it added none), each checked as ``load_model`` checks the weights, as is its
+    rehearsal sample when it holds one."""
     model = load_model(path, what, field, device)
+    load_rehearsal(path, what, field, model.task)
     if not (path / "support").is_dir():
         return model, None
     try:

@@ -17,6 +17,7 @@ LOCATIONS = {
     "finetune": "models.finetune",
     "critic_metrics": "models.ranking",
     "Interaction": "models.data",
+    "load_rehearsal": "models.rehearsal",
     "get_backbone": "models.correspondence",
     "map_contacts": "models.correspondence",
     "describe_target": "models.correspondence",

@@ -4,6 +4,7 @@ Layout under ``root``::
 
     versions/<name>/model.safetensors, meta.json   one committed version each
     versions/<name>/support/                       sources the version added to its task's supporting set (optional)
+    versions/<name>/rehearsal.safetensors          offline trials /adapt can rehearse (optional, models.rehearsal)
     active.json                                    {task: name}
     jobs/<job_id>.json                             adaptation job records (service.jobs)
     .tmp-*/                                         writes in progress (or interrupted)
@@ -31,7 +32,15 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from biadapt.tasks import TASK_NAMES
-from contract.bundle import BUNDLE_FILES, META_FILE, MODEL_FILE, SUPPORT_FILES, bundle_members, pack_checkpoint_dir
+from contract.bundle import (
+    ALL_FILES,
+    BUNDLE_FILES,
+    META_FILE,
+    MODEL_FILE,
+    REHEARSAL_FILE,
+    bundle_members,
+    pack_checkpoint_dir,
+)
 from contract.schemas import MAX_META_BYTES, MAX_META_DEPTH, VERSION_NAME_MAX, VERSION_NAME_PATTERN
 from service.errors import ApiError, bad_input
 
@@ -68,6 +77,11 @@ class VersionInfo:
             return checkpoint_task(self.meta)
         except ValueError:
             return None
+
+    @property
+    def has_rehearsal(self) -> bool:
+        """Whether it holds a rehearsal sample (``/adapt`` with ``rehearsal_weight`` > 0 needs one)."""
+        return (self.path / REHEARSAL_FILE).is_file()
 
 
 def validate_name(name: str, field: str = "name") -> str:
@@ -266,7 +280,8 @@ class VersionStore:
             os.replace(info.path, trash)
             shutil.rmtree(trash, ignore_errors=True)
 
-    # -- bundles: an uncompressed tar of model.safetensors, meta.json and optionally support/ (contract.bundle)
+    # -- bundles: an uncompressed tar of model.safetensors, meta.json and optionally support/ and the
+    # rehearsal sample (contract.bundle)
     def export_bundle(self, name: str) -> bytes:
         info = self.get(name)
         return pack_checkpoint_dir(info.path, mtime=info.created)
@@ -277,7 +292,7 @@ class VersionStore:
         are checked before any is read: the known names only, plain (not sparse) files,
         whose sizes add up to no more than the bundle itself, so nothing unpacks to more
         than was uploaded."""
-        limit = len(BUNDLE_FILES) + len(SUPPORT_FILES)
+        limit = len(ALL_FILES)
         try:
             with tarfile.open(fileobj=io.BytesIO(bundle), mode="r:") as tar:
                 members = []

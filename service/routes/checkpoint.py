@@ -22,7 +22,7 @@ BUNDLE_TYPE = "application/x-tar"
 BUNDLE_BODY = {
     "requestBody": {
         "required": True,
-        "description": "the bundle: an uncompressed tar of model.safetensors and meta.json (and, for a version that added supporting-set sources, support/supporting_set.json and support/images.npz)",
+        "description": "the bundle: an uncompressed tar of model.safetensors and meta.json (and, for a version that added supporting-set sources, support/supporting_set.json and support/images.npz; for one that keeps offline trials to rehearse, rehearsal.safetensors)",
         "content": {
             BUNDLE_TYPE: {"schema": {"type": "string", "format": "binary"}},
             "application/octet-stream": {"schema": {"type": "string", "format": "binary"}},
@@ -39,6 +39,7 @@ def _info(engine: Engine, v: VersionInfo) -> schemas.CheckpointInfo:
         task=cast(schemas.TaskName | None, v.task),
         is_active=engine.active().get(v.task or "") == v.name,
         created=v.created,
+        rehearsal=v.has_rehearsal,
         meta=v.meta,
     )
 

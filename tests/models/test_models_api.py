@@ -267,7 +267,14 @@ def test_rehearsal_keeps_the_critics_ranking_on_the_training_data(overfit_model,
     ]
     free = finetune(trained, its, steps=100, lr=1e-3, seed=0, regulariser="none")
     rehearsed = finetune(
-        trained, its, steps=100, lr=1e-3, seed=0, regulariser="none", rehearsal=load_dataset(synthetic_dir, "opening")
+        trained,
+        its,
+        steps=100,
+        lr=1e-3,
+        seed=0,
+        regulariser="none",
+        rehearsal=load_dataset(synthetic_dir, "opening"),
+        rehearsal_weight=1.0,
     )
     auc = {
         name: ranking_metrics(m, offline)["c2_auc"]
@@ -276,6 +283,6 @@ def test_rehearsal_keeps_the_critics_ranking_on_the_training_data(overfit_model,
     assert auc["free"] < 0.6  # saturated (measured: 0.5; base 1.0, rehearsed 0.92)
     assert auc["rehearsed"] > auc["free"] + 0.2 and auc["rehearsed"] > auc["base"] - 0.1
     with pytest.raises(ValueError, match="rehearsal trials are for task"):
-        finetune(trained, its, steps=1, rehearsal=dataclasses.replace(offline, task="capping"))
+        finetune(trained, its, steps=1, rehearsal=dataclasses.replace(offline, task="capping"), rehearsal_weight=1.0)
     with pytest.raises(ValueError, match="rehearsal_batch"):
-        finetune(trained, its, steps=1, rehearsal=offline, rehearsal_batch=0)
+        finetune(trained, its, steps=1, rehearsal=offline, rehearsal_weight=1.0, rehearsal_batch=0)
