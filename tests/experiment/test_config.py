@@ -15,7 +15,9 @@ from sim_harness.evaluate import Episode
 CONFIGS = Path(__file__).resolve().parents[2] / "configs"
 
 
-@pytest.mark.parametrize("name", ["smoke.json", "paper.json", "paper-cpu.json", "demo.json"])
+@pytest.mark.parametrize(
+    "name", ["smoke.json", "paper.json", "paper-cpu.json", "paper-cpu-rehearsal.json", "demo.json"]
+)
 def test_shipped_configs_load(name):
     config = load_config(CONFIGS / name)
     assert config.adapt.budget >= max(config.budgets, default=0)
