@@ -63,10 +63,8 @@ def load_rehearsal(path: Path, what: str, field: str, task: str) -> Any:
 
 def load_version_dir(path: Path, what: str, field: str, device: str = "cpu") -> tuple[Any, Any]:
     """A version's model (on ``device``) and the supporting-set sources it added (``support/``;
-    None when it added none), each checked as ``load_model`` checks the weights, as is its
-    rehearsal sample when it holds one."""
+    None when it added none), each checked as ``load_model`` checks the weights."""
     model = load_model(path, what, field, device)
-    load_rehearsal(path, what, field, model.task)
     if not (path / "support").is_dir():
         return model, None
     try:
@@ -82,6 +80,13 @@ def load_version_dir(path: Path, what: str, field: str, device: str = "cpu") -> 
         raise ApiError(422, f"{what}: its added sources are for {added.task!r}, its weights for {model.task!r}", field)
     added.root = None  # a committed version is not written to: their features stay in memory
     return model, added
+
+
+def check_imported_dir(path: Path, what: str, field: str) -> None:
+    """What an imported version must pass before it is committed: it loads as a served
+    version does, and so does its rehearsal sample (read only by /adapt, so not on every load)."""
+    model, _ = load_version_dir(path, what, field)
+    load_rehearsal(path, what, field, model.task)
 
 
 def resolve_device(name: str, amp: bool) -> str:

@@ -11,7 +11,7 @@ from starlette.concurrency import run_in_threadpool
 from contract import schemas
 from service import modelapi
 from service.auth import require_export_token, require_token
-from service.engine import Engine, load_version_dir
+from service.engine import Engine, check_imported_dir
 from service.routes.responses import AUTH_ERRORS, BODY_ERRORS, errors
 from service.store import VersionInfo
 from service.validation import task_name
@@ -114,7 +114,7 @@ async def import_bundle(
         engine.store.create,
         name,
         lambda d: engine.store.write_bundle_files(d, files),
-        lambda d: load_version_dir(d, "the bundle", "body"),
+        lambda d: check_imported_dir(d, "the bundle", "body"),
     )
     return _one(engine, info)
 
