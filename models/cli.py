@@ -86,7 +86,7 @@ def train_cmd(
     from models.data import load_dataset
     from models.networks import PerceptionConfig
     from models.ranking import ranking_metrics
-    from models.rehearsal import rehearsal_sample, save_rehearsal
+    from models.rehearsal import write_rehearsal_sample
     from models.training import TrainConfig, held_out_split, plot_curves, summarise, train
 
     chosen = train_settings(ctx, settings)
@@ -147,7 +147,7 @@ def train_cmd(
             "data": [str(d) for d in data],
         },
     )
-    save_rehearsal(rehearsal_sample(dataset, torch.Generator().manual_seed(seed)), out)
+    write_rehearsal_sample(dataset, seed, out)
     (out / "history.json").write_text(json.dumps(history, indent=1))
     plot_curves(history, out / "curves.png")
     for k, v in metrics.items():

@@ -19,6 +19,7 @@ from safetensors import SafetensorError, safe_open
 from safetensors.torch import load_file, save_file
 
 from biadapt.tasks import TASK_NAMES
+from models.checkpoint import read_meta
 from models.data import InteractionSet, load_dataset
 
 REHEARSAL_FILE = "rehearsal.safetensors"
@@ -107,8 +108,6 @@ def add_rehearsal_sample(
     meta.json names) drawn with ``seed`` (default: its training seed, as ``biadapt train``
     draws it), and return it.  ValueError (FileNotFoundError: nothing there) when the folder
     is not a checkpoint or the data is not what it was trained on."""
-    from models.checkpoint import read_meta
-
     checkpoint = Path(checkpoint)
     meta = read_meta(checkpoint)
     folders: list[Path | str] = list(data) if data else [Path(d) for d in meta.get("data", [])]
@@ -122,6 +121,12 @@ def add_rehearsal_sample(
             f"(fingerprint {dataset.fingerprint}, its meta.json says {trained_on})"
         )
     drawn = seed if seed is not None else int(meta.get("train_config", {}).get("seed", 0))
-    sample = rehearsal_sample(dataset, torch.Generator().manual_seed(drawn))
+    return write_rehearsal_sample(dataset, drawn, checkpoint)
+
+
+def write_rehearsal_sample(dataset: InteractionSet, seed: int, checkpoint: str | Path) -> InteractionSet:
+    """Draw ``checkpoint``'s sample from its training ``dataset`` with ``seed`` (the draw
+    ``biadapt train`` makes with its own seed), write it there, and return it."""
+    sample = rehearsal_sample(dataset, torch.Generator().manual_seed(seed))
     save_rehearsal(sample, checkpoint)
     return sample

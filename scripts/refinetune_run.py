@@ -64,8 +64,9 @@ def main(
         raise typer.BadParameter(f"{source}'s adaptation loops have not finished (no stages/adapt.done)")
     stored = load_config(source / "config.json")
     config = seed_config(load_config(variant), stored.seed)
-    if comparable(config) != comparable(stored):
-        differ = sorted(k for k, v in comparable(config).items() if comparable(stored)[k] != v)
+    mine, theirs = comparable(config), comparable(stored)
+    if mine != theirs:
+        differ = sorted(k for k, v in mine.items() if theirs[k] != v)
         raise typer.BadParameter(f"{variant} differs from {source}'s config in more than the recipe: {differ}")
 
     out.mkdir(parents=True)

@@ -32,12 +32,9 @@ def test_a_sample_holds_every_trial_of_the_drawn_observations_and_round_trips(sy
     data = load_dataset(synthetic_dir, "opening")
     sample = rehearsal_sample(data, torch.Generator().manual_seed(0), observations=4)
     assert sample.clouds.shape[0] == 4
-    kept = torch.unique(data.obs_index)[:0]
-    for row in range(len(data)):  # every trial of a drawn cloud is in the sample, no other
-        cloud = data.clouds[data.obs_index[row]]
-        drawn = any(torch.equal(cloud, c) for c in sample.clouds)
-        kept = torch.cat([kept, torch.tensor([row])]) if drawn else kept
-    assert len(kept) == len(sample) and torch.equal(data.p1[kept], sample.p1)
+    drawn = torch.tensor([any(torch.equal(data.clouds[i], c) for c in sample.clouds) for i in data.obs_index])
+    assert int(drawn.sum()) == len(sample), "every trial of a drawn cloud is in the sample, no other"
+    assert torch.equal(data.p1[drawn], sample.p1)
     assert rehearsal_sample(data, torch.Generator().manual_seed(0)).clouds.shape[0] == min(
         REHEARSAL_OBSERVATIONS, data.clouds.shape[0]
     )
