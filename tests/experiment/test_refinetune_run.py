@@ -1,6 +1,7 @@
 """scripts/refinetune_run.py: a recipe variant of a finished seed reuses exactly the cells no
 fine-tuned version answers, the recorded loops without their bundles, and the stages before
-adaptation; a variant that changes more than the recipe is refused."""
+adaptation; an exploration variant runs its loops again, so it reuses no adapted cell; a
+variant that changes more than the recipe, exploration and cells is refused."""
 
 import dataclasses
 import importlib.util
@@ -34,6 +35,19 @@ def test_the_rehearsal_variant_differs_from_paper_cpu_only_in_the_recipe_and_bud
     for seed in paper.seeds:
         assert script.comparable(seed_config(variant, seed)) == script.comparable(seed_config(paper, seed))
     assert variant.adapt.rehearsal_weight > 0 and variant.budgets == (0, variant.adapt.budget)
+
+
+@pytest.mark.parametrize("name", ["epsilon", "greedy-late"])
+def test_the_exploration_variants_differ_from_paper_cpu_only_in_exploration_and_cells(name):
+    script = _script()
+    variant = load_config(REPO / f"configs/paper-cpu-explore-{name}.json")
+    paper = load_config(REPO / "configs/paper-cpu.json")
+    assert script.comparable(variant) == script.comparable(paper)
+    assert script.exploration(variant) != script.exploration(paper)
+    assert {k: getattr(variant.adapt, k) for k in script.RECIPE_KEYS} == {
+        k: getattr(paper.adapt, k) for k in script.RECIPE_KEYS
+    }
+    assert set(planned_cells(variant)) < set(planned_cells(paper))
 
 
 def _finished_seed(root: Path, config: ExperimentConfig) -> Path:
@@ -88,8 +102,32 @@ def test_a_prepared_variant_reuses_what_the_recipe_cannot_change(tmp_path):
         script.main(tmp_path / "variant.json", source, out)
     other = dataclasses.replace(variant, collect=dataclasses.replace(variant.collect, n_interactions=10))
     (tmp_path / "other.json").write_text(json.dumps(other.to_json()))
-    with pytest.raises(typer.BadParameter, match="more than the recipe: \\['collect'\\]"):
+    with pytest.raises(typer.BadParameter, match="more than the recipe, exploration and cells: \\['collect'\\]"):
         script.main(tmp_path / "other.json", source, tmp_path / "out2")
     (source / "stages" / "adapt.done").unlink()
     with pytest.raises(typer.BadParameter, match="have not finished"):
         script.main(tmp_path / "variant.json", source, tmp_path / "out3")
+
+
+def test_an_exploration_variant_runs_its_loops_again_and_reuses_only_unadapted_cells(tmp_path):
+    script = _script()
+    config = seed_config(ExperimentConfig("x", tasks=("opening",), budgets=(0, 5, 50)), 3)
+    source = _finished_seed(tmp_path / "source", config)
+    variant = dataclasses.replace(
+        config,
+        name="greedy",
+        table1=(),
+        table2=("ours-wo-fa", "ours-wo-ft", "ours-wo-as"),
+        budgets=(),
+        adapt=dataclasses.replace(config.adapt, greedy_after=10),
+    )
+    (tmp_path / "variant.json").write_text(json.dumps(variant.to_json()))
+    out = tmp_path / "out"
+    script.main(tmp_path / "variant.json", source, out)
+
+    assert not (out / "adapt").exists()  # no loop copied: the variant's rule executes other actions
+    written = load_config(out / "config.json")
+    copied = {p.name for p in (out / "episodes").iterdir()}
+    assert copied == {f"{c.key}.jsonl" for c in planned_cells(written) if adapted_model(c.model) is None}
+    assert "ours.mapped-sources-b50.opening.novel-unseen.jsonl" not in copied  # its sources come from the loop
+    assert "ours.base-b0.opening.novel-seen.jsonl" in copied
