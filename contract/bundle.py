@@ -19,7 +19,8 @@ MODEL_FILE, META_FILE = "model.safetensors", "meta.json"
 BUNDLE_FILES = (MODEL_FILE, META_FILE)
 SUPPORT_FILES = ("support/supporting_set.json", "support/images.npz")  # both or neither
 REHEARSAL_FILE = "rehearsal.safetensors"  # optional; the name models.rehearsal writes
-ALL_FILES = (*BUNDLE_FILES, *SUPPORT_FILES, REHEARSAL_FILE)
+OPTIONAL_FILES = (*SUPPORT_FILES, REHEARSAL_FILE)  # what a version may hold beside its weights
+ALL_FILES = (*BUNDLE_FILES, *OPTIONAL_FILES)
 
 
 def bundle_members(files: dict[str, bytes] | list[str]) -> list[str]:

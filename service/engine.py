@@ -11,18 +11,19 @@ is not active (``version`` on /map and /propose); the last few of those stay loa
 from __future__ import annotations
 
 import logging
+import shutil
 import threading
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from biadapt.lru import Lru
-from contract.bundle import REHEARSAL_FILE
+from contract.bundle import OPTIONAL_FILES, REHEARSAL_FILE
 from service import modelapi
 from service.batching import FeatureBatcher
 from service.errors import ApiError, unavailable
 from service.settings import ServiceSettings
-from service.store import VersionStore
+from service.store import VersionInfo, VersionStore
 
 log = logging.getLogger("biadapt.service")
 
@@ -172,6 +173,27 @@ class Engine:
                 "task",
             )
         return loaded
+
+    def save_active(self, name: str, task: str, note: str | None) -> VersionInfo:
+        """Store ``task``'s active model again as ``name``, with what its version holds beside
+        the weights (the sources it added, its rehearsal sample), so that the copy maps and
+        adapts as its original does."""
+        loaded = self.model_for(task)
+        original = self.store.get(loaded.name)
+        meta = {
+            **{k: v for k, v in original.meta.items() if k not in ("task", "config", "format", "code_version")},
+            "saved_from": loaded.name,
+            "note": note,
+        }
+
+        def write(directory: Path) -> None:
+            modelapi.resolve("save_checkpoint")(loaded.model, directory, meta)
+            for rel in OPTIONAL_FILES:
+                if (original.path / rel).is_file():
+                    (directory / rel).parent.mkdir(parents=True, exist_ok=True)
+                    shutil.copyfile(original.path / rel, directory / rel)
+
+        return self.store.create(name, write, check=modelapi.resolve("load_checkpoint"))
 
     def answering(self, task: str, version: str | None = None, field: str = "version") -> Loaded | None:
         """As ``model_for``, but None when no version is named and the task has none active."""

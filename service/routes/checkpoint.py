@@ -9,7 +9,6 @@ from fastapi import APIRouter, Depends, Path, Query, Request, Response
 from starlette.concurrency import run_in_threadpool
 
 from contract import schemas
-from service import modelapi
 from service.auth import require_export_token, require_token
 from service.engine import Engine, check_imported_dir
 from service.routes.responses import AUTH_ERRORS, BODY_ERRORS, errors
@@ -69,25 +68,11 @@ def list_versions(request: Request) -> schemas.CheckpointList:
     status_code=201,
     responses=errors(*BODY_ERRORS, *AUTH_ERRORS, 409, 503),
     dependencies=AUTH,
-    summary="Store the active model of a task again under a new name",
+    summary="Store the active model of a task again under a new name, with the sources it added and its rehearsal sample",
 )
 def save(body: schemas.SaveRequest, request: Request) -> schemas.CheckpointOut:
     engine: Engine = request.app.state.engine
-    loaded = engine.model_for(task_name(body.task))
-    save_fn = modelapi.resolve("save_checkpoint")
-    meta = {
-        **{
-            k: v
-            for k, v in engine.store.get(loaded.name).meta.items()
-            if k not in ("task", "config", "format", "code_version")
-        },
-        "saved_from": loaded.name,
-        "note": body.note,
-    }
-    info = engine.store.create(
-        body.name, lambda d: save_fn(loaded.model, d, meta), check=modelapi.resolve("load_checkpoint")
-    )
-    return _one(engine, info)
+    return _one(engine, engine.save_active(body.name, task_name(body.task), body.note))
 
 
 @router.post(

@@ -1,5 +1,5 @@
 """Contacts that adapt: /adapt's sources join the task's supporting set in the new version,
-travel in its bundle, and switch with its weights on activation and rollback."""
+travel in its bundle and in a saved copy, and switch with its weights on activation and rollback."""
 
 import numpy as np
 import pytest
@@ -65,6 +65,13 @@ def test_adapted_sources_switch_with_the_version(client, cloud, server):
         )
         assert client.checkpoint("contacts2").checkpoint.meta["added_sources"] == 3
 
+        # a saved copy of the active version keeps them
+        mapped2 = _mapped_from(client, "contacts2")
+        saved = client.save_checkpoint("contacts-saved", TASK).checkpoint
+        assert saved.meta["saved_from"] == "contacts2" and saved.meta["added_sources"] == 3
+        client.activate("contacts-saved")
+        assert _mapped_from(client, "contacts-saved") == mapped2 and len(mapped2) > len(added | {"src"})
+
         # the bundle carries them, and an import serves them
         bundle = client.export_checkpoint("contacts")
         assert set(SUPPORT_FILES) <= set(VersionStore.read_bundle(bundle))
@@ -76,7 +83,7 @@ def test_adapted_sources_switch_with_the_version(client, cloud, server):
         assert _mapped_from(client, "v1") == {"src"}
     finally:
         client.activate("v1")
-        for name in ("contacts", "contacts2", "contacts-copy"):
+        for name in ("contacts", "contacts2", "contacts-saved", "contacts-copy"):
             try:
                 client.delete_checkpoint(name)
             except Exception:  # noqa: BLE001 - a failed step above may not have made it

@@ -1,7 +1,7 @@
 """Rehearsal through /adapt: a version's rehearsal sample travels in its bundle and is checked
 on import, /adapt with rehearsal_weight > 0 learns from it (the weights differ from the same
-fine-tune without it) and the result inherits it, and a base without one is refused before
-anything is stored."""
+fine-tune without it), the result and a saved copy inherit it, and a base without one is
+refused before anything is stored."""
 
 import numpy as np
 import pytest
@@ -73,6 +73,15 @@ def test_adapt_rehearses_the_base_versions_sample_and_the_result_inherits_it(cli
     plain, with_rehearsal = _weights(client, "plain"), _weights(client, "rehearsed")
     changed = [k for k in plain if not np.array_equal(plain[k], with_rehearsal[k])]
     assert changed, "rehearsal changed no weight"
+
+    client.activate("rehearsed")
+    try:
+        saved = client.save_checkpoint("rehearsed-saved", TASK).checkpoint
+    finally:
+        client.activate("v1")
+    assert saved.rehearsal
+    bundles = [VersionStore.read_bundle(client.export_checkpoint(n)) for n in ("rehearsed", "rehearsed-saved")]
+    assert bundles[0][REHEARSAL_FILE] == bundles[1][REHEARSAL_FILE]
 
 
 def test_adapt_refuses_rehearsal_without_a_sample_and_stores_nothing(client, cloud):
