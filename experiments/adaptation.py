@@ -245,6 +245,8 @@ def explore(
         raise ValueError(f"contacts must be one of {', '.join(CONTACT_SOURCES)}, got {contacts!r}")
     plan = plan_interactions(task, config.budget, config.seed, category)
     rows = log.rows()
+    if progress:  # a resumed loop starts where it stopped
+        progress(len(rows), len(plan))
     for episode in plan:
         if episode.index in rows:
             continue

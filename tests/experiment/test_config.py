@@ -154,6 +154,22 @@ def test_exploration_summary_counts_top_ranked_and_explored():
     assert summary["successes"] == 2 and summary["invalid"] == 1
 
 
+def test_a_finished_loop_resumes_at_its_end_without_a_client_or_scene(tmp_path):
+    """Resuming reports the interactions already done (the bar starts where the loop stopped)
+    and redoes none: with every interaction on disk, neither the server nor the scene is used."""
+    from experiments.adaptation import InteractionLog, explore, plan_interactions
+
+    config = AdaptConfig(budget=3)
+    log = InteractionLog(tmp_path)
+    for episode in plan_interactions("uncapping", config.budget, config.seed):
+        row = {"index": episode.index, "instance_id": episode.instance_id, "rank": 1, "success": False, "valid": True}
+        log.append(row, np.zeros((4, 3)))
+    reported = []
+    rows = explore(None, None, "uncapping", "affordance", config, log, progress=lambda d, t: reported.append((d, t)))  # type: ignore[arg-type]
+    assert reported == [(3, 3)] and [r["index"] for r in rows] == [0, 1, 2]
+    assert json.loads((tmp_path / "summary.json").read_text())["explored"] == 3
+
+
 @pytest.mark.subprocess
 def test_harness_side_never_imports_torch():
     import subprocess
