@@ -48,6 +48,7 @@ def comparable(config: ExperimentConfig) -> dict:
 
 
 def exploration(config: ExperimentConfig) -> dict:
+    """The rule that chooses each loop's executed actions (a change runs the loops again)."""
     return {k: getattr(config.adapt, k) for k in EXPLORATION_KEYS}
 
 
@@ -91,8 +92,8 @@ def main(
         shutil.copy2(source / "stages" / f"{stage}.done", out / "stages" / f"{stage}.done")
     for folder in ("models", "support"):
         shutil.copytree(source / folder, out / folder)
-    recorded = sorted((source / "adapt").glob("*/*/interactions.jsonl"))
-    for loop in recorded if loops_reused else []:
+    loops = sorted((source / "adapt").glob("*/*/interactions.jsonl")) if loops_reused else []
+    for loop in loops:
         target = out / loop.parent.relative_to(source)
         target.mkdir(parents=True)
         shutil.copy2(loop, target / loop.name)
@@ -112,8 +113,8 @@ def main(
                 f"base-{task}: rehearsal sample of {len(sample)} trials on {sample.clouds.shape[0]} observations"
             )
     to_run = len(planned_cells(config)) - len(reused)
-    loops = "recorded loops reused" if loops_reused else "loops to run again (another exploration rule)"
-    typer.echo(f"{out}: {len(reused)} cells reused, {to_run} to evaluate, {loops}; finish it with")
+    how = "recorded loops reused" if loops_reused else "loops to run again (another exploration rule)"
+    typer.echo(f"{out}: {len(reused)} cells reused, {to_run} to evaluate, {how}; finish it with")
     typer.echo(f"  biadapt experiment --config {out / 'config.json'} --run-dir {out}")
 
 
