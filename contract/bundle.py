@@ -15,10 +15,17 @@ import tarfile
 import time
 from pathlib import Path
 
-MODEL_FILE, META_FILE = "model.safetensors", "meta.json"
+from biadapt.checkpoint_layout import (
+    META_FILE,
+    MODEL_FILE,
+    REHEARSAL_FILE,
+    SUPPORT_DIR,
+    SUPPORT_IMAGES_FILE,
+    SUPPORTING_SET_FILE,
+)
+
 BUNDLE_FILES = (MODEL_FILE, META_FILE)
-SUPPORT_FILES = ("support/supporting_set.json", "support/images.npz")  # both or neither
-REHEARSAL_FILE = "rehearsal.safetensors"  # optional; the name models.rehearsal writes
+SUPPORT_FILES = (f"{SUPPORT_DIR}/{SUPPORTING_SET_FILE}", f"{SUPPORT_DIR}/{SUPPORT_IMAGES_FILE}")  # both or neither
 OPTIONAL_FILES = (*SUPPORT_FILES, REHEARSAL_FILE)  # what a version may hold beside its weights
 ALL_FILES = (*BUNDLE_FILES, *OPTIONAL_FILES)
 

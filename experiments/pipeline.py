@@ -20,6 +20,7 @@ import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
+from biadapt.checkpoint_layout import MODEL_FILE, SUPPORTING_SET_FILE
 from biadapt.child_progress import read_progress
 from biadapt.configuration import EvaluationSettings
 from experiments.adaptation import InteractionLog, adapt_version, adapted_name, adapted_on, explore
@@ -245,7 +246,7 @@ class Experiment:
             for done, (model, task) in enumerate(jobs, 1):
                 out = self.checkpoint_dir(model, task)
                 update(done - 1, f"{model}-{task}")
-                if not (out / "model.safetensors").exists():
+                if not (out / MODEL_FILE).exists():
                     name = f"{model}-{task}"
 
                     def show(state: dict, name: str = name, done: int = done) -> None:
@@ -269,7 +270,7 @@ class Experiment:
     def supporting_sets(self) -> None:
         for task in self.config.tasks:
             out = self.dir / "support" / task
-            if (out / "supporting_set.json").exists():
+            if (out / SUPPORTING_SET_FILE).exists():
                 continue
             args = [
                 "supporting-set",

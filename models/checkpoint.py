@@ -11,6 +11,7 @@ import torch
 from safetensors.torch import load_file, save_file
 
 import biadapt
+from biadapt.checkpoint_layout import META_FILE, MODEL_FILE
 from models.networks import PerceptionConfig, PerceptionModel
 
 CHECKPOINT_FORMAT = "biadapt-perception"
@@ -34,16 +35,16 @@ def save_checkpoint(model: PerceptionModel, path: str | Path, meta: dict | None 
     path = Path(path)
     path.mkdir(parents=True, exist_ok=True)
     tensors = {k: v.detach().cpu().contiguous().clone() for k, v in model.state_dict().items()}  # loads anywhere
-    save_file(tensors, str(path / "model.safetensors"))
+    save_file(tensors, str(path / MODEL_FILE))
     record = {"data_fingerprint": None, "metrics": {}, **(meta or {})}
     record["metrics"] = {**dict.fromkeys(RANKING_METRICS), **record["metrics"]}
     record.update(format=CHECKPOINT_FORMAT, task=model.task, config=model.cfg.to_dict(), code_version=code_version())
-    (path / "meta.json").write_text(json.dumps(record, indent=2, sort_keys=True))
+    (path / META_FILE).write_text(json.dumps(record, indent=2, sort_keys=True))
     return path
 
 
 def read_meta(path: str | Path) -> dict:
-    meta_path = Path(path) / "meta.json"
+    meta_path = Path(path) / META_FILE
     if not meta_path.is_file():
         raise FileNotFoundError(f"{meta_path} not found: not a perception checkpoint folder")
     meta = json.loads(meta_path.read_text())
@@ -68,7 +69,7 @@ def load_checkpoint(
             + "; ".join(f"{k}: stored {a!r}, expected {b!r}" for k, (a, b) in diff.items())
         )
     model = PerceptionModel(cfg)
-    tensors = load_file(str(path / "model.safetensors"), device="cpu")
+    tensors = load_file(str(path / MODEL_FILE), device="cpu")
     own = model.state_dict()
     missing, unexpected = sorted(set(own) - set(tensors)), sorted(set(tensors) - set(own))
     wrong = [

@@ -169,7 +169,8 @@ def rehearsal_sample_cmd(
     that /adapt can rehearse them (rehearsal_weight > 0).  The data must be what the
     checkpoint was trained on (its meta.json's data_fingerprint); import the folder again
     afterwards."""
-    from models.rehearsal import REHEARSAL_FILE, add_rehearsal_sample
+    from biadapt.checkpoint_layout import REHEARSAL_FILE
+    from models.rehearsal import add_rehearsal_sample
 
     try:
         sample = add_rehearsal_sample(checkpoint, data, seed)

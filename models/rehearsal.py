@@ -18,11 +18,11 @@ import torch
 from safetensors import SafetensorError, safe_open
 from safetensors.torch import load_file, save_file
 
+from biadapt.checkpoint_layout import REHEARSAL_FILE
 from biadapt.tasks import TASK_NAMES
 from models.checkpoint import read_meta
 from models.data import InteractionSet, load_dataset
 
-REHEARSAL_FILE = "rehearsal.safetensors"
 REHEARSAL_FORMAT = "biadapt-rehearsal"
 REHEARSAL_OBSERVATIONS = 16  # offline observations whose trials a sample (and each fine-tune's rehearsal pool) holds
 _TENSORS = ("clouds", "obs_index", "p1", "r1", "p2", "r2", "success")

@@ -18,13 +18,14 @@ from pathlib import Path
 
 import typer
 
+from biadapt.checkpoint_layout import META_FILE
 from sim_harness.jsonl import compress_json_lines
 
 
 def checkpoint_records(run: Path) -> dict[str, dict]:
     """``meta.json`` of every trained model and adapted bundle, trimmed to what says how it ranks."""
     records = {}
-    for meta in sorted((run / "models").glob("*/meta.json")):
+    for meta in sorted((run / "models").glob(f"*/{META_FILE}")):
         m = json.loads(meta.read_text())
         records[meta.parent.name] = {
             "metrics": {k: v for k, v in m.get("metrics", {}).items() if "/" not in k},
@@ -32,7 +33,7 @@ def checkpoint_records(run: Path) -> dict[str, dict]:
         }
     for bundle in sorted((run / "adapt").glob("*/*/bundles/*.tar")):
         with tarfile.open(bundle) as tar:
-            m = json.loads(tar.extractfile("meta.json").read())
+            m = json.loads(tar.extractfile(META_FILE).read())
         records[bundle.stem] = {k: v for k, v in m.items() if k != "config"}  # the config is the run's
     return records
 

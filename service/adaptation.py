@@ -8,8 +8,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from biadapt.checkpoint_layout import REHEARSAL_FILE, SUPPORT_DIR
 from contract import schemas
-from contract.bundle import REHEARSAL_FILE
 from service import modelapi, validation
 from service.engine import Engine, load_model, load_rehearsal, load_version_dir
 from service.errors import ApiError
@@ -103,7 +103,7 @@ class FinetuneWork:
         if (base_dir / REHEARSAL_FILE).is_file():
             shutil.copyfile(base_dir / REHEARSAL_FILE, directory / REHEARSAL_FILE)
         if self.sources:
-            modelapi.resolve("SupportingSet")(model.task, self.sources).save(directory / "support")
+            modelapi.resolve("SupportingSet")(model.task, self.sources).save(directory / SUPPORT_DIR)
 
 
 def _added_sources(base, req: schemas.AdaptRequest) -> list:

@@ -17,8 +17,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from biadapt.checkpoint_layout import REHEARSAL_FILE, SUPPORT_DIR
 from biadapt.lru import Lru
-from contract.bundle import OPTIONAL_FILES, REHEARSAL_FILE
+from contract.bundle import OPTIONAL_FILES
 from service import modelapi
 from service.batching import FeatureBatcher
 from service.errors import ApiError, unavailable
@@ -66,10 +67,10 @@ def load_version_dir(path: Path, what: str, field: str, device: str = "cpu") -> 
     """A version's model (on ``device``) and the supporting-set sources it added (``support/``;
     None when it added none), each checked as ``load_model`` checks the weights."""
     model = load_model(path, what, field, device)
-    if not (path / "support").is_dir():
+    if not (path / SUPPORT_DIR).is_dir():
         return model, None
     try:
-        added = modelapi.resolve("SupportingSet").load(path / "support")
+        added = modelapi.resolve("SupportingSet").load(path / SUPPORT_DIR)
     except ApiError:
         raise
     except Exception as err:  # a broken supporting set must not take the server down (logged with its traceback)

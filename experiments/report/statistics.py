@@ -21,6 +21,7 @@ from typing import TypedDict
 
 import numpy as np
 
+from biadapt.checkpoint_layout import META_FILE
 from biadapt.stats import rate_summary
 from experiments.cells import (
     EFFICIENCY_METHODS,
@@ -417,7 +418,7 @@ def network_metrics(runs: list) -> list[dict]:
         records = json.loads(exported.read_text()) if exported.exists() else {}
         for model in run.models_needed():
             for task in run.config.tasks:
-                meta = run.checkpoint_dir(model, task) / "meta.json"
+                meta = run.checkpoint_dir(model, task) / META_FILE
                 if meta.exists():
                     metrics = json.loads(meta.read_text()).get("metrics", {})
                 elif run.checkpoint_dir(model, task).name in records:

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from biadapt.checkpoint_layout import SUPPORT_IMAGES_FILE, SUPPORTING_SET_FILE
 from biadapt.observation import Observation
 from biadapt.tasks import get_task
 from models.correspondence.backbone import Backbone
@@ -149,7 +150,7 @@ class SupportingSet:
         first = {k: next(s for s in self.sources if s.obs_key == k) for k in keys}
         size = tuple(max(first[k].rgb.shape[i] for k in keys) for i in (0, 1))  # crops differ: pad to one size
         np.savez_compressed(
-            root / "images.npz",
+            root / SUPPORT_IMAGES_FILE,
             rgb=np.stack([_pad(first[k].rgb, size) for k in keys]),
             depth=np.stack(
                 [_pad(np.where(first[k].mask > 0, first[k].depth, 0).astype(np.float32), size) for k in keys]
@@ -176,20 +177,20 @@ class SupportingSet:
             "fingerprint": self.fingerprint,
             "sources": records,
         }
-        (root / "supporting_set.json").write_text(json.dumps(meta, indent=1))
+        (root / SUPPORTING_SET_FILE).write_text(json.dumps(meta, indent=1))
         self.root = root
         return root
 
     @classmethod
     def load(cls, root: str | Path) -> SupportingSet:
         root = Path(root)
-        meta_path = root / "supporting_set.json"
+        meta_path = root / SUPPORTING_SET_FILE
         if not meta_path.exists():
             raise FileNotFoundError(f"{meta_path} not found: build one with `biadapt supporting-set build`")
         meta = json.loads(meta_path.read_text())
         if meta.get("format") != FORMAT or meta.get("version") != VERSION:
             raise ValueError(f"{meta_path}: not a {FORMAT} v{VERSION} file")
-        with np.load(root / "images.npz", allow_pickle=False) as z:
+        with np.load(root / SUPPORT_IMAGES_FILE, allow_pickle=False) as z:
             imgs = {k: z[k] for k in z.files}
         sources = [
             Source(

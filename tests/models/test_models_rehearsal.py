@@ -9,9 +9,10 @@ import torch
 import typer
 from typer.testing import CliRunner
 
+from biadapt.checkpoint_layout import REHEARSAL_FILE
 from models import load_dataset
 from models.cli import register
-from models.rehearsal import REHEARSAL_FILE, REHEARSAL_OBSERVATIONS, load_rehearsal, rehearsal_sample, save_rehearsal
+from models.rehearsal import REHEARSAL_OBSERVATIONS, load_rehearsal, rehearsal_sample, save_rehearsal
 
 from models_synthetic import tiny_train_args, write_synthetic_dataset
 

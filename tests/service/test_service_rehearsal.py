@@ -7,9 +7,10 @@ import numpy as np
 import pytest
 from safetensors.numpy import load
 
+from biadapt.checkpoint_layout import MODEL_FILE, REHEARSAL_FILE
 from biadapt.rotations import random_rotation
 from client import BadRequestError, InteractionRecord
-from contract.bundle import MODEL_FILE, REHEARSAL_FILE, pack_bundle, pack_checkpoint_dir
+from contract.bundle import pack_bundle, pack_checkpoint_dir
 from models import Interaction, save_checkpoint
 from models.data import interactions_to_set
 from models.rehearsal import save_rehearsal
