@@ -34,6 +34,29 @@ def _finished(job: schemas.AdaptJobOut) -> schemas.AdaptJobOut:
     return job
 
 
+class _StallClock:
+    """How long a job has gone without news (its status or progress unchanged), counting only
+    time this process ran: a gap between two polls far longer than the poll means this process
+    was stopped or the machine slept, and the job's server with it, not that the job stalled."""
+
+    def __init__(self, timeout: float, poll: float):
+        self.timeout, self.longest_gap = timeout, max(10 * poll, 2.0)
+        self.stalled, self.last, self.seen = 0.0, time.monotonic(), ("", -1.0)
+
+    def check(self, job: schemas.AdaptJobOut) -> None:
+        """Raise TimeoutError once the job has gone ``timeout`` seconds without news."""
+        now = time.monotonic()
+        if (job.status, job.progress) != self.seen:
+            self.seen, self.stalled = (job.status, job.progress), 0.0
+        else:
+            self.stalled += min(now - self.last, self.longest_gap)
+        self.last = now
+        if self.stalled > self.timeout:
+            raise TimeoutError(
+                f"adapt job {job.job_id} still {job.status} at {job.progress:.0%}: no progress for {self.timeout:g} s"
+            )
+
+
 def _raise_for(response: httpx.Response) -> None:
     if response.status_code < 400:
         return
@@ -248,11 +271,12 @@ class BiAdaptClient(_Api):
         raise AssertionError("unreachable")
 
     def wait_adapt(self, job_id: str, timeout: float = 600.0, poll: float = 0.2) -> schemas.AdaptJobOut:
-        """Poll until the job ends (raises if it failed, was interrupted or timed out)."""
-        deadline = time.monotonic() + timeout
+        """Poll until the job ends; raises if it failed or was interrupted, and TimeoutError once
+        it has gone ``timeout`` seconds without progress (a long job that progresses is waited
+        for; time this process was stopped or asleep does not count)."""
+        clock = _StallClock(timeout, poll)
         while (job := self.adapt_status(job_id)).status not in FINISHED:
-            if time.monotonic() > deadline:
-                raise TimeoutError(f"adapt job {job_id} still {job.status} after {timeout} s")
+            clock.check(job)
             time.sleep(poll)
         return _finished(job)
 
@@ -303,11 +327,10 @@ class AsyncBiAdaptClient(_Api):
         raise AssertionError("unreachable")
 
     async def wait_adapt(self, job_id: str, timeout: float = 600.0, poll: float = 0.2) -> schemas.AdaptJobOut:
-        deadline = time.monotonic() + timeout
+        clock = _StallClock(timeout, poll)
         # The shared methods are typed as the sync client's; here each returns an awaitable.
         while (job := await cast(Awaitable[schemas.AdaptJobOut], self.adapt_status(job_id))).status not in FINISHED:
-            if time.monotonic() > deadline:
-                raise TimeoutError(f"adapt job {job_id} still {job.status} after {timeout} s")
+            clock.check(job)
             await asyncio.sleep(poll)
         return _finished(job)
 

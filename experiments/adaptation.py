@@ -76,7 +76,7 @@ class AdaptConfig:
     # in the adapted version (so novel-unseen instances map from same-category sources too)
     add_sources: bool = True
     seed: int = 0
-    timeout_s: float = 1800.0  # longest wait for one /adapt job
+    timeout_s: float = 1800.0  # longest an /adapt job may go without progress
 
     def __post_init__(self) -> None:
         if self.budget < 1:

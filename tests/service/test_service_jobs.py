@@ -55,6 +55,7 @@ def alive(pid: int) -> bool:
 
 @pytest.mark.subprocess
 def test_job_records_survive_a_crash_and_say_how_each_job_ended(tmp_path):
+    """... and a wait on a job that stops progressing gives up after its timeout."""
     store = VersionStore(tmp_path)
     add_version(store, "v1", tiny_model(seed=1), activate=True)
     # Priority is not what this test is about: an un-niced worker keeps it short on a busy machine.
@@ -75,7 +76,13 @@ def test_job_records_survive_a_crash_and_say_how_each_job_ended(tmp_path):
             assert finished.status == "succeeded" and finished.activated
             long = client.adapt("syn-pliers", TASK, trials(client, cloud), steps=100_000, name="never-stored")
             wait_for(lambda: client.adapt_status(long.job_id).status == "running", 120, "the long job to run")
-        worker = json.loads((tmp_path / "jobs" / f"{long.job_id}.json").read_text())["worker_pid"]
+            worker = json.loads((tmp_path / "jobs" / f"{long.job_id}.json").read_text())["worker_pid"]
+            os.kill(worker, signal.SIGSTOP)  # the job stalls: its progress stops moving
+            try:
+                with pytest.raises(TimeoutError, match="no progress for 1 s"):
+                    client.wait_adapt(long.job_id, timeout=1.0)
+            finally:
+                os.kill(worker, signal.SIGCONT)
         os.kill(server.pid, signal.SIGKILL)  # the server crashes mid-job
         wait_for(lambda: not alive(worker), 30, "the orphaned worker to exit")
     finally:
@@ -92,3 +99,28 @@ def test_job_records_survive_a_crash_and_say_how_each_job_ended(tmp_path):
             assert np.isfinite(client.propose(cloud, TASK, n_samples=2, top_k=1).actions[0].score)
     finally:
         restarted.stop()
+
+
+def test_a_wait_counts_only_time_without_progress_while_the_client_ran(monkeypatch):
+    from client.client import _StallClock
+    from contract.schemas import AdaptJobOut
+
+    now = [0.0]
+    monkeypatch.setattr("client.client.time.monotonic", lambda: now[0])
+    clock = _StallClock(timeout=5.0, poll=0.2)  # a gap over 2 s between polls counts as 2 s
+
+    def poll(after: float, progress: float) -> None:
+        now[0] += after
+        clock.check(
+            AdaptJobOut(
+                job_id="j", status="running", progress=progress, category="c", task=TASK, base_version="v", backbone="b"
+            )
+        )
+
+    for second in range(1, 41):  # 40 s of a job that progresses: waited for, however long
+        poll(1.0, progress=second / 100)
+    poll(3600.0, progress=0.4)  # this process slept an hour, the job with it: counts 2 s, not 3600
+    poll(1.0, progress=0.4)
+    poll(1.0, progress=0.4)  # 4 s without progress: still waiting
+    with pytest.raises(TimeoutError, match="at 40%: no progress for 5 s"):
+        poll(1.5, progress=0.4)
