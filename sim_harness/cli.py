@@ -186,6 +186,12 @@ def eval_command(
     supporting_set: Path = typer.Option(
         None, help="Supporting-set folder (<dir>/<task>/) for --policy ours on a local server."
     ),
+    feasible_only: bool = typer.Option(
+        False,
+        help="A learned policy executes the best-ranked of /propose's top 16 pairs that passes the client's "
+        "feasibility check on the observed cloud (no observed point in a hand's early approach, the hands apart; "
+        "client.feasibility), instead of the best-ranked one.",
+    ),
     dual_check: bool = dual_check_option(),
     depth_noise: bool = depth_noise_option(),
     instances: str = typer.Option(
@@ -224,6 +230,10 @@ def eval_command(
     tasks = list(TASK_NAMES) if task == "all" else [task]
     engine = make_backend(backend, ray_address)
     scripted = policy in SCRIPTED_POLICIES
+    if scripted and feasible_only:
+        raise typer.BadParameter(
+            f"--feasible-only is for learned policies, not {policy!r}", param_hint="--feasible-only"
+        )
     if not scripted and not server and not checkpoint:
         raise typer.BadParameter(f"policy {policy!r} needs --server URL or --checkpoint DIR", param_hint="--policy")
     for folder in checkpoint or []:
@@ -235,7 +245,7 @@ def eval_command(
     serving = local_server(checkpoint, supporting_set) if not scripted and not server else nullcontext((server, None))
     summaries = {}
     with serving as (url, _), engine_session(engine):
-        spec = PolicySpec(name=policy, server_url=url)
+        spec = PolicySpec(name=policy, server_url=url, feasible_only=feasible_only)
         for name in tasks:
             with progress_bar(f"eval {policy} {name}/{split.value}", total=episodes) as update:
                 result = evaluate(

@@ -47,6 +47,7 @@ class PolicySpec:
     name: str  # a scripted policy (SCRIPTED_POLICIES) | a learned policy served by a server
     server_url: str | None = None
     version: str | None = None  # the checkpoint that answers a learned policy (None: the task's active one)
+    feasible_only: bool = False  # a learned policy executes the best-ranked pair that passes client.feasibility
 
 
 def build_policy(spec: PolicySpec):

@@ -2,7 +2,8 @@
 
 Dimensions follow franka_description's hand: fingers start 0.0584 m in front of the flange,
 the fingertip centre (TCP) sits 0.1034 m in front of it, each finger travels 0.04 m
-(0.08 m maximum opening), and the hand is about 0.204 m wide along the finger axis.
+(0.08 m maximum opening), and the hand is about 0.204 m wide along the finger axis
+(``biadapt.hand``, which the client's feasibility check plans with too).
 
 Frames: the palm link's frame is the gripper frame of ``biadapt.tasks`` with its origin at
 the flange: x forward, y the finger axis, z up.  Gravity is off on every link, and the
@@ -18,14 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 import sapien
 
+from biadapt.hand import FINGER_BASE, FINGER_HALF, FINGER_STROKE, PAD_PAST_TCP, PALM_HALF, TCP_OFFSET
 from biadapt.rotations import matrix_to_quat
-
-FINGER_BASE = 0.0584  # flange to the fingers' base, along x
-TCP_OFFSET = 0.1034  # flange to the fingertip centre, along x
-FINGER_STROKE = 0.04  # per finger
-PALM_HALF = (0.029, 0.102, 0.032)  # half extents of the palm box (x, y, z)
-FINGER_HALF = (0.025, 0.006, 0.010)  # half extents of one finger box
-PAD_PAST_TCP = 0.005  # the finger pads end this far in front of the fingertip centre
 
 
 @dataclass(frozen=True)

@@ -27,8 +27,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from biadapt.hand import FINGER_BASE, FINGER_HALF, FINGER_STROKE, PALM_HALF, TCP_OFFSET
 from biadapt.tasks import get_task
-from sim_harness.gripper import FINGER_BASE, FINGER_HALF, FINGER_STROKE, PALM_HALF, TCP_OFFSET
 from sim_harness.primitive import GripperAction
 
 SAMPLES_PER_PART = 300  # surface points per part: candidates and obstacles

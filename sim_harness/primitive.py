@@ -21,9 +21,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from biadapt.hand import TCP_OFFSET, Approach
 from biadapt.rotations import matrix_to_quat
 from biadapt.tasks import pull_direction_world
-from sim_harness.gripper import TCP_OFFSET, FlyingGripper
+from sim_harness.gripper import FlyingGripper
 from sim_harness.scene import SimScene
 
 TOUCH_DISTANCE = 0.0005  # metres: closer than this counts as touching
@@ -31,9 +32,9 @@ TOUCH_DISTANCE = 0.0005  # metres: closer than this counts as touching
 
 @dataclass(frozen=True)
 class PrimitiveConfig:
-    standoff: float = 0.10
-    contact_margin: float = 0.025
-    insertion: float = 0.012
+    standoff: float = Approach.standoff
+    contact_margin: float = Approach.contact_margin
+    insertion: float = Approach.insertion
     approach_steps: int = 80
     close_steps: int = 40
     pull_steps: int = 120

@@ -3,14 +3,19 @@
 What each learned method asks the server is its ``sim_harness.methods.Method``: ``ours``
 maps contacts first, ``dualafford`` and ``m-where2act`` take them from the served model's
 affordance heads (which variant of network is served is the checkpoint's own).  The
-best-ranked pair is executed.
+best-ranked pair is executed; with ``feasible_only``, the best-ranked of the top
+``FEASIBLE_CANDIDATES`` that passes the client's feasibility check on the observed cloud
+(``client.feasibility``), or the best-ranked when none does.
 """
 
 from __future__ import annotations
 
 from client import BiAdaptClient, map_then_propose
+from client.feasibility import first_feasible
 from sim_harness.methods import LEARNED_POLICIES, METHODS
 from sim_harness.primitive import GripperAction
+
+FEASIBLE_CANDIDATES = 16  # ranked pairs a feasible-only policy checks, best first
 
 
 class RemotePolicy:
@@ -27,6 +32,7 @@ class RemotePolicy:
         self.client = BiAdaptClient(spec.server_url, timeout=120.0)
         self.n_samples = n_samples
         self.k_candidates = k_candidates
+        self.feasible_only = spec.feasible_only
 
     def act(self, env, observation, episode) -> tuple[GripperAction, GripperAction]:
         plan = map_then_propose(
@@ -36,9 +42,10 @@ class RemotePolicy:
             self.method.contacts == "mapped",
             k=self.k_candidates,
             n_samples=self.n_samples,
-            top_k=1,
+            top_k=FEASIBLE_CANDIDATES if self.feasible_only else 1,
             seed=episode.seed,
             version=self.version,
         )
-        best = plan.ranked.actions[0]
+        ranked = plan.ranked.actions
+        best = ranked[first_feasible(ranked, observation.points, episode.task) if self.feasible_only else 0]
         return GripperAction(best.p1, best.R1), GripperAction(best.p2, best.R2)

@@ -201,7 +201,7 @@ def _palm_pose(rotation: np.ndarray, flange: np.ndarray) -> np.ndarray:
 def check_state(env) -> dict:
     """Blockers of the oracle's grasps from ``env``'s current reset (moves the hands and the
     joint for the sweeps; reset again before stepping)."""
-    from sim_harness.gripper import FINGER_STROKE
+    from biadapt.hand import FINGER_STROKE
     from sim_harness.oracle import oracle_actions
     from sim_harness.primitive import TOUCH_DISTANCE, flange_waypoints
     from sim_harness.tasks import get_sim_task

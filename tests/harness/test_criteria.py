@@ -17,9 +17,9 @@ import dataclasses
 import numpy as np
 import pytest
 
+from biadapt.hand import TCP_OFFSET
 from biadapt.rotations import gripper_rotation
 from sim_harness.assets.asset import JointInfo
-from sim_harness.gripper import TCP_OFFSET
 from sim_harness.primitive import (
     TOUCH_DISTANCE,
     GripperAction,

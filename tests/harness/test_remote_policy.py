@@ -52,3 +52,32 @@ def test_eval_runs_the_servers_best_action(served, env, policy):
         sum(r["success"] for r in result["results"]),
         sum(r["valid"] for r in result["results"]),
     )
+
+
+def test_a_feasible_only_policy_executes_the_best_ranked_pair_the_check_passes(served, env):
+    """It asks for the top FEASIBLE_CANDIDATES and executes the first that
+    ``client.feasibility`` passes on the episode's observed cloud (the best when none does)."""
+    from client.feasibility import first_feasible
+    from sim_harness.remote_policy import FEASIBLE_CANDIDATES
+
+    result = evaluate(PolicySpec("dualafford", served, feasible_only=True), TASK, SPLIT, 2)
+    settings = RemotePolicy(PolicySpec("dualafford", served))
+    settings.client.close()
+    picked = []
+    with BiAdaptClient(served) as client:
+        for episode, row in zip(plan_episodes(TASK, SPLIT, 2), result["results"], strict=True):
+            observation = env.reset(seed=episode.seed, options={"object": episode.instance_id, "task": TASK})[
+                0
+            ].robot_view()
+            ranked = client.propose(
+                observation.points,
+                TASK,
+                None,
+                n_samples=settings.n_samples,
+                top_k=FEASIBLE_CANDIDATES,
+                seed=episode.seed,
+            ).actions
+            picked.append(first_feasible(ranked, observation.points, TASK))
+            chosen = ranked[picked[-1]]
+            assert (row["p1"], row["p2"]) == (chosen.p1.tolist(), chosen.p2.tolist())
+    assert max(picked) > 0, "no episode passed over its best-ranked pair: the test would not tell"

@@ -6,8 +6,8 @@ import sys
 
 import pytest
 
+from biadapt.hand import FINGER_HALF, FINGER_STROKE, PALM_HALF
 from biadapt.tasks import TASK_NAMES
-from sim_harness.gripper import FINGER_HALF, FINGER_STROKE, PALM_HALF
 from sim_harness.primitive import PrimitiveConfig
 from sim_harness.solvable import SWEEP_STEP, check_state, summarise
 

@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import trimesh
 
+from biadapt.hand import FINGER_HALF, FINGER_STROKE, PAD_PAST_TCP
 from biadapt.tasks import get_task
-from sim_harness.gripper import FINGER_HALF, FINGER_STROKE, PAD_PAST_TCP
 
 from ..asset import Grasp
 
