@@ -93,11 +93,11 @@ class FeasibilityCheck:
 
 def first_feasible(
     actions: Sequence[ProposedAction], cloud: np.ndarray, task: str, check: FeasibilityCheck | None = None
-) -> int:
-    """Index of the first (best-ranked) feasible pair of ``actions``; 0 when none is."""
+) -> int | None:
+    """Index of the first (best-ranked) feasible pair of ``actions``; None when none is."""
     check = check or FeasibilityCheck()
     return next(
-        (i for i, a in enumerate(actions) if check.verdict(((a.p1, a.R1), (a.p2, a.R2)), cloud, task) is None), 0
+        (i for i, a in enumerate(actions) if check.verdict(((a.p1, a.R1), (a.p2, a.R2)), cloud, task) is None), None
     )
 
 

@@ -133,8 +133,8 @@ def run_episode(env, policy, episode: Episode, record: RecordConfig | None = Non
     The policy gets the robot's view of the observation (no ground truth); the heuristic and
     oracle policies read the simulator through ``env`` instead, as their names say (and an
     environment that does not render gives them no observation at all).  The row holds the
-    actions, so ``biadapt replay`` can re-run it; with ``record`` (and an index it wants) the
-    episode is also filmed to ``record.video_path(..., method)``."""
+    actions (and what a policy says of its ``choice``), so ``biadapt replay`` can re-run it; with
+    ``record`` (and an index it wants) the episode is also filmed to ``record.video_path(..., method)``."""
     from sim_harness.primitive import action_fields
     from sim_harness.recording import caption_of, record_step
 
@@ -155,6 +155,7 @@ def run_episode(env, policy, episode: Episode, record: RecordConfig | None = Non
         "seed": episode.seed,
         **info,
         **action_fields(pair),
+        **getattr(policy, "choice", {}),
     }
 
 

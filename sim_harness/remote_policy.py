@@ -5,7 +5,8 @@ maps contacts first, ``dualafford`` and ``m-where2act`` take them from the serve
 affordance heads (which variant of network is served is the checkpoint's own).  The
 best-ranked pair is executed; with ``feasible_only``, the best-ranked of the top
 ``FEASIBLE_CANDIDATES`` that passes the client's feasibility check on the observed cloud
-(``client.feasibility``), or the best-ranked when none does.
+(``client.feasibility``), or the best-ranked when none does; the episode's row then says
+which (``executed_rank``, ``feasible``: whether any passed).
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ class RemotePolicy:
         self.n_samples = n_samples
         self.k_candidates = k_candidates
         self.feasible_only = spec.feasible_only
+        self.choice: dict = {}  # what the last act() chose, for the episode's row (feasible-only)
 
     def act(self, env, observation, episode) -> tuple[GripperAction, GripperAction]:
         plan = map_then_propose(
@@ -47,5 +49,8 @@ class RemotePolicy:
             version=self.version,
         )
         ranked = plan.ranked.actions
-        best = ranked[first_feasible(ranked, observation.points, episode.task) if self.feasible_only else 0]
+        if self.feasible_only:
+            feasible = first_feasible(ranked, observation.points, episode.task)
+            self.choice = {"executed_rank": feasible or 0, "feasible": feasible is not None}
+        best = ranked[self.choice.get("executed_rank", 0)]
         return GripperAction(best.p1, best.R1), GripperAction(best.p2, best.R2)

@@ -86,10 +86,10 @@ def _proposed(point, rotation, other_point) -> ProposedAction:
     return ProposedAction(point, rotation, np.zeros(4), other_point, FORWARD_X, np.zeros(4), z, z, 0.0, 0.0, 0.0, None)
 
 
-def test_first_feasible_is_the_best_ranked_pair_that_passes_else_the_best():
+def test_first_feasible_is_the_best_ranked_pair_that_passes_else_none():
     blocked = _proposed(np.zeros(3), FORWARD_X, np.array([0.0, 0.6, 0.0]))
     tangled = _proposed(np.array([0.0, 0.6, 0.0]), FORWARD_X, np.array([0.0, 0.6, 0.0]))
     clear = _proposed(np.array([0.0, 0.0, 1.0]), FORWARD_X, np.array([0.0, 0.6, 1.0]))
     cloud = np.array([[-0.05, 0.046, 0.0]])  # in the way of the first pair's first hand's left finger only
     assert first_feasible([blocked, tangled, clear], cloud, "opening") == 2
-    assert first_feasible([blocked, tangled], cloud, "opening") == 0
+    assert first_feasible([blocked, tangled], cloud, "opening") is None

@@ -56,7 +56,8 @@ def test_eval_runs_the_servers_best_action(served, env, policy):
 
 def test_a_feasible_only_policy_executes_the_best_ranked_pair_the_check_passes(served, env):
     """It asks for the top FEASIBLE_CANDIDATES and executes the first that
-    ``client.feasibility`` passes on the episode's observed cloud (the best when none does)."""
+    ``client.feasibility`` passes on the episode's observed cloud (the best when none does),
+    and the row says which rank it executed and whether any passed."""
     from client.feasibility import first_feasible
     from sim_harness.remote_policy import FEASIBLE_CANDIDATES
 
@@ -77,7 +78,9 @@ def test_a_feasible_only_policy_executes_the_best_ranked_pair_the_check_passes(s
                 top_k=FEASIBLE_CANDIDATES,
                 seed=episode.seed,
             ).actions
-            picked.append(first_feasible(ranked, observation.points, TASK))
+            feasible = first_feasible(ranked, observation.points, TASK)
+            picked.append(feasible or 0)
             chosen = ranked[picked[-1]]
             assert (row["p1"], row["p2"]) == (chosen.p1.tolist(), chosen.p2.tolist())
+            assert (row["executed_rank"], row["feasible"]) == (picked[-1], feasible is not None)
     assert max(picked) > 0, "no episode passed over its best-ranked pair: the test would not tell"
