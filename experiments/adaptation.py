@@ -40,6 +40,7 @@ import numpy as np
 
 from biadapt.configuration import REGULARISERS, FinetuneRecipe
 from client import BiAdaptClient, InteractionRecord, explicit_source, map_then_propose, observed_source
+from client.feasibility import FeasibilityCheck
 from sim_harness.evaluate import Episode
 from sim_harness.jsonl import append_json_lines, read_json_lines
 from sim_harness.methods import CONTACT_SOURCES
@@ -61,6 +62,9 @@ class AdaptConfig:
     epsilon: float = 0.2  # epsilon: chance of executing a random one of the top_k instead of the best
     top_k: int = 16  # actions the rule chooses among
     greedy_after: int | None = None  # interactions from this index on execute the best-ranked action
+    # the rule chooses among the top_k actions that pass client.feasibility on the observed
+    # cloud (all of them when none does): the loop's trials test grasps, not collisions
+    feasible_only: bool = False
     k_candidates: int = 8  # distinct contact pairs asked of /map
     perturbations: int = 1  # local variants of each mapped pair asked of /map
     orientations: int = 2  # first-hand orientations per contact asked of /propose
@@ -135,6 +139,12 @@ def plan_interactions(task: str, budget: int, seed: int = 0, category: str | Non
         Episode(i, instances[int(order[i % len(instances)])], task, _derive_seed(seed, task, scope, i))
         for i in range(budget)
     ]
+
+
+def feasible_ranks(actions: list, cloud: np.ndarray, task: str) -> list[int]:
+    """The ranks of the actions that pass ``client.feasibility`` on the observed ``cloud``."""
+    check = FeasibilityCheck()
+    return [i for i, a in enumerate(actions) if check.verdict(((a.p1, a.R1), (a.p2, a.R2)), cloud, task) is None]
 
 
 def choose_action(scores: list[float], config: AdaptConfig, rng: np.random.Generator, index: int = 0) -> int:
@@ -252,9 +262,10 @@ def explore(
             continue
         observation = env.reset(seed=episode.seed, options={"object": episode.instance_id, "task": task})[0]
         assert observation is not None  # the evaluation environment renders
+        view = observation.robot_view()
         proposal = map_then_propose(
             client,
-            observation.robot_view(),
+            view,
             task,
             contacts == "mapped",
             k=config.k_candidates,
@@ -266,9 +277,12 @@ def explore(
             version=version,
         )
         ranked = proposal.ranked
-        rank = choose_action(
-            [a.score for a in ranked.actions], config, np.random.default_rng([episode.seed, 1]), episode.index
+        passing = feasible_ranks(ranked.actions, view.points, task) if config.feasible_only else None
+        allowed = passing or list(range(len(ranked.actions)))  # none passing: the rule chooses among all
+        pick = choose_action(
+            [ranked.actions[i].score for i in allowed], config, np.random.default_rng([episode.seed, 1]), episode.index
         )
+        rank = allowed[pick]
         chosen = ranked.actions[rank]
         pair = proposal.pair_of(chosen)
         _, _, _, _, info = env.step((GripperAction(chosen.p1, chosen.R1), GripperAction(chosen.p2, chosen.R2)))
@@ -281,6 +295,7 @@ def explore(
             "rank": rank,
             "score": chosen.score,
             "n_actions": len(ranked.actions),
+            **({} if passing is None else {"n_feasible": len(passing)}),
             "source_id": None if pair is None else pair.source_id,
             "perturbation": None if pair is None else pair.perturbation,
             "p1": chosen.p1.tolist(),

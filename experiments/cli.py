@@ -226,6 +226,11 @@ def adapt_command(
         help="Interactions from this index on execute the best-ranked action (the rule explores before; "
         "default: it explores throughout).",
     ),
+    feasible_only: bool = typer.Option(
+        False,
+        help="The rule chooses among the top-k actions that pass the client's feasibility check on the "
+        "observed cloud (client.feasibility; all of them when none does).",
+    ),
     perturbations: int = typer.Option(1, min=0, help="Local variants of each mapped pair asked of /map."),
     orientations: int = typer.Option(2, min=1, help="Orientations per contact asked of /propose."),
     steps: int = typer.Option(FinetuneRecipe.steps, min=1, help="Fine-tuning steps."),
@@ -275,6 +280,7 @@ def adapt_command(
             epsilon=epsilon,
             top_k=top_k,
             greedy_after=greedy_after,
+            feasible_only=feasible_only,
             perturbations=perturbations,
             orientations=orientations,
             steps=steps,

@@ -5,7 +5,7 @@ Every interaction of an adaptation loop is chosen and executed with the base mod
 (``experiments/adaptation.py``), so a recipe (``adapt``'s steps, lr, regulariser, reg_weight,
 invalid_negatives, push_weight, rehearsal_weight) changes only the fine-tuned versions and
 the episodes they answer, and an exploration rule (exploration, temperature, epsilon, top_k,
-greedy_after) changes the loops too.  This copies from the source seed: the trained models
+greedy_after, feasible_only) changes the loops too.  This copies from the source seed: the trained models
 (with a rehearsal sample added from the seed's own training data when the recipe rehearses),
 the supporting sets, the loops' interactions (not their bundles) unless the exploration rule
 differs, the episodes of every cell no adapted version answers (scripted rows, base networks,
@@ -36,7 +36,7 @@ from experiments.config import ExperimentConfig, load_config
 from experiments.replicates import seed_config
 
 RECIPE_KEYS = ("steps", "lr", "regulariser", "reg_weight", "invalid_negatives", "push_weight", "rehearsal_weight")
-EXPLORATION_KEYS = ("exploration", "temperature", "epsilon", "top_k", "greedy_after")
+EXPLORATION_KEYS = ("exploration", "temperature", "epsilon", "top_k", "greedy_after", "feasible_only")
 CELL_KEYS = ("table1", "table2", "budgets")  # which cells a config asks; any subset may be redone
 REUSED_STAGES = ("assets", "collect", "train", "supporting-set")  # done in the source; a variant changes none
 

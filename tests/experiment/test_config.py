@@ -232,3 +232,22 @@ def test_every_start_records_its_commit_and_a_resume_on_other_code_warns(tmp_pat
     (tmp_path / "provenance.jsonl").write_text(json.dumps({**now, "commit": "0" * 40, "dirty": False}) + "\n")
     warning = record_start(tmp_path)
     assert warning is not None and "0000000000" in warning
+
+
+def test_a_feasible_only_loop_chooses_among_the_actions_the_check_passes():
+    """``feasible_ranks`` keeps the ranks that pass ``client.feasibility`` on the cloud, in order."""
+    from client import ProposedAction
+    from experiments.adaptation import feasible_ranks
+
+    def action(p1, p2) -> ProposedAction:
+        z, eye = np.zeros(3), np.eye(3)
+        return ProposedAction(np.array(p1), eye, np.zeros(4), np.array(p2), eye, np.zeros(4), z, z, 0.0, 0.0, 0.0, None)
+
+    apart = [0.0, 0.6, 0.0]
+    blocked = action([0.0, 0.0, 0.0], apart)  # a point in its first hand's left finger's way
+    tangled = action(apart, apart)  # both hands at one point
+    clear = action([0.0, 0.0, 1.0], [0.0, 0.6, 1.0])
+    cloud = np.array([[-0.05, 0.046, 0.0]])
+    assert feasible_ranks([blocked, clear, tangled, clear], cloud, "opening") == [1, 3]
+    assert feasible_ranks([blocked, tangled], cloud, "opening") == []
+    assert AdaptConfig().feasible_only is False

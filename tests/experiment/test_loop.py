@@ -76,3 +76,22 @@ def test_loop_resumes_without_repeating_interactions(served, tmp_path):
     again = run_adapt(url, token, TASK, CATEGORY, "affordance", config, out)
     assert (out / "interactions.jsonl").read_text() == before
     assert again["adapted"] == first["adapted"] == "affordance-uncapping-marker-b2"
+
+
+def test_a_feasible_only_loop_executes_pairs_the_check_passes_on_the_cloud_it_saw(served, tmp_path):
+    import numpy as np
+
+    from client.feasibility import FeasibilityCheck
+
+    url, token = served
+    out = tmp_path / "loop"
+    config = AdaptConfig(budget=3, top_k=8, k_candidates=2, n_samples=4, steps=1, feasible_only=True)
+    run_adapt(url, token, TASK, CATEGORY, "mapped", config, out)
+    rows = [json.loads(line) for line in (out / "interactions.jsonl").read_text().splitlines()]
+    assert all(0 <= r["n_feasible"] <= r["n_actions"] for r in rows)
+    for r in rows:
+        with np.load(out / "points" / f"{r['index']}.npz") as z:
+            cloud = z["points"]
+        hands = [(np.array(r["p1"]), np.array(r["R1"])), (np.array(r["p2"]), np.array(r["R2"]))]
+        passes = FeasibilityCheck().verdict(hands, cloud, TASK) is None
+        assert passes or r["n_feasible"] == 0, f"interaction {r['index']} executed a pair the check refuses"

@@ -37,7 +37,7 @@ def test_the_rehearsal_variant_differs_from_paper_cpu_only_in_the_recipe_and_bud
     assert variant.adapt.rehearsal_weight > 0 and variant.budgets == (0, variant.adapt.budget)
 
 
-@pytest.mark.parametrize("name", ["epsilon", "greedy-late"])
+@pytest.mark.parametrize("name", ["epsilon", "greedy-late", "feasible"])
 def test_the_exploration_variants_differ_from_paper_cpu_only_in_exploration_and_cells(name):
     script = _script()
     variant = load_config(REPO / f"configs/paper-cpu-explore-{name}.json")
