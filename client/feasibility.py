@@ -10,12 +10,13 @@ Two checks, on the observed cloud and the hand's own geometry and motion (``biad
 
 On the adaptation loops of three seeds (``results/approach-clearance/``) the first flagged 186
 of 188 early contacts and the second all 102 hand collisions.  :func:`first_feasible` picks
-the best-ranked pair that passes both, for a policy that asks /propose for several.
+the best-ranked pair that passes both, for a policy that asks /propose for several;
+:func:`feasible_ranks` lists them all, for a rule that chooses among them.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -91,14 +92,26 @@ class FeasibilityCheck:
         ]
 
 
+def feasible_ranks(
+    actions: Sequence[ProposedAction], cloud: np.ndarray, task: str, check: FeasibilityCheck | None = None
+) -> list[int]:
+    """The indices (ranks) of the pairs of ``actions`` that pass both checks, in order."""
+    return list(_passing(actions, cloud, task, check))
+
+
 def first_feasible(
     actions: Sequence[ProposedAction], cloud: np.ndarray, task: str, check: FeasibilityCheck | None = None
 ) -> int | None:
     """Index of the first (best-ranked) feasible pair of ``actions``; None when none is."""
+    return next(_passing(actions, cloud, task, check), None)
+
+
+def _passing(
+    actions: Sequence[ProposedAction], cloud: np.ndarray, task: str, check: FeasibilityCheck | None
+) -> Iterator[int]:
+    """The indices of the feasible pairs, checked lazily, best-ranked first."""
     check = check or FeasibilityCheck()
-    return next(
-        (i for i, a in enumerate(actions) if check.verdict(((a.p1, a.R1), (a.p2, a.R2)), cloud, task) is None), None
-    )
+    return (i for i, a in enumerate(actions) if check.verdict(((a.p1, a.R1), (a.p2, a.R2)), cloud, task) is None)
 
 
 def _boxes_overlap(

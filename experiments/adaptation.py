@@ -40,7 +40,7 @@ import numpy as np
 
 from biadapt.configuration import REGULARISERS, FinetuneRecipe
 from client import BiAdaptClient, InteractionRecord, explicit_source, map_then_propose, observed_source
-from client.feasibility import FeasibilityCheck
+from client.feasibility import feasible_ranks
 from sim_harness.evaluate import Episode
 from sim_harness.jsonl import append_json_lines, read_json_lines
 from sim_harness.methods import CONTACT_SOURCES
@@ -139,12 +139,6 @@ def plan_interactions(task: str, budget: int, seed: int = 0, category: str | Non
         Episode(i, instances[int(order[i % len(instances)])], task, _derive_seed(seed, task, scope, i))
         for i in range(budget)
     ]
-
-
-def feasible_ranks(actions: list, cloud: np.ndarray, task: str) -> list[int]:
-    """The ranks of the actions that pass ``client.feasibility`` on the observed ``cloud``."""
-    check = FeasibilityCheck()
-    return [i for i, a in enumerate(actions) if check.verdict(((a.p1, a.R1), (a.p2, a.R2)), cloud, task) is None]
 
 
 def choose_action(scores: list[float], config: AdaptConfig, rng: np.random.Generator, index: int = 0) -> int:

@@ -11,6 +11,7 @@ import typer
 
 from biadapt.configuration import CollectSettings
 from biadapt.tasks import TASK_NAMES
+from sim_harness.methods import FEASIBLE_CANDIDATES
 from sim_harness.pool import BACKENDS, Backend
 from sim_harness.progress import progress_bar, stderr
 
@@ -188,7 +189,7 @@ def eval_command(
     ),
     feasible_only: bool = typer.Option(
         False,
-        help="A learned policy executes the best-ranked of /propose's top 16 pairs that passes the client's "
+        help=f"A learned policy executes the best-ranked of /propose's top {FEASIBLE_CANDIDATES} pairs that passes the client's "
         "feasibility check on the observed cloud (no observed point in a hand's early approach, the hands apart; "
         "client.feasibility), instead of the best-ranked one.",
     ),

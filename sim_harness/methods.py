@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 CONTACT_SOURCES = ("mapped", "affordance")  # /map's correspondence, or the networks' affordance heads
+FEASIBLE_CANDIDATES = 16  # ranked pairs a feasible-only learned policy checks, best first (client.feasibility)
 
 
 @dataclass(frozen=True)

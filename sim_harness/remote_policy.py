@@ -13,10 +13,8 @@ from __future__ import annotations
 
 from client import BiAdaptClient, map_then_propose
 from client.feasibility import first_feasible
-from sim_harness.methods import LEARNED_POLICIES, METHODS
+from sim_harness.methods import FEASIBLE_CANDIDATES, LEARNED_POLICIES, METHODS
 from sim_harness.primitive import GripperAction
-
-FEASIBLE_CANDIDATES = 16  # ranked pairs a feasible-only policy checks, best first
 
 
 class RemotePolicy:

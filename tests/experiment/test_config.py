@@ -235,9 +235,9 @@ def test_every_start_records_its_commit_and_a_resume_on_other_code_warns(tmp_pat
 
 
 def test_a_feasible_only_loop_chooses_among_the_actions_the_check_passes():
-    """``feasible_ranks`` keeps the ranks that pass ``client.feasibility`` on the cloud, in order."""
+    """``feasible_ranks`` (the loop's filter) keeps the ranks that pass ``client.feasibility`` on the cloud, in order."""
     from client import ProposedAction
-    from experiments.adaptation import feasible_ranks
+    from client.feasibility import feasible_ranks
 
     def action(p1, p2) -> ProposedAction:
         z, eye = np.zeros(3), np.eye(3)

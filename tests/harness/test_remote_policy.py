@@ -59,7 +59,7 @@ def test_a_feasible_only_policy_executes_the_best_ranked_pair_the_check_passes(s
     ``client.feasibility`` passes on the episode's observed cloud (the best when none does),
     and the row says which rank it executed and whether any passed."""
     from client.feasibility import first_feasible
-    from sim_harness.remote_policy import FEASIBLE_CANDIDATES
+    from sim_harness.methods import FEASIBLE_CANDIDATES
 
     result = evaluate(PolicySpec("dualafford", served, feasible_only=True), TASK, SPLIT, 2)
     settings = RemotePolicy(PolicySpec("dualafford", served))
