@@ -101,6 +101,10 @@ def write_results(exp, replicates: list | None = None) -> dict:
         "n": {m: {t: v["n"] for t, v in per.items()} for m, per in s["table1"].items()},
         "boot95": {m: {t: v["boot95"] for t, v in per.items()} for m, per in s["table1"].items()},
         "labels": {m: LABELS[m] for m in s["table1"]},
+        # a task whose novel objects span categories (closing: box and pliers), each one's summary
+        "categories": {
+            m: {t: v["categories"] for t, v in per.items() if "categories" in v} for m, per in s["table1"].items()
+        },
     }
     (out / "table1.json").write_text(json.dumps(table1, indent=1))
     (out / "table2.json").write_text(json.dumps({"table2": s["table2"]}, indent=1))

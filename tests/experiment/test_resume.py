@@ -6,8 +6,11 @@ import signal
 import subprocess
 import sys
 import time
+from collections import Counter
 
 import pytest
+
+from sim_harness.assets.instances import category_of
 
 pytestmark = [pytest.mark.scene, pytest.mark.subprocess]
 
@@ -62,7 +65,10 @@ def test_killed_run_resumes_without_losing_or_repeating_episodes(tmp_path):
     summary = json.loads(done.stdout.strip().splitlines()[-1])
     assert summary["n"] == {"heuristic": {"uncapping": EPISODES}}
     table1 = json.loads((run_dir / "results" / "table1.json").read_text())
-    assert set(table1) == {"table1", "n", "boot95", "labels"}
+    assert set(table1) == {"table1", "n", "boot95", "labels", "categories"}
+    per_category = Counter(category_of(r["instance_id"]) for r in rows)
+    categories = table1["categories"]["heuristic"].get("uncapping", {})  # only where there are several
+    assert {k: v["n"] for k, v in categories.items()} == (dict(per_category) if len(per_category) > 1 else {})
     rate = table1["table1"]["heuristic"]["uncapping"]
     assert rate == 100 * sum(r["success"] for r in rows) / EPISODES
     lo, hi = table1["boot95"]["heuristic"]["uncapping"]
