@@ -47,6 +47,11 @@ def experiment_command(
         help="Evaluation renders each (task, instance, seed) start state once and gives its observation "
         "to every method, budget and variant; the physics still runs per episode, so no record changes.",
     ),
+    seeds: str = typer.Option(
+        None,
+        help="Comma-separated subset of the config's seeds to run and pool (default: all of them), e.g. one "
+        "seed per working session, then --report-only --seeds 0,1,2,3,4 pools them.",
+    ),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object (Table I, n, goals, paths) last."),
 ) -> None:
     """Assets, collection, training, supporting sets, adaptation and evaluation; tables with
@@ -69,7 +74,11 @@ def experiment_command(
         )
     run_dir = run_dir or Path("runs") / cfg.name
     started = time.perf_counter()
-    experiment = open_experiment(cfg, run_dir, make_backend(backend, ray_address), reuse_observations)
+    try:
+        chosen = _csv(seeds, int, "--seeds") if seeds is not None else None
+        experiment = open_experiment(cfg, run_dir, make_backend(backend, ray_address), reuse_observations, chosen)
+    except ValueError as err:
+        raise typer.BadParameter(str(err), param_hint="--seeds") from None
     if report_only:
         try:
             summary = experiment.report()

@@ -7,7 +7,8 @@ and evaluation episodes all drawn from that seed) with its own per-seed results,
 ``<run>/results/`` pools them: every cell's episodes of all seeds together (Wilson
 interval over all of them) with the per-seed rates beside it, and the paired tests pooled
 (the discordant episodes of every seed together) and per seed.  Rerunning the command
-resumes whichever seed stopped.
+resumes whichever seed stopped; a subset of the seeds (``biadapt experiment --seeds``) runs
+and pools only those, so a run longer than a working session can go one seed at a time.
 """
 
 from __future__ import annotations
@@ -37,16 +38,22 @@ class Replicates:
         run_dir: str | Path,
         backend: Backend = Backend(),
         reuse_observations: bool = EvaluationSettings.reuse_observations,
+        seeds: tuple[int, ...] | None = None,
     ):
+        """``seeds``: the subset of the config's seeds this invocation runs and pools (default all)."""
         if not config.seeds:
             raise ValueError("Replicates needs a config with seeds")
-        self.config = config
+        unknown = sorted(set(seeds or ()) - set(config.seeds))
+        if unknown:
+            raise ValueError(f"seeds {unknown} are not among the config's seeds {list(config.seeds)}")
+        self.run_config = config  # what the run folder was started with
+        self.config = config if seeds is None else dataclasses.replace(config, seeds=tuple(seeds))
         self.dir = Path(run_dir)
         self.results_dir = self.dir / "results"
         self.backend = backend
         self.runs = [
             Experiment(seed_config(config, s), self.dir / f"seed-{s}", backend, reuse_observations)
-            for s in config.seeds
+            for s in self.config.seeds
         ]
 
     def run(self, stop_after: str | None = None) -> dict | None:
@@ -54,7 +61,7 @@ class Replicates:
         from experiments.report import write_results
         from sim_harness.progress import stderr
 
-        claim_run_dir(self.dir, self.config)
+        claim_run_dir(self.dir, self.run_config)
         record_run_start(self.dir)
         with engine_session(self.backend):  # one Ray session for every seed's stages
             for run in self.runs:
@@ -66,7 +73,7 @@ class Replicates:
         """Every seed's report and the pooled one, rewritten from the episodes on disk."""
         from experiments.report import write_results
 
-        check_run_config(self.dir, self.config)
+        check_run_config(self.dir, self.run_config)
         for run in self.runs:
             run.report()
         return write_results(self, self.runs)
@@ -82,6 +89,10 @@ def open_experiment(
     run_dir: str | Path,
     backend: Backend = Backend(),
     reuse_observations: bool = EvaluationSettings.reuse_observations,
+    seeds: tuple[int, ...] | None = None,
 ) -> Experiment | Replicates:
-    kind = Replicates if config.seeds else Experiment
-    return kind(config, run_dir, backend, reuse_observations)
+    if config.seeds:
+        return Replicates(config, run_dir, backend, reuse_observations, seeds)
+    if seeds is not None:
+        raise ValueError("the config names no seeds to choose from")
+    return Experiment(config, run_dir, backend, reuse_observations)

@@ -55,3 +55,11 @@ def test_two_seeds_pool_their_episodes_and_keep_each_seeds_rate(tmp_path):
     # every report says which harness measured it
     assert json.loads((run_dir / "results" / "harness.json").read_text()) == {"version": HARNESS_VERSION}
     assert f"Simulation harness {HARNESS_VERSION} " in (run_dir / "results" / "tables.md").read_text()
+
+    # a subset of the seeds (one per working session) runs and pools only those
+    subset = Replicates(load_config(path), run_dir, seeds=(1,)).report()
+    assert subset["n"] == {"heuristic": {"uncapping": EPISODES}}
+    assert subset["table1"]["heuristic"]["uncapping"] == rates[1]
+    assert "Pooled over seeds 1 " in (run_dir / "results" / "tables.md").read_text()
+    with pytest.raises(ValueError, match=r"seeds \[5\] are not among"):
+        Replicates(load_config(path), run_dir, seeds=(5,))
