@@ -17,14 +17,20 @@ def interval_error(summary: dict, interval: str = "ci95") -> list[float]:
     return [max(summary["rate"] - lo, 0.0), max(hi - summary["rate"], 0.0)]
 
 
-def save_figure(fig, labelled_ax, ylabel: str, path: Path, **legend) -> None:
-    """The report's figures end alike: y label and legend (matplotlib's ``legend`` options) on
-    one panel, then a PNG."""
+def save_figure(fig, labelled_ax, ylabel: str, path: Path, below: bool = False, **legend) -> None:
+    """The report's figures end alike: y label on one panel, its legend (matplotlib's
+    ``legend`` options) on it or, with ``below``, under all the panels, where long labels
+    neither cover a curve nor squeeze the panel; then a PNG."""
     import matplotlib.pyplot as plt
 
     labelled_ax.set_ylabel(ylabel)
-    labelled_ax.legend(fontsize=8, **legend)
-    fig.tight_layout()
+    if below:
+        handles, labels = labelled_ax.get_legend_handles_labels()
+        fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), 4), fontsize=8, frameon=False)
+        fig.tight_layout(rect=(0, 0.1, 1, 1))
+    else:
+        labelled_ax.legend(fontsize=8, **legend)
+        fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
 
@@ -42,15 +48,16 @@ def efficiency_figure(s: dict, exp, path: Path) -> None:
             points = s["efficiency"][method][task]
             rates = [p["rate"] for p in points]
             ax.plot(budgets, rates, "o-", color=colour, label=LABELS[method])
-            ax.fill_between(
-                budgets, [p["ci95"][0] for p in points], [p["ci95"][1] for p in points], color=colour, alpha=0.15
+            ax.fill_between(  # the interval that speaks for other objects and seeds
+                budgets, [p["boot95"][0] for p in points], [p["boot95"][1] for p in points], color=colour, alpha=0.15
             )
             two_hands = [p["rate"] + 100 * p["relabelled"] / p["n"] for p in points]
             ax.plot(budgets, two_hands, ":", color=colour, label=f"{LABELS[method]}, with dual-check relabels")
         ax.set_title(f"{task} (n={points[0]['n']})", fontsize=10)
         ax.set_xlabel("interaction budget")
         ax.set_ylim(0, 100)
-    save_figure(fig, axes[0][0], "success on unseen novel instances (%)", path)
+    fig.suptitle("Efficiency: unseen instances of novel categories (bands: hierarchical bootstrap 95%)", fontsize=10)
+    save_figure(fig, axes[0][0], "success (%)", path, below=True)
 
 
 def table1_figure(s: dict, exp, path: Path) -> None:
