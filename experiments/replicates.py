@@ -46,14 +46,14 @@ class Replicates:
         unknown = sorted(set(seeds or ()) - set(config.seeds))
         if unknown:
             raise ValueError(f"seeds {unknown} are not among the config's seeds {list(config.seeds)}")
+        chosen = tuple(config.seeds if seeds is None else seeds)
         self.run_config = config  # what the run folder was started with
-        self.config = config if seeds is None else dataclasses.replace(config, seeds=tuple(seeds))
+        self.config = dataclasses.replace(config, seeds=chosen)
         self.dir = Path(run_dir)
         self.results_dir = self.dir / "results"
         self.backend = backend
         self.runs = [
-            Experiment(seed_config(config, s), self.dir / f"seed-{s}", backend, reuse_observations)
-            for s in self.config.seeds
+            Experiment(seed_config(config, s), self.dir / f"seed-{s}", backend, reuse_observations) for s in chosen
         ]
 
     def run(self, stop_after: str | None = None) -> dict | None:
