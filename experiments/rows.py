@@ -20,7 +20,7 @@ class Row:
     label: str  # in the report's tables and figures
 
 
-HEURISTIC_ROW = Row(HEURISTIC.name, "Heuristic")
+HEURISTIC_ROW = Row(HEURISTIC.name, "Heuristic (ground-truth part poses)")  # the paper's rules read the simulator
 M_WHERE2ACT_ROW = Row(M_WHERE2ACT.name, "M-Where2Act")
 DUALAFFORD_ROW = Row(DUALAFFORD.name, "DualAfford")
 OURS_WO_AT_ROW = Row("ours-wo-at", "DualAfford fine-tuned (same budget; Ours w/o AT)")

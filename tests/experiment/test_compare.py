@@ -129,7 +129,7 @@ def test_report_only_rewrites_a_folder_of_an_earlier_harness_that_a_run_refuses(
     assert json.loads((run_dir / "results" / "instances.json").read_text()) == {
         "uncapping": {"heuristic": {"marker-0": [10, 20]}}
     }
-    assert "| Heuristic | 10/20 |" in (run_dir / "results" / "tables.md").read_text()
+    assert "| Heuristic (ground-truth part poses) | 10/20 |" in (run_dir / "results" / "tables.md").read_text()
     other = tmp_path / "other.json"
     other.write_text(json.dumps(CONFIG | {"eval": {"episodes": 5, "efficiency_episodes": 1}}))
     mismatch = CliRunner().invoke(
