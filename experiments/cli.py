@@ -92,7 +92,7 @@ def experiment_command(
         )
         return
     summary["wall_seconds"] = time.perf_counter() - started
-    stderr.print((Path(summary["results"]) / "tables.md").read_text())
+    stderr.print((Path(summary["results"]) / "tables.md").read_text(), markup=False)  # markdown, not rich markup
     stderr.print(f"results in {summary['results']} ({summary['wall_seconds']:.0f} s this invocation)")
     if json_out:
         print(json.dumps(summary))
@@ -117,7 +117,7 @@ def compare_command(
         raise typer.BadParameter(str(err), param_hint="BEFORE / AFTER / --seeds") from None
     out = out or after / "compare"
     write_comparison(comparison, out)
-    stderr.print(markdown(comparison))
+    stderr.print(markdown(comparison), markup=False)
     stderr.print(f"written to {out}")
     if json_out:
         print(json.dumps(comparison))
@@ -196,7 +196,7 @@ def adaptation_study_command(
             summary = run_study(run, out, config, lambda d, t, what: update(d, info=what, total=t))
         except (ValueError, FileNotFoundError) as err:
             raise typer.BadParameter(str(err), param_hint="--run") from None
-    stderr.print((out / "table.md").read_text())
+    stderr.print((out / "table.md").read_text(), markup=False)
     stderr.print(f"written to {out}")
     if json_out:
         print(json.dumps(summary["pooled"]))
