@@ -14,7 +14,6 @@ Usage: PYTHONPATH=. python results/approach-clearance/compare.py results/paper-c
 from __future__ import annotations
 
 import collections
-import gzip
 import json
 from pathlib import Path
 
@@ -23,6 +22,7 @@ import typer
 from biadapt.stats import wilson_interval
 from biadapt.tasks import TASK_NAMES
 from experiments.report.statistics import paired_test
+from sim_harness.jsonl import read_json_lines
 
 HERE = Path(__file__).parent
 
@@ -47,8 +47,7 @@ def best_ranked_rows(log: Path, task: str) -> list[dict]:
     """The rows of a ``biadapt eval --out`` file or of a run's episode log."""
     if log.suffix == ".json":
         return json.loads(log.read_text())[task]["results"]
-    with gzip.open(log, "rt") as f:
-        return [json.loads(line) for line in f]
+    return read_json_lines(log)
 
 
 def main(

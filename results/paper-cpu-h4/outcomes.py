@@ -5,7 +5,7 @@ For every Table I row and task, the share of the novel-unseen episodes that succ
 valid (``experiments.report.outcome_class``: the joint short, the object dragged or tipped, a
 two-hand success one hand alone achieves) or were invalid (the guard's reason: a hand touching
 before its contact, the hands colliding, the palm, a penetration), per category where the task
-has several.  Reads ``<seed>/episodes/*.jsonl.gz`` and ``<seed>/config.json``; runs nothing.
+has several.  Reads ``<seed>/episodes/*.jsonl(.gz)`` and ``<seed>/config.json``; runs nothing.
 Writes ``outcomes.json`` and ``outcomes.md`` beside this file.
 
 Usage: PYTHONPATH=. python results/paper-cpu-h4/outcomes.py results/paper-cpu-h4/seed-*
@@ -14,7 +14,6 @@ Usage: PYTHONPATH=. python results/paper-cpu-h4/outcomes.py results/paper-cpu-h4
 from __future__ import annotations
 
 import collections
-import gzip
 import json
 from pathlib import Path
 
@@ -24,15 +23,19 @@ from experiments.cells import table1_cell, table1_rows
 from experiments.config import load_run_config
 from experiments.report import LABELS, OUTCOME_ORDER, outcome_class
 from sim_harness.assets.instances import category_of
+from sim_harness.jsonl import read_json_lines
 
 HERE = Path(__file__).parent
 ALL = "all"
 
 
 def seed_rows(seed_dir: Path, row: str, task: str, budget: int) -> list[dict]:
-    path = seed_dir / "episodes" / f"{table1_cell(row, task, budget).key}.jsonl.gz"
-    with gzip.open(path, "rt") as f:
-        return [json.loads(line) for line in f if line.strip()]
+    """A Table I cell's episodes in a committed seed (``.jsonl.gz``) or a live run (``.jsonl``)."""
+    path = seed_dir / "episodes" / f"{table1_cell(row, task, budget).key}.jsonl"
+    rows = read_json_lines(path)
+    if not rows:
+        raise FileNotFoundError(f"{path} (or .gz) holds no episodes: is {seed_dir} a finished seed?")
+    return rows
 
 
 def tally(seed_dirs: list[Path]) -> dict:
