@@ -63,3 +63,22 @@ def test_two_seeds_pool_their_episodes_and_keep_each_seeds_rate(tmp_path):
     assert "Pooled over seeds 1 " in (run_dir / "results" / "tables.md").read_text()
     with pytest.raises(ValueError, match=r"seeds \[5\] are not among"):
         Replicates(load_config(path), run_dir, seeds=(5,))
+
+
+def test_seeds_outside_the_config_are_refused_before_anything_is_written(tmp_path):
+    from typer.testing import CliRunner
+
+    from biadapt.cli import build_app
+
+    run_dir = tmp_path / "run"
+    for seeds, why in (("9", "not among the config's seeds"), ("1,1", "distinct"), ("x", "comma-separated int")):
+        bad = CliRunner().invoke(
+            build_app(),
+            ["experiment", "--config", "configs/paper-cpu.json", "--run-dir", str(run_dir), "--seeds", seeds],
+        )
+        assert bad.exit_code == 2 and why in " ".join(bad.output.split()), bad.output
+    assert not run_dir.exists()  # nothing started, nothing to clean up
+    single = CliRunner().invoke(
+        build_app(), ["experiment", "--config", "configs/smoke.json", "--run-dir", str(run_dir), "--seeds", "0"]
+    )
+    assert single.exit_code == 2 and "names no seeds" in " ".join(single.output.split()), single.output
