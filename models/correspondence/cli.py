@@ -93,7 +93,7 @@ def map_command(
             np.stack([best.uv1, best.uv2]),
             tgt.rgb,
             m.uv,
-            m.maps,
+            m.full_maps(tgt.depth.shape),
             tgt.mask,
             show,
             title=f"{best.source_id} -> {target.stem} ({bb.label})",

@@ -27,7 +27,14 @@ import numpy as np
 from biadapt.observation import Observation, backproject, nearest_point_index
 from biadapt.tasks import get_task
 from models.correspondence.backbone import Backbone, Description
-from models.correspondence.matching import argmax_in_mask, similarity_maps
+from models.correspondence.matching import (
+    FeatureWindow,
+    PixelBox,
+    argmax_in_mask,
+    feature_window,
+    mask_box,
+    similarity_maps,
+)
 from models.correspondence.supporting_set import Source, SourceFeatures, SupportingSet, compute_source_features
 
 
@@ -57,8 +64,19 @@ class MatchResult:
     source_index: int
     uv: np.ndarray  # (M, 2) best target pixel per query point
     scores: np.ndarray  # (M,)
-    maps: np.ndarray  # (M, H, W) similarity
+    maps: np.ndarray  # (M, box rows, box cols) similarity over ``box``, the box around the target's object
+    box: PixelBox
     global_similarity: float
+
+    def similarity(self, j: int, u, v):
+        """Map ``j``'s similarity at target pixel(s) (u, v) inside the box."""
+        return self.maps[j][np.asarray(v) - self.box.top, np.asarray(u) - self.box.left]
+
+    def full_maps(self, image_hw: tuple[int, int]) -> np.ndarray:
+        """The maps (M, H, W) on the whole image, NaN outside the box (for figures)."""
+        out = np.full((len(self.maps), *image_hw), np.nan, dtype=np.float32)
+        out[:, self.box.top : self.box.bottom, self.box.left : self.box.right] = self.maps
+        return out
 
 
 def target_valid_mask(target: Observation) -> np.ndarray:
@@ -105,11 +123,16 @@ def iter_matches(
     variants = described.variants
     g = feats.descriptors @ described.descriptors.T  # (n, V)
     best_variant, score = g.argmax(axis=1), g.max(axis=1)
-    valid = target_valid_mask(target)
+    box = mask_box(target.mask)  # the maps cover the object's box only
+    valid = target_valid_mask(target)[box.top : box.bottom, box.left : box.right]
+    windows: dict[int, FeatureWindow] = {}  # per variant, cut when first needed
     for i in np.argsort(-score, kind="stable"):
-        maps = similarity_maps(feats.contacts[i], variants[best_variant[i]], target.depth.shape)
+        v = int(best_variant[i])
+        if v not in windows:
+            windows[v] = feature_window(variants[v], target.depth.shape, box)
+        maps = similarity_maps(feats.contacts[i], windows[v])
         uv, s = argmax_in_mask(maps, valid)
-        yield MatchResult(int(i), uv, s, maps, float(score[i]))
+        yield MatchResult(int(i), uv + (box.left, box.top), s, maps, box, float(score[i]))
 
 
 DISTINCT_BY = ("image", "instance")
@@ -209,7 +232,7 @@ def _pair(
 ) -> CandidatePair:
     uv = m.uv if uv is None else uv
     (p1, i1), (p2, i2) = pixel_to_point(target, uv[0]), pixel_to_point(target, uv[1])
-    s1, s2 = (float(m.maps[j][uv[j][1], uv[j][0]]) for j in range(2))
+    s1, s2 = (float(m.similarity(j, *uv[j])) for j in range(2))
     return CandidatePair(uv[0], uv[1], p1, p2, i1, i2, s1, s2, source_id, m.global_similarity, backbone, perturbation)
 
 
@@ -228,7 +251,7 @@ def _perturbed(
     choices = []
     for j, centre in enumerate((pair.p1, pair.p2)):
         dist = np.linalg.norm(world - centre, axis=1)
-        sim = m.maps[j][vv, uu]
+        sim = m.similarity(j, uu, vv)
         ring = (dist <= radius) & (dist >= radius / 4)
         region = pixels[ring & (sim >= np.median(sim[ring]))] if ring.any() else m.uv[j][None]  # no room: it stays
         choices.append(region)

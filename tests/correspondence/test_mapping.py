@@ -128,3 +128,30 @@ def test_empty_target_mask_is_a_clear_error():
     src = synthetic_observation("syn-scissors")
     with pytest.raises(ValueError, match="covers 0 valid"):
         map_contacts(get_backbone("geometric"), tgt, [Source.from_observation(src, (224, 224), (224, 224), "s")])
+
+
+def _whole_image_maps(queries: np.ndarray, feats: np.ndarray, image_hw: tuple[int, int]) -> np.ndarray:
+    """The maps as computed before the window: every pixel, upsampled from the whole grid."""
+    import torch
+    import torch.nn.functional as F
+
+    c, h, w = feats.shape
+    sims = (torch.from_numpy(queries) @ torch.from_numpy(feats).reshape(c, -1)).reshape(1, -1, h, w)
+    return F.interpolate(sims, size=image_hw, mode="bilinear", align_corners=False)[0].numpy()
+
+
+@pytest.mark.parametrize(("grid", "image"), [((112, 112), (448, 448)), ((60, 80), (480, 640)), ((32, 32), (448, 448))])
+def test_the_window_maps_its_box_as_the_whole_image_does(grid, image):
+    """To float rounding (the crop's shorter rows take other vectorised kernels) at stride 4
+    and 8, and cut from the whole map at patch 14, for boxes at the image's edges and
+    corners as well as inside."""
+    from models.correspondence.matching import PixelBox, feature_window, similarity_maps
+
+    rng = np.random.default_rng(0)
+    feats = rng.normal(size=(64, *grid)).astype(np.float32)
+    queries = rng.normal(size=(2, 64)).astype(np.float32)
+    whole = _whole_image_maps(queries, feats, image)
+    h, w = image
+    for box in (PixelBox(0, h, 0, w), PixelBox(0, 37, w - 51, w), PixelBox(101, 230, 7, 300), PixelBox(h - 1, h, 5, 6)):
+        got = similarity_maps(queries, feature_window(feats, image, box))
+        np.testing.assert_allclose(got, whole[:, box.top : box.bottom, box.left : box.right], rtol=0, atol=1e-5)
