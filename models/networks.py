@@ -17,7 +17,7 @@ from torch import nn
 
 from biadapt.tasks import get_task
 from models.device import randn
-from models.pointnet2 import PointNet2Config, PointNet2Seg, three_nn
+from models.pointnet2 import Grouping, PointNet2Config, PointNet2Seg, three_nn
 from models.rotations import matrix_to_rot6d, rot6d_to_matrix
 
 VARIANTS = ("ours", "dualafford", "m-where2act")
@@ -171,9 +171,14 @@ class PerceptionModel(nn.Module):
         scale = (points - centre).norm(dim=-1).amax(1, keepdim=True)[..., None].clamp_min(1e-6)
         return centre, scale
 
-    def point_features(self, xyz: torch.Tensor) -> torch.Tensor:
-        """(B, n, 3) normalised cloud -> (B, n, feat_dim)."""
-        return self.backbone(xyz)
+    def point_features(self, xyz: torch.Tensor, grouping: Grouping | None = None) -> torch.Tensor:
+        """(B, n, 3) normalised cloud -> (B, n, feat_dim); ``grouping``: ``self.group(xyz)``
+        if already computed."""
+        return self.backbone(xyz, grouping)
+
+    def group(self, xyz: torch.Tensor) -> Grouping:
+        """The backbone's grouping of ``xyz`` (the same for every network with this layout)."""
+        return self.backbone.group(xyz)
 
     @staticmethod
     def features_at(xyz: torch.Tensor, feats: torch.Tensor, rows: torch.Tensor, queries: torch.Tensor) -> torch.Tensor:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from itertools import pairwise
+from typing import cast
 
 import torch
 from torch import nn
@@ -72,9 +73,9 @@ def three_nn(unknown: torch.Tensor, known: torch.Tensor) -> tuple[torch.Tensor, 
     return idx, weight / weight.sum(-1, keepdim=True)
 
 
-def three_nn_interpolate(unknown: torch.Tensor, known: torch.Tensor, known_feats: torch.Tensor) -> torch.Tensor:
-    """Features at ``unknown`` (B, n, 3) from ``known_feats`` (B, m, C) at ``known`` (B, m, 3)."""
-    idx, weight = three_nn(unknown, known)
+def interpolate(neighbours: tuple[torch.Tensor, torch.Tensor], known_feats: torch.Tensor) -> torch.Tensor:
+    """Features at the unknown points from ``known_feats`` (B, m, C), given their ``three_nn``."""
+    idx, weight = neighbours
     return (gather_points(known_feats, idx) * weight[..., None]).sum(-2)
 
 
@@ -101,9 +102,16 @@ class SetAbstraction(nn.Module):
         self.npoint, self.radius, self.nsample = npoint, radius, nsample
         self.mlp = _mlp2d(channels)
 
-    def forward(self, xyz: torch.Tensor, feats: torch.Tensor | None) -> tuple[torch.Tensor, torch.Tensor]:
-        centres = gather_points(xyz, farthest_point_sample(xyz, self.npoint))
-        idx = ball_query(self.radius, self.nsample, xyz, centres)
+    def group(self, xyz: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The layer's centre indices (B, S) and each centre's neighbour indices (B, S, nsample)."""
+        centre_idx = farthest_point_sample(xyz, self.npoint)
+        return centre_idx, ball_query(self.radius, self.nsample, xyz, gather_points(xyz, centre_idx))
+
+    def forward(
+        self, xyz: torch.Tensor, feats: torch.Tensor | None, grouped_as: tuple[torch.Tensor, torch.Tensor] | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        centre_idx, idx = grouped_as if grouped_as is not None else self.group(xyz)
+        centres = gather_points(xyz, centre_idx)
         grouped = gather_points(xyz, idx) - centres[:, :, None, :]
         if feats is not None:
             grouped = torch.cat([grouped, gather_points(feats, idx)], dim=-1)
@@ -119,12 +127,26 @@ class FeaturePropagation(nn.Module):
         self.mlp = _mlp2d(channels)
 
     def forward(
-        self, xyz: torch.Tensor, coarse_xyz: torch.Tensor, feats: torch.Tensor | None, coarse_feats: torch.Tensor
+        self,
+        neighbours: tuple[torch.Tensor, torch.Tensor],
+        feats: torch.Tensor | None,
+        coarse_feats: torch.Tensor,
     ) -> torch.Tensor:
-        up = three_nn_interpolate(xyz, coarse_xyz, coarse_feats)
+        """``neighbours``: ``three_nn`` of the fine points among the coarse ones."""
+        up = interpolate(neighbours, coarse_feats)
         if feats is not None:
             up = torch.cat([up, feats], dim=-1)
         return self.mlp(up.transpose(1, 2)[..., None])[..., 0].transpose(1, 2)
+
+
+@dataclass(frozen=True)
+class Grouping:
+    """The index work of one forward pass: per set-abstraction layer its FPS centres and
+    ball-query neighbours, per feature-propagation layer the three nearest coarse points and
+    their weights (``three_nn``)."""
+
+    set_abstraction: tuple[tuple[torch.Tensor, torch.Tensor], ...]
+    feature_propagation: tuple[tuple[torch.Tensor, torch.Tensor], ...]
 
 
 @dataclass(frozen=True)
@@ -162,13 +184,25 @@ class PointNet2Seg(nn.Module):
             c_in = chans[-1]
         self.head = nn.Conv1d(c_in, cfg.feat_dim, 1)
 
-    def forward(self, xyz: torch.Tensor) -> torch.Tensor:
+    def group(self, xyz: torch.Tensor) -> Grouping:
+        """Which points every layer groups for ``xyz``: a function of the coordinates and the
+        layout alone, so one cloud's grouping serves every network with this layout."""
+        sa_groups, levels = [], [xyz]
+        for sa in cast(list[SetAbstraction], list(self.sa)):
+            sa_groups.append(sa.group(levels[-1]))
+            levels.append(gather_points(levels[-1], sa_groups[-1][0]))
+        fp_neighbours = [three_nn(fine, coarse) for fine, coarse in zip(levels[-2::-1], levels[:0:-1], strict=True)]
+        return Grouping(tuple(sa_groups), tuple(fp_neighbours))
+
+    def forward(self, xyz: torch.Tensor, grouping: Grouping | None = None) -> torch.Tensor:
+        """Features of ``xyz``; ``grouping``: ``self.group(xyz)``, if already computed (the
+        same features, bit for bit, without the sampling and neighbour searches)."""
+        grouping = grouping if grouping is not None else self.group(xyz)
         levels: list[tuple[torch.Tensor, torch.Tensor | None]] = [(xyz, None)]
-        for sa in self.sa:
-            levels.append(sa(*levels[-1]))
-        coarse_xyz, coarse_feats = levels[-1]
-        for fp, (fine_xyz, fine_feats) in zip(self.fp, levels[-2::-1], strict=True):
-            coarse_feats = fp(fine_xyz, coarse_xyz, fine_feats, coarse_feats)
-            coarse_xyz = fine_xyz
+        for sa, grouped_as in zip(self.sa, grouping.set_abstraction, strict=True):
+            levels.append(sa(*levels[-1], grouped_as))
+        coarse_feats = levels[-1][1]
+        for fp, (_, fine_feats), neighbours in zip(self.fp, levels[-2::-1], grouping.feature_propagation, strict=True):
+            coarse_feats = fp(neighbours, fine_feats, coarse_feats)
         assert coarse_feats is not None  # every feature-propagation level outputs features
         return self.head(coarse_feats.transpose(1, 2)).transpose(1, 2)

@@ -13,11 +13,13 @@ from __future__ import annotations
 import logging
 import shutil
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from biadapt.checkpoint_layout import REHEARSAL_FILE, SUPPORT_DIR
+from biadapt.digest import digest
 from biadapt.lru import Lru
 from contract.bundle import OPTIONAL_FILES
 from service import modelapi
@@ -31,6 +33,10 @@ log = logging.getLogger("biadapt.service")
 # Targets whose correspondence description is kept (service.inference.map_contacts): an
 # evaluation maps one start state at a time per worker, for every version in turn.
 DESCRIPTIONS_KEPT = 8
+# Clouds whose PointNet++ grouping (sampling and neighbour searches: about a third of a
+# /propose) is kept: it depends on the points and the layout only, and every version
+# proposes on one start state in turn.
+GROUPINGS_KEPT = 8
 
 
 def load_model(path, what: str, field: str, device: str = "cpu") -> Any:
@@ -123,6 +129,7 @@ class Engine:
         )  # (name, created) -> a named, inactive version
         self.map_answers: Lru[tuple, Any] = Lru(settings.map_answers_kept)  # see service.inference.map_contacts
         self.descriptions: Lru[str, Any] = Lru(DESCRIPTIONS_KEPT)
+        self.groupings: Lru[str, Any] = Lru(GROUPINGS_KEPT)
         self.start_problems: list[str] = []  # what start() skipped, shown by /readyz
         self.device: str | None = None  # where the networks run, resolved by start()
         self.batcher = (
@@ -162,6 +169,18 @@ class Engine:
 
     def active(self) -> dict[str, str]:
         return {task: loaded.name for task, loaded in sorted(self._loaded.items())}
+
+    def point_features_for(self, model: Any) -> Callable[[Any], Any]:
+        """``model``'s backbone pass for /propose: the batcher's where batching is on, else
+        one that reuses a kept grouping of the same cloud (the same features, bit for bit)."""
+        if self.batcher is not None:
+            return self.batcher.features_for(model)
+
+        def features(xyz: Any) -> Any:
+            key = digest(xyz.detach().cpu().numpy(), str(xyz.device), repr(model.cfg.backbone))
+            return model.point_features(xyz, self.groupings.get_or_compute(key, lambda: model.group(xyz)))
+
+        return features
 
     def model_for(self, task: str, version: str | None = None, field: str = "version") -> Loaded:
         """The version that answers a request for ``task``: ``version`` if it names one, else the task's active version

@@ -40,7 +40,7 @@ def propose(engine: Engine, req: schemas.ProposeRequest) -> schemas.ProposeRespo
         top_k=req.top_k,
         seed=req.seed,
         orientations=req.orientations,
-        point_features=None if engine.batcher is None else engine.batcher.features_for(loaded.model),
+        point_features=engine.point_features_for(loaded.model),
     )
     return schemas.ProposeResponse(
         version=loaded.name,

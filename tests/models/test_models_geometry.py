@@ -5,7 +5,7 @@ import pytest
 import torch
 
 from biadapt import rotations as nprot
-from models.pointnet2 import PointNet2Config, PointNet2Seg, ball_query, farthest_point_sample, three_nn_interpolate
+from models.pointnet2 import PointNet2Config, PointNet2Seg, ball_query, farthest_point_sample, interpolate, three_nn
 from models.rotations import geodesic_distance, matrix_to_rot6d, rot6d_to_matrix
 
 
@@ -71,10 +71,21 @@ def test_interpolation_is_exact_at_known_points_and_convex_elsewhere():
     g = torch.Generator().manual_seed(2)
     known = torch.rand(2, 64, 3, generator=g)
     feats = torch.randn(2, 64, 5, generator=g)
-    assert torch.equal(three_nn_interpolate(known, known, feats), feats)
+    assert torch.equal(interpolate(three_nn(known, known), feats), feats)
     query = torch.rand(2, 30, 3, generator=g)
-    out = three_nn_interpolate(query, known, feats)
+    out = interpolate(three_nn(query, known), feats)
     assert (out <= feats.amax(1, keepdim=True) + 1e-6).all() and (out >= feats.amin(1, keepdim=True) - 1e-6).all()
+
+
+def test_a_grouping_is_the_coordinates_and_serves_every_network_of_the_layout():
+    cfg = PointNet2Config(npoints=(128, 32, 8, 4))
+    first, second = (PointNet2Seg(cfg).eval() for _ in range(2))
+    xyz = torch.rand(2, 256, 3, generator=torch.Generator().manual_seed(3)) - 0.5
+    grouping = first.group(xyz)
+    with torch.no_grad():
+        for net in (first, second):
+            assert torch.equal(net(xyz, grouping), net(xyz))
+        assert not torch.equal(first(xyz, grouping), second(xyz, grouping))
 
 
 def test_backbone_shapes_and_no_python_loop_over_points():

@@ -1,5 +1,6 @@
 """Dynamic batching of /propose: concurrent requests answered by a batching server are the
-very answers of the non-batching one, seeds and versions included."""
+very answers of the non-batching one, seeds and versions included.  The non-batching one
+keeps each cloud's PointNet++ grouping for the next version: its answers are the same too."""
 
 from collections import Counter
 from concurrent.futures import ThreadPoolExecutor
@@ -77,3 +78,22 @@ def test_a_failing_request_in_a_batch_fails_alone(batching_server):
             pool.map(lambda b: httpx.post(batching_server.url + "/propose", json=b, timeout=120), [good, bad])
         )
     assert responses[0].status_code == 200 and responses[1].status_code == 422, responses[1].text
+
+
+@pytest.mark.server
+def test_a_kept_grouping_answers_as_a_fresh_one(server, batching_server):
+    """Two versions on one cloud: the second reuses the first's grouping (one entry kept for
+    both) and answers as the batching server does, which computes every grouping anew."""
+    points = observation(seed=41, angle=1.1).points
+    bodies = [
+        schemas.ProposeRequest(
+            task=TASK, points=encode_array(points), n_samples=6, top_k=3, seed=7, version=version
+        ).model_dump(mode="json", exclude_none=True)
+        for version in ("v1", "v2")
+    ]
+    groupings = server.app.state.engine.groupings
+    before = set(groupings.keys())
+    kept = [_answers(server.url, [body])[0] for body in bodies]
+    assert len(set(groupings.keys()) - before) == 1
+    assert kept == [_answers(batching_server.url, [body])[0] for body in bodies]
+    assert kept[0] != kept[1], "two versions, two answers: the features are each network's own"
