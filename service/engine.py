@@ -33,9 +33,9 @@ log = logging.getLogger("biadapt.service")
 # Targets whose correspondence description is kept (service.inference.map_contacts): an
 # evaluation maps one start state at a time per worker, for every version in turn.
 DESCRIPTIONS_KEPT = 8
-# Clouds whose PointNet++ grouping (sampling and neighbour searches: about a third of a
-# /propose) is kept: it depends on the points and the layout only, and every version
-# proposes on one start state in turn.
+# Clouds whose PointNet++ grouping (sampling and neighbour searches: about half of a
+# /propose on one CPU thread, results/performance/propose-grouping/) is kept: it depends on
+# the points and the layout only, and every version proposes on one start state in turn.
 GROUPINGS_KEPT = 8
 
 
