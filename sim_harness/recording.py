@@ -19,6 +19,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any, cast
 
 import numpy as np
 
@@ -201,8 +202,9 @@ def write_video(path: str | Path, frames: list[np.ndarray], fps: int) -> Path:
     with imageio.get_writer(
         partial, fps=fps, codec="libx264", pixelformat="yuv420p", macro_block_size=16, ffmpeg_log_level="error"
     ) as writer:
+        # Some imageio releases type the writer as the base class; the ffmpeg writer appends.
         for frame in frames:
-            writer.append_data(frame)  # type: ignore[attr-defined]  # typed as the base class; the ffmpeg writer has it
+            cast(Any, writer).append_data(frame)
     partial.replace(path)
     return path
 
