@@ -49,3 +49,26 @@ def test_a_slab_base_is_pressed_and_a_walled_base_is_pinched():
     assert pinch.width > 0.0
     assert pinch.point[2] < 0.2 and pinch.point[0] < -0.22  # on the front wall's rim
     assert not inside_any(walls, pinch.point + np.array([0.046, 0.0, -0.005]))[0]  # the inner finger is free
+
+
+def test_a_lid_is_held_centred_on_its_collision_hull_not_its_thinner_mesh():
+    # A screen 2 cm thick standing at the back whose one collision hull is 6 cm thick (a real
+    # lid's coarse hull): fingers centred on the mesh would sink 2 cm into the hull.
+    origin, axis = np.array([0.2, 0.0, 0.02]), Y
+    slab = _box((-0.25, -0.3, 0.0), (0.2, 0.3, 0.02))
+    screen = _box((0.19, -0.3, 0.02), (0.21, 0.3, 0.4))
+    hull = _box((0.19, -0.3, 0.02), (0.25, 0.3, 0.4))
+    base, lid = _vertices([slab]), _vertices([screen])
+
+    _, on_mesh = part_grasps("revolute", axis, origin, base, lid, [slab])
+    _, on_hull = part_grasps("revolute", axis, origin, base, lid, [slab], [hull])
+    assert 0.19 <= on_mesh["moving"].point[0] <= 0.21  # on the mesh's edge
+    assert np.isclose(on_hull["moving"].point[0], 0.22, atol=0.003)  # the hull's middle
+    assert np.isclose(on_hull["moving"].width, 0.06, atol=0.002)
+    moved = np.asarray(on_hull["moving"].point) - np.asarray(on_mesh["moving"].point)
+    assert np.allclose(np.cross(moved, on_mesh["moving"].finger_axis), 0.0, atol=1e-6)  # across only
+    assert np.allclose(on_hull["moving"].approach, on_mesh["moving"].approach)
+
+    too_thick = _box((0.19, -0.3, 0.02), (0.30, 0.3, 0.4))  # 11 cm: wider than the open hand
+    _, kept = part_grasps("revolute", axis, origin, base, lid, [slab], [too_thick])
+    assert np.allclose(kept["moving"].point, on_mesh["moving"].point)

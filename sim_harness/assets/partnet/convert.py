@@ -21,9 +21,9 @@ from .grasps import fitting_tasks, opens_downwards, part_grasps, spins_in_place,
 from .mobility import MOVABLE, MeshRef, Mobility, PartnetError, read_mobility
 from .parts import PartGeometry, choose_joint, first_geometric_link, link_poses, part_geometry, tasks_of
 
-LOADER_VERSION = (
-    "partnet-v4"  # v3: closed end by the base, a press on a slab base; v4: and caps held by physics.CAP_HOLDING_FORCE
-)
+# v3: closed end by the base, a press on a slab base; v4: caps held by physics.CAP_HOLDING_FORCE;
+# v5: a lid's fingers centred on its collision hulls
+LOADER_VERSION = "partnet-v5"
 PREFIX = "partnet:"
 LAY_DOWN_RATIO = 2.0  # taller than this times its width: laid on its side
 # Physics conventions of the procedural category each real one resembles (physics.py), by
@@ -174,7 +174,8 @@ def convert(folder: str | Path, category: str, task: str | None = None, scale: s
         raise PartnetError(f"{mobility.folder}: refused for {', '.join(refused)}: " + "; ".join(refused.values()))
     base_v, moving_v = base.vertices * factor, moving.vertices * factor
     base_hulls = [h.copy().apply_scale(factor) for h in base.hulls]
-    keypoints_root, grasps_root = part_grasps(kind, axis, origin, base_v, moving_v, base_hulls)
+    moving_hulls = [h.copy().apply_scale(factor) for h in moving.hulls]
+    keypoints_root, grasps_root = part_grasps(kind, axis, origin, base_v, moving_v, base_hulls, moving_hulls)
     base_link = first_geometric_link(mobility, base_names) or base_names[0]
     moving_link = first_geometric_link(mobility, moving_names) or moving_names[0]
     moving_frame = np.eye(4)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import trimesh
 
-from biadapt.hand import FINGER_HALF, FINGER_STROKE, PAD_PAST_TCP
+from biadapt.hand import FINGER_HALF, FINGER_STROKE, PAD_PAST_TCP, Approach
 from biadapt.tasks import get_task
 
 from ..asset import Grasp
@@ -100,6 +100,34 @@ def _base_grasp_from_above(base: np.ndarray, base_hulls: list[trimesh.Trimesh], 
     return Grasp(np.array([*spot[:2], top]), down, finger, 0.0)
 
 
+def _centred_on_hulls(
+    point: np.ndarray, approach: np.ndarray, finger: np.ndarray, hulls: list[trimesh.Trimesh], width: float
+) -> tuple[np.ndarray, float]:
+    """The fingertip centre moved along ``finger`` to the middle of what the fingers close
+    on, and that width: the part's collision hulls (what the physics touches) from the
+    approach's start to where the pads end, within the fingers' breadth. A real lid's hulls
+    are one convex piece per collision mesh and can be far thicker than its visual mesh
+    (Laptop 10306: 6 cm against 2.7), so fingers centred on the mesh sink into the hull.
+    Where the hulls are wider than the open hand, the point stays (the solvable check says
+    so)."""
+    up = np.cross(approach, finger)
+    surface = np.vstack([h.vertices for h in hulls] + [h.sample(3000, seed=0) for h in hulls])
+    rel = surface - point
+    depth = rel @ approach
+    swept = (
+        (depth >= -Approach.standoff)
+        & (depth <= Approach.insertion + PAD_PAST_TCP)
+        & (np.abs(rel @ up) <= FINGER_HALF[2] + 0.005)
+    )
+    if not swept.any():
+        return point, width
+    across = rel[swept] @ finger
+    lo, hi = float(across.min()), float(across.max())
+    if hi - lo > MAX_WIDTH:
+        return point, width
+    return point + 0.5 * (lo + hi) * finger, hi - lo
+
+
 def part_grasps(
     kind: str,
     axis: np.ndarray,
@@ -107,13 +135,15 @@ def part_grasps(
     base: np.ndarray,
     moving: np.ndarray,
     base_hulls: list[trimesh.Trimesh] | None = None,
+    moving_hulls: list[trimesh.Trimesh] | None = None,
 ):
     """Keypoints and grasps (root frame, z up, scaled) from both parts' vertices, the joint
     axis and origin. Rules, by joint:
 
     * revolute, hinge roughly horizontal (lids, screens, staplers): the moving part is held
       at its free edge, approached along the part towards the hinge, fingers closing across
-      its thickness (the motion that raises q); the base is held from above at its edge
+      its thickness (the motion that raises q), centred on its collision ``moving_hulls``
+      where given (``_centred_on_hulls``); the base is held from above at its edge
       farthest from the hinge, fingers along the direction away from the hinge: pinched
       where it is a wall, pressed where it is a slab (``_base_grasp_from_above``, which needs
       the base's collision ``base_hulls``; without them it always pinches).
@@ -142,7 +172,10 @@ def part_grasps(
         if abs(axis[2]) < 0.7:  # a horizontal hinge
             finger_m = unit(np.cross(axis, out_m))
             point_m = moving_tip - 0.008 * out_m
-            moving_grasp = Grasp(point_m, -out_m, finger_m, _width(moving, point_m, finger_m, 0.03))
+            width_m = _width(moving, point_m, finger_m, 0.03)
+            if moving_hulls:
+                point_m, width_m = _centred_on_hulls(point_m, -out_m, finger_m, moving_hulls, width_m)
+            moving_grasp = Grasp(point_m, -out_m, finger_m, width_m)
             base_grasp = _base_grasp_from_above(base, base_hulls or [], base_tip, out_b)
         else:
             grasps = []
