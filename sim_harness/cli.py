@@ -523,13 +523,15 @@ def check_solvable_command(
     json_out: bool = typer.Option(
         False,
         "--json",
-        help="Print one JSON object last: {tasks: {task: {split: {clear, episodes}}}, min_clear_fraction}.",
+        help="Print one JSON object last: {tasks: {task: {split: {clear, episodes, at_rest}}}, min_clear_fraction, "
+        "min_rest_fraction}.",
     ),
 ) -> None:
     """Whether the oracle's grasps can be carried out from each seeded start state, by geometry alone: the hands'
     collision boxes swept through the approach (the part the early-contact check watches, and the rest), the close and
-    the pull (the joint carried by the task's required change) against the object's collision shapes (FCL). Runs no
-    policy and reads no outcome; see sim_harness/solvable.py."""
+    the pull (the joint carried by the task's required change) against the object's collision shapes (FCL). Beside
+    each verdict: whether the start is at rest (left alone for a trial's length, the object moves less than a tenth
+    of each success limit). Runs no policy and reads no outcome; see sim_harness/solvable.py."""
     from sim_harness.jsonl import append_json_lines
     from sim_harness.solvable import CHECK_SPLITS, check_solvable
 
@@ -549,8 +551,13 @@ def check_solvable_command(
     for name, cells in report["tasks"].items():
         for split_name, cell in cells.items():
             causes = ", ".join(f"{cause} {n}" for cause, n in sorted(cell["blocked_by"].items())) or "none"
-            stderr.print(f"{name} {split_name}: {cell['clear']} of {cell['episodes']} clear; blocked by {causes}")
-    stderr.print(f"min clear fraction {report['min_clear_fraction']:.3f}")
+            stderr.print(
+                f"{name} {split_name}: {cell['clear']} of {cell['episodes']} clear; blocked by {causes}; "
+                f"at rest {cell['at_rest']} of {cell['episodes']}"
+            )
+    stderr.print(
+        f"min clear fraction {report['min_clear_fraction']:.3f}, min rest fraction {report['min_rest_fraction']:.3f}"
+    )
     if out:
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text("")
@@ -560,10 +567,11 @@ def check_solvable_command(
             json.dumps(
                 {
                     "tasks": {
-                        name: {s: {"clear": c["clear"], "episodes": c["episodes"]} for s, c in cells.items()}
+                        name: {s: {k: c[k] for k in ("clear", "episodes", "at_rest")} for s, c in cells.items()}
                         for name, cells in report["tasks"].items()
                     },
                     "min_clear_fraction": report["min_clear_fraction"],
+                    "min_rest_fraction": report["min_rest_fraction"],
                 }
             )
         )

@@ -22,6 +22,14 @@ or where the grasp cannot do its job:
                     or the joint limit before the required change, blocks
     hands           (every phase) the two hands touching each other (hands_collide)
 
+Before the sweeps, the object is left alone from its settled start, hands parked, for a whole
+trial's steps (``rest_motion``): a start state is *at rest* when it moves less than a tenth of
+what the success criteria allow (0.05 m shift, 30 deg tilt) and its joint less than a tenth of
+the change a success needs. That is physics, not geometry, so it is reported beside the
+verdict (``at_rest``) and does not make a state unclear: a lid that creeps under gravity, or a
+suitcase standing on its narrow side that tips over once its lid is open, is a start the
+trial's own outcome partly measures.
+
 The pull is swept in the joint's motion, not along the straight line the drive targets: a
 hand that holds its part moves with it, so what it can hit is the other part, and the motion
 a success needs is the joint's. Geometry is exact where it matters: collision and signed
@@ -48,6 +56,7 @@ CHECK_SPLITS = ("train-test", "novel-seen", "novel-unseen")
 PHASES = ("approach-early", "approach-late", "close", "pull")
 SWEEP_STEP = 0.001  # metres: the most any hand point moves between two samples of a close or pull sweep
 HANDS = (1, 2)  # hand 1 grasps the moving part, hand 2 the base (sim_harness.oracle)
+REST_FRACTION = 0.1  # at rest: moving by itself less than this share of each success limit
 
 
 @dataclass(frozen=True)
@@ -198,14 +207,42 @@ def _palm_pose(rotation: np.ndarray, flange: np.ndarray) -> np.ndarray:
     return pose
 
 
+def rest_motion(env) -> dict:
+    """How far the object moves by itself from ``env``'s settled start over a trial's steps,
+    hands parked: its centre (m), its tilt (deg), its joint (rad), and whether each stays
+    under REST_FRACTION of its limit (``at_rest``). The start state is restored after."""
+    from sim_harness.primitive import StateProbe
+    from sim_harness.tasks import get_sim_task
+
+    sim, sim_task = env.sim, get_sim_task(env.task)
+    sim.park_hands()
+    probe = StateProbe(sim)
+    sim.step(env._primitive.total_steps)
+    moved = probe.measure()
+    sim.restore(env._start_state)
+    criteria = sim_task.criteria
+    at_rest = (
+        moved.object_shift < REST_FRACTION * criteria.max_object_shift
+        and moved.tilt_deg < REST_FRACTION * criteria.max_tilt_deg
+        and abs(moved.joint_delta) < REST_FRACTION * sim_task.required_change(sim.asset.joint)
+    )
+    return {
+        "shift": round(moved.object_shift, 4),
+        "tilt_deg": round(moved.tilt_deg, 2),
+        "joint": round(moved.joint_delta, 4),
+        "at_rest": bool(at_rest),
+    }
+
+
 def check_state(env) -> dict:
-    """Blockers of the oracle's grasps from ``env``'s current reset (moves the hands and the
-    joint for the sweeps; reset again before stepping)."""
+    """Blockers of the oracle's grasps from ``env``'s current reset, and whether that start is
+    at rest (moves the hands and the joint for the sweeps; reset again before stepping)."""
     from biadapt.hand import FINGER_STROKE
     from sim_harness.oracle import oracle_actions
     from sim_harness.primitive import TOUCH_DISTANCE, flange_waypoints
     from sim_harness.tasks import get_sim_task
 
+    rest = rest_motion(env)
     sim, config = env.sim, env.config.primitive
     sweeper = _Sweeper(TOUCH_DISTANCE)
     actions = oracle_actions(env)
@@ -283,6 +320,8 @@ def check_state(env) -> dict:
         "finger_stops": {str(h): list(closed[h]) for h in HANDS},
         "clear": not blockers,
         "blocked": [dataclasses.asdict(b) for b in blockers],
+        "at_rest": rest.pop("at_rest"),
+        "moves_by_itself": rest,
     }
 
 
@@ -388,14 +427,21 @@ def check_solvable(
 
 
 def summarise(rows: list[dict], tasks: list[str], splits: list[str]) -> dict:
-    """``tasks``: {task: {split: {clear, episodes, blocked_by: {"hand phase": n}}}} and the
-    smallest clear fraction over the cells."""
-    table: dict = {task: {split: {"clear": 0, "episodes": 0, "blocked_by": {}} for split in splits} for task in tasks}
+    """``tasks``: {task: {split: {clear, episodes, at_rest, blocked_by: {"hand phase": n}}}} and
+    the smallest clear and at-rest fractions over the cells."""
+    table: dict = {
+        task: {split: {"clear": 0, "episodes": 0, "at_rest": 0, "blocked_by": {}} for split in splits} for task in tasks
+    }
     for row in rows:
         cell = table[row["task"]][row["split"]]
         cell["episodes"] += 1
         cell["clear"] += bool(row["clear"])
+        cell["at_rest"] += bool(row["at_rest"])
         for cause in sorted({f"hand {b['hand']} {b['phase']}" for b in row["blocked"]}):
             cell["blocked_by"][cause] = cell["blocked_by"].get(cause, 0) + 1
-    fractions = [c["clear"] / c["episodes"] for t in table.values() for c in t.values() if c["episodes"]]
-    return {"tasks": table, "min_clear_fraction": min(fractions) if fractions else None}
+    cells = [c for t in table.values() for c in t.values() if c["episodes"]]
+
+    def smallest(key: str) -> float | None:
+        return min(c[key] / c["episodes"] for c in cells) if cells else None
+
+    return {"tasks": table, "min_clear_fraction": smallest("clear"), "min_rest_fraction": smallest("at_rest")}

@@ -9,7 +9,7 @@ import pytest
 from biadapt.hand import FINGER_HALF, FINGER_STROKE, PALM_HALF
 from biadapt.tasks import TASK_NAMES
 from sim_harness.primitive import PrimitiveConfig
-from sim_harness.solvable import SWEEP_STEP, check_state, summarise
+from sim_harness.solvable import REST_FRACTION, SWEEP_STEP, check_state, rest_motion, summarise
 
 
 @pytest.fixture(scope="module")
@@ -60,6 +60,33 @@ def test_a_lid_opened_out_of_the_way_leaves_both_corridors_clear(quiet_env):
 
 
 @pytest.mark.scene
+def test_a_lid_left_part_open_creeps_shut_and_is_not_at_rest(quiet_env):
+    """A damped hinge slows a lid's fall but does not hold it: laptop-7's lid at 30% of its range
+    falls by more than a tenth of opening's required change within a trial's steps, with no hand
+    near it; shut, it lies on its base and stays. The start state is restored after."""
+    from sim_harness.tasks import get_sim_task
+
+    quiet_env.reset(seed=1, options={"object": "laptop-7", "task": "opening"})
+    joint = quiet_env.asset.joint
+    need = get_sim_task("opening").required_change(joint)
+    for fraction, at_rest in ((0.3, False), (0.0, True)):
+        quiet_env.reset(
+            seed=1,
+            options={
+                "object": "laptop-7",
+                "task": "opening",
+                "joint_value": joint.lower + fraction * (joint.upper - joint.lower),
+            },
+        )
+        start = quiet_env.sim.joint_value()
+        moved = rest_motion(quiet_env)
+        assert moved["at_rest"] is at_rest
+        assert (abs(moved["joint"]) > REST_FRACTION * need) is not at_rest
+        assert quiet_env.sim.joint_value() == pytest.approx(start, abs=1e-6)
+        assert check_state(quiet_env)["at_rest"] is at_rest
+
+
+@pytest.mark.scene
 def test_a_closed_lid_puts_the_hands_into_each_other(quiet_env):
     """Lid shut: the lid hand and the base hand reach for the same front edge."""
     _reset_box(quiet_env, 0.0)
@@ -79,22 +106,25 @@ def test_sampling_is_dense_enough_to_be_the_sweep_itself():
 
 def test_summary_counts_clear_states_and_their_causes():
     rows = [
-        {"task": "opening", "split": "novel-seen", "clear": True, "blocked": []},
+        {"task": "opening", "split": "novel-seen", "clear": True, "blocked": [], "at_rest": False},
         {
             "task": "opening",
             "split": "novel-seen",
             "clear": False,
             "blocked": [{"hand": "2", "phase": "approach-early"}, {"hand": "2", "phase": "approach-early"}],
+            "at_rest": True,
         },
-        {"task": "closing", "split": "novel-seen", "clear": True, "blocked": []},
+        {"task": "closing", "split": "novel-seen", "clear": True, "blocked": [], "at_rest": False},
     ]
     report = summarise(rows, ["opening", "closing"], ["novel-seen"])
     assert report["tasks"]["opening"]["novel-seen"] == {
         "clear": 1,
         "episodes": 2,
+        "at_rest": 1,
         "blocked_by": {"hand 2 approach-early": 1},
     }
     assert report["min_clear_fraction"] == 0.5
+    assert report["min_rest_fraction"] == 0.0  # closing: its one state moves by itself
 
 
 @pytest.mark.scene
@@ -126,10 +156,10 @@ def test_cli_prints_the_specified_json_and_writes_per_episode_verdicts(tmp_path)
     )
     assert run.returncode == 0, run.stderr[-2000:]
     summary = json.loads(run.stdout.strip().splitlines()[-1])
-    assert set(summary) == {"tasks", "min_clear_fraction"}
+    assert set(summary) == {"tasks", "min_clear_fraction", "min_rest_fraction"}
     assert set(summary["tasks"]) == {"uncapping"} and set(summary["tasks"]["uncapping"]) == {"train-test"}
     cell = summary["tasks"]["uncapping"]["train-test"]
-    assert set(cell) == {"clear", "episodes"} and cell["episodes"] == 2
+    assert set(cell) == {"clear", "episodes", "at_rest"} and cell["episodes"] == 2
     rows = [json.loads(line) for line in out.read_text().splitlines()]
     # The verdicts are eval's episodes: same index, seed and instance, so they join its records.
     assert [(r["index"], r["seed"], r["instance_id"]) for r in rows] == [
@@ -137,6 +167,8 @@ def test_cli_prints_the_specified_json_and_writes_per_episode_verdicts(tmp_path)
     ]
     assert cell["clear"] == sum(r["clear"] for r in rows) and summary["min_clear_fraction"] == cell["clear"] / 2
     assert all(r["clear"] == (r["blocked"] == []) for r in rows)
+    assert cell["at_rest"] == sum(r["at_rest"] for r in rows) and summary["min_rest_fraction"] == cell["at_rest"] / 2
+    assert all(set(r["moves_by_itself"]) == {"shift", "tilt_deg", "joint"} for r in rows)
 
 
 @pytest.mark.scene
