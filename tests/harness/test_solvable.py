@@ -21,14 +21,14 @@ def quiet_env():
     environment.close()
 
 
-def _reset_box(env, fraction: float) -> None:
-    """box-0 for opening with its lid at ``fraction`` of the joint range."""
-    env.reset(seed=1, options={"object": "box-0", "task": "opening"})
+def _reset_lid(env, fraction: float, instance: str = "box-0") -> None:
+    """``instance`` for opening with its lid at ``fraction`` of the joint range."""
+    env.reset(seed=1, options={"object": instance, "task": "opening"})
     joint = env.asset.joint
     env.reset(
         seed=1,
         options={
-            "object": "box-0",
+            "object": instance,
             "task": "opening",
             "joint_value": joint.lower + fraction * (joint.upper - joint.lower),
         },
@@ -41,18 +41,18 @@ def test_a_lid_across_the_base_hands_corridor_blocks_its_early_approach(quiet_en
     primitive itself ends that trial as an early contact."""
     from sim_harness.oracle import oracle_actions
 
-    _reset_box(quiet_env, 0.45)
+    _reset_lid(quiet_env, 0.45)
     verdict = check_state(quiet_env)
     assert not verdict["clear"]
     assert {(b["hand"], b["phase"], b["link"]) for b in verdict["blocked"]} == {("2", "approach-early", "lid")}
-    _reset_box(quiet_env, 0.45)
+    _reset_lid(quiet_env, 0.45)
     info = quiet_env.step(oracle_actions(quiet_env))[4]
     assert info["invalid_reason"] == "early_contact"
 
 
 @pytest.mark.scene
 def test_a_lid_opened_out_of_the_way_leaves_both_corridors_clear(quiet_env):
-    _reset_box(quiet_env, 0.75)
+    _reset_lid(quiet_env, 0.75)
     verdict = check_state(quiet_env)
     assert verdict["clear"] and verdict["blocked"] == []
     # Both hands close on their own parts: the fingers stop short of the middle.
@@ -66,18 +66,9 @@ def test_a_lid_left_part_open_creeps_shut_and_is_not_at_rest(quiet_env):
     near it; shut, it lies on its base and stays. The start state is restored after."""
     from sim_harness.tasks import get_sim_task
 
-    quiet_env.reset(seed=1, options={"object": "laptop-7", "task": "opening"})
-    joint = quiet_env.asset.joint
-    need = get_sim_task("opening").required_change(joint)
     for fraction, at_rest in ((0.3, False), (0.0, True)):
-        quiet_env.reset(
-            seed=1,
-            options={
-                "object": "laptop-7",
-                "task": "opening",
-                "joint_value": joint.lower + fraction * (joint.upper - joint.lower),
-            },
-        )
+        _reset_lid(quiet_env, fraction, "laptop-7")
+        need = get_sim_task("opening").required_change(quiet_env.asset.joint)
         start = quiet_env.sim.joint_value()
         moved = rest_motion(quiet_env)
         assert moved["at_rest"] is at_rest
@@ -89,7 +80,7 @@ def test_a_lid_left_part_open_creeps_shut_and_is_not_at_rest(quiet_env):
 @pytest.mark.scene
 def test_a_closed_lid_puts_the_hands_into_each_other(quiet_env):
     """Lid shut: the lid hand and the base hand reach for the same front edge."""
-    _reset_box(quiet_env, 0.0)
+    _reset_lid(quiet_env, 0.0)
     hands = [b for b in check_state(quiet_env)["blocked"] if b["hand"] == "1+2"]
     assert hands and all(b["link"].startswith("hand2 ") for b in hands)
 
