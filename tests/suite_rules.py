@@ -33,6 +33,13 @@ ALLOWED_SKIPS: dict[str, str] = {
 }
 
 
+def pytest_sessionstart(session):
+    """Matplotlib lists the machine's fonts with ``fc-list`` (a subprocess) the first time it is
+    imported there and caches them. Done here, before any test's guard, an unmarked test that
+    draws a figure does not fail on a fresh machine only (as it did on one, with no font cache)."""
+    import matplotlib.font_manager  # noqa: F401
+
+
 def pytest_collection_modifyitems(items):
     for item in items:
         for fixture, markers in FIXTURE_TIERS.items():
