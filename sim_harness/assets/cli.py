@@ -96,6 +96,8 @@ def register_assets(app: typer.Typer) -> None:
                 f"{row['id']}: joint {row['task_joint']}, scale x{row['scale']:g}, {row['mass']:g} kg, "
                 f"{row['physics_like']}'s joint physics, tasks {', '.join(row['tasks'])}"
             )
+            for warning in row["warnings"]:
+                console.print(f"  [yellow]warning[/] {escape(warning)}")
         for row in result["errors"]:
             console.print(f"[red]refused[/] {escape(row['path'])}: {escape(row['error'])}")
         console.print(f"{len(result['imported'])} imported, {len(result['errors'])} refused")

@@ -100,16 +100,12 @@ def _base_grasp_from_above(base: np.ndarray, base_hulls: list[trimesh.Trimesh], 
     return Grasp(np.array([*spot[:2], top]), down, finger, 0.0)
 
 
-def _centred_on_hulls(
-    point: np.ndarray, approach: np.ndarray, finger: np.ndarray, hulls: list[trimesh.Trimesh], width: float
-) -> tuple[np.ndarray, float]:
-    """The fingertip centre moved along ``finger`` to the middle of what the fingers close
-    on, and that width: the part's collision hulls (what the physics touches) from the
-    approach's start to where the pads end, within the fingers' breadth. A real lid's hulls
-    are one convex piece per collision mesh and can be far thicker than its visual mesh
-    (Laptop 10306: 6 cm against 2.7), so fingers centred on the mesh sink into the hull.
-    Where the hulls are wider than the open hand, the point stays (the solvable check says
-    so)."""
+def hull_span(
+    point: np.ndarray, approach: np.ndarray, finger: np.ndarray, hulls: list[trimesh.Trimesh]
+) -> tuple[float, float] | None:
+    """Where along ``finger`` (from ``point``) the fingers of a hand approaching along
+    ``approach`` would meet the collision ``hulls``: their extent from the approach's start to
+    where the pads end, within the fingers' breadth (None: nothing there)."""
     up = np.cross(approach, finger)
     surface = np.vstack([h.vertices for h in hulls] + [h.sample(3000, seed=0) for h in hulls])
     rel = surface - point
@@ -120,11 +116,23 @@ def _centred_on_hulls(
         & (np.abs(rel @ up) <= FINGER_HALF[2] + 0.005)
     )
     if not swept.any():
-        return point, width
+        return None
     across = rel[swept] @ finger
-    lo, hi = float(across.min()), float(across.max())
-    if hi - lo > MAX_WIDTH:
+    return float(across.min()), float(across.max())
+
+
+def _centred_on_hulls(
+    point: np.ndarray, approach: np.ndarray, finger: np.ndarray, hulls: list[trimesh.Trimesh], width: float
+) -> tuple[np.ndarray, float]:
+    """The fingertip centre moved along ``finger`` to the middle of what the fingers close
+    on (``hull_span``), and that width: the collision hulls are what the physics touches, and a
+    real lid's (one convex piece per collision mesh) can be far thicker than its visual mesh
+    (Laptop 10306: 6 cm against 2.7), so fingers centred on the mesh sink into the hull.
+    Where the hulls are wider than the open hand, the point stays (the import warns)."""
+    span = hull_span(point, approach, finger, hulls)
+    if span is None or span[1] - span[0] > MAX_WIDTH:
         return point, width
+    lo, hi = span
     return point + 0.5 * (lo + hi) * finger, hi - lo
 
 

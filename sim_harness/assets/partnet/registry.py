@@ -56,7 +56,8 @@ def import_folder(
     cache_dir: str | Path | None = None,
 ) -> dict:
     """Convert one folder into the registry (reused when its content and options are cached);
-    returns the import summary (id, category, joints, task_joint, scale, physics_like, mass, tasks)."""
+    returns the import summary (id, category, joints, task_joint, scale, physics_like, mass, tasks,
+    warnings)."""
     folder = Path(folder).resolve()
     if not folder.is_dir():
         raise PartnetError(f"{folder}: no such folder; give the path of a PartNet-Mobility object folder")
@@ -95,6 +96,7 @@ def import_folder(
         "mass": info["mass"],
         "tasks": info["tasks"],
         "refused_tasks": info["refused_tasks"],
+        "warnings": info["warnings"],
     }
 
 
