@@ -22,6 +22,20 @@ KINDS = ("procedural", "real")
 SPLITS = ("train-test", "novel-seen", "novel-unseen")
 TASKS = ("unfolding", "opening", "uncapping", "closing", "capping")
 SUMMARY = re.compile(r"success (\d+)/(\d+) valid (\d+) at rest (\d+)")
+REPLAYED = re.compile(
+    r"seed-(\d+)/episodes/([\w.-]+?)\.(opening|closing)\.novel-unseen\.jsonl\.gz: logged (\d+), kept (\d+), lost (\d+), gained (\d+)"
+)
+ROWS = {
+    "heuristic.none-b0": "*Heuristic (ground-truth part poses)*",
+    "m-where2act.m2a-b0": "M-Where2Act",
+    "dualafford.base-b0": "DualAfford",
+    "dualafford.affordance-b50": "DualAfford fine-tuned (same 50)",
+    "ours.mapped-weights-b50": "**Ours**",
+    "ours.base-b0": "Ours w/o FA",
+    "ours.mapped-b50": "Ours + added sources (extension)",
+    "oracle.none-b0": "*Oracle: annotated grasps*",
+}
+EPISODES_PER_SEED = 100
 
 
 def rest_table() -> list[str]:
@@ -71,9 +85,35 @@ def hinge_table() -> list[str]:
     return lines
 
 
+def replay_table() -> list[str]:
+    counts: dict = defaultdict(lambda: [0, 0, 0, 0])  # (row, task): logged, lost, gained, seeds
+    for path in sorted((RAW / "replay").glob("seed-*.B.txt")):
+        for line in path.read_text().splitlines():
+            seed, row, task, logged, _, lost, gained = REPLAYED.search(line).groups()
+            cell = counts[(row, task)]
+            cell[0] += int(logged)
+            cell[1] += int(lost)
+            cell[2] += int(gained)
+            cell[3] += 1
+    lines = [
+        "| row | opening: logged -> friction hinge (lost, gained) | closing: logged -> friction hinge (lost, gained) |",
+        "|---|---|---|",
+    ]
+    for row, name in ROWS.items():
+        cells = []
+        for task in ("opening", "closing"):
+            logged, lost, gained, seeds = counts[(row, task)]
+            n = seeds * EPISODES_PER_SEED
+            cells.append(f"{100 * logged / n:.1f} -> {100 * (logged - lost + gained) / n:.1f} (-{lost}, +{gained})")
+        lines.append(f"| {name} | {cells[0]} | {cells[1]} |")
+    return lines
+
+
 parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
 parser.parse_args()
 print("## Left alone\n")
 print("\n".join(rest_table()))
 print("\n## Scripted policies, viscous and friction hinges (same episodes)\n")
 print("\n".join(hinge_table()))
+print("\n## Table I's opening and closing episodes replayed with the friction hinge (seeds 0-4, n = 500 per cell)\n")
+print("\n".join(replay_table()))
