@@ -73,6 +73,7 @@ def test_a_lid_is_held_centred_on_its_collision_hull_not_its_thinner_mesh():
     too_thick = _box((0.19, -0.3, 0.02), (0.30, 0.3, 0.4))  # 11 cm: wider than the open hand
     _, kept = part_grasps("revolute", axis, origin, base, lid, [slab], [too_thick])
     assert np.allclose(kept["moving"].point, on_mesh["moving"].point)
-    (warning,) = grasp_warnings("revolute", axis, kept["moving"], [too_thick])
+    assert kept["moving"].width > 0.105  # how wide the hull is there
+    (warning,) = grasp_warnings(kept["moving"])
     assert 105 < float(warning.split(" mm thick")[0].split()[-1]) < 115 and "cannot pinch" in warning  # 11 cm
-    assert grasp_warnings("revolute", axis, on_hull["moving"], [hull]) == []
+    assert grasp_warnings(on_hull["moving"]) == []

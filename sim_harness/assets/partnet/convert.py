@@ -17,7 +17,7 @@ from ..geometry import Piece
 from ..physics import PART_DENSITY, physics_for
 from ..scale import real_size
 from ..urdf import link_inertia
-from .grasps import MAX_WIDTH, fitting_tasks, hull_span, opens_downwards, part_grasps, spins_in_place, unit
+from .grasps import MAX_WIDTH, fitting_tasks, opens_downwards, part_grasps, spins_in_place, unit
 from .mobility import MOVABLE, MeshRef, Mobility, PartnetError, read_mobility
 from .parts import PartGeometry, choose_joint, first_geometric_link, link_poses, part_geometry, tasks_of
 
@@ -176,7 +176,7 @@ def convert(folder: str | Path, category: str, task: str | None = None, scale: s
     base_hulls = [h.copy().apply_scale(factor) for h in base.hulls]
     moving_hulls = [h.copy().apply_scale(factor) for h in moving.hulls]
     keypoints_root, grasps_root = part_grasps(kind, axis, origin, base_v, moving_v, base_hulls, moving_hulls)
-    warnings = grasp_warnings(kind, axis, grasps_root["moving"], moving_hulls)
+    warnings = grasp_warnings(grasps_root["moving"])
     base_link = first_geometric_link(mobility, base_names) or base_names[0]
     moving_link = first_geometric_link(mobility, moving_names) or moving_names[0]
     moving_frame = np.eye(4)
@@ -288,17 +288,14 @@ def convert(folder: str | Path, category: str, task: str | None = None, scale: s
     return Converted(asset, urdf_text, info)
 
 
-def grasp_warnings(kind: str, axis: np.ndarray, lid: Grasp, hulls: list[trimesh.Trimesh]) -> list[str]:
+def grasp_warnings(moving: Grasp) -> list[str]:
     """What the import can tell already about the annotated grasps: a moving part (a lid, a
-    stapler's arm) whose collision hull, where its hand grips it, is thicker than the open
-    hand cannot be pinched there."""
-    if kind != "revolute" or abs(axis[2]) >= 0.7 or not hulls:
-        return []
-    span = hull_span(np.asarray(lid.point), np.asarray(lid.approach), np.asarray(lid.finger_axis), hulls)
-    if span is None or span[1] - span[0] <= MAX_WIDTH:
+    stapler's arm) wider where its hand grips it than the open hand (its collision hull, as
+    ``part_grasps`` measured it) cannot be pinched there."""
+    if moving.width <= MAX_WIDTH:
         return []
     return [
-        f"the moving part's collision hull is {1000 * (span[1] - span[0]):.1f} mm thick where its hand grips it, "
+        f"the moving part's collision hull is {1000 * moving.width:.1f} mm thick where its hand grips it, "
         f"more than the open hand's {1000 * MAX_WIDTH:.0f} mm: its annotated grasp cannot pinch it (SAPIEN makes "
         "one convex hull of each collision mesh, so a hollow part in one mesh is solid)"
     ]

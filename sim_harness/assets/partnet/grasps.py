@@ -100,7 +100,7 @@ def _base_grasp_from_above(base: np.ndarray, base_hulls: list[trimesh.Trimesh], 
     return Grasp(np.array([*spot[:2], top]), down, finger, 0.0)
 
 
-def hull_span(
+def _hull_span(
     point: np.ndarray, approach: np.ndarray, finger: np.ndarray, hulls: list[trimesh.Trimesh]
 ) -> tuple[float, float] | None:
     """Where along ``finger`` (from ``point``) the fingers of a hand approaching along
@@ -125,14 +125,17 @@ def _centred_on_hulls(
     point: np.ndarray, approach: np.ndarray, finger: np.ndarray, hulls: list[trimesh.Trimesh], width: float
 ) -> tuple[np.ndarray, float]:
     """The fingertip centre moved along ``finger`` to the middle of what the fingers close
-    on (``hull_span``), and that width: the collision hulls are what the physics touches, and a
+    on (``_hull_span``), and that width: the collision hulls are what the physics touches, and a
     real lid's (one convex piece per collision mesh) can be far thicker than its visual mesh
     (Laptop 10306: 6 cm against 2.7), so fingers centred on the mesh sink into the hull.
-    Where the hulls are wider than the open hand, the point stays (the import warns)."""
-    span = hull_span(point, approach, finger, hulls)
-    if span is None or span[1] - span[0] > MAX_WIDTH:
+    Where the hulls are wider than the open hand, the point stays and the width says how wide
+    they are (more than MAX_WIDTH: the import warns)."""
+    span = _hull_span(point, approach, finger, hulls)
+    if span is None:
         return point, width
     lo, hi = span
+    if hi - lo > MAX_WIDTH:
+        return point, hi - lo
     return point + 0.5 * (lo + hi) * finger, hi - lo
 
 
