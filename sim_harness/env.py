@@ -145,6 +145,15 @@ class BimanualEnv:
         sim.restore(self._start_state)
         run_primitive(sim, task, list(action_pair), self._primitive, stop_after_grasp=True)
 
+    def left_alone(self) -> TrialOutcome:
+        """A trial's steps from the reset state with both hands parked: how far the object
+        moves by itself (``sim_harness.solvable.rest_motion``). The scene is back at the reset
+        state after, so what reads it next sees the start the trials see."""
+        outcome = self._trial([None, None], None, "left alone")[0]
+        assert self.sim is not None and self._start_state is not None  # set by the trial's reset
+        self.sim.restore(self._start_state)
+        return outcome
+
     def close(self) -> None:
         self.sim = self.camera = None
 

@@ -209,22 +209,18 @@ def _palm_pose(rotation: np.ndarray, flange: np.ndarray) -> np.ndarray:
 
 def rest_motion(env) -> dict:
     """How far the object moves by itself from ``env``'s settled start over a trial's steps,
-    hands parked: its centre (m), its tilt (deg), its joint (rad), and whether each stays
-    under REST_FRACTION of its limit (``at_rest``). The start state is restored after."""
-    from sim_harness.primitive import StateProbe
+    hands parked (``BimanualEnv.left_alone``, which restores the start after): its centre (m),
+    its tilt (deg), its joint (rad), and whether each stays under REST_FRACTION of its limit
+    (``at_rest``)."""
     from sim_harness.tasks import get_sim_task
 
-    sim, sim_task = env.sim, get_sim_task(env.task)
-    sim.park_hands()
-    probe = StateProbe(sim)
-    sim.step(env._primitive.total_steps)
-    moved = probe.measure()
-    sim.restore(env._start_state)
+    sim_task = get_sim_task(env.task)
+    moved = env.left_alone()
     criteria = sim_task.criteria
     at_rest = (
         moved.object_shift < REST_FRACTION * criteria.max_object_shift
         and moved.tilt_deg < REST_FRACTION * criteria.max_tilt_deg
-        and abs(moved.joint_delta) < REST_FRACTION * sim_task.required_change(sim.asset.joint)
+        and abs(moved.joint_delta) < REST_FRACTION * sim_task.required_change(env.asset.joint)
     )
     return {
         "shift": round(moved.object_shift, 4),
@@ -242,7 +238,7 @@ def check_state(env) -> dict:
     from sim_harness.primitive import TOUCH_DISTANCE, flange_waypoints
     from sim_harness.tasks import get_sim_task
 
-    rest = rest_motion(env)
+    rest = rest_motion(env)  # first: from the freshly settled start, as a trial sees it
     sim, config = env.sim, env.config.primitive
     sweeper = _Sweeper(TOUCH_DISTANCE)
     actions = oracle_actions(env)

@@ -82,9 +82,12 @@ def run_policy() -> None:
     for episode in episodes:
         asset = load_instance(episode.instance_id)
         env.reset(seed=episode.seed, options={"object": asset, "task": args.task})
+        info = env.step(policy.act(env, None, episode))[4]
+        # A fresh reset again: PhysX's contact caches survive a state restore, so each measure
+        # starts from its own reset, as `biadapt eval` and `check solvable` do.
+        env.reset(seed=episode.seed, options={"object": asset, "task": args.task})
         rest = rest_motion(env)
         at_rest += rest["at_rest"]
-        info = env.step(policy.act(env, None, episode))[4]
         successes += info["success"]
         valid += info["invalid_reason"] is None
         need = get_sim_task(args.task).required_change(asset.joint)

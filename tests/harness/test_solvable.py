@@ -63,7 +63,8 @@ def test_a_lid_opened_out_of_the_way_leaves_both_corridors_clear(quiet_env):
 def test_a_lid_left_part_open_creeps_shut_and_is_not_at_rest(quiet_env):
     """A damped hinge slows a lid's fall but does not hold it: laptop-7's lid at 30% of its range
     falls by more than a tenth of opening's required change within a trial's steps, with no hand
-    near it; shut, it lies on its base and stays. The start state is restored after."""
+    near it; shut, it lies on its base and stays. The start state is restored after, so the
+    measure repeats exactly."""
     from sim_harness.tasks import get_sim_task
 
     for fraction, at_rest in ((0.3, False), (0.0, True)):
@@ -71,9 +72,10 @@ def test_a_lid_left_part_open_creeps_shut_and_is_not_at_rest(quiet_env):
         need = get_sim_task("opening").required_change(quiet_env.asset.joint)
         start = quiet_env.sim.joint_value()
         moved = rest_motion(quiet_env)
+        assert quiet_env.sim.joint_value() == pytest.approx(start, abs=1e-6)
         assert moved["at_rest"] is at_rest
         assert (abs(moved["joint"]) > REST_FRACTION * need) is not at_rest
-        assert quiet_env.sim.joint_value() == pytest.approx(start, abs=1e-6)
+        assert rest_motion(quiet_env) == moved
         assert check_state(quiet_env)["at_rest"] is at_rest
 
 
